@@ -1,0 +1,83 @@
+cmake_minimum_required(VERSION 3.25)
+project(hoplan VERSION 0.1.0 LANGUAGES CXX)
+
+# hoplan: Imitation with Spatial-Temporal Heatmap as GLSL compute kernels in a
+# headless GL context, each with a reference CPU kernel. See docs/kernel-contract.md.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(HOPLAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(HOPLAN_WERROR "Treat warnings as errors" OFF)
+option(HOPLAN_BUILD_TESTS "Build the test suite" ON)
+option(HOPLAN_BUILD_BENCH "Build the benchmarks" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(Warnings)
+include(Sanitizers)
+include(Shaders)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(PNG REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+# The GL headers only: libEGL and libOSMesa are opened at run time (dlopen), so one
+# binary runs on NVIDIA's EGL, on Mesa, or with only OSMesa, and says which is missing.
+find_path(HOPLAN_GL_INCLUDE GL/glcorearb.h REQUIRED)
+find_path(HOPLAN_EGL_INCLUDE EGL/egl.h REQUIRED)
+find_path(HOPLAN_OSMESA_INCLUDE GL/osmesa.h REQUIRED)
+
+# ---- shaders: embedded into the binary, validated with glslangValidator at build time
+add_executable(hoplan_shader_tool tools/shader_tool.cpp)
+hoplan_set_warnings(hoplan_shader_tool)
+file(GLOB HOPLAN_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.comp)
+file(GLOB HOPLAN_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/common/*.glsl)
+hoplan_embed_shaders(hoplan_shaders
+  SHADERS ${HOPLAN_SHADERS}
+  INCLUDES ${HOPLAN_SHADER_INCLUDES}
+  ROOT ${CMAKE_CURRENT_SOURCE_DIR}/shaders)
+
+# ---- kernels/: reference CPU kernels. Pure functions, no GL, no I/O, nothing of ours.
+add_library(hoplan_kernels STATIC
+  kernels/raster.cpp)
+target_include_directories(hoplan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+hoplan_set_warnings(hoplan_kernels)
+
+# ---- host/: GL runtime, ops, features, reports
+add_library(hoplan_host STATIC
+  host/gl/loader.cpp
+  host/gl/context.cpp
+  host/gl/program.cpp
+  host/gl/buffer.cpp
+  host/gl/timer.cpp
+  host/gl/runtime.cpp
+  host/tensor/tensor.cpp
+  host/tensor/npy.cpp
+  host/ops/device.cpp
+  host/ops/raster_op.cpp
+  host/features/demo_scene.cpp
+  host/report/png.cpp
+  host/report/raster_image.cpp)
+target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
+target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen
+  PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
+hoplan_set_warnings(hoplan_host)
+
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp)
+target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
+hoplan_set_warnings(hoplan)
+
+if(HOPLAN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HOPLAN_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

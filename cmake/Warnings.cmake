@@ -1,0 +1,13 @@
+# Warnings every hoplan target compiles with (-Wall -Wextra clean is the bar).
+function(hoplan_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
+    -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual -Wconversion -Wno-sign-conversion)
+  # GCC 12 reports -Wrestrict false positives inside libstdc++'s string operator+ at -O3
+  # (GCC bug 105329); the warning is kept on other compilers.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
+  if(HOPLAN_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()

@@ -1,0 +1,73 @@
+// hoplan demo: rasterize the built-in demo scene and write it as a PNG (and .npy).
+#include <chrono>
+#include <iostream>
+
+#include "host/cli/commands.h"
+#include "host/features/demo_scene.h"
+#include "host/ops/raster_op.h"
+#include "host/report/raster_image.h"
+#include "host/tensor/npy.h"
+
+namespace hoplan::cli {
+namespace {
+
+struct DemoArgs {
+  GlFlags gl;
+  std::string backend = "auto";
+  std::string out = "hoplan-demo.png";
+  std::string npy;
+  int samples = 2;
+};
+
+void run_demo(const DemoArgs& a) {
+  const auto coverage = static_cast<kernels::Coverage>(a.samples);
+  std::string note;
+  ops::ComputeDevice device = ops::ComputeDevice::open(ops::parse_backend(a.backend), a.gl.options(), &note);
+  if (!note.empty()) std::cout << "note: " << note << "\n";
+  std::cout << "backend: " << device.describe() << "\n";
+
+  const kernels::RasterScene scene = features::make_demo_scene();
+  ops::RasterOp op(device);
+  Tensor raster;
+  const auto t0 = std::chrono::steady_clock::now();
+  op.run(scene, kernels::kRasterGrid, features::kRasterChannels, coverage, raster);
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto& prepared = op.last_prepared();
+  std::cout << "scene: " << scene.polygons.size() << " polygons, " << scene.polylines.size() << " polylines, "
+            << scene.boxes.size() << " boxes -> " << prepared.primitives.size() << " primitives, "
+            << prepared.edges.size() << " edges\n"
+            << "raster: " << shape_string(raster.shape()) << " at " << kernels::kRasterGrid.resolution << " m/px, "
+            << a.samples << "x" << a.samples << " samples per pixel, "
+            << std::chrono::duration<double, std::milli>(t1 - t0).count() << " ms (first call, includes setup"
+            << (device.uses_gl() ? " and shader compilation" : "") << ")\n";
+  for (int c = 0; c < raster.shape()[1]; ++c) {
+    double sum = 0;
+    for (int y = 0; y < raster.shape()[2]; ++y)
+      for (int x = 0; x < raster.shape()[3]; ++x) sum += raster.at(0, c, y, x);
+    static const char* names[] = {"ego", "agents", "road", "baselines", "route", "speed"};
+    std::cout << "  channel " << c << " " << names[c] << ": sum " << sum << "\n";
+  }
+  report::write_png(a.out, report::raster_picture(raster));
+  std::cout << "wrote " << a.out << " (composite at 2x, then channels 0-5)\n";
+  if (!a.npy.empty()) {
+    save_npy(a.npy, raster);
+    std::cout << "wrote " << a.npy << "\n";
+  }
+}
+
+}  // namespace
+
+void add_demo(CLI::App& app) {
+  auto* cmd = app.add_subcommand("demo", "Rasterize the built-in demo scene to a PNG");
+  auto args = std::make_shared<DemoArgs>();
+  args->gl.add_to(*cmd);
+  cmd->add_option("--backend", args->backend, "Kernels: auto | cpu | gl (auto: gl on a hardware GPU, else cpu)");
+  cmd->add_option("--out", args->out, "PNG to write")->capture_default_str();
+  cmd->add_option("--npy", args->npy, "Also write the raster as a [1, 6, 224, 224] float32 .npy");
+  cmd->add_option("--samples", args->samples, "Samples per pixel axis: 1 (hard), 2 or 4 (anti-aliased)")
+      ->check(CLI::IsMember({1, 2, 4}))
+      ->capture_default_str();
+  cmd->callback([args] { run_demo(*args); });
+}
+
+}  // namespace hoplan::cli

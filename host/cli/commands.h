@@ -1,0 +1,21 @@
+#pragma once
+// Subcommands of the `hoplan` command line: thin layers over the library.
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "host/gl/context.h"
+
+namespace hoplan::cli {
+
+// --gl and --device, defaulting to HOPLAN_GL / HOPLAN_DEVICE.
+struct GlFlags {
+  std::string path;
+  std::string device;
+  void add_to(CLI::App& app);
+  gl::ContextOptions options() const;  // throws std::invalid_argument on bad values
+};
+
+void add_info(CLI::App& app);
+void add_demo(CLI::App& app);
+
+}  // namespace hoplan::cli

@@ -1,0 +1,31 @@
+#pragma once
+// Built-in scenes for the raster: a demo intersection drawn with the channel
+// conventions of design.md §3, and the benchmark scene of the raster issue.
+#include <cstdint>
+
+#include "kernels/raster.h"
+
+namespace hoplan::features {
+
+// Raster channels (design.md §3).
+enum RasterChannel : int {
+  kChannelEgo = 0,
+  kChannelAgents = 1,
+  kChannelRoad = 2,
+  kChannelBaselines = 3,
+  kChannelRoute = 4,
+  kChannelSpeed = 5,
+  kRasterChannels = 6,
+};
+inline constexpr double kSpeedNormaliser = 30.0;  // m/s mapped to 1.0 in the speed channel
+
+// A four-way intersection in the ego frame: the ego 25 m before it, two lanes each way
+// on both roads, crosswalks, a stop line, turn connectors, a left-turn route, agents
+// with 1 s of history (older frames dimmer), ego speed 8 m/s.
+kernels::RasterScene make_demo_scene();
+
+// The benchmark scene: 60 lane polygons of 40 vertices, 60 polylines of 20 points,
+// 40 oriented boxes, spread over the 112 m x 112 m default grid. Deterministic per seed.
+kernels::RasterScene make_benchmark_scene(std::uint32_t seed);
+
+}  // namespace hoplan::features

@@ -1,0 +1,99 @@
+#include "host/gl/buffer.h"
+
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace hoplan::gl {
+
+Buffer::Buffer(std::size_t bytes) { reserve(bytes); }
+
+Buffer::~Buffer() {
+  if (id_ && api().DeleteBuffers) api().DeleteBuffers(1, &id_);
+}
+
+Buffer::Buffer(Buffer&& o) noexcept : id_(std::exchange(o.id_, 0)), bytes_(std::exchange(o.bytes_, 0)) {}
+
+Buffer& Buffer::operator=(Buffer&& o) noexcept {
+  if (this != &o) {
+    if (id_) api().DeleteBuffers(1, &id_);
+    id_ = std::exchange(o.id_, 0);
+    bytes_ = std::exchange(o.bytes_, 0);
+  }
+  return *this;
+}
+
+void Buffer::reserve(std::size_t bytes) {
+  bytes = std::max<std::size_t>(bytes, 4);  // zero-sized SSBOs are not bindable
+  if (id_ && bytes <= bytes_) return;
+  Api& gl = api();
+  if (!id_) gl.GenBuffers(1, &id_);
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  gl.BufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(bytes), nullptr, GL_DYNAMIC_COPY);
+  check_error("glBufferData");
+  bytes_ = bytes;
+}
+
+void Buffer::upload(const void* data, std::size_t bytes, std::size_t offset) {
+  if (bytes == 0) return;
+  if (offset + bytes > bytes_) throw std::out_of_range("Buffer::upload past the end of the buffer");
+  Api& gl = api();
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  gl.BufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(offset), static_cast<GLsizeiptr>(bytes), data);
+  check_error("glBufferSubData");
+}
+
+void Buffer::download(void* data, std::size_t bytes, std::size_t offset) const {
+  if (bytes == 0) return;
+  if (offset + bytes > bytes_) throw std::out_of_range("Buffer::download past the end of the buffer");
+  Api& gl = api();
+  gl.MemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  gl.GetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(offset), static_cast<GLsizeiptr>(bytes), data);
+  check_error("glGetBufferSubData");
+}
+
+void Buffer::fill_zero() {
+  Api& gl = api();
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  gl.ClearBufferSubData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, 0, static_cast<GLsizeiptr>(bytes_), GL_RED_INTEGER,
+                        GL_UNSIGNED_INT, nullptr);
+  check_error("glClearBufferSubData");
+}
+
+void Buffer::bind(GLuint binding, std::int64_t max_ssbo_size) const {
+  if (static_cast<std::int64_t>(bytes_) > max_ssbo_size) {
+    throw std::runtime_error("buffer of " + std::to_string(bytes_) +
+                             " bytes exceeds this GL's GL_MAX_SHADER_STORAGE_BLOCK_SIZE of " +
+                             std::to_string(max_ssbo_size));
+  }
+  api().BindBufferBase(GL_SHADER_STORAGE_BUFFER, binding, id_);
+}
+
+void GpuTensor::allocate(std::array<int, 4> s, DType t) {
+  shape = s;
+  dtype = t;
+  buffer.reserve(bytes());
+}
+
+void GpuTensor::upload_f32(const float* data, std::array<int, 4> s) {
+  allocate(s, DType::F32);
+  buffer.upload(data, count() * 4);
+}
+
+void GpuTensor::upload_u8(const std::uint8_t* data, std::array<int, 4> s) {
+  allocate(s, DType::U8);
+  buffer.upload(data, count());
+}
+
+void GpuTensor::download_f32(float* data) const {
+  if (dtype != DType::F32) throw std::logic_error("GpuTensor::download_f32 on a u8 tensor");
+  buffer.download(data, count() * 4);
+}
+
+void GpuTensor::download_u8(std::uint8_t* data) const {
+  if (dtype != DType::U8) throw std::logic_error("GpuTensor::download_u8 on an f32 tensor");
+  buffer.download(data, count());
+}
+
+}  // namespace hoplan::gl

@@ -1,0 +1,62 @@
+#pragma once
+// Shader storage buffers, and tensors living in them.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "host/gl/gl_api.h"
+
+namespace hoplan::gl {
+
+class Buffer {
+ public:
+  Buffer() = default;
+  explicit Buffer(std::size_t bytes);
+  ~Buffer();
+  Buffer(Buffer&& o) noexcept;
+  Buffer& operator=(Buffer&& o) noexcept;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+
+  GLuint id() const { return id_; }
+  std::size_t bytes() const { return bytes_; }
+
+  // Grows (never shrinks) the storage; contents are undefined after a reallocation.
+  void reserve(std::size_t bytes);
+  void upload(const void* data, std::size_t bytes, std::size_t offset = 0);
+  template <typename T>
+  void upload(std::span<const T> data) {
+    reserve(data.size_bytes());
+    upload(data.data(), data.size_bytes());
+  }
+  // Reads back after the barrier that makes shader writes visible to glGetBufferSubData.
+  void download(void* data, std::size_t bytes, std::size_t offset = 0) const;
+  void fill_zero();
+  // Binds to an SSBO binding point; throws if larger than GL_MAX_SHADER_STORAGE_BLOCK_SIZE.
+  void bind(GLuint binding, std::int64_t max_ssbo_size) const;
+
+ private:
+  GLuint id_ = 0;
+  std::size_t bytes_ = 0;
+};
+
+enum class DType { F32, U8 };
+
+// An NCHW tensor in an SSBO. U8 tensors are packed 4 per uint; shaders unpack.
+struct GpuTensor {
+  Buffer buffer;
+  std::array<int, 4> shape{0, 0, 0, 0};
+  DType dtype = DType::F32;
+  std::size_t count() const {
+    return static_cast<std::size_t>(shape[0]) * shape[1] * shape[2] * shape[3];
+  }
+  std::size_t bytes() const { return dtype == DType::F32 ? count() * 4 : (count() + 3) / 4 * 4; }
+  void allocate(std::array<int, 4> s, DType t);
+  void upload_f32(const float* data, std::array<int, 4> s);
+  void upload_u8(const std::uint8_t* data, std::array<int, 4> s);
+  void download_f32(float* data) const;
+  void download_u8(std::uint8_t* data) const;
+};
+
+}  // namespace hoplan::gl

@@ -1,0 +1,44 @@
+#include "host/gl/runtime.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace hoplan::gl {
+
+Runtime::Runtime(const ContextOptions& options) : context_(Context::open(options, &attempts_)) {}
+
+Runtime::~Runtime() {
+  programs_.clear();  // programs die while their context is still current
+  context_.reset();
+  api() = Api{};
+}
+
+std::array<int, 3> Runtime::local_size_2d(int want) const {
+  const Limits& l = limits();
+  int x = std::min(want, l.max_workgroup_size[0]);
+  int y = std::min(want, l.max_workgroup_size[1]);
+  while (x * y > l.max_workgroup_invocations) (x >= y ? x : y) /= 2;
+  return {std::max(x, 1), std::max(y, 1), 1};
+}
+
+void Runtime::dispatch(const Program& program, std::array<int, 3> global) {
+  const Limits& l = limits();
+  GLuint groups[3];
+  for (int i = 0; i < 3; ++i) {
+    if (global[i] <= 0) return;  // nothing to do
+    const int g = (global[i] + program.local_size[i] - 1) / program.local_size[i];
+    if (g > l.max_workgroup_count[i]) {
+      throw std::runtime_error(program.label + ": " + std::to_string(g) + " workgroups along axis " +
+                               std::to_string(i) + " exceed GL_MAX_COMPUTE_WORK_GROUP_COUNT " +
+                               std::to_string(l.max_workgroup_count[i]));
+    }
+    groups[i] = static_cast<GLuint>(g);
+  }
+  Api& gl = api();
+  gl.UseProgram(program.id);
+  gl.DispatchCompute(groups[0], groups[1], groups[2]);
+  gl.MemoryBarrier(GL_ALL_BARRIER_BITS);
+  check_error(program.label.c_str());
+}
+
+}  // namespace hoplan::gl

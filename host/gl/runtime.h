@@ -1,0 +1,43 @@
+#pragma once
+// The GL compute runtime: a context, its program cache and dispatch. Ops take a
+// Runtime& (no global GL state beyond the current-context table).
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "host/gl/buffer.h"
+#include "host/gl/context.h"
+#include "host/gl/program.h"
+
+namespace hoplan::gl {
+
+class Runtime {
+ public:
+  // Opens a context (see Context::open) and keeps the attempt log for reports.
+  explicit Runtime(const ContextOptions& options);
+  ~Runtime();
+  Runtime(const Runtime&) = delete;
+  Runtime& operator=(const Runtime&) = delete;
+
+  const ContextInfo& info() const { return context_->info(); }
+  const Limits& limits() const { return context_->info().limits; }
+  const std::vector<std::string>& attempts() const { return attempts_; }
+  ProgramCache& programs() { return programs_; }
+
+  // A 2D local size of at most `want` x `want`, clamped to this GL's limits.
+  std::array<int, 3> local_size_2d(int want = 16) const;
+
+  // Dispatches ceil(global / local) groups and issues the barrier that makes the
+  // results visible to the next dispatch and to read-back (GL_ALL_BARRIER_BITS).
+  void dispatch(const Program& program, std::array<int, 3> global);
+  void bind(const Buffer& buffer, GLuint binding) const { buffer.bind(binding, limits().max_ssbo_size); }
+  void finish() const { api().Finish(); }
+
+ private:
+  std::vector<std::string> attempts_;
+  std::unique_ptr<Context> context_;
+  ProgramCache programs_;
+};
+
+}  // namespace hoplan::gl

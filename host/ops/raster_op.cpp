@@ -1,0 +1,60 @@
+#include "host/ops/raster_op.h"
+
+#include <stdexcept>
+
+namespace hoplan::ops {
+
+void RasterOp::run(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels,
+                   kernels::Coverage coverage, Tensor& out) {
+  kernels::prepare_raster(scene, grid, channels, coverage, prepared_);
+  out.resize({1, channels, grid.rows, grid.cols});
+  out.fill(0.0f);
+  run_prepared(prepared_, out);
+}
+
+void RasterOp::run_prepared(const kernels::PreparedRaster& prepared, Tensor& out) {
+  const Shape want{1, prepared.channels, prepared.grid.rows, prepared.grid.cols};
+  if (out.shape() != want) {
+    throw std::invalid_argument("raster output is " + shape_string(out.shape()) + ", expected " + shape_string(want));
+  }
+  if (!device_.uses_gl()) {
+    kernels::rasterize_cpu(prepared, out.view());
+    return;
+  }
+  gl_upload(prepared, false);
+  raster_.upload(out.data(), out.size() * sizeof(float));
+  gl_dispatch(prepared);
+  gl_download(out);
+}
+
+void RasterOp::gl_upload(const kernels::PreparedRaster& p, bool clear_output) {
+  edges_.reserve(p.edges.size() * sizeof(kernels::RasterEdge));
+  edges_.upload(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
+  prims_.reserve(p.primitives.size() * sizeof(kernels::RasterPrimitive));
+  prims_.upload(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
+  channel_begin_.reserve(p.channel_begin.size() * sizeof(std::int32_t));
+  channel_begin_.upload(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
+  raster_bytes_ = static_cast<std::size_t>(p.channels) * p.grid.rows * p.grid.cols * sizeof(float);
+  raster_.reserve(raster_bytes_);
+  if (clear_output) raster_.fill_zero();
+}
+
+void RasterOp::gl_dispatch(const kernels::PreparedRaster& p) {
+  gl::Runtime& rt = device_.runtime();
+  const gl::Program& prog =
+      rt.programs().get("raster", rt.local_size_2d(16), {{"SAMPLES", std::to_string(p.samples_per_axis)}});
+  rt.bind(edges_, 0);
+  rt.bind(prims_, 1);
+  rt.bind(channel_begin_, 2);
+  rt.bind(raster_, 3);
+  gl::Api& gl = gl::api();
+  gl.UseProgram(prog.id);
+  gl.Uniform2i(prog.uniform("u_size"), p.grid.cols, p.grid.rows);
+  gl.Uniform1i(prog.uniform("u_channels"), p.channels);
+  gl.Uniform1f(prog.uniform("u_inv_samples2"), 1.0f / static_cast<float>(p.samples_per_axis * p.samples_per_axis));
+  rt.dispatch(prog, {p.grid.cols, p.grid.rows, p.channels});
+}
+
+void RasterOp::gl_download(Tensor& out) const { raster_.download(out.data(), out.size() * sizeof(float)); }
+
+}  // namespace hoplan::ops

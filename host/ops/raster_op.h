@@ -1,0 +1,37 @@
+#pragma once
+// The raster op: primitives in metres -> [1, C, rows, cols] float raster, max-combined.
+// Setup (validation, transform, clipping, fixed-point snapping) runs once on the host;
+// coverage runs on the CPU kernel or the GLSL shader, which agree bit for bit.
+#include "host/gl/buffer.h"
+#include "host/ops/device.h"
+#include "host/tensor/tensor.h"
+#include "kernels/raster.h"
+
+namespace hoplan::ops {
+
+class RasterOp {
+ public:
+  explicit RasterOp(ComputeDevice device) : device_(std::move(device)) {}
+
+  // Rasterizes `scene` into `out` (resized to [1, channels, rows, cols] and cleared).
+  void run(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels,
+           kernels::Coverage coverage, Tensor& out);
+  // Same, from an already prepared scene, max-combined into out's current contents.
+  void run_prepared(const kernels::PreparedRaster& prepared, Tensor& out);
+
+  // GPU only, for benchmarks: upload, dispatch and leave the result on the device.
+  void gl_upload(const kernels::PreparedRaster& prepared, bool clear_output);
+  void gl_dispatch(const kernels::PreparedRaster& prepared);
+  void gl_download(Tensor& out) const;
+
+  const ComputeDevice& device() const { return device_; }
+  const kernels::PreparedRaster& last_prepared() const { return prepared_; }
+
+ private:
+  ComputeDevice device_;
+  kernels::PreparedRaster prepared_;  // storage reused between calls
+  gl::Buffer edges_, prims_, channel_begin_, raster_;
+  std::size_t raster_bytes_ = 0;
+};
+
+}  // namespace hoplan::ops
