@@ -11,6 +11,7 @@
 //
 // "Pixel space" (u, v) is continuous with u along columns and v along rows, so pixel
 // (r, c) spans u in [c, c + 1), v in [r, r + 1) and its centre is (c + 0.5, r + 0.5).
+// Half-open in pixel space means the default grid covers x, y in (-56, 56] in metres.
 #include <cmath>
 
 namespace hoplan::kernels {

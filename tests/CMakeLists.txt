@@ -1,1 +1,50 @@
-# tests
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(hoplan_test_support STATIC support/gl_fixture.cpp)
+target_link_libraries(hoplan_test_support PUBLIC hoplan_host GTest::gtest)
+target_include_directories(hoplan_test_support PUBLIC ${CMAKE_SOURCE_DIR})
+
+# llvmpipe uses every core by default; CI has two.
+set(HOPLAN_TEST_ENV "LP_NUM_THREADS=2"
+    "LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/tests/lsan.supp:print_suppressions=0")
+
+function(hoplan_test name)
+  cmake_parse_arguments(ARG "" "LABEL" "SOURCES" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE hoplan_test_support GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE HOPLAN_CLI="$<TARGET_FILE:hoplan>")
+  hoplan_set_warnings(${name})
+  add_dependencies(${name} hoplan)
+  gtest_discover_tests(${name} PROPERTIES LABELS ${ARG_LABEL} ENVIRONMENT "${HOPLAN_TEST_ENV}"
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+hoplan_test(test_kernels_raster LABEL kernels SOURCES kernels/test_raster.cpp)
+hoplan_test(test_host_gl LABEL gl SOURCES host/test_gl_runtime.cpp)
+hoplan_test(test_host_io LABEL host SOURCES host/test_io.cpp)
+hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
+
+# Build-time validation: every real shader with a syntax error appended must be
+# rejected by the shader tool with its file and line; good shaders must pass.
+add_test(NAME shader_validation_rejects_errors
+  COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:hoplan_shader_tool> -DGLSLANG=${GLSLANG_VALIDATOR}
+          -DSHADERS=${CMAKE_SOURCE_DIR}/shaders -DFIXTURES=${CMAKE_CURRENT_SOURCE_DIR}/shader_validation
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/shader_validation
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/shader_validation/check.cmake)
+set_tests_properties(shader_validation_rejects_errors PROPERTIES LABELS build)
+
+# The command line, as a user runs it.
+add_test(NAME cli_info_opens_a_context COMMAND hoplan info)
+add_test(NAME cli_info_json COMMAND hoplan info --json)
+add_test(NAME cli_bad_gl_path COMMAND hoplan info --gl glx)
+set_tests_properties(cli_bad_gl_path PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli_demo_cpu COMMAND hoplan demo --backend cpu --out ${CMAKE_CURRENT_BINARY_DIR}/demo_cpu.png
+         --npy ${CMAKE_CURRENT_BINARY_DIR}/demo_cpu.npy)
+add_test(NAME cli_demo_gl COMMAND hoplan demo --backend gl --out ${CMAKE_CURRENT_BINARY_DIR}/demo_gl.png
+         --npy ${CMAKE_CURRENT_BINARY_DIR}/demo_gl.npy)
+add_test(NAME cli_demo_cpu_equals_gl COMMAND ${CMAKE_COMMAND} -E compare_files
+         ${CMAKE_CURRENT_BINARY_DIR}/demo_cpu.npy ${CMAKE_CURRENT_BINARY_DIR}/demo_gl.npy)
+set_tests_properties(cli_demo_cpu_equals_gl PROPERTIES DEPENDS "cli_demo_cpu;cli_demo_gl")
+set_tests_properties(cli_info_opens_a_context cli_info_json cli_bad_gl_path cli_demo_cpu cli_demo_gl
+                     cli_demo_cpu_equals_gl PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")

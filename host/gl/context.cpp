@@ -56,6 +56,29 @@ ContextOptions ContextOptions::from_environment() {
   return o;
 }
 
+namespace {
+Context*& current_slot() {
+  static Context* current = nullptr;
+  return current;
+}
+}  // namespace
+
+Context* Context::current() { return current_slot(); }
+void Context::mark_current() { current_slot() = this; }
+
+void Context::make_current() {
+  bind_platform();
+  reload_api();
+  mark_current();
+}
+
+Context::~Context() {
+  if (current_slot() == this) {
+    current_slot() = nullptr;
+    api() = Api{};  // no context: GL calls through the table must not happen
+  }
+}
+
 bool ContextInfo::has_extension(const std::string& name) const {
   return std::find(extensions.begin(), extensions.end(), name) != extensions.end();
 }
@@ -225,17 +248,18 @@ class EglContext final : public Context {
   EglContext(EglLib* lib, EGLDisplay display, EGLContext context, EGLSurface surface)
       : lib_(lib), display_(display), context_(context), surface_(surface) {}
   ~EglContext() override {
-    lib_->MakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    if (Context::current() == this) lib_->MakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (surface_ != EGL_NO_SURFACE) lib_->DestroySurface(display_, surface_);
     lib_->DestroyContext(display_, context_);
     // The display is not terminated: EGL displays are per-process singletons and other
-    // contexts (tests open several) may share it.
+    // contexts may share it.
   }
-  void make_current() override {
-    lib_->MakeCurrent(display_, surface_, surface_, context_);
+  void bind_platform() override { lib_->MakeCurrent(display_, surface_, surface_, context_); }
+  void reload_api() override {
     std::string missing;
     load_api(api(), egl_proc, lib_, missing);
   }
+  using Context::mark_current;
   void set_info(ContextInfo info) { info_ = std::move(info); }
 
  private:
@@ -294,6 +318,7 @@ std::unique_ptr<Context> egl_create(EglLib* egl, EGLDisplay dpy, Path path, std:
     return nullptr;
   }
   auto context = std::make_unique<EglContext>(egl, dpy, ctx, surface);
+  context->mark_current();
   ContextInfo info;
   info.path = path;
   info.platform_detail = "EGL " + std::to_string(major) + "." + std::to_string(minor) + ", " + detail +
@@ -416,11 +441,12 @@ class OsmesaContext final : public Context {
   OsmesaContext(OsmesaLib* lib, OSMesaContextHandle ctx) : lib_(lib), ctx_(ctx) {}
   ~OsmesaContext() override { lib_->DestroyContext(ctx_); }
   bool bind() { return lib_->MakeCurrent(ctx_, pixel_, GL_UNSIGNED_BYTE, 1, 1); }
-  void make_current() override {
-    bind();
+  void bind_platform() override { bind(); }
+  void reload_api() override {
     std::string missing;
     load_api(api(), osmesa_proc, lib_, missing);
   }
+  using Context::mark_current;
   void set_info(ContextInfo info) { info_ = std::move(info); }
 
  private:
@@ -448,6 +474,7 @@ std::unique_ptr<Context> open_osmesa(DeviceKind device, std::string& reason) {
     reason = "OSMesaMakeCurrent failed";
     return nullptr;
   }
+  context->mark_current();
   ContextInfo info;
   info.path = Path::OSMesa;
   info.platform_detail = "OSMesa, 1x1 RGBA buffer";
@@ -467,6 +494,7 @@ std::unique_ptr<Context> Context::open(const ContextOptions& options, std::vecto
     order = {options.path};
   }
   std::vector<std::string> log;
+  Context* previous = Context::current();
   for (Path p : order) {
     std::string reason;
     std::unique_ptr<Context> ctx;
@@ -484,6 +512,7 @@ std::unique_ptr<Context> Context::open(const ContextOptions& options, std::vecto
     log.push_back(std::string(to_string(p)) + ": " + reason);
   }
   if (attempts) *attempts = log;
+  if (previous && Context::current() != previous) previous->make_current();  // a failed try unbinds it
   std::string msg = "no OpenGL 4.3 context opened (--gl " + std::string(to_string(options.path)) +
                     ", --device " + to_string(options.device) + "):";
   for (const auto& l : log) msg += "\n  " + l;

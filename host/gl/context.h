@@ -70,16 +70,22 @@ class Context {
   // Opens the first path that works; `attempts` (optional) receives one line per try.
   static std::unique_ptr<Context> open(const ContextOptions& options,
                                        std::vector<std::string>* attempts = nullptr);
-  virtual ~Context() = default;
+  virtual ~Context();
   Context(const Context&) = delete;
   Context& operator=(const Context&) = delete;
 
   const ContextInfo& info() const { return info_; }
   // Makes this context current on the calling thread and installs its GL table.
-  virtual void make_current() = 0;
+  void make_current();
+  // The context made current last (nullptr if none or destroyed).
+  static Context* current();
 
  protected:
   Context() = default;
+  virtual void bind_platform() = 0;   // platform MakeCurrent
+  virtual void reload_api() = 0;      // fill api() through this platform
+  virtual void release_platform() {}  // platform "make nothing current"
+  void mark_current();
   ContextInfo info_;
 };
 

@@ -8,9 +8,9 @@ namespace hoplan::gl {
 Runtime::Runtime(const ContextOptions& options) : context_(Context::open(options, &attempts_)) {}
 
 Runtime::~Runtime() {
-  programs_.clear();  // programs die while their context is still current
+  if (Context::current() != context_.get()) context_->make_current();
+  programs_.clear();  // programs die while their context is current
   context_.reset();
-  api() = Api{};
 }
 
 std::array<int, 3> Runtime::local_size_2d(int want) const {

@@ -44,6 +44,12 @@ ComputeDevice ComputeDevice::open(Backend backend, const gl::ContextOptions& opt
   return d;
 }
 
+ComputeDevice ComputeDevice::on(std::shared_ptr<gl::Runtime> runtime) {
+  ComputeDevice d;
+  d.runtime_ = std::move(runtime);
+  return d;
+}
+
 std::string ComputeDevice::describe() const {
   if (!runtime_) return "cpu (reference kernels)";
   const auto& i = runtime_->info();

@@ -27,6 +27,9 @@ class ComputeDevice {
   // reason) and the CPU is used. For gl, a failure throws gl::Unavailable.
   static ComputeDevice open(Backend backend, const gl::ContextOptions& options, std::string* note = nullptr);
 
+  // Runs on an existing runtime (shared by many ops and planners).
+  static ComputeDevice on(std::shared_ptr<gl::Runtime> runtime);
+
   bool uses_gl() const { return runtime_ != nullptr; }
   gl::Runtime& runtime() const { return *runtime_; }
   std::string describe() const;

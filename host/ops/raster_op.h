@@ -24,6 +24,7 @@ class RasterOp {
   void gl_dispatch(const kernels::PreparedRaster& prepared);
   void gl_download(Tensor& out) const;
 
+  const gl::Buffer& gl_raster_buffer() const { return raster_; }
   const ComputeDevice& device() const { return device_; }
   const kernels::PreparedRaster& last_prepared() const { return prepared_; }
 
