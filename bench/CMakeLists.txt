@@ -1,1 +1,19 @@
-# bench
+find_package(benchmark REQUIRED)
+
+# OpenCV's imgproc is the named peer of the raster benchmark (nuPlan-style raster
+# builders draw with cv2.fillPoly / cv2.polylines). Optional: without it the peer rows
+# are left out and the build says so.
+find_path(HOPLAN_OPENCV_INCLUDE opencv2/imgproc.hpp PATH_SUFFIXES opencv4)
+find_library(HOPLAN_OPENCV_CORE opencv_core)
+find_library(HOPLAN_OPENCV_IMGPROC opencv_imgproc)
+
+add_executable(bench_raster bench_raster.cpp gl_bench.cpp)
+target_link_libraries(bench_raster PRIVATE hoplan_host benchmark::benchmark)
+hoplan_set_warnings(bench_raster)
+if(HOPLAN_OPENCV_INCLUDE AND HOPLAN_OPENCV_CORE AND HOPLAN_OPENCV_IMGPROC)
+  target_include_directories(bench_raster SYSTEM PRIVATE ${HOPLAN_OPENCV_INCLUDE})
+  target_link_libraries(bench_raster PRIVATE ${HOPLAN_OPENCV_IMGPROC} ${HOPLAN_OPENCV_CORE})
+  target_compile_definitions(bench_raster PRIVATE HOPLAN_HAVE_OPENCV=1)
+else()
+  message(STATUS "OpenCV imgproc not found (libopencv-imgproc-dev): raster peer benchmark disabled")
+endif()

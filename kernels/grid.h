@@ -33,7 +33,11 @@ struct GridSpec {
   double left_y() const { return center_y + 0.5 * cols * resolution; }
 
   // Metres -> continuous pixel space (u = column axis, v = row axis).
-  Vec2 to_pixel(Vec2 p) const { return {(left_y() - p.y) / resolution, (top_x() - p.x) / resolution}; }
+  Vec2 to_pixel(Vec2 p) const { return to_pixel(p, 1.0 / resolution); }
+  // The same with 1 / resolution precomputed (hot loops); bit-identical to to_pixel.
+  Vec2 to_pixel(Vec2 p, double inv_resolution) const {
+    return {(left_y() - p.y) * inv_resolution, (top_x() - p.x) * inv_resolution};
+  }
 
   // Centre of pixel (row, col) in metres.
   Vec2 pixel_center(int row, int col) const {

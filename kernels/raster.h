@@ -8,8 +8,9 @@
 // Exactness. CPU and GPU agree bit for bit because everything that involves rounding
 // happens once, on the host, in `prepare_raster`:
 //   1. metres -> pixel space with the grid transform (kernels/grid.h), in double;
-//   2. polylines and boxes become closed contours (polylines: one quad per segment and
-//      bevel triangles at joins, all of one orientation, so their union is exact);
+//   2. polylines and boxes become closed contours (polylines: one rectangle per segment,
+//      extended by half the width at interior joins so corners are filled, all of one
+//      orientation, so their union is exact);
 //   3. contours are clipped to the grid plus a guard band (this is what makes very large
 //      coordinates safe), then snapped to a fixed-point grid of 1/256 pixel.
 // Coverage is then decided per sample point with integer arithmetic only (see
@@ -41,7 +42,7 @@ struct RasterPolygon {
 
 struct RasterPolyline {
   std::vector<Vec2> points;
-  double width = 0.5;  // metres; square-free (butt) ends, bevel joins
+  double width = 0.5;  // metres; butt ends, joins filled (see prepare_raster)
   int channel = 0;
   float value = 1.0f;
 };
