@@ -66,6 +66,11 @@ add_library(hoplan_host STATIC
   host/report/raster_image.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
+if(HOPLAN_SANITIZE)
+  # Linked as an object so every executable gets the driver leak suppressions.
+  add_library(hoplan_lsan_suppressions OBJECT host/gl/lsan_suppressions.cpp)
+  target_link_libraries(hoplan_host INTERFACE $<TARGET_OBJECTS:hoplan_lsan_suppressions>)
+endif()
 target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen
   PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
 hoplan_set_warnings(hoplan_host)

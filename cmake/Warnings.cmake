@@ -7,6 +7,11 @@ function(hoplan_set_warnings target)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     target_compile_options(${target} PRIVATE -Wno-restrict)
   endif()
+  # GCC's -Wmaybe-uninitialized gives false positives inside libstdc++ (std::regex,
+  # std::function) under -fsanitize; sanitizer builds find real uninitialised reads anyway.
+  if(HOPLAN_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
   if(HOPLAN_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

@@ -5,9 +5,10 @@ add_library(hoplan_test_support STATIC support/gl_fixture.cpp)
 target_link_libraries(hoplan_test_support PUBLIC hoplan_host GTest::gtest)
 target_include_directories(hoplan_test_support PUBLIC ${CMAKE_SOURCE_DIR})
 
-# llvmpipe uses every core by default; CI has two.
-set(HOPLAN_TEST_ENV "LP_NUM_THREADS=2"
-    "LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/tests/lsan.supp:print_suppressions=0")
+# llvmpipe uses every core by default; CI has two. (One variable only: gtest_discover_tests
+# cannot pass a list. Leak suppressions for the GL drivers are compiled into sanitizer
+# builds, see host/gl/lsan_suppressions.cpp.)
+set(HOPLAN_TEST_ENV "LP_NUM_THREADS=2")
 
 function(hoplan_test name)
   cmake_parse_arguments(ARG "" "LABEL" "SOURCES" ${ARGN})

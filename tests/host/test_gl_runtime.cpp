@@ -2,6 +2,7 @@
 // program cache compiles once, buffers round-trip, dispatch stays in bounds, timers run.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 
 #include "host/gl/embedded_shader.h"
@@ -35,8 +36,15 @@ TEST(GlRuntime, SharedContextIsGl43CoreWithSaneLimits) {
 // drivers keep per-process state, and this is what the info command reports.
 TEST(GlRuntime, EveryMesaPathOpensOnThisMachine) {
   for (const char* path : {"egl-device", "egl-surfaceless", "osmesa"}) {
-    const std::string cmd = std::string(HOPLAN_CLI) + " info --gl " + path + " > /dev/null 2>&1";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << "hoplan info --gl " << path << " did not open a context";
+    const std::string cmd = std::string(HOPLAN_CLI) + " info --gl " + path + " 2>&1";
+    std::string output;
+    FILE* pipe = popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    char buf[1024];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) output.append(buf, n);
+    const int status = pclose(pipe);
+    EXPECT_EQ(status, 0) << "hoplan info --gl " << path << " did not open a context:\n" << output;
+    EXPECT_NE(output.find("opened "), std::string::npos) << output;
   }
 }
 
