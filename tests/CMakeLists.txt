@@ -49,3 +49,17 @@ add_test(NAME cli_demo_cpu_equals_gl COMMAND ${CMAKE_COMMAND} -E compare_files
 set_tests_properties(cli_demo_cpu_equals_gl PROPERTIES DEPENDS "cli_demo_cpu;cli_demo_gl")
 set_tests_properties(cli_info_opens_a_context cli_info_json cli_bad_gl_path cli_demo_cpu cli_demo_gl
                      cli_demo_cpu_equals_gl PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")
+
+# The equivalence suite on each other GL path (the discovered tests above use the
+# default, egl-device), and proof that GL tests FAIL when no context opens: OSMesa can
+# never satisfy --device gpu, so the suite must exit non-zero, on any machine.
+foreach(path egl-surfaceless osmesa)
+  add_test(NAME equivalence_raster_on_${path} COMMAND test_equivalence_raster)
+  set_tests_properties(equivalence_raster_on_${path} PROPERTIES LABELS equivalence
+                       ENVIRONMENT "HOPLAN_GL=${path};LP_NUM_THREADS=2"
+                       PASS_REGULAR_EXPRESSION "\\[ GL       \\] ${path}:.*\\[  PASSED  \\]"
+                       FAIL_REGULAR_EXPRESSION "FAILED")
+endforeach()
+add_test(NAME gl_tests_fail_without_context COMMAND test_equivalence_raster)
+set_tests_properties(gl_tests_fail_without_context PROPERTIES LABELS gl WILL_FAIL TRUE
+                     ENVIRONMENT "HOPLAN_GL=osmesa;HOPLAN_DEVICE=gpu;CI=true")

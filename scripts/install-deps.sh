@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package hoplan's build, tests and benchmarks need.
+# Idempotent: installs only what is missing. Works as root or through sudo.
+# Nothing is downloaded from anywhere but the Debian archive.
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake pkg-config
+  # headless GL: EGL (glvnd + Mesa), llvmpipe, OSMesa, GL headers, shader validator
+  libegl-dev libegl1 libegl-mesa0 libgl-dev libgl1-mesa-dri libosmesa6 libosmesa6-dev glslang-tools
+  # libraries
+  libeigen3-dev libpng-dev libcli11-dev nlohmann-json3-dev
+  # tests and benchmarks (OpenCV's imgproc is the raster benchmark's peer)
+  libgtest-dev libgmock-dev libbenchmark-dev libopencv-imgproc-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+if [ "$(id -u)" -eq 0 ]; then
+  as_root=()
+elif command -v sudo >/dev/null 2>&1; then
+  as_root=(sudo)
+else
+  echo "install-deps: need root or sudo to install: ${missing[*]}" >&2
+  exit 1
+fi
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+"${as_root[@]}" apt-get update -q
+"${as_root[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
