@@ -45,7 +45,11 @@ hoplan_embed_shaders(hoplan_shaders
 
 # ---- kernels/: reference CPU kernels. Pure functions, no GL, no I/O, nothing of ours.
 add_library(hoplan_kernels STATIC
-  kernels/raster.cpp)
+  kernels/raster.cpp
+  kernels/merge_occupancy.cpp
+  kernels/footprint.cpp
+  kernels/group_conv.cpp
+  kernels/select_points.cpp)
 target_include_directories(hoplan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 hoplan_set_warnings(hoplan_kernels)
 
@@ -61,6 +65,7 @@ add_library(hoplan_host STATIC
   host/tensor/npy.cpp
   host/ops/device.cpp
   host/ops/raster_op.cpp
+  host/ops/collision_ops.cpp
   host/features/demo_scene.cpp
   host/report/png.cpp
   host/report/raster_image.cpp)

@@ -13,6 +13,9 @@ struct TensorView {
   T* data = nullptr;
   std::array<int, 4> shape{0, 0, 0, 0};  // N, C, H, W
 
+  // A mutable view converts to a read-only one.
+  operator TensorView<const T>() const { return {data, shape}; }
+
   int n() const { return shape[0]; }
   int c() const { return shape[1]; }
   int h() const { return shape[2]; }
