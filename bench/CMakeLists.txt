@@ -17,3 +17,22 @@ if(HOPLAN_OPENCV_INCLUDE AND HOPLAN_OPENCV_CORE AND HOPLAN_OPENCV_IMGPROC)
 else()
   message(STATUS "OpenCV imgproc not found (libopencv-imgproc-dev): raster peer benchmark disabled")
 endif()
+
+# libtorch (Debian's libtorch-dev, CPU) is the named peer of the collision-map
+# benchmark, and a benchmark-only dependency: hoplan's runtime never links it.
+find_package(Torch QUIET)
+add_executable(bench_collision bench_collision.cpp gl_bench.cpp)
+target_link_libraries(bench_collision PRIVATE hoplan_host benchmark::benchmark)
+target_include_directories(bench_collision PRIVATE ${CMAKE_SOURCE_DIR})
+hoplan_set_warnings(bench_collision)
+if(Torch_FOUND)
+  target_link_libraries(bench_collision PRIVATE ${TORCH_LIBRARIES})
+  target_compile_definitions(bench_collision PRIVATE HOPLAN_HAVE_TORCH=1)
+  # Torch's headers are not -Wshadow/-Wconversion clean: treat them as system headers.
+  get_target_property(torch_inc torch INTERFACE_INCLUDE_DIRECTORIES)
+  if(torch_inc)
+    target_include_directories(bench_collision SYSTEM PRIVATE ${torch_inc})
+  endif()
+else()
+  message(STATUS "libtorch not found (libtorch-dev): collision peer benchmark disabled")
+endif()

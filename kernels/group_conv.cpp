@@ -30,15 +30,44 @@ void check_shapes(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out) {
   }
 }
 
-HOPLAN_SIMD_CLONES
-void add_scaled_difference(float* __restrict acc, const float* __restrict hi, const float* __restrict lo, float w,
-                           int n) {
-  for (int x = 0; x < n; ++x) acc[x] += w * (hi[x] - lo[x]);
+// Output columns are computed kBlock at a time with the partial sums in registers
+// (7 vectors of 16 floats: half a 224-pixel row; GCC vector extensions, lowered to AVX-512, AVX2 or SSE by
+// the clone), so each term costs loads and multiply-adds but no store.
+// The vector type only lives inside conv_block's clones (load16 is always inlined), so
+// GCC's note that passing it by value would change the ABI does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef float v16 __attribute__((vector_size(64)));
+constexpr int kLanes = 16;
+constexpr int kVectors = 7;
+constexpr int kBlock = kLanes * kVectors;
+
+__attribute__((always_inline)) inline v16 load16(const float* p) {
+  v16 v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
 }
 
+// kBlock output columns [x0, x0 + kBlock) of one row: sum of the runs
+// w * (hi[x] - lo[x]) and the taps w * src[x]. Reads up to kBlock columns past the
+// row's end (the buffers have that slack); writes only n.
 HOPLAN_SIMD_CLONES
-void add_scaled(float* __restrict acc, const float* __restrict src, float w, int n) {
-  for (int x = 0; x < n; ++x) acc[x] += w * src[x];
+void conv_block(float* __restrict out, int n, const float* const* hi, const float* const* lo, const float* run_w,
+                int runs, const float* const* src, const float* tap_w, int taps, int x0) {
+  v16 acc[kVectors] = {};
+  for (int k = 0; k < runs; ++k) {
+    const float* h = hi[k] + x0;
+    const float* l = lo[k] + x0;
+    const v16 w = v16{} + run_w[k];
+    for (int v = 0; v < kVectors; ++v) acc[v] += w * (load16(h + v * kLanes) - load16(l + v * kLanes));
+  }
+  for (int k = 0; k < taps; ++k) {
+    const float* s = src[k] + x0;
+    const v16 w = v16{} + tap_w[k];
+    for (int v = 0; v < kVectors; ++v) acc[v] += w * load16(s + v * kLanes);
+  }
+  float tmp[kBlock];
+  __builtin_memcpy(tmp, acc, sizeof tmp);
+  for (int i = 0; i < n; ++i) out[i] = tmp[i];
 }
 
 struct Tap {
@@ -107,8 +136,9 @@ void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, in
     std::vector<Tap> taps;
     decompose(k.data + static_cast<std::size_t>(t) * size * size, size, runs, taps);
     // Padded rows and their prefix sums: prefix[j] = sum of padded[0 .. j).
-    std::vector<float> rows(static_cast<std::size_t>(h) * padded, 0.0f);
-    std::vector<float> prefix(static_cast<std::size_t>(h) * (padded + 1), 0.0f);
+    // kBlock floats of slack: the last block of the last row reads past its end.
+    std::vector<float> rows(static_cast<std::size_t>(h) * padded + kBlock, 0.0f);
+    std::vector<float> prefix(static_cast<std::size_t>(h) * (padded + 1) + kBlock, 0.0f);
     for (int y = 0; y < h; ++y) {
       float* row = rows.data() + static_cast<std::size_t>(y) * padded;
       const float* src = in.row(0, t, y);
@@ -122,20 +152,34 @@ void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, in
         }
       }
     }
+    std::vector<const float*> hi, lo, src;
+    std::vector<float> run_w, tap_w;
     for (int y = 0; y < h; ++y) {
-      float* acc = out.row(0, t, y);
-      for (int x = 0; x < w; ++x) acc[x] = 0.0f;
+      // The terms of this output row; kernel rows outside the image drop out (zero padding).
+      hi.clear();
+      lo.clear();
+      src.clear();
+      run_w.clear();
+      tap_w.clear();
       for (const Run& run : runs) {
         const int yy = y + run.row - r;
         if (yy < 0 || yy >= h) continue;
         const float* p = prefix.data() + static_cast<std::size_t>(yy) * (padded + 1);
         // sum_{j in [begin, end)} padded[x + j] = p[x + end] - p[x + begin]
-        add_scaled_difference(acc, p + run.end, p + run.begin, run.w, w);
+        hi.push_back(p + run.end);
+        lo.push_back(p + run.begin);
+        run_w.push_back(run.w);
       }
       for (const Tap& tap : taps) {
         const int yy = y + tap.row - r;
         if (yy < 0 || yy >= h) continue;
-        add_scaled(acc, rows.data() + static_cast<std::size_t>(yy) * padded + tap.col, tap.w, w);
+        src.push_back(rows.data() + static_cast<std::size_t>(yy) * padded + tap.col);
+        tap_w.push_back(tap.w);
+      }
+      float* dst = out.row(0, t, y);
+      for (int x0 = 0; x0 < w; x0 += kBlock) {
+        conv_block(dst + x0, std::min(kBlock, w - x0), hi.data(), lo.data(), run_w.data(), static_cast<int>(hi.size()),
+                   src.data(), tap_w.data(), static_cast<int>(src.size()), x0);
       }
     }
   });

@@ -1,5 +1,7 @@
 #include "kernels/select_points.h"
 
+#include "kernels/parallel.h"
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -19,23 +21,33 @@ void check_args(ConstTensorViewF map, const GridSpec& grid, int count) {
   }
 }
 
-// Keeps the `count` smallest keys of step t and writes them in key order.
+// Keeps the `count` smallest keys of step t in a bounded max-heap (one comparison for
+// most pixels) and writes them in key order. Keys are unique, so the set is the same
+// whatever the algorithm, and so is the GPU's.
 template <typename KeyOf>
 void select_step(ConstTensorViewF map, const GridSpec& grid, int t, int count, KeyOf key_of, PointSelection& out,
-                 std::vector<std::uint64_t>& keys) {
-  keys.clear();
+                 std::vector<std::uint64_t>& heap) {
+  heap.clear();
+  if (count == 0) return;
   for (int row = 0; row < grid.rows; ++row) {
     const float* v = map.row(0, t, row);
     for (int col = 0; col < grid.cols; ++col) {
       const auto k = key_of(v[col], row, col);
-      if (k) keys.push_back(*k);
+      if (!k) continue;
+      if (heap.size() < static_cast<std::size_t>(count)) {
+        heap.push_back(*k);
+        std::push_heap(heap.begin(), heap.end());
+      } else if (*k < heap.front()) {
+        std::pop_heap(heap.begin(), heap.end());
+        heap.back() = *k;
+        std::push_heap(heap.begin(), heap.end());
+      }
     }
   }
-  const std::size_t n = std::min<std::size_t>(keys.size(), static_cast<std::size_t>(count));
-  std::partial_sort(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(n), keys.end());
-  out.counts[t] = static_cast<int>(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const int pixel = static_cast<int>(keys[i] & 0xffffffffu);
+  std::sort_heap(heap.begin(), heap.end());
+  out.counts[t] = static_cast<int>(heap.size());
+  for (std::size_t i = 0; i < heap.size(); ++i) {
+    const int pixel = static_cast<int>(heap[i] & 0xffffffffu);
     const int row = pixel / grid.cols, col = pixel % grid.cols;
     out.points[static_cast<std::size_t>(t) * count + i] = {grid.pixel_center(row, col), map.at(0, t, row, col), pixel};
   }
@@ -75,7 +87,7 @@ void check_finite_map(ConstTensorViewF map, const char* what) {
 }
 
 void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<const Vec2> anchors, float threshold,
-                        int count, PointSelection& out) {
+                        int count, PointSelection& out, int threads) {
   check_args(map, grid, count);
   if (static_cast<int>(anchors.size()) != map.c()) {
     throw SelectInputError("select_points: " + std::to_string(anchors.size()) + " anchors for " +
@@ -84,26 +96,28 @@ void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<co
   if (std::isnan(threshold)) throw SelectInputError("select_points: threshold is NaN");
   check_finite_map(map, "collision map");
   reset(out, map.c(), count);
-  std::vector<std::uint64_t> keys;
-  for (int t = 0; t < map.c(); ++t) {
-    const auto anchor = quantize_anchor(grid, anchors[static_cast<std::size_t>(t)]);
+  std::vector<std::array<std::int32_t, 2>> quantized;
+  for (const Vec2& a : anchors) quantized.push_back(quantize_anchor(grid, a));
+  parallel_for(map.c(), threads, [&](int t) {
+    std::vector<std::uint64_t> keys;
+    const auto anchor = quantized[static_cast<std::size_t>(t)];
     select_step(map, grid, t, count, [&](float v, int row, int col) -> std::optional<std::uint64_t> {
       if (!(v >= threshold)) return std::nullopt;
       return nearest_key(anchor, row, col, grid.cols);
     }, out, keys);
-  }
+  });
 }
 
-void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out) {
+void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out, int threads) {
   check_args(map, grid, count);
   check_finite_map(map, "heatmap");
   reset(out, map.c(), count);
-  std::vector<std::uint64_t> keys;
-  for (int t = 0; t < map.c(); ++t) {
+  parallel_for(map.c(), threads, [&](int t) {
+    std::vector<std::uint64_t> keys;
     select_step(map, grid, t, count, [&](float v, int row, int col) -> std::optional<std::uint64_t> {
       return top_key(v, static_cast<std::uint32_t>(row * grid.cols + col));
     }, out, keys);
-  }
+  });
 }
 
 }  // namespace hoplan::kernels

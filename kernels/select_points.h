@@ -62,9 +62,10 @@ class SelectInputError : public std::invalid_argument {
 };
 
 // map [1, T, H, W] on `grid`; anchors: T points in the grid's frame (metres).
+// `threads` over timesteps (0 = all cores); the result does not depend on it.
 void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<const Vec2> anchors, float threshold,
-                        int count, PointSelection& out);
-void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out);
+                        int count, PointSelection& out, int threads = 0);
+void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out, int threads = 0);
 
 // Throws SelectInputError naming the first NaN (step, row, col); shared by both devices.
 void check_finite_map(ConstTensorViewF map, const char* what);
