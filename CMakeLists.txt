@@ -27,6 +27,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(PNG REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 # The GL headers only: libEGL and libOSMesa are opened at run time (dlopen), so one
 # binary runs on NVIDIA's EGL, on Mesa, or with only OSMesa, and says which is missing.
 find_path(HOPLAN_GL_INCLUDE GL/glcorearb.h REQUIRED)
@@ -68,7 +70,8 @@ add_library(hoplan_host STATIC
   host/ops/collision_ops.cpp
   host/features/demo_scene.cpp
   host/report/png.cpp
-  host/report/raster_image.cpp)
+  host/report/raster_image.cpp
+  host/solver/post_solver.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
 if(HOPLAN_SANITIZE)
@@ -77,7 +80,7 @@ if(HOPLAN_SANITIZE)
   target_link_libraries(hoplan_host INTERFACE $<TARGET_OBJECTS:hoplan_lsan_suppressions>)
 endif()
 target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen
-  PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
+  PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT)
 hoplan_set_warnings(hoplan_host)
 
 add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp)

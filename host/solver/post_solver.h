@@ -1,0 +1,34 @@
+#pragma once
+// The Ipopt post-solver (host/solver/problem.h has the formulation). Exact gradients
+// and Hessian of the Lagrangian; warm start from tau^ or a previous solution; a CPU
+// time cap; and a result that always says what happened and is always dynamically
+// feasible: Ipopt's solution, else its last iterate if feasible, else a braking
+// fallback along tau^.
+#include <optional>
+
+#include "host/solver/problem.h"
+
+namespace hoplan::solver {
+
+// Validates the problem (NaN, sizes, sigma > 0, bounds > 0); an empty string when fine.
+std::string validate(const Problem& p);
+
+// The initial guess from tau^ (speeds and controls by differences, clamped to bounds).
+Trajectory guess_from_reference(const Problem& p);
+
+// A feasible trajectory that follows tau^'s path while braking as hard as allowed:
+// pure pursuit with curvature clamped to every bound, integrated with the dynamics.
+Trajectory braking_fallback(const Problem& p);
+
+// Solves. `warm_start` (e.g. the previous step's solution, re-expressed in this step's
+// frame) replaces the guess from tau^ when given and of the right size.
+Result solve(const Problem& p, const SolverOptions& options = {},
+             const std::optional<Trajectory>& warm_start = std::nullopt);
+
+// The cost of a trajectory under the problem (the objective Ipopt minimises), and its
+// exact gradient in the solver's variable order: states (x, y, psi, v) of knots 0..T,
+// then controls (kappa, a) of steps 0..T-1.
+double objective(const Problem& p, const Trajectory& t);
+std::vector<double> objective_gradient(const Problem& p, const Trajectory& t);
+
+}  // namespace hoplan::solver

@@ -1,0 +1,97 @@
+#pragma once
+// The post-solver's problem (the paper's eq. 3-5), in the ego frame at t0.
+//
+//   states  s_k = (x, y, psi, v), k = 0..T      (rear axle, metres, radians, m/s)
+//   controls u_k = (kappa, a),    k = 0..T-1    (curvature 1/m, acceleration m/s^2)
+//   dynamics  x' = x + v cos(psi) dt,  y' = y + v sin(psi) dt,  psi' = psi + v kappa dt,
+//             v' = v + a dt           (equality constraints; s_0 fixed to the ego state)
+//   bounds    |kappa| <= kappa_max, |a| <= accel_max, 0 <= v <= speed_max,
+//             |v kappa| <= yaw_rate_max, |v^2 kappa| <= lateral_accel_max
+//   cost      imitation * sum_k (|p_k - p^_k|^2 + heading_weight * (psi_k - psi^_k)^2)
+//           + jerk * sum ((a_{k+1} - a_k) / dt)^2 + curvature * sum kappa^2
+//           + curvature_rate * sum ((kappa_{k+1} - kappa_k) / dt)^2 + acceleration * sum a^2
+//           + lateral_accel * sum (v^2 kappa)^2
+//           + collision * sum_k D_o(p_k) - heatmap * sum_k D_h(p_k)
+//   D(p) = (1 / n_k) sum_i w_i exp(-|p - q_i|^2 / (2 sigma^2)) over step k's n_k points:
+//   Gaussians of peak w_i, averaged over the step so the weights do not scale with S.
+#include <string>
+#include <vector>
+
+namespace hoplan::solver {
+
+struct State {
+  double x = 0, y = 0, heading = 0, speed = 0;
+};
+
+struct WeightedPoint {
+  double x = 0, y = 0, weight = 1;
+};
+
+struct Bounds {
+  double curvature = 0.25;      // 1/m
+  double acceleration = 5.0;    // m/s^2
+  double speed = 30.0;          // m/s (the speed limit)
+  double yaw_rate = 2.5;        // rad/s
+  double lateral_accel = 5.0;   // m/s^2
+};
+
+// Defaults: design.md §4 (a public descendant of the paper's solver) for imitation,
+// heatmap, collision and sigma; the comfort weights are small regularisers.
+struct Weights {
+  double imitation = 0.1;
+  double heading = 1.0;          // relative weight of heading error in the imitation term
+  double jerk = 1e-3;
+  double curvature = 1e-2;
+  double curvature_rate = 1e-2;
+  double acceleration = 1e-3;
+  double lateral_accel = 1e-3;
+  double collision = 0.5;
+  double heatmap = 0.2;
+  double sigma_collision = 0.2;  // m
+  double sigma_heatmap = 0.2;    // m
+};
+
+struct SolverOptions {
+  double time_limit = 0.05;  // seconds of Ipopt CPU time
+  int max_iterations = 100;
+  double tolerance = 1e-6;
+  bool derivative_check = false;  // Ipopt's second-order derivative test (slow; for tests)
+  std::string ipopt_output_file;  // Ipopt's journal (with print level 5) when set
+};
+
+struct Problem {
+  double dt = 0.5;
+  State initial;
+  std::vector<State> reference;                           // tau^_1..T: x, y, heading (speed unused)
+  std::vector<std::vector<WeightedPoint>> collision;      // [T] points per step (may be empty)
+  std::vector<std::vector<WeightedPoint>> heatmap;        // [T]
+  Bounds bounds;
+  Weights weights;
+  int steps() const { return static_cast<int>(reference.size()); }
+};
+
+struct Trajectory {
+  std::vector<State> states;                  // T + 1, states[0] = initial
+  std::vector<std::pair<double, double>> controls;  // T: (curvature, acceleration)
+};
+
+enum class Status { Solved, Acceptable, BestIterate, Fallback, InvalidInput };
+const char* to_string(Status s);
+
+struct Result {
+  Status status = Status::InvalidInput;
+  std::string message;        // what happened, in words (Ipopt's status, the fallback's reason)
+  Trajectory trajectory;      // always dynamically feasible unless status is InvalidInput
+  Trajectory initial_guess;
+  int iterations = 0;
+  double solve_seconds = 0;
+  double objective = 0;
+  double max_dynamics_residual = 0;
+  double max_bound_violation = 0;
+};
+
+// Checks a trajectory against the problem's dynamics and bounds.
+double dynamics_residual(const Problem& p, const Trajectory& t);
+double bound_violation(const Problem& p, const Trajectory& t);
+
+}  // namespace hoplan::solver

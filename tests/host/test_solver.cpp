@@ -1,0 +1,261 @@
+// The Ipopt post-solver: exact derivatives (Ipopt's checker and our own finite
+// differences), closed-form optima, obstacle push and heatmap pull, feasibility of every
+// result, determinism, time caps and bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "host/solver/post_solver.h"
+
+namespace hoplan::solver {
+namespace {
+
+// 16 steps of 0.5 s along a gentle arc at `speed`, points optional.
+Problem arc_problem(double speed = 8.0, double curvature = 0.02, int steps = 16) {
+  Problem p;
+  p.initial = {0, 0, 0, speed};
+  double x = 0, y = 0, psi = 0;
+  for (int k = 0; k < steps; ++k) {
+    x += speed * std::cos(psi) * p.dt;
+    y += speed * std::sin(psi) * p.dt;
+    psi += speed * curvature * p.dt;
+    p.reference.push_back({x, y, psi, speed});
+  }
+  p.collision.assign(static_cast<std::size_t>(steps), {});
+  p.heatmap.assign(static_cast<std::size_t>(steps), {});
+  return p;
+}
+
+void expect_feasible(const Problem& p, const Result& r) {
+  ASSERT_NE(r.status, Status::InvalidInput) << r.message;
+  ASSERT_EQ(r.trajectory.states.size(), static_cast<std::size_t>(p.steps() + 1));
+  EXPECT_LE(dynamics_residual(p, r.trajectory), 1e-6) << r.message;
+  EXPECT_LE(bound_violation(p, r.trajectory), 1e-6) << r.message;
+}
+
+TEST(PostSolver, StraightConstantSpeedReferenceIsTheOptimum) {
+  // A car at 10 m/s for 0.5 s steps lands 5 m on per step; with no points, zero controls
+  // reproduce the reference exactly, so that is the solution.
+  Problem p = arc_problem(10.0, 0.0);
+  const Result r = solve(p);
+  expect_feasible(p, r);
+  EXPECT_EQ(r.status, Status::Solved) << r.message;
+  for (int k = 1; k <= 16; ++k) {
+    EXPECT_NEAR(r.trajectory.states[static_cast<std::size_t>(k)].x, 5.0 * k, 1e-4);
+    EXPECT_NEAR(r.trajectory.states[static_cast<std::size_t>(k)].y, 0.0, 1e-6);
+    EXPECT_NEAR(r.trajectory.states[static_cast<std::size_t>(k)].speed, 10.0, 1e-4);
+  }
+  EXPECT_NEAR(r.objective, 0.0, 1e-8);
+}
+
+TEST(PostSolver, NoPointsGivesTheSmoothedReference) {
+  // A noisy reference: the solution stays within the noise of it and is smoother.
+  Problem p = arc_problem(8.0, 0.03);
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (auto& s : p.reference) {
+    s.x += noise(rng);
+    s.y += noise(rng);
+  }
+  const Result r = solve(p);
+  expect_feasible(p, r);
+  EXPECT_TRUE(r.status == Status::Solved || r.status == Status::Acceptable) << r.message;
+  double max_dev = 0;
+  for (int k = 1; k <= 16; ++k) {
+    const auto& s = r.trajectory.states[static_cast<std::size_t>(k)];
+    const auto& ref = p.reference[static_cast<std::size_t>(k - 1)];
+    max_dev = std::max(max_dev, std::hypot(s.x - ref.x, s.y - ref.y));
+  }
+  EXPECT_LT(max_dev, 1.5);
+  EXPECT_LE(r.objective, objective(p, guess_from_reference(p)) + 1e-9);
+}
+
+TEST(PostSolver, ObstaclePointsPushTheTrajectoryClear) {
+  // Collision points straddling the reference around x = 24 m: the solution keeps every
+  // knot away from them, at the price of some imitation.
+  Problem p = arc_problem(8.0, 0.0);
+  p.weights.collision = 5.0;
+  for (int k = 0; k < 16; ++k) {
+    for (double dx : {-0.5, 0.0, 0.5}) p.collision[static_cast<std::size_t>(k)].push_back({24.0 + dx, 0.05, 1.0});
+  }
+  auto min_distance = [&](const Trajectory& t) {
+    double d = 1e9;
+    for (int k = 1; k <= 16; ++k)
+      for (const auto& q : p.collision[static_cast<std::size_t>(k - 1)])
+        d = std::min(d, std::hypot(t.states[static_cast<std::size_t>(k)].x - q.x, t.states[static_cast<std::size_t>(k)].y - q.y));
+    return d;
+  };
+  const Result r = solve(p);
+  expect_feasible(p, r);
+  EXPECT_LT(min_distance(r.initial_guess), 0.1);
+  EXPECT_GT(min_distance(r.trajectory), 0.4) << r.message;
+}
+
+TEST(PostSolver, HeatmapPointsPullTheTrajectory) {
+  Problem p = arc_problem(8.0, 0.0);
+  p.weights.heatmap = 2.0;
+  for (int k = 0; k < 16; ++k) {
+    const auto& ref = p.reference[static_cast<std::size_t>(k)];
+    p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x, ref.y + 0.25, 1.0});
+  }
+  const Result r = solve(p);
+  expect_feasible(p, r);
+  double mean_y = 0;
+  for (int k = 1; k <= 16; ++k) mean_y += r.trajectory.states[static_cast<std::size_t>(k)].y / 16.0;
+  EXPECT_GT(mean_y, 0.05) << "the trajectory did not move toward the heatmap points";
+}
+
+TEST(PostSolver, IpoptDerivativeCheckerFindsNoErrors) {
+  // Points close to the trajectory so the Gaussians' derivatives are exercised.
+  Problem p = arc_problem(6.0, 0.05, 8);
+  p.weights.sigma_collision = 0.8;
+  p.weights.sigma_heatmap = 0.8;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.7, 0.7);
+  for (int k = 0; k < 8; ++k) {
+    const auto& ref = p.reference[static_cast<std::size_t>(k)];
+    for (int i = 0; i < 3; ++i) {
+      p.collision[static_cast<std::size_t>(k)].push_back({ref.x + u(rng), ref.y + u(rng), 0.5 + 0.1 * i});
+      p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x + u(rng), ref.y + u(rng), 0.7});
+    }
+  }
+  for (auto& s : p.reference) s.y += 0.3;  // start away from the optimum: non-zero controls
+  SolverOptions o;
+  o.derivative_check = true;
+  o.max_iterations = 3;
+  o.time_limit = 10.0;
+  o.ipopt_output_file = (std::filesystem::temp_directory_path() / ("hoplan_dercheck_" + std::to_string(::getpid()))).string();
+  solve(p, o);
+  std::ifstream f(o.ipopt_output_file);
+  std::stringstream log;
+  log << f.rdbuf();
+  std::filesystem::remove(o.ipopt_output_file);
+  ASSERT_NE(log.str().find("Starting derivative checker"), std::string::npos) << "the checker did not run";
+  EXPECT_NE(log.str().find("No errors detected by derivative checker"), std::string::npos) << log.str().substr(0, 4000);
+}
+
+TEST(PostSolver, ObjectiveGradientMatchesFiniteDifferences) {
+  // Independent of Ipopt's checker: central differences of objective() against
+  // objective_gradient() for every variable, Gaussians active.
+  Problem p = arc_problem(7.0, 0.04, 6);
+  for (int k = 0; k < 6; ++k) {
+    const auto& ref = p.reference[static_cast<std::size_t>(k)];
+    p.collision[static_cast<std::size_t>(k)].push_back({ref.x + 0.1, ref.y - 0.15, 1.0});
+    p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x - 0.1, ref.y + 0.1, 1.0});
+  }
+  Trajectory t = guess_from_reference(p);
+  for (std::size_t k = 0; k < t.controls.size(); ++k) t.controls[k] = {0.01 * static_cast<double>(k), 0.3 - 0.1 * static_cast<double>(k)};
+  const std::vector<double> g = objective_gradient(p, t);
+  const int steps = 6;
+  ASSERT_EQ(g.size(), static_cast<std::size_t>(6 * steps + 4));
+  const double h = 1e-6;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    auto bump = [&](double d) {
+      Trajectory u = t;
+      if (i < static_cast<std::size_t>(4 * (steps + 1))) {
+        State& s = u.states[i / 4];
+        double* f[] = {&s.x, &s.y, &s.heading, &s.speed};
+        *f[i % 4] += d;
+      } else {
+        auto& c = u.controls[(i - 4 * (steps + 1)) / 2];
+        ((i - 4 * (steps + 1)) % 2 == 0 ? c.first : c.second) += d;
+      }
+      return objective(p, u);
+    };
+    const double fd = (bump(h) - bump(-h)) / (2 * h);
+    EXPECT_NEAR(g[i], fd, 1e-5 * std::max(1.0, std::abs(fd))) << "variable " << i;
+  }
+}
+
+TEST(PostSolver, EverySolutionIsFeasibleAndDeterministic) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    Problem p = arc_problem(2 + 20 * u(rng), 0.06 * (u(rng) - 0.5));
+    for (int k = 0; k < 16; ++k) {
+      const auto& ref = p.reference[static_cast<std::size_t>(k)];
+      for (int i = 0; i < 10; ++i) {
+        p.collision[static_cast<std::size_t>(k)].push_back({ref.x + 3 * (u(rng) - 0.5), ref.y + 3 * (u(rng) - 0.5), u(rng)});
+        p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x + (u(rng) - 0.5), ref.y + (u(rng) - 0.5), u(rng)});
+      }
+    }
+    SolverOptions o;
+    o.time_limit = 1.0;
+    const Result a = solve(p, o), b = solve(p, o);
+    expect_feasible(p, a);
+    ASSERT_EQ(a.status, b.status);
+    for (std::size_t k = 0; k < a.trajectory.states.size(); ++k) {
+      ASSERT_EQ(a.trajectory.states[k].x, b.trajectory.states[k].x) << "trial " << trial;
+      ASSERT_EQ(a.trajectory.states[k].y, b.trajectory.states[k].y);
+    }
+  }
+}
+
+TEST(PostSolver, TimeCapStillReturnsAFeasibleTrajectory) {
+  Problem p = arc_problem(12.0, 0.02);
+  for (auto& s : p.reference) s.y += 2.0;
+  SolverOptions o;
+  o.max_iterations = 1;
+  const Result r = solve(p, o);
+  expect_feasible(p, r);
+  EXPECT_TRUE(r.status == Status::BestIterate || r.status == Status::Fallback) << to_string(r.status);
+  EXPECT_NE(r.message.find("iteration limit"), std::string::npos) << r.message;
+}
+
+TEST(PostSolver, WarmStartFromAPreviousSolution) {
+  Problem p = arc_problem(9.0, 0.03);
+  const Result first = solve(p);
+  const Result again = solve(p, {}, first.trajectory);
+  expect_feasible(p, again);
+  // The warm start is the primal point (an interior-point method does not reuse duals):
+  // it starts at the optimum's cost and ends there.
+  EXPECT_NEAR(objective(p, again.initial_guess), first.objective, 1e-9);
+  EXPECT_NEAR(again.objective, first.objective, 1e-6);
+  EXPECT_EQ(again.initial_guess.states[5].x, first.trajectory.states[5].x);
+}
+
+TEST(PostSolver, BadInputGetsAClearResult) {
+  Problem p = arc_problem();
+  p.initial.x = NAN;
+  Result r = solve(p);
+  EXPECT_EQ(r.status, Status::InvalidInput);
+  EXPECT_EQ(r.message, "state: NaN or infinite value");
+  p = arc_problem();
+  p.collision[3].push_back({1.0, NAN, 1.0});
+  r = solve(p);
+  EXPECT_EQ(r.status, Status::InvalidInput);
+  EXPECT_EQ(r.message, "collision_points[3][0]: NaN or infinite value");
+  p = arc_problem();
+  p.heatmap.pop_back();
+  EXPECT_EQ(solve(p).status, Status::InvalidInput);
+  p = arc_problem();
+  p.weights.sigma_heatmap = 0;
+  EXPECT_EQ(solve(p).status, Status::InvalidInput);
+
+  // Initial speed above the bound: feasible, braking toward the bound, and said so.
+  p = arc_problem(35.0, 0.0);
+  r = solve(p);
+  expect_feasible(p, r);
+  EXPECT_NE(r.message.find("above the bound"), std::string::npos) << r.message;
+  EXPECT_LT(r.trajectory.states.back().speed, 30.0 + 1e-6);
+
+  // A degenerate reference (all points equal): the ego comes to a stop, feasibly.
+  p = arc_problem(5.0, 0.0);
+  for (auto& s : p.reference) s = {1.0, 0.0, 0.0, 0.0};
+  r = solve(p);
+  expect_feasible(p, r);
+  EXPECT_LT(r.trajectory.states.back().speed, 1.0);
+
+  // The fallback on its own is feasible.
+  p = arc_problem(20.0, 0.2);
+  const Trajectory f = braking_fallback(p);
+  EXPECT_LE(dynamics_residual(p, f), 1e-12);
+  EXPECT_LE(bound_violation(p, f), 1e-12);
+}
+
+}  // namespace
+}  // namespace hoplan::solver
