@@ -71,7 +71,11 @@ add_library(hoplan_host STATIC
   host/features/demo_scene.cpp
   host/report/png.cpp
   host/report/raster_image.cpp
-  host/solver/post_solver.cpp)
+  host/solver/post_solver.cpp
+  host/solver/problem_json.cpp
+  host/solver/synthetic_problems.cpp
+  host/collision/collision_map.cpp
+  host/report/solver_picture.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
 if(HOPLAN_SANITIZE)
@@ -79,11 +83,11 @@ if(HOPLAN_SANITIZE)
   add_library(hoplan_lsan_suppressions OBJECT host/gl/lsan_suppressions.cpp)
   target_link_libraries(hoplan_host INTERFACE $<TARGET_OBJECTS:hoplan_lsan_suppressions>)
 endif()
-target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen
+target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen nlohmann_json::nlohmann_json
   PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT)
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp)
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
 hoplan_set_warnings(hoplan)
 

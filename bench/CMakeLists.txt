@@ -36,3 +36,7 @@ if(Torch_FOUND)
 else()
   message(STATUS "libtorch not found (libtorch-dev): collision peer benchmark disabled")
 endif()
+
+add_executable(bench_solver bench_solver.cpp)
+target_link_libraries(bench_solver PRIVATE hoplan_host)
+hoplan_set_warnings(bench_solver)

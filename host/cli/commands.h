@@ -17,5 +17,6 @@ struct GlFlags {
 
 void add_info(CLI::App& app);
 void add_demo(CLI::App& app);
+void add_solve(CLI::App& app);
 
 }  // namespace hoplan::cli

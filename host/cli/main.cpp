@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   hoplan::cli::add_info(app);
   hoplan::cli::add_demo(app);
+  hoplan::cli::add_solve(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "host/solver/post_solver.h"
+#include "host/solver/problem_json.h"
 
 namespace hoplan::solver {
 namespace {
@@ -255,6 +256,48 @@ TEST(PostSolver, BadInputGetsAClearResult) {
   const Trajectory f = braking_fallback(p);
   EXPECT_LE(dynamics_residual(p, f), 1e-12);
   EXPECT_LE(bound_violation(p, f), 1e-12);
+}
+
+}  // namespace
+}  // namespace hoplan::solver
+
+namespace hoplan::solver {
+namespace {
+
+TEST(ProblemJson, RoundTripAndFieldErrors) {
+  Problem p;
+  p.initial = {1, 2, 0.1, 5};
+  p.reference = {{3, 2, 0.1, 0}, {5, 2.2, 0.12, 0}};
+  p.collision = {{{4, 3, 0.5}}, {}};
+  p.heatmap = {{}, {{5, 2, 1.0}}};
+  p.weights.collision = 0.7;
+  const ProblemFile back = parse_problem(problem_to_json(p, {}), "mem");
+  EXPECT_EQ(back.problem.reference.size(), 2u);
+  EXPECT_DOUBLE_EQ(back.problem.collision[0][0].weight, 0.5);
+  EXPECT_DOUBLE_EQ(back.problem.weights.collision, 0.7);
+  EXPECT_DOUBLE_EQ(back.problem.initial.speed, 5);
+
+  auto message = [](const char* text) {
+    try {
+      parse_problem(nlohmann::json::parse(text), "p.json");
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message(R"({"reference": [[1, 0, 0]]})"), "p.json: state: missing");
+  EXPECT_EQ(message(R"({"state": {"x": 0, "y": 0, "heading": 0}, "reference": [[1, 0, 0]]})"), "p.json: state.speed: missing");
+  EXPECT_EQ(message(R"({"state": {"x": 0, "y": 0, "heading": 0, "speed": "fast"}, "reference": [[1, 0, 0]]})"),
+            "p.json: state.speed: expected a number, got string");
+  EXPECT_EQ(message(R"({"state": {"x": 0, "y": 0, "heading": 0, "speed": 1}, "reference": [[1, 0, 0], [2, 0]]})"),
+            "p.json: reference[1]: expected [x, y, heading]");
+  EXPECT_EQ(message(R"({"state": {"x": 0, "y": 0, "heading": 0, "speed": 1}, "reference": [[1, 0, 0]],
+                       "collision_points": [[[1, 2, 3]], []]})"),
+            "p.json: collision_points: expected an array of 1 lists (one per reference step)");
+  EXPECT_EQ(message(R"({"state": {"x": 0, "y": 0, "heading": 0, "speed": 1}, "reference": [[1, 0, 0]],
+                       "weights": {"heatmap": null}})"),
+            "p.json: weights.heatmap: expected a number, got null");
+  EXPECT_THROW(read_problem("/nonexistent/problem.json"), std::runtime_error);
 }
 
 }  // namespace

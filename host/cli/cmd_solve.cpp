@@ -1,0 +1,51 @@
+// hoplan solve: one post-solver problem from a JSON file; the solution as JSON and PNG.
+#include <iostream>
+
+#include "host/cli/commands.h"
+#include "host/report/solver_picture.h"
+#include "host/solver/problem_json.h"
+
+namespace hoplan::cli {
+namespace {
+
+struct SolveArgs {
+  std::string problem, out, png;
+};
+
+void run_solve(const SolveArgs& a) {
+  const solver::ProblemFile pf = solver::read_problem(a.problem);
+  const solver::Problem& p = pf.problem;
+  std::size_t n_col = 0, n_heat = 0;
+  for (const auto& l : p.collision) n_col += l.size();
+  for (const auto& l : p.heatmap) n_heat += l.size();
+  std::cout << "problem: " << p.steps() << " steps of " << p.dt << " s, " << n_col << " collision points, " << n_heat
+            << " heatmap points, start speed " << p.initial.speed << " m/s\n";
+  const solver::Result r = solver::solve(p, pf.options);
+  std::cout << "status: " << solver::to_string(r.status) << " (" << r.message << ")\n";
+  if (r.status == solver::Status::InvalidInput) throw std::runtime_error(a.problem + ": " + r.message);
+  std::cout << "iterations " << r.iterations << ", " << r.solve_seconds * 1e3 << " ms, objective " << r.objective
+            << " (initial guess " << solver::objective(p, r.initial_guess) << ")\n"
+            << "feasibility: max dynamics residual " << r.max_dynamics_residual << ", max bound violation "
+            << r.max_bound_violation << "\n";
+  if (!a.out.empty()) {
+    solver::write_json(a.out, solver::result_to_json(r));
+    std::cout << "wrote " << a.out << "\n";
+  }
+  if (!a.png.empty()) {
+    report::write_png(a.png, report::solver_picture(p, r));
+    std::cout << "wrote " << a.png << " (heatmap points red, collision points yellow, initial grey, final green)\n";
+  }
+}
+
+}  // namespace
+
+void add_solve(CLI::App& app) {
+  auto* cmd = app.add_subcommand("solve", "Run the Ipopt post-solver on a problem file");
+  auto args = std::make_shared<SolveArgs>();
+  cmd->add_option("--problem", args->problem, "Problem JSON (see host/solver/problem_json.h)")->required();
+  cmd->add_option("--out", args->out, "Solution JSON to write");
+  cmd->add_option("--png", args->png, "Picture to write");
+  cmd->callback([args] { run_solve(*args); });
+}
+
+}  // namespace hoplan::cli
