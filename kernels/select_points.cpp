@@ -86,6 +86,68 @@ void check_finite_map(ConstTensorViewF map, const char* what) {
   }
 }
 
+namespace {
+
+// Exact "count nearest" by Chebyshev rings around the anchor's pixel: a pixel on ring
+// rho is at least (rho - 1/2) px from the anchor along one axis, so once the heap is
+// full and that bound for the next ring exceeds the worst kept distance, no pixel
+// further out can enter (ties included: the bound is strict). Same set as a full scan.
+void nearest_by_rings(ConstTensorViewF map, const GridSpec& grid, int t, std::array<std::int32_t, 2> anchor,
+                      float threshold, int count, PointSelection& out, std::vector<std::uint64_t>& heap) {
+  heap.clear();
+  out.counts[t] = 0;
+  if (count == 0) return;
+  auto floor_div = [](std::int32_t a, std::int32_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+  const int ac = floor_div(anchor[0], kAnchorUnitsPerPixel), ar = floor_div(anchor[1], kAnchorUnitsPerPixel);
+  auto visit = [&](int row, int col) {
+    const float v = map.at(0, t, row, col);
+    if (!(v >= threshold)) return;
+    const std::uint64_t k = nearest_key(anchor, row, col, grid.cols);
+    if (heap.size() < static_cast<std::size_t>(count)) {
+      heap.push_back(k);
+      std::push_heap(heap.begin(), heap.end());
+    } else if (k < heap.front()) {
+      std::pop_heap(heap.begin(), heap.end());
+      heap.back() = k;
+      std::push_heap(heap.begin(), heap.end());
+    }
+  };
+  // Rings that can touch the grid: from the anchor pixel's distance to it, to its far corner.
+  const int dr0 = ar < 0 ? -ar : (ar >= grid.rows ? ar - grid.rows + 1 : 0);
+  const int dc0 = ac < 0 ? -ac : (ac >= grid.cols ? ac - grid.cols + 1 : 0);
+  const int first = std::max(dr0, dc0);
+  const int last = std::max({std::abs(ar), std::abs(ar - (grid.rows - 1)), std::abs(ac), std::abs(ac - (grid.cols - 1))});
+  for (int rho = first; rho <= last; ++rho) {
+    const int r0 = std::max(0, ar - rho), r1 = std::min(grid.rows - 1, ar + rho);
+    const int c0 = std::max(0, ac - rho), c1 = std::min(grid.cols - 1, ac + rho);
+    if (rho == 0) {
+      if (r0 <= r1 && c0 <= c1) visit(ar, ac);
+    } else {
+      for (int row : {ar - rho, ar + rho}) {
+        if (row < 0 || row >= grid.rows) continue;
+        for (int col = c0; col <= c1; ++col) visit(row, col);
+      }
+      for (int col : {ac - rho, ac + rho}) {
+        if (col < 0 || col >= grid.cols) continue;
+        for (int row = std::max(r0, ar - rho + 1); row <= std::min(r1, ar + rho - 1); ++row) visit(row, col);
+      }
+    }
+    if (heap.size() == static_cast<std::size_t>(count)) {
+      const std::int64_t bound = static_cast<std::int64_t>(kAnchorUnitsPerPixel) * (rho + 1) - kAnchorUnitsPerPixel / 2;
+      if (bound > 0 && static_cast<std::uint64_t>(bound * bound) > (heap.front() >> 32)) break;
+    }
+  }
+  std::sort_heap(heap.begin(), heap.end());
+  out.counts[t] = static_cast<int>(heap.size());
+  for (std::size_t i = 0; i < heap.size(); ++i) {
+    const int pixel = static_cast<int>(heap[i] & 0xffffffffu);
+    const int row = pixel / grid.cols, col = pixel % grid.cols;
+    out.points[static_cast<std::size_t>(t) * count + i] = {grid.pixel_center(row, col), map.at(0, t, row, col), pixel};
+  }
+}
+
+}  // namespace
+
 void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<const Vec2> anchors, float threshold,
                         int count, PointSelection& out, int threads) {
   check_args(map, grid, count);
@@ -99,12 +161,9 @@ void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<co
   std::vector<std::array<std::int32_t, 2>> quantized;
   for (const Vec2& a : anchors) quantized.push_back(quantize_anchor(grid, a));
   parallel_for(map.c(), threads, [&](int t) {
-    std::vector<std::uint64_t> keys;
+    std::vector<std::uint64_t> heap;
     const auto anchor = quantized[static_cast<std::size_t>(t)];
-    select_step(map, grid, t, count, [&](float v, int row, int col) -> std::optional<std::uint64_t> {
-      if (!(v >= threshold)) return std::nullopt;
-      return nearest_key(anchor, row, col, grid.cols);
-    }, out, keys);
+    nearest_by_rings(map, grid, t, anchor, threshold, count, out, heap);
   });
 }
 

@@ -10,9 +10,9 @@ packages=(
   # headless GL: EGL (glvnd + Mesa), llvmpipe, OSMesa, GL headers, shader validator
   libegl-dev libegl1 libegl-mesa0 libgl-dev libgl1-mesa-dri libosmesa6 libosmesa6-dev glslang-tools
   # libraries
-  libeigen3-dev libpng-dev libcli11-dev nlohmann-json3-dev
-  # tests and benchmarks (OpenCV's imgproc is the raster benchmark's peer)
-  libgtest-dev libgmock-dev libbenchmark-dev libopencv-imgproc-dev
+  libeigen3-dev libpng-dev libcli11-dev nlohmann-json3-dev coinor-libipopt-dev
+  # tests and benchmarks (peers: OpenCV imgproc for the raster, libtorch for the collision map)
+  libgtest-dev libgmock-dev libbenchmark-dev libopencv-imgproc-dev libtorch-dev
 )
 
 missing=()

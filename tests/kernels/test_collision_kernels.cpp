@@ -181,3 +181,40 @@ TEST(SelectPoints, TopValuesWithIndexTiesAndBadInput) {
 
 }  // namespace
 }  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+TEST(SelectPoints, RingSearchEqualsFullScan) {
+  // select_nearest_cpu searches rings around the anchor; the definition is "the count
+  // smallest (distance, index) keys over the whole map": compare with that, directly.
+  testing::sweep(21, 60, [](testing::Random& r, int) {
+    const kernels::GridSpec g{r.integer(1, 60), r.integer(1, 60), 0.5, 0.0, 0.0};
+    const Tensor map = testing::random_occupancy(r, 2, g.rows, g.cols, true);
+    const float threshold = static_cast<float>(r.uniform(0, 1));
+    const int count = r.integer(0, 50);
+    std::vector<kernels::Vec2> anchors;
+    for (int t = 0; t < 2; ++t) {
+      const double far = r.chance(0.2) ? 3000.0 : 20.0;
+      anchors.push_back({r.uniform(-far, far), r.uniform(-far, far)});
+    }
+    kernels::PointSelection sel;
+    kernels::select_nearest_cpu(map.view(), g, anchors, threshold, count, sel, 1);
+    for (int t = 0; t < 2; ++t) {
+      const auto anchor = kernels::quantize_anchor(g, anchors[static_cast<std::size_t>(t)]);
+      std::vector<std::uint64_t> keys;
+      for (int row = 0; row < g.rows; ++row)
+        for (int col = 0; col < g.cols; ++col)
+          if (map.at(0, t, row, col) >= threshold) keys.push_back(kernels::nearest_key(anchor, row, col, g.cols));
+      std::sort(keys.begin(), keys.end());
+      keys.resize(std::min(keys.size(), static_cast<std::size_t>(count)));
+      ASSERT_EQ(sel.counts[static_cast<std::size_t>(t)], static_cast<int>(keys.size()));
+      for (std::size_t i = 0; i < keys.size(); ++i) {
+        ASSERT_EQ(sel.step(t)[i].pixel, static_cast<int>(keys[i] & 0xffffffffu)) << "t " << t << " i " << i;
+      }
+    }
+  });
+}
+
+}  // namespace
+}  // namespace hoplan
