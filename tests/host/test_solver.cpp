@@ -31,6 +31,14 @@ Problem arc_problem(double speed = 8.0, double curvature = 0.02, int steps = 16)
   return p;
 }
 
+// Correctness tests must not depend on machine speed (sanitizer builds are ~10x slower):
+// a time cap far above any solve here.
+SolverOptions roomy() {
+  SolverOptions o;
+  o.time_limit = 30.0;
+  return o;
+}
+
 void expect_feasible(const Problem& p, const Result& r) {
   ASSERT_NE(r.status, Status::InvalidInput) << r.message;
   ASSERT_EQ(r.trajectory.states.size(), static_cast<std::size_t>(p.steps() + 1));
@@ -42,7 +50,7 @@ TEST(PostSolver, StraightConstantSpeedReferenceIsTheOptimum) {
   // A car at 10 m/s for 0.5 s steps lands 5 m on per step; with no points, zero controls
   // reproduce the reference exactly, so that is the solution.
   Problem p = arc_problem(10.0, 0.0);
-  const Result r = solve(p);
+  const Result r = solve(p, roomy());
   expect_feasible(p, r);
   EXPECT_EQ(r.status, Status::Solved) << r.message;
   for (int k = 1; k <= 16; ++k) {
@@ -62,7 +70,7 @@ TEST(PostSolver, NoPointsGivesTheSmoothedReference) {
     s.x += noise(rng);
     s.y += noise(rng);
   }
-  const Result r = solve(p);
+  const Result r = solve(p, roomy());
   expect_feasible(p, r);
   EXPECT_TRUE(r.status == Status::Solved || r.status == Status::Acceptable) << r.message;
   double max_dev = 0;
@@ -90,7 +98,7 @@ TEST(PostSolver, ObstaclePointsPushTheTrajectoryClear) {
         d = std::min(d, std::hypot(t.states[static_cast<std::size_t>(k)].x - q.x, t.states[static_cast<std::size_t>(k)].y - q.y));
     return d;
   };
-  const Result r = solve(p);
+  const Result r = solve(p, roomy());
   expect_feasible(p, r);
   EXPECT_LT(min_distance(r.initial_guess), 0.1);
   EXPECT_GT(min_distance(r.trajectory), 0.4) << r.message;
@@ -103,7 +111,7 @@ TEST(PostSolver, HeatmapPointsPullTheTrajectory) {
     const auto& ref = p.reference[static_cast<std::size_t>(k)];
     p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x, ref.y + 0.25, 1.0});
   }
-  const Result r = solve(p);
+  const Result r = solve(p, roomy());
   expect_feasible(p, r);
   double mean_y = 0;
   for (int k = 1; k <= 16; ++k) mean_y += r.trajectory.states[static_cast<std::size_t>(k)].y / 16.0;
@@ -184,8 +192,7 @@ TEST(PostSolver, EverySolutionIsFeasibleAndDeterministic) {
         p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x + (u(rng) - 0.5), ref.y + (u(rng) - 0.5), u(rng)});
       }
     }
-    SolverOptions o;
-    o.time_limit = 1.0;
+    const SolverOptions o = roomy();
     const Result a = solve(p, o), b = solve(p, o);
     expect_feasible(p, a);
     ASSERT_EQ(a.status, b.status);
@@ -199,7 +206,7 @@ TEST(PostSolver, EverySolutionIsFeasibleAndDeterministic) {
 TEST(PostSolver, TimeCapStillReturnsAFeasibleTrajectory) {
   Problem p = arc_problem(12.0, 0.02);
   for (auto& s : p.reference) s.y += 2.0;
-  SolverOptions o;
+  SolverOptions o = roomy();
   o.max_iterations = 1;
   const Result r = solve(p, o);
   expect_feasible(p, r);
@@ -207,10 +214,22 @@ TEST(PostSolver, TimeCapStillReturnsAFeasibleTrajectory) {
   EXPECT_NE(r.message.find("iteration limit"), std::string::npos) << r.message;
 }
 
+TEST(PostSolver, CpuTimeCapIsHonoured) {
+  // A cap no machine meets: Ipopt stops after its first iteration and says so.
+  Problem p = arc_problem(12.0, 0.02);
+  for (auto& s : p.reference) s.y += 2.0;
+  SolverOptions o;
+  o.time_limit = 1e-9;
+  const Result r = solve(p, o);
+  expect_feasible(p, r);
+  EXPECT_TRUE(r.status == Status::BestIterate || r.status == Status::Fallback) << to_string(r.status);
+  EXPECT_NE(r.message.find("time limit"), std::string::npos) << r.message;
+}
+
 TEST(PostSolver, WarmStartFromAPreviousSolution) {
   Problem p = arc_problem(9.0, 0.03);
-  const Result first = solve(p);
-  const Result again = solve(p, {}, first.trajectory);
+  const Result first = solve(p, roomy());
+  const Result again = solve(p, roomy(), first.trajectory);
   expect_feasible(p, again);
   // The warm start is the primal point (an interior-point method does not reuse duals):
   // it starts at the optimum's cost and ends there.
@@ -222,24 +241,24 @@ TEST(PostSolver, WarmStartFromAPreviousSolution) {
 TEST(PostSolver, BadInputGetsAClearResult) {
   Problem p = arc_problem();
   p.initial.x = NAN;
-  Result r = solve(p);
+  Result r = solve(p, roomy());
   EXPECT_EQ(r.status, Status::InvalidInput);
   EXPECT_EQ(r.message, "state: NaN or infinite value");
   p = arc_problem();
   p.collision[3].push_back({1.0, NAN, 1.0});
-  r = solve(p);
+  r = solve(p, roomy());
   EXPECT_EQ(r.status, Status::InvalidInput);
   EXPECT_EQ(r.message, "collision_points[3][0]: NaN or infinite value");
   p = arc_problem();
   p.heatmap.pop_back();
-  EXPECT_EQ(solve(p).status, Status::InvalidInput);
+  EXPECT_EQ(solve(p, roomy()).status, Status::InvalidInput);
   p = arc_problem();
   p.weights.sigma_heatmap = 0;
-  EXPECT_EQ(solve(p).status, Status::InvalidInput);
+  EXPECT_EQ(solve(p, roomy()).status, Status::InvalidInput);
 
   // Initial speed above the bound: feasible, braking toward the bound, and said so.
   p = arc_problem(35.0, 0.0);
-  r = solve(p);
+  r = solve(p, roomy());
   expect_feasible(p, r);
   EXPECT_NE(r.message.find("above the bound"), std::string::npos) << r.message;
   EXPECT_LT(r.trajectory.states.back().speed, 30.0 + 1e-6);
@@ -247,7 +266,7 @@ TEST(PostSolver, BadInputGetsAClearResult) {
   // A degenerate reference (all points equal): the ego comes to a stop, feasibly.
   p = arc_problem(5.0, 0.0);
   for (auto& s : p.reference) s = {1.0, 0.0, 0.0, 0.0};
-  r = solve(p);
+  r = solve(p, roomy());
   expect_feasible(p, r);
   EXPECT_LT(r.trajectory.states.back().speed, 1.0);
 
