@@ -13,6 +13,7 @@
 #include "host/scene/vehicle.h"
 #include "kernels/group_conv.h"
 #include "kernels/merge_occupancy.h"
+#include "kernels/select_points.h"
 #include "tests/support/collision_random.h"
 
 #ifdef HOPLAN_HAVE_TORCH

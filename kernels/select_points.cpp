@@ -21,6 +21,30 @@ void check_args(ConstTensorViewF map, const GridSpec& grid, int count) {
   }
 }
 
+// Offers a key to the bounded max-heap of the `count` smallest keys seen so far.
+inline void offer(std::vector<std::uint64_t>& heap, std::size_t count, std::uint64_t key) {
+  if (heap.size() < count) {
+    heap.push_back(key);
+    std::push_heap(heap.begin(), heap.end());
+  } else if (key < heap.front()) {
+    std::pop_heap(heap.begin(), heap.end());
+    heap.back() = key;
+    std::push_heap(heap.begin(), heap.end());
+  }
+}
+
+// Sorts the kept keys and writes step t's points in key order.
+void write_step(ConstTensorViewF map, const GridSpec& grid, int t, int count, std::vector<std::uint64_t>& heap,
+                PointSelection& out) {
+  std::sort_heap(heap.begin(), heap.end());
+  out.counts[t] = static_cast<int>(heap.size());
+  for (std::size_t i = 0; i < heap.size(); ++i) {
+    const int pixel = static_cast<int>(heap[i] & 0xffffffffu);
+    const int row = pixel / grid.cols, col = pixel % grid.cols;
+    out.points[static_cast<std::size_t>(t) * count + i] = {grid.pixel_center(row, col), map.at(0, t, row, col), pixel};
+  }
+}
+
 // Keeps the `count` smallest keys of step t in a bounded max-heap (one comparison for
 // most pixels) and writes them in key order. Keys are unique, so the set is the same
 // whatever the algorithm, and so is the GPU's.
@@ -33,24 +57,10 @@ void select_step(ConstTensorViewF map, const GridSpec& grid, int t, int count, K
     const float* v = map.row(0, t, row);
     for (int col = 0; col < grid.cols; ++col) {
       const auto k = key_of(v[col], row, col);
-      if (!k) continue;
-      if (heap.size() < static_cast<std::size_t>(count)) {
-        heap.push_back(*k);
-        std::push_heap(heap.begin(), heap.end());
-      } else if (*k < heap.front()) {
-        std::pop_heap(heap.begin(), heap.end());
-        heap.back() = *k;
-        std::push_heap(heap.begin(), heap.end());
-      }
+      if (k) offer(heap, static_cast<std::size_t>(count), *k);
     }
   }
-  std::sort_heap(heap.begin(), heap.end());
-  out.counts[t] = static_cast<int>(heap.size());
-  for (std::size_t i = 0; i < heap.size(); ++i) {
-    const int pixel = static_cast<int>(heap[i] & 0xffffffffu);
-    const int row = pixel / grid.cols, col = pixel % grid.cols;
-    out.points[static_cast<std::size_t>(t) * count + i] = {grid.pixel_center(row, col), map.at(0, t, row, col), pixel};
-  }
+  write_step(map, grid, t, count, heap, out);
 }
 
 void reset(PointSelection& out, int steps, int count) {
@@ -102,15 +112,7 @@ void nearest_by_rings(ConstTensorViewF map, const GridSpec& grid, int t, std::ar
   auto visit = [&](int row, int col) {
     const float v = map.at(0, t, row, col);
     if (!(v >= threshold)) return;
-    const std::uint64_t k = nearest_key(anchor, row, col, grid.cols);
-    if (heap.size() < static_cast<std::size_t>(count)) {
-      heap.push_back(k);
-      std::push_heap(heap.begin(), heap.end());
-    } else if (k < heap.front()) {
-      std::pop_heap(heap.begin(), heap.end());
-      heap.back() = k;
-      std::push_heap(heap.begin(), heap.end());
-    }
+    offer(heap, static_cast<std::size_t>(count), nearest_key(anchor, row, col, grid.cols));
   };
   // Rings that can touch the grid: from the anchor pixel's distance to it, to its far corner.
   const int dr0 = ar < 0 ? -ar : (ar >= grid.rows ? ar - grid.rows + 1 : 0);
@@ -137,13 +139,7 @@ void nearest_by_rings(ConstTensorViewF map, const GridSpec& grid, int t, std::ar
       if (bound > 0 && static_cast<std::uint64_t>(bound * bound) > (heap.front() >> 32)) break;
     }
   }
-  std::sort_heap(heap.begin(), heap.end());
-  out.counts[t] = static_cast<int>(heap.size());
-  for (std::size_t i = 0; i < heap.size(); ++i) {
-    const int pixel = static_cast<int>(heap[i] & 0xffffffffu);
-    const int row = pixel / grid.cols, col = pixel % grid.cols;
-    out.points[static_cast<std::size_t>(t) * count + i] = {grid.pixel_center(row, col), map.at(0, t, row, col), pixel};
-  }
+  write_step(map, grid, t, count, heap, out);
 }
 
 }  // namespace

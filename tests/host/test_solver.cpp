@@ -203,27 +203,27 @@ TEST(PostSolver, EverySolutionIsFeasibleAndDeterministic) {
   }
 }
 
-TEST(PostSolver, TimeCapStillReturnsAFeasibleTrajectory) {
+// A problem started 2 m off its reference, solved under a cap it cannot meet: the result
+// is still feasible, is Ipopt's last iterate or the fallback, and names the cap.
+void expect_capped(const SolverOptions& o, const std::string& reason) {
   Problem p = arc_problem(12.0, 0.02);
   for (auto& s : p.reference) s.y += 2.0;
-  SolverOptions o = roomy();
-  o.max_iterations = 1;
   const Result r = solve(p, o);
   expect_feasible(p, r);
   EXPECT_TRUE(r.status == Status::BestIterate || r.status == Status::Fallback) << to_string(r.status);
-  EXPECT_NE(r.message.find("iteration limit"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find(reason), std::string::npos) << r.message;
+}
+
+TEST(PostSolver, IterationCapStillReturnsAFeasibleTrajectory) {
+  SolverOptions o = roomy();
+  o.max_iterations = 1;
+  expect_capped(o, "iteration limit");
 }
 
 TEST(PostSolver, CpuTimeCapIsHonoured) {
-  // A cap no machine meets: Ipopt stops after its first iteration and says so.
-  Problem p = arc_problem(12.0, 0.02);
-  for (auto& s : p.reference) s.y += 2.0;
   SolverOptions o;
-  o.time_limit = 1e-9;
-  const Result r = solve(p, o);
-  expect_feasible(p, r);
-  EXPECT_TRUE(r.status == Status::BestIterate || r.status == Status::Fallback) << to_string(r.status);
-  EXPECT_NE(r.message.find("time limit"), std::string::npos) << r.message;
+  o.time_limit = 1e-9;  // no machine meets it: Ipopt stops after its first iteration
+  expect_capped(o, "time limit");
 }
 
 TEST(PostSolver, WarmStartFromAPreviousSolution) {
