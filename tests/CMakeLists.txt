@@ -26,6 +26,7 @@ hoplan_test(test_kernels_collision LABEL kernels SOURCES kernels/test_collision_
 hoplan_test(test_host_gl LABEL gl SOURCES host/test_gl_runtime.cpp)
 hoplan_test(test_host_io LABEL host SOURCES host/test_io.cpp)
 hoplan_test(test_host_solver LABEL host SOURCES host/test_solver.cpp)
+hoplan_test(test_host_collision_map LABEL host SOURCES host/test_collision_map.cpp)
 hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
 hoplan_test(test_equivalence_collision LABEL equivalence SOURCES equivalence/test_collision_equivalence.cpp)
 

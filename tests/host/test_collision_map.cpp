@@ -1,0 +1,73 @@
+// The collision-map pipeline (host/collision) end to end on the CPU kernels: empty maps
+// give no points; an obstacle gives points on it; the synthetic problems are sane.
+#include <gtest/gtest.h>
+
+#include "host/collision/collision_map.h"
+#include "host/solver/post_solver.h"
+#include "host/solver/synthetic_problems.h"
+
+namespace hoplan {
+namespace {
+
+TEST(CollisionMap, AllDrivableAndEmptyGivesNoCollisionPoints) {
+  ops::CollisionOps ops{ops::ComputeDevice()};
+  collision::CollisionMapConfig c;
+  Tensor agent({1, 16, 224, 224}, 0.0f), st({1, 1, 224, 224}, 0.0f), dr({1, 1, 224, 224}, 1.0f);
+  Tensor heat({1, 16, 448, 448}, 0.0f);
+  std::vector<solver::State> tau;
+  for (int t = 0; t < 16; ++t) tau.push_back({2.0 * (t + 1), 0.0, 0.0, 4.0});
+  collision::CollisionMap m;
+  collision::build_collision_map(ops, c, agent, st, dr, heat, tau, m);
+  for (int t = 0; t < 16; ++t) EXPECT_EQ(m.collision.counts[t], 0);
+  // The heatmap selection still returns its 40 (all zero-valued, by index).
+  EXPECT_EQ(m.heatmap.counts[0], 40);
+  EXPECT_EQ(m.footprints.shape(), (Shape{1, 16, 19, 19}));
+}
+
+TEST(CollisionMap, ObstacleAheadGivesPointsAroundIt) {
+  ops::CollisionOps ops{ops::ComputeDevice()};
+  ops::RasterOp raster{ops::ComputeDevice()};
+  collision::CollisionMapConfig c;
+  kernels::RasterScene road, statics;
+  road.boxes.push_back({{0, 0}, 0.0, 200.0, 10.0, 0, 1.0f});      // a straight 10 m wide road
+  statics.boxes.push_back({{20.0, 0.0}, 0.0, 4.7, 2.0, 0, 1.0f});  // a parked car on it, 20 m ahead
+  Tensor dr, st;
+  collision::rasterize_plane(raster, road, c.grid, dr);
+  collision::rasterize_plane(raster, statics, c.grid, st);
+  Tensor agent({1, 16, 224, 224}, 0.0f), heat({1, 16, 448, 448}, 0.0f);
+  std::vector<solver::State> tau;
+  for (int t = 0; t < 16; ++t) tau.push_back({2.5 * (t + 1), 0.0, 0.0, 5.0});  // straight through the car
+  collision::CollisionMap m;
+  collision::build_collision_map(ops, c, agent, st, dr, heat, tau, m);
+  // Step 7 (tau at x = 20 m) sits in the car: its nearest colliding rear-axle positions
+  // are right there, and all 40 lie within the car grown by the footprint (about 5 m).
+  ASSERT_EQ(m.collision.counts[7], 40);
+  for (const auto& p : m.collision.step(7)) {
+    EXPECT_NEAR(p.position.x, 20.0, 6.0);
+    EXPECT_NEAR(p.position.y, 0.0, 3.5);
+    EXPECT_GE(p.weight, c.collision_threshold);
+  }
+  EXPECT_LT(std::hypot(m.collision.step(7)[0].position.x - 20.0, m.collision.step(7)[0].position.y), 0.5);
+  // A rear axle 2.5 m from the car's centre still overlaps it: the overlap is real.
+  int row = 0, col = 0;
+  ASSERT_TRUE(c.grid.pixel_of({17.5, 0.0}, row, col));
+  EXPECT_GT(m.overlap.at(0, 7, row, col), 0.3f);
+}
+
+TEST(SyntheticProblems, DeterministicAndWellFormed) {
+  ops::CollisionOps ops{ops::ComputeDevice()};
+  ops::RasterOp raster{ops::ComputeDevice()};
+  const auto a = solver::make_synthetic_case(5, raster, ops);
+  const auto b = solver::make_synthetic_case(5, raster, ops);
+  ASSERT_EQ(a.problem.steps(), 16);
+  EXPECT_TRUE(solver::validate(a.problem).empty()) << solver::validate(a.problem);
+  EXPECT_EQ(a.description, b.description);
+  for (int t = 0; t < 16; ++t) {
+    ASSERT_EQ(a.problem.collision[static_cast<std::size_t>(t)].size(), b.problem.collision[static_cast<std::size_t>(t)].size());
+    EXPECT_EQ(a.problem.heatmap[static_cast<std::size_t>(t)].size(), 40u);
+  }
+  EXPECT_EQ(a.problem.reference[3].x, b.problem.reference[3].x);
+}
+
+}  // namespace
+}  // namespace hoplan
