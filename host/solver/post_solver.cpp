@@ -488,6 +488,8 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
     app->Options()->SetIntegerValue("file_print_level", 5);
   }
   app->Options()->SetNumericValue("tol", options.tolerance);
+  // Solutions must satisfy the dynamics to 1e-6 (what "feasible" means in Result).
+  app->Options()->SetNumericValue("constr_viol_tol", 1e-8);
   app->Options()->SetIntegerValue("max_iter", options.max_iterations);
   app->Options()->SetNumericValue("max_cpu_time", options.time_limit);
   // Monotone barrier updates: ~20% faster here than the adaptive quality-function
