@@ -11,4 +11,4 @@ echo "== hoplan info: the headless GL paths on this machine"
 build/release/hoplan info || echo "(no GL context: hoplan runs its CPU kernels)"
 echo
 echo "== hoplan demo: the built-in demo scene, rasterized"
-build/release/hoplan demo --out hoplan-demo.png --npy hoplan-demo.npy
+build/release/hoplan demo --out hoplan-demo.png --npy hoplan-demo.npy --solve-png hoplan-demo-solve.png

@@ -4,7 +4,10 @@
 
 #include "host/cli/commands.h"
 #include "host/features/demo_scene.h"
+#include "host/ops/collision_ops.h"
 #include "host/ops/raster_op.h"
+#include "host/report/solver_picture.h"
+#include "host/solver/synthetic_problems.h"
 #include "host/report/raster_image.h"
 #include "host/tensor/npy.h"
 
@@ -16,8 +19,26 @@ struct DemoArgs {
   std::string backend = "auto";
   std::string out = "hoplan-demo.png";
   std::string npy;
+  std::string solve_png = "hoplan-demo-solve.png";
   int samples = 2;
 };
+
+// Steps 1-5 of the collision map and the post-solver on a built-in synthetic scene (a
+// parked car ahead that tau ignores), on the same device, with the paper-style picture.
+void run_solve_demo(const DemoArgs& a, const ops::ComputeDevice& device) {
+  ops::RasterOp raster(device);
+  ops::CollisionOps cops(device);
+  const solver::SyntheticCase c = solver::make_synthetic_case(1, raster, cops);
+  std::size_t n_col = 0;
+  for (const auto& l : c.problem.collision) n_col += l.size();
+  const solver::Result r = solver::solve(c.problem);
+  std::cout << "collision map + post-solver on a synthetic scene (" << c.description << "): map "
+            << c.map_seconds * 1e3 << " ms, " << n_col << " collision points; solver " << solver::to_string(r.status)
+            << " in " << r.iterations << " iterations, " << r.solve_seconds * 1e3 << " ms, objective "
+            << solver::objective(c.problem, r.initial_guess) << " -> " << r.objective << "\n";
+  report::write_png(a.solve_png, report::solver_picture(c.problem, r));
+  std::cout << "wrote " << a.solve_png << " (heatmap points red, collision points yellow, tau grey, solution green)\n";
+}
 
 void run_demo(const DemoArgs& a) {
   const auto coverage = static_cast<kernels::Coverage>(a.samples);
@@ -53,6 +74,7 @@ void run_demo(const DemoArgs& a) {
     save_npy(a.npy, raster);
     std::cout << "wrote " << a.npy << "\n";
   }
+  if (!a.solve_png.empty()) run_solve_demo(a, device);
 }
 
 }  // namespace
@@ -64,6 +86,8 @@ void add_demo(CLI::App& app) {
   cmd->add_option("--backend", args->backend, "Kernels: auto | cpu | gl (auto: gl on a hardware GPU, else cpu)");
   cmd->add_option("--out", args->out, "PNG to write")->capture_default_str();
   cmd->add_option("--npy", args->npy, "Also write the raster as a [1, 6, 224, 224] float32 .npy");
+  cmd->add_option("--solve-png", args->solve_png, "Also run the collision map and post-solver; picture to write ('' skips)")
+      ->capture_default_str();
   cmd->add_option("--samples", args->samples, "Samples per pixel axis: 1 (hard), 2 or 4 (anti-aliased)")
       ->check(CLI::IsMember({1, 2, 4}))
       ->capture_default_str();
