@@ -51,8 +51,10 @@ add_library(hoplan_kernels STATIC
   kernels/merge_occupancy.cpp
   kernels/footprint.cpp
   kernels/group_conv.cpp
-  kernels/select_points.cpp)
+  kernels/select_points.cpp
+  kernels/conv2d.cpp)
 target_include_directories(hoplan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hoplan_kernels PUBLIC Eigen3::Eigen Threads::Threads)
 hoplan_set_warnings(hoplan_kernels)
 
 # ---- host/: GL runtime, ops, features, reports
@@ -68,6 +70,7 @@ add_library(hoplan_host STATIC
   host/ops/device.cpp
   host/ops/raster_op.cpp
   host/ops/collision_ops.cpp
+  host/ops/conv2d_op.cpp
   host/features/demo_scene.cpp
   host/report/png.cpp
   host/report/raster_image.cpp

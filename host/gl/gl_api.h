@@ -33,6 +33,7 @@ namespace hoplan::gl {
   X(PFNGLGETUNIFORMLOCATIONPROC, GetUniformLocation)              \
   X(PFNGLUNIFORM1IPROC, Uniform1i)                                \
   X(PFNGLUNIFORM2IPROC, Uniform2i)                                \
+  X(PFNGLUNIFORM3IPROC, Uniform3i)                                \
   X(PFNGLUNIFORM4IPROC, Uniform4i)                                \
   X(PFNGLUNIFORM1FPROC, Uniform1f)                                \
   X(PFNGLUNIFORM2FPROC, Uniform2f)                                \

@@ -1,0 +1,125 @@
+// conv2d: hoplan's CPU kernel vs libtorch's conv2d (the named peer of the network
+// issue), same threads, same run, on ResNet-50 layer shapes at a 224 x 224 input; and
+// the GLSL kernel (GPU time from timestamps). GFLOP/s = 2 * MACs / time.
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+
+#include "bench/gl_bench.h"
+#include "host/gl/timer.h"
+#include "host/ops/conv2d_op.h"
+#include "kernels/conv2d.h"
+#include "tests/equivalence/harness.h"
+
+#ifdef HOPLAN_HAVE_TORCH
+#include <torch/torch.h>
+#endif
+
+namespace hoplan::bench {
+namespace {
+
+struct Layer {
+  const char* name;
+  int cin, cout, size, k, stride, groups;
+};
+// ResNet-50 at 224: the stem, a bottleneck's 1x1 and 3x3 at each stage.
+const Layer kLayers[] = {
+    {"stem_7x7s2_3-64@224", 3, 64, 224, 7, 2, 1},   {"l1_1x1_64-256@56", 64, 256, 56, 1, 1, 1},
+    {"l1_3x3_64-64@56", 64, 64, 56, 3, 1, 1},       {"l2_3x3_128-128@28", 128, 128, 28, 3, 1, 1},
+    {"l3_3x3_256-256@14", 256, 256, 14, 3, 1, 1},   {"l4_1x1_2048-512@7", 2048, 512, 7, 1, 1, 1},
+    {"l4_3x3_512-512@7", 512, 512, 7, 3, 1, 1},
+};
+
+struct Case {
+  Tensor in, w;
+  std::vector<float> bias;
+  kernels::Conv2dParams p;
+  double macs = 0;
+};
+
+Case make(const Layer& l) {
+  testing::Random r(1);
+  Case c;
+  c.in = Tensor({1, l.cin, l.size, l.size});
+  c.w = Tensor({l.cout, l.cin / l.groups, l.k, l.k});
+  for (float& v : c.in.storage()) v = static_cast<float>(r.uniform(-1, 1));
+  for (float& v : c.w.storage()) v = static_cast<float>(r.uniform(-0.1, 0.1));
+  c.bias.assign(static_cast<std::size_t>(l.cout), 0.1f);
+  c.p.stride_h = c.p.stride_w = l.stride;
+  c.p.pad_h = c.p.pad_w = l.k / 2;
+  c.p.groups = l.groups;
+  c.p.relu = true;
+  const auto o = kernels::conv2d_output_shape(c.in.shape(), c.w.shape(), c.p);
+  c.macs = static_cast<double>(o[1]) * o[2] * o[3] * (l.cin / l.groups) * l.k * l.k;
+  return c;
+}
+
+void gflops(benchmark::State& state, double macs) {
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * macs * static_cast<double>(state.iterations()) * 1e-9,
+                                                 benchmark::Counter::kIsRate);
+}
+
+void BM_conv2d_cpu(benchmark::State& state, Layer l, int threads) {
+  Case c = make(l);
+  Tensor out(kernels::conv2d_output_shape(c.in.shape(), c.w.shape(), c.p));
+  kernels::Conv2dScratch scratch;
+  for (auto _ : state) {
+    kernels::conv2d_cpu(c.in.view(), c.w.view(), c.bias, nullptr, c.p, out.view(), scratch, threads);
+    benchmark::DoNotOptimize(out.data());
+  }
+  gflops(state, c.macs);
+}
+
+#ifdef HOPLAN_HAVE_TORCH
+void BM_conv2d_libtorch(benchmark::State& state, Layer l, int threads) {
+  Case c = make(l);
+  torch::set_num_threads(threads);
+  torch::NoGradGuard no_grad;
+  auto x = torch::from_blob(c.in.data(), {1, l.cin, l.size, l.size}).clone();
+  auto w = torch::from_blob(c.w.data(), {l.cout, l.cin / l.groups, l.k, l.k}).clone();
+  auto b = torch::from_blob(c.bias.data(), {l.cout}).clone();
+  auto y = torch::relu(torch::conv2d(x, w, b, l.stride, l.k / 2, 1, l.groups));
+  for (auto _ : state) {
+    y = torch::conv2d(x, w, b, l.stride, l.k / 2, 1, l.groups).relu_();
+    benchmark::DoNotOptimize(y.data_ptr());
+  }
+  gflops(state, c.macs);
+}
+#endif
+
+void BM_conv2d_gl(benchmark::State& state, Layer l) {
+  auto rt = gl_runtime(state);
+  if (!rt) return;
+  Case c = make(l);
+  ops::Conv2dOp op(ops::ComputeDevice::on(rt));
+  Tensor out;
+  op.run(c.in, c.w, c.bias, nullptr, c.p, out);  // compile, allocate
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    op.run(c.in, c.w, c.bias, nullptr, c.p, out);
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  gflops(state, c.macs);
+  state.SetLabel(rt->info().renderer + " (wall, with transfers)");
+}
+
+const bool registered = [] {
+  for (const Layer& l : kLayers) {
+    for (int threads : {1, 2}) {
+      benchmark::RegisterBenchmark((std::string("BM_conv2d_cpu/") + l.name + "/threads:" + std::to_string(threads)).c_str(),
+                                   BM_conv2d_cpu, l, threads)->UseRealTime()->Unit(benchmark::kMillisecond);
+#ifdef HOPLAN_HAVE_TORCH
+      benchmark::RegisterBenchmark((std::string("BM_conv2d_libtorch/") + l.name + "/threads:" + std::to_string(threads)).c_str(),
+                                   BM_conv2d_libtorch, l, threads)->UseRealTime()->Unit(benchmark::kMillisecond);
+#endif
+    }
+  }
+  benchmark::RegisterBenchmark("BM_conv2d_gl/l3_3x3_256-256@14", BM_conv2d_gl, kLayers[4])
+      ->UseManualTime()->Iterations(2)->Unit(benchmark::kMillisecond);
+  return true;
+}();
+
+}  // namespace
+}  // namespace hoplan::bench
+
+BENCHMARK_MAIN();

@@ -1,0 +1,25 @@
+#pragma once
+// The conv2d op on a ComputeDevice (kernels/conv2d.h for the semantics).
+#include <span>
+
+#include "host/gl/buffer.h"
+#include "host/ops/device.h"
+#include "host/tensor/tensor.h"
+#include "kernels/conv2d.h"
+
+namespace hoplan::ops {
+
+class Conv2dOp {
+ public:
+  explicit Conv2dOp(ComputeDevice device) : device_(std::move(device)) {}
+  // out is resized to the output shape. bias may be empty, residual null.
+  void run(const Tensor& in, const Tensor& weight, std::span<const float> bias, const Tensor* residual,
+           const kernels::Conv2dParams& p, Tensor& out, int cpu_threads = 0);
+
+ private:
+  ComputeDevice device_;
+  kernels::Conv2dScratch scratch_;
+  gl::Buffer in_, weight_, bias_, residual_, out_;
+};
+
+}  // namespace hoplan::ops
