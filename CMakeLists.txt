@@ -52,7 +52,8 @@ add_library(hoplan_kernels STATIC
   kernels/footprint.cpp
   kernels/group_conv.cpp
   kernels/select_points.cpp
-  kernels/conv2d.cpp)
+  kernels/conv2d.cpp
+  kernels/gemm.cpp)
 target_include_directories(hoplan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hoplan_kernels PUBLIC Eigen3::Eigen Threads::Threads)
 hoplan_set_warnings(hoplan_kernels)
