@@ -53,7 +53,12 @@ add_library(hoplan_kernels STATIC
   kernels/group_conv.cpp
   kernels/select_points.cpp
   kernels/conv2d.cpp
-  kernels/gemm.cpp)
+  kernels/gemm.cpp
+  kernels/pool2d.cpp
+  kernels/upsample2x.cpp
+  kernels/linear.cpp
+  kernels/concat.cpp
+  kernels/activation.cpp)
 target_include_directories(hoplan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hoplan_kernels PUBLIC Eigen3::Eigen Threads::Threads)
 hoplan_set_warnings(hoplan_kernels)
@@ -72,6 +77,7 @@ add_library(hoplan_host STATIC
   host/ops/raster_op.cpp
   host/ops/collision_ops.cpp
   host/ops/conv2d_op.cpp
+  host/ops/nn_ops.cpp
   host/features/demo_scene.cpp
   host/report/png.cpp
   host/report/raster_image.cpp

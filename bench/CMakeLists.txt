@@ -47,3 +47,8 @@ endif()
 add_executable(bench_solver bench_solver.cpp)
 target_link_libraries(bench_solver PRIVATE hoplan_host)
 hoplan_set_warnings(bench_solver)
+
+add_executable(bench_nn_ops bench_nn_ops.cpp gl_bench.cpp)
+target_link_libraries(bench_nn_ops PRIVATE hoplan_host benchmark::benchmark)
+target_include_directories(bench_nn_ops PRIVATE ${CMAKE_SOURCE_DIR})
+hoplan_set_warnings(bench_nn_ops)

@@ -24,6 +24,7 @@ endfunction()
 hoplan_test(test_kernels_raster LABEL kernels SOURCES kernels/test_raster.cpp)
 hoplan_test(test_kernels_collision LABEL kernels SOURCES kernels/test_collision_kernels.cpp)
 hoplan_test(test_kernels_conv2d LABEL kernels SOURCES kernels/test_conv2d.cpp)
+hoplan_test(test_kernels_nn_ops LABEL kernels SOURCES kernels/test_nn_ops.cpp)
 hoplan_test(test_host_gl LABEL gl SOURCES host/test_gl_runtime.cpp)
 hoplan_test(test_host_io LABEL host SOURCES host/test_io.cpp)
 hoplan_test(test_host_solver LABEL host SOURCES host/test_solver.cpp)
@@ -31,6 +32,7 @@ hoplan_test(test_host_collision_map LABEL host SOURCES host/test_collision_map.c
 hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
 hoplan_test(test_equivalence_collision LABEL equivalence SOURCES equivalence/test_collision_equivalence.cpp)
 hoplan_test(test_equivalence_conv2d LABEL equivalence SOURCES equivalence/test_conv2d_equivalence.cpp)
+hoplan_test(test_equivalence_nn_ops LABEL equivalence SOURCES equivalence/test_nn_ops_equivalence.cpp)
 
 # Build-time validation: every real shader with a syntax error appended must be
 # rejected by the shader tool with its file and line; good shaders must pass.

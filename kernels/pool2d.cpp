@@ -1,0 +1,51 @@
+#include "kernels/pool2d.h"
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "kernels/parallel.h"
+
+namespace hoplan::kernels {
+
+std::array<int, 4> max_pool2d_output_shape(const std::array<int, 4>& in, const Pool2dParams& p) {
+  if (p.kernel < 1 || p.stride < 1 || p.pad < 0 || 2 * p.pad > p.kernel) {
+    throw std::invalid_argument("max_pool2d: need kernel, stride >= 1 and 0 <= pad <= kernel / 2");
+  }
+  const int ho = (in[2] + 2 * p.pad - p.kernel) / p.stride + 1, wo = (in[3] + 2 * p.pad - p.kernel) / p.stride + 1;
+  if (ho < 1 || wo < 1) throw std::invalid_argument("max_pool2d: the window does not fit the padded input");
+  return {in[0], in[1], ho, wo};
+}
+
+void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out, int threads) {
+  if (out.shape != max_pool2d_output_shape(in.shape, p)) throw std::invalid_argument("max_pool2d: wrong output shape");
+  const int planes = in.n() * in.c();
+  parallel_for(planes, threads, [&](int plane) {
+    const float* src = in.data + static_cast<std::size_t>(plane) * in.h() * in.w();
+    float* dst = out.data + static_cast<std::size_t>(plane) * out.h() * out.w();
+    for (int y = 0; y < out.h(); ++y) {
+      const int y0 = std::max(0, y * p.stride - p.pad), y1 = std::min(in.h(), y * p.stride - p.pad + p.kernel);
+      for (int x = 0; x < out.w(); ++x) {
+        const int x0 = std::max(0, x * p.stride - p.pad), x1 = std::min(in.w(), x * p.stride - p.pad + p.kernel);
+        float m = -std::numeric_limits<float>::infinity();
+        for (int yy = y0; yy < y1; ++yy)
+          for (int xx = x0; xx < x1; ++xx) m = std::max(m, src[static_cast<std::size_t>(yy) * in.w() + xx]);
+        dst[static_cast<std::size_t>(y) * out.w() + x] = m;
+      }
+    }
+  });
+}
+
+void global_avg_pool_cpu(ConstTensorViewF in, TensorViewF out) {
+  if (out.shape != std::array<int, 4>{in.n(), in.c(), 1, 1}) throw std::invalid_argument("global_avg_pool: out must be [N, C, 1, 1]");
+  const std::size_t plane = static_cast<std::size_t>(in.h()) * in.w();
+  for (int i = 0; i < in.n() * in.c(); ++i) {
+    double s = 0.0;
+    const float* src = in.data + static_cast<std::size_t>(i) * plane;
+    for (std::size_t j = 0; j < plane; ++j) s += src[j];
+    out.data[i] = static_cast<float>(s / static_cast<double>(plane));
+  }
+}
+
+}  // namespace hoplan::kernels

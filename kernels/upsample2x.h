@@ -1,0 +1,14 @@
+#pragma once
+// x2 upsampling, PyTorch semantics (F.interpolate(scale_factor=2)).
+//   nearest:  out[y, x] = in[y / 2, x / 2]
+//   bilinear (align_corners=False): source coordinate s = (d + 0.5) / 2 - 0.5, clamped
+//            below at 0; i0 = floor(s), i1 = min(i0 + 1, size - 1), weight s - i0.
+#include "kernels/tensor_view.h"
+
+namespace hoplan::kernels {
+
+enum class UpsampleMode { Nearest = 0, Bilinear = 1 };
+
+void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads = 0);  // out [N, C, 2H, 2W]
+
+}  // namespace hoplan::kernels
