@@ -25,6 +25,11 @@ class Buffer {
   // Grows (never shrinks) the storage; contents are undefined after a reallocation.
   void reserve(std::size_t bytes);
   void upload(const void* data, std::size_t bytes, std::size_t offset = 0);
+  // reserve + upload: the buffer then holds (at least) these bytes.
+  void assign(const void* data, std::size_t bytes) {
+    reserve(bytes);
+    upload(data, bytes);
+  }
   template <typename T>
   void upload(std::span<const T> data) {
     reserve(data.size_bytes());

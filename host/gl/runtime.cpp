@@ -21,6 +21,12 @@ std::array<int, 3> Runtime::local_size_2d(int want) const {
   return {std::max(x, 1), std::max(y, 1), 1};
 }
 
+void Runtime::use(const Program& program, std::initializer_list<const Buffer*> buffers) const {
+  GLuint binding = 0;
+  for (const Buffer* b : buffers) bind(*b, binding++);
+  api().UseProgram(program.id);
+}
+
 void Runtime::dispatch(const Program& program, std::array<int, 3> global) {
   const Limits& l = limits();
   GLuint groups[3];

@@ -2,6 +2,7 @@
 // The GL compute runtime: a context, its program cache and dispatch. Ops take a
 // Runtime& (no global GL state beyond the current-context table).
 #include <array>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +33,8 @@ class Runtime {
   // results visible to the next dispatch and to read-back (GL_ALL_BARRIER_BITS).
   void dispatch(const Program& program, std::array<int, 3> global);
   void bind(const Buffer& buffer, GLuint binding) const { buffer.bind(binding, limits().max_ssbo_size); }
+  // Binds buffers[i] to SSBO binding i and makes `program` current (set uniforms next).
+  void use(const Program& program, std::initializer_list<const Buffer*> buffers) const;
   void finish() const { api().Finish(); }
 
  private:

@@ -7,15 +7,6 @@
 #include "kernels/merge_occupancy.h"
 
 namespace hoplan::ops {
-namespace {
-
-void upload(gl::Buffer& b, const void* data, std::size_t bytes) {
-  b.reserve(bytes);
-  b.upload(data, bytes);
-}
-
-}  // namespace
-
 void CollisionOps::merge(const Tensor& agent, const Tensor& st, const Tensor& drivable, Tensor& out) {
   out.resize(agent.shape());
   if (!device_.uses_gl()) {
@@ -28,16 +19,12 @@ void CollisionOps::merge(const Tensor& agent, const Tensor& st, const Tensor& dr
     kernels::merge_occupancy_cpu(agent.view(), st.view(), drivable.view(), out.view());  // throws the message
   }
   gl::Runtime& rt = device_.runtime();
-  upload(a_, agent.data(), agent.size() * 4);
-  upload(b_, st.data(), st.size() * 4);
-  upload(c_, drivable.data(), drivable.size() * 4);
+  a_.assign(agent.data(), agent.size() * 4);
+  b_.assign(st.data(), st.size() * 4);
+  c_.assign(drivable.data(), drivable.size() * 4);
   d_.reserve(out.size() * 4);
   const gl::Program& prog = rt.programs().get("merge_occupancy", {std::min(256, rt.limits().max_workgroup_invocations), 1, 1});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  rt.bind(c_, 2);
-  rt.bind(d_, 3);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_, &c_, &d_});
   const int plane_size = agent.shape()[2] * agent.shape()[3];
   gl::api().Uniform1i(prog.uniform("u_plane"), plane_size);
   gl::api().Uniform1i(prog.uniform("u_steps"), agent.shape()[1]);
@@ -56,17 +43,13 @@ void CollisionOps::footprints(std::span<const double> headings, const kernels::F
   gl::Runtime& rt = device_.runtime();
   const int local = std::min(256, rt.limits().max_workgroup_invocations);
   if (k * k > 8 * local) throw std::invalid_argument("footprint: kernel of " + std::to_string(k) + " px is too large for the GPU path");
-  upload(a_, p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
-  upload(b_, p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
-  upload(c_, p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
+  a_.assign(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
+  b_.assign(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
+  c_.assign(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
   d_.reserve(out.size() * 4);
   const gl::Program& prog =
       rt.programs().get("footprint", {local, 1, 1}, {{"SAMPLES", std::to_string(p.samples_per_axis)}});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  rt.bind(c_, 2);
-  rt.bind(d_, 3);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_, &c_, &d_});
   gl::api().Uniform1i(prog.uniform("u_size"), k);
   gl::api().Uniform1i(prog.uniform("u_steps"), steps);
   rt.dispatch(prog, {steps * local, 1, 1});
@@ -74,18 +57,15 @@ void CollisionOps::footprints(std::span<const double> headings, const kernels::F
 }
 
 void CollisionOps::gl_group_conv_upload(const Tensor& in, const Tensor& kern) {
-  upload(a_, in.data(), in.size() * 4);
-  upload(b_, kern.data(), kern.size() * 4);
+  a_.assign(in.data(), in.size() * 4);
+  b_.assign(kern.data(), kern.size() * 4);
   c_.reserve(in.size() * 4);
 }
 
 void CollisionOps::gl_group_conv_dispatch(std::array<int, 4> s, int ksize) {
   gl::Runtime& rt = device_.runtime();
   const gl::Program& prog = rt.programs().get("group_conv", rt.local_size_2d(16), {{"KSIZE", std::to_string(ksize)}});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  rt.bind(c_, 2);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_, &c_});
   gl::api().Uniform2i(prog.uniform("u_size"), s[3], s[2]);
   gl::api().Uniform1i(prog.uniform("u_steps"), s[1]);
   rt.dispatch(prog, {s[3], s[2], s[1]});
@@ -111,19 +91,14 @@ void CollisionOps::gl_select(const Tensor& map, const kernels::GridSpec& grid,
                              int count, kernels::PointSelection& out) {
   gl::Runtime& rt = device_.runtime();
   const int steps = map.shape()[1];
-  upload(a_, map.data(), map.size() * 4);
-  upload(b_, anchors.data(), anchors.size() * sizeof(anchors[0]));
+  a_.assign(map.data(), map.size() * 4);
+  b_.assign(anchors.data(), anchors.size() * sizeof(anchors[0]));
   c_.reserve(static_cast<std::size_t>(steps) * std::max(count, 1) * 4);
   d_.reserve(static_cast<std::size_t>(steps) * std::max(count, 1) * 4);
   e_.reserve(static_cast<std::size_t>(steps) * 4);
   const int local = std::min(256, rt.limits().max_workgroup_invocations);
   const gl::Program& prog = rt.programs().get("select_points", {local, 1, 1}, {{"MODE", std::to_string(mode)}});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  rt.bind(c_, 2);
-  rt.bind(d_, 3);
-  rt.bind(e_, 4);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_, &c_, &d_, &e_});
   gl::api().Uniform2i(prog.uniform("u_size"), grid.cols, grid.rows);
   gl::api().Uniform1i(prog.uniform("u_count"), count);
   if (mode == 0) gl::api().Uniform1f(prog.uniform("u_threshold"), threshold);

@@ -16,25 +16,16 @@ void Conv2dOp::run(const Tensor& in, const Tensor& weight, std::span<const float
     kernels::conv2d_reference_cpu(in.view(), weight.view(), bias, residual ? &res_view : nullptr, p, out.view());  // throws
   }
   gl::Runtime& rt = device_.runtime();
-  auto put = [](gl::Buffer& b, const void* data, std::size_t bytes) {
-    b.reserve(bytes);
-    b.upload(data, bytes);
-  };
-  put(in_, in.data(), in.size() * 4);
-  put(weight_, weight.data(), weight.size() * 4);
-  if (!bias.empty()) put(bias_, bias.data(), bias.size() * 4);
+  in_.assign(in.data(), in.size() * 4);
+  weight_.assign(weight.data(), weight.size() * 4);
+  if (!bias.empty()) bias_.assign(bias.data(), bias.size() * 4);
   else bias_.reserve(4);
-  if (residual) put(residual_, residual->data(), residual->size() * 4);
+  if (residual) residual_.assign(residual->data(), residual->size() * 4);
   else residual_.reserve(4);
   out_.reserve(out.size() * 4);
   const gl::Program& prog = rt.programs().get("conv2d", rt.local_size_2d(16));
-  rt.bind(in_, 0);
-  rt.bind(weight_, 1);
-  rt.bind(bias_, 2);
-  rt.bind(residual_, 3);
-  rt.bind(out_, 4);
+  rt.use(prog, {&in_, &weight_, &bias_, &residual_, &out_});
   gl::Api& gl = gl::api();
-  gl.UseProgram(prog.id);
   const Shape& i = in.shape();
   const Shape& o = out.shape();
   gl.Uniform4i(prog.uniform("u_in"), i[0], i[1], i[2], i[3]);

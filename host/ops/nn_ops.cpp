@@ -8,21 +8,14 @@
 
 namespace hoplan::ops {
 
-void NnOps::upload(gl::Buffer& buf, const Tensor& t) {
-  buf.reserve(t.size() * 4);
-  buf.upload(t.data(), t.size() * 4);
-}
-
 void NnOps::max_pool2d(const Tensor& in, const kernels::Pool2dParams& p, Tensor& out) {
   out.resize(kernels::max_pool2d_output_shape(in.shape(), p));
   if (!device_.uses_gl()) return kernels::max_pool2d_cpu(in.view(), p, out.view());
   gl::Runtime& rt = device_.runtime();
-  upload(a_, in);
+  a_.assign(in.data(), in.size() * 4);
   b_.reserve(out.size() * 4);
   const gl::Program& prog = rt.programs().get("pool2d_max", rt.local_size_2d(16));
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_});
   const Shape& s = in.shape();
   gl::api().Uniform3i(prog.uniform("u_in"), s[0] * s[1], s[2], s[3]);
   gl::api().Uniform2i(prog.uniform("u_out"), out.shape()[2], out.shape()[3]);
@@ -36,14 +29,12 @@ void NnOps::global_avg_pool(const Tensor& in, Tensor& out) {
   out.resize({s[0], s[1], 1, 1});
   if (!device_.uses_gl()) return kernels::global_avg_pool_cpu(in.view(), out.view());
   gl::Runtime& rt = device_.runtime();
-  upload(a_, in);
+  a_.assign(in.data(), in.size() * 4);
   b_.reserve(out.size() * 4);
   int local = 256;
   while (local > rt.limits().max_workgroup_invocations) local /= 2;  // a power of two for the tree
   const gl::Program& prog = rt.programs().get("pool2d_global_avg", {local, 1, 1});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_});
   gl::api().Uniform1i(prog.uniform("u_plane"), s[2] * s[3]);
   rt.dispatch(prog, {s[0] * s[1] * local, 1, 1});
   b_.download(out.data(), out.size() * 4);
@@ -54,13 +45,11 @@ void NnOps::upsample2x(const Tensor& in, kernels::UpsampleMode mode, Tensor& out
   out.resize({s[0], s[1], 2 * s[2], 2 * s[3]});
   if (!device_.uses_gl()) return kernels::upsample2x_cpu(in.view(), mode, out.view());
   gl::Runtime& rt = device_.runtime();
-  upload(a_, in);
+  a_.assign(in.data(), in.size() * 4);
   b_.reserve(out.size() * 4);
   const gl::Program& prog =
       rt.programs().get("upsample2x", rt.local_size_2d(16), {{"MODE", std::to_string(static_cast<int>(mode))}});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_});
   gl::api().Uniform3i(prog.uniform("u_in"), s[0] * s[1], s[2], s[3]);
   rt.dispatch(prog, {2 * s[3], 2 * s[2], s[0] * s[1]});
   b_.download(out.data(), out.size() * 4);
@@ -75,17 +64,13 @@ void NnOps::linear(const Tensor& in, const Tensor& weight, std::span<const float
     kernels::linear_cpu(in.view(), weight.view(), bias, relu, out.view());  // throws the message
   }
   gl::Runtime& rt = device_.runtime();
-  upload(a_, in);
-  upload(b_, weight);
+  a_.assign(in.data(), in.size() * 4);
+  b_.assign(weight.data(), weight.size() * 4);
   c_.reserve(std::max<std::size_t>(bias.size(), 1) * 4);
   if (!bias.empty()) c_.upload(bias.data(), bias.size() * 4);
   d_.reserve(out.size() * 4);
   const gl::Program& prog = rt.programs().get("linear", {std::min(64, rt.limits().max_workgroup_invocations), 1, 1});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  rt.bind(c_, 2);
-  rt.bind(d_, 3);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_, &c_, &d_});
   gl::api().Uniform3i(prog.uniform("u_dims"), n, features, outputs);
   gl::api().Uniform2i(prog.uniform("u_flags"), bias.empty() ? 0 : 1, relu ? 1 : 0);
   rt.dispatch(prog, {outputs, n, 1});
@@ -95,10 +80,9 @@ void NnOps::linear(const Tensor& in, const Tensor& weight, std::span<const float
 void NnOps::sigmoid(Tensor& t) {
   if (!device_.uses_gl()) return kernels::sigmoid_cpu(t.storage(), t.storage());
   gl::Runtime& rt = device_.runtime();
-  upload(a_, t);
+  a_.assign(t.data(), t.size() * 4);
   const gl::Program& prog = rt.programs().get("activation_sigmoid", {std::min(256, rt.limits().max_workgroup_invocations), 1, 1});
-  rt.bind(a_, 0);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_});
   gl::api().Uniform1i(prog.uniform("u_count"), static_cast<int>(t.size()));
   rt.dispatch(prog, {static_cast<int>(t.size()), 1, 1});
   a_.download(t.data(), t.size() * 4);
@@ -112,14 +96,11 @@ void NnOps::concat_channels(const Tensor& a, const Tensor& b, Tensor& out) {
     return kernels::concat_channels_cpu(a.view(), b.view(), out.view());  // also the shape check
   }
   gl::Runtime& rt = device_.runtime();
-  upload(a_, a);
-  upload(b_, b);
+  a_.assign(a.data(), a.size() * 4);
+  b_.assign(b.data(), b.size() * 4);
   c_.reserve(out.size() * 4);
   const gl::Program& prog = rt.programs().get("concat", {std::min(256, rt.limits().max_workgroup_invocations), 1, 1});
-  rt.bind(a_, 0);
-  rt.bind(b_, 1);
-  rt.bind(c_, 2);
-  gl::api().UseProgram(prog.id);
+  rt.use(prog, {&a_, &b_, &c_});
   gl::api().Uniform4i(prog.uniform("u_dims"), sa[0], sa[1], sb[1], sa[2] * sa[3]);
   rt.dispatch(prog, {(sa[1] + sb[1]) * sa[2] * sa[3], sa[0], 1});
   c_.download(out.data(), out.size() * 4);

@@ -22,7 +22,6 @@ class NnOps {
   void concat_channels(const Tensor& a, const Tensor& b, Tensor& out);
 
  private:
-  void upload(gl::Buffer& buf, const Tensor& t);
   ComputeDevice device_;
   gl::Buffer a_, b_, c_, d_;
 };

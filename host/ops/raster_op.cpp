@@ -43,12 +43,8 @@ void RasterOp::gl_dispatch(const kernels::PreparedRaster& p) {
   gl::Runtime& rt = device_.runtime();
   const gl::Program& prog =
       rt.programs().get("raster", rt.local_size_2d(16), {{"SAMPLES", std::to_string(p.samples_per_axis)}});
-  rt.bind(edges_, 0);
-  rt.bind(prims_, 1);
-  rt.bind(channel_begin_, 2);
-  rt.bind(raster_, 3);
+  rt.use(prog, {&edges_, &prims_, &channel_begin_, &raster_});
   gl::Api& gl = gl::api();
-  gl.UseProgram(prog.id);
   gl.Uniform2i(prog.uniform("u_size"), p.grid.cols, p.grid.rows);
   gl.Uniform1i(prog.uniform("u_channels"), p.channels);
   gl.Uniform1f(prog.uniform("u_inv_samples2"), 1.0f / static_cast<float>(p.samples_per_axis * p.samples_per_axis));
