@@ -87,6 +87,7 @@ add_library(hoplan_host STATIC
   host/collision/collision_map.cpp
   host/nn/safetensors.cpp
   host/nn/resnet.cpp
+  host/nn/network.cpp
   host/report/solver_picture.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})

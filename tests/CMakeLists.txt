@@ -73,3 +73,14 @@ endforeach()
 add_test(NAME gl_tests_fail_without_context COMMAND test_equivalence_raster)
 set_tests_properties(gl_tests_fail_without_context PROPERTIES LABELS gl WILL_FAIL TRUE
                      ENVIRONMENT "HOPLAN_GL=osmesa;HOPLAN_DEVICE=gpu;CI=true")
+
+# The reference check against libtorch (a test dependency only; the runtime never links it).
+find_package(Torch QUIET)
+if(Torch_FOUND)
+  hoplan_test(test_network_libtorch LABEL host SOURCES host/test_network_libtorch.cpp)
+  target_link_libraries(test_network_libtorch PRIVATE ${TORCH_LIBRARIES})
+  get_target_property(hoplan_torch_inc torch INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(test_network_libtorch SYSTEM PRIVATE ${hoplan_torch_inc})
+else()
+  message(WARNING "libtorch (libtorch-dev) not found: the network's libtorch reference test is not built")
+endif()

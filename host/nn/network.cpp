@@ -1,0 +1,262 @@
+#include "host/nn/network.h"
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+namespace hoplan::nn {
+namespace {
+
+std::vector<std::int64_t> conv_shape(int out, int in, int k) { return {out, in, k, k}; }
+
+}  // namespace
+
+NetworkConfig network_preset(const std::string& name) {
+  NetworkConfig c;
+  if (name == "hoplan-r50") return c;
+  if (name == "hoplan-r18-small") {
+    c.encoder = {18, 0.5, 6};
+    c.neck = {16, 24, 32, 48, 64};
+    c.neck_full = 16;
+    c.neck_heatmap = 8;
+    c.trajectory_hidden = 64;
+    return c;
+  }
+  throw std::invalid_argument("network preset '" + name + "' is not one of hoplan-r50, hoplan-r18-small");
+}
+
+TensorShapes network_tensors(const NetworkConfig& c) {
+  TensorShapes t = resnet_encoder_tensors(c.encoder);
+  const std::vector<int> ch = resnet_stage_channels(c.encoder);
+  if (c.neck.size() != 5) throw std::invalid_argument("network: neck needs 5 channel counts (C1..C5)");
+  for (int i = 0; i < 5; ++i) {
+    const std::string p = "neck.lateral" + std::to_string(i + 1);
+    t[p + ".weight"] = conv_shape(c.neck[static_cast<std::size_t>(i)], ch[static_cast<std::size_t>(i)], 1);
+    t[p + ".bias"] = {c.neck[static_cast<std::size_t>(i)]};
+  }
+  for (int i = 0; i < 4; ++i) {  // fuse_i merges level i + 1 (upsampled) with lateral i
+    const std::string p = "neck.fuse" + std::to_string(i + 1);
+    const int out = c.neck[static_cast<std::size_t>(i)];
+    t[p + ".weight"] = conv_shape(out, c.neck[static_cast<std::size_t>(i + 1)] + out, 3);
+    t[p + ".bias"] = {out};
+  }
+  t["neck.full.weight"] = conv_shape(c.neck_full, c.neck[0], 3);
+  t["neck.full.bias"] = {c.neck_full};
+  t["neck.heat.weight"] = conv_shape(c.neck_heatmap, c.neck_full, 3);
+  t["neck.heat.bias"] = {c.neck_heatmap};
+  t["head.occupancy.weight"] = conv_shape(c.steps, c.neck_full, 1);
+  t["head.occupancy.bias"] = {c.steps};
+  t["head.heatmap.weight"] = conv_shape(c.steps, c.neck_heatmap, 1);
+  t["head.heatmap.bias"] = {c.steps};
+  t["head.trajectory.fc1.weight"] = {c.trajectory_hidden, ch[4]};
+  t["head.trajectory.fc1.bias"] = {c.trajectory_hidden};
+  t["head.trajectory.fc2.weight"] = {3 * c.steps, c.trajectory_hidden};
+  t["head.trajectory.fc2.bias"] = {3 * c.steps};
+  return t;
+}
+
+std::map<std::string, FloatArray> random_weights(const NetworkConfig& c, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::map<std::string, FloatArray> w;
+  for (const auto& [name, shape] : network_tensors(c)) {
+    FloatArray a;
+    a.shape = shape;
+    std::size_t n = 1;
+    for (auto d : shape) n *= static_cast<std::size_t>(d);
+    a.data.resize(n);
+    auto ends = [&](const char* s) {
+      const std::string suf = s;
+      return name.size() >= suf.size() && name.compare(name.size() - suf.size(), suf.size(), suf) == 0;
+    };
+    const bool bn = name.find(".bn") != std::string::npos || name.rfind("bn1.", 0) == 0 ||
+                    name.find("downsample.1.") != std::string::npos;
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    if (bn) {
+      for (float& v : a.data) {
+        const float r = u(rng);
+        v = ends(".weight") ? 0.4f + 0.2f * r : ends(".running_var") ? 0.5f + r : 0.2f * r - 0.1f;
+      }
+    } else if (ends(".bias")) {
+      for (float& v : a.data) v = 0.02f * u(rng) - 0.01f;
+    } else {  // He normal: std sqrt(2 / fan_in)
+      std::size_t fan_in = 1;
+      for (std::size_t i = 1; i < shape.size(); ++i) fan_in *= static_cast<std::size_t>(shape[i]);
+      std::normal_distribution<float> g(0.0f, std::sqrt(2.0f / static_cast<float>(fan_in)));
+      for (float& v : a.data) v = g(rng);
+    }
+    w.emplace(name, std::move(a));
+  }
+  return w;
+}
+
+namespace {
+
+Tensor to_tensor(const FloatArray& a) {
+  Shape s{1, 1, 1, 1};
+  for (std::size_t i = 0; i < a.shape.size() && i < 4; ++i) s[4 - a.shape.size() + i] = static_cast<int>(a.shape[i]);
+  if (a.shape.size() == 4) s = {static_cast<int>(a.shape[0]), static_cast<int>(a.shape[1]), static_cast<int>(a.shape[2]),
+                                static_cast<int>(a.shape[3])};
+  if (a.shape.size() == 2) s = {static_cast<int>(a.shape[0]), static_cast<int>(a.shape[1]), 1, 1};
+  Tensor t(s);
+  t.storage() = a.data;
+  return t;
+}
+
+}  // namespace
+
+Network::Network(const NetworkConfig& config, const std::map<std::string, FloatArray>& weights,
+                 ops::ComputeDevice device)
+    : config_(config), device_(device), conv_op_(device), nn_(device) {
+  const TensorShapes expected = network_tensors(config);
+  // Names and shapes first, every problem in one message.
+  {
+    std::string missing, unexpected, shapes;
+    for (const auto& [name, shape] : expected) {
+      auto it = weights.find(name);
+      if (it == weights.end()) missing += "\n  " + name;
+      else if (it->second.shape != shape) shapes += "\n  " + name;
+    }
+    for (const auto& [name, a] : weights)
+      if (!expected.count(name) && !is_ignored_tensor(name)) unexpected += "\n  " + name;
+    if (!missing.empty() || !unexpected.empty() || !shapes.empty()) {
+      throw SafetensorsError("the weights do not match the network:" +
+                             (missing.empty() ? "" : "\nmissing tensors:" + missing) +
+                             (unexpected.empty() ? "" : "\nunexpected tensors:" + unexpected) +
+                             (shapes.empty() ? "" : "\nwrongly shaped tensors:" + shapes));
+    }
+  }
+  auto folded = [&](const std::string& conv_name, const std::string& bn, int stride, int pad) {
+    Conv c;
+    std::vector<float> w = weights.at(conv_name + ".weight").data;
+    fold_batchnorm(w, c.bias, weights.at(bn + ".weight").data, weights.at(bn + ".bias").data,
+                   weights.at(bn + ".running_mean").data, weights.at(bn + ".running_var").data);
+    c.weight = to_tensor(weights.at(conv_name + ".weight"));
+    c.weight.storage() = w;
+    c.params.stride_h = c.params.stride_w = stride;
+    c.params.pad_h = c.params.pad_w = pad;
+    return c;
+  };
+  auto plain = [&](const std::string& name, int pad, bool relu) {
+    Conv c;
+    c.weight = to_tensor(weights.at(name + ".weight"));
+    c.bias = weights.at(name + ".bias").data;
+    c.params.pad_h = c.params.pad_w = pad;
+    c.params.relu = relu;
+    return c;
+  };
+  stem_ = folded("conv1", "bn1", 2, 3);
+  stem_.params.relu = true;
+  bottleneck_ = config.encoder.depth == 50;
+  const int blocks[3][4] = {{2, 2, 2, 2}, {3, 4, 6, 3}, {3, 4, 6, 3}};
+  const int* plan = blocks[config.encoder.depth == 18 ? 0 : config.encoder.depth == 34 ? 1 : 2];
+  stages_.resize(4);
+  for (int s = 0; s < 4; ++s) {
+    for (int b = 0; b < plan[s]; ++b) {
+      const std::string p = "layer" + std::to_string(s + 1) + "." + std::to_string(b);
+      const int stride = (b == 0 && s > 0) ? 2 : 1;
+      Block blk;
+      if (bottleneck_) {
+        blk.a = folded(p + ".conv1", p + ".bn1", 1, 0);
+        blk.b = folded(p + ".conv2", p + ".bn2", stride, 1);
+        blk.c = folded(p + ".conv3", p + ".bn3", 1, 0);
+        blk.a.params.relu = blk.b.params.relu = blk.c.params.relu = true;
+      } else {
+        blk.a = folded(p + ".conv1", p + ".bn1", stride, 1);
+        blk.b = folded(p + ".conv2", p + ".bn2", 1, 1);
+        blk.a.params.relu = blk.b.params.relu = true;
+      }
+      if (weights.count(p + ".downsample.0.weight")) {
+        blk.has_down = true;
+        blk.down = folded(p + ".downsample.0", p + ".downsample.1", stride, 0);
+      }
+      stages_[static_cast<std::size_t>(s)].push_back(std::move(blk));
+    }
+  }
+  for (int i = 0; i < 5; ++i) lateral_conv_[i] = plain("neck.lateral" + std::to_string(i + 1), 0, true);
+  for (int i = 0; i < 4; ++i) fuse_conv_[i] = plain("neck.fuse" + std::to_string(i + 1), 1, true);
+  full_conv_ = plain("neck.full", 1, true);
+  heat_conv_ = plain("neck.heat", 1, true);
+  occupancy_head_ = plain("head.occupancy", 0, false);
+  heatmap_head_ = plain("head.heatmap", 0, false);
+  fc1_w_ = to_tensor(weights.at("head.trajectory.fc1.weight"));
+  fc1_b_ = weights.at("head.trajectory.fc1.bias").data;
+  fc2_w_ = to_tensor(weights.at("head.trajectory.fc2.weight"));
+  fc2_b_ = weights.at("head.trajectory.fc2.bias").data;
+  out_.features.resize(5);
+}
+
+Network Network::from_file(const NetworkConfig& config, const std::string& path, ops::ComputeDevice device) {
+  const SafeTensors st = SafeTensors::open(path);
+  std::map<std::string, FloatArray> w;
+  for (const auto& name : st.names()) {
+    if (is_ignored_tensor(name)) continue;
+    w.emplace(name, st.read(name));
+  }
+  try {
+    return Network(config, w, std::move(device));
+  } catch (const SafetensorsError& e) {
+    throw SafetensorsError(path + ": " + e.what());
+  }
+}
+
+void Network::conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual) {
+  conv_op_.run(in, c.weight, c.bias, residual, c.params, out);
+}
+
+const NetworkOutputs& Network::forward(const Tensor& input) {
+  const Shape& s = input.shape();
+  if (s[0] != 1 || s[1] != config_.encoder.in_channels || s[2] % 32 != 0 || s[3] % 32 != 0 || s[2] < 32 || s[3] < 32) {
+    throw std::invalid_argument("network input must be [1, " + std::to_string(config_.encoder.in_channels) +
+                                ", H, W] with H and W multiples of 32, got " + shape_string(s));
+  }
+  for (std::size_t i = 0; i < input.size(); ++i) {
+    if (!std::isfinite(input.data()[i])) {
+      throw std::invalid_argument("network input holds NaN or Inf at flat index " + std::to_string(i));
+    }
+  }
+  // Encoder.
+  conv(stem_, input, out_.features[0]);                        // C1, stride 2
+  nn_.max_pool2d(out_.features[0], {3, 2, 1}, pooled_stem_);  // stride 4
+  const Tensor* x = &pooled_stem_;
+  for (std::size_t st = 0; st < 4; ++st) {
+    for (Block& b : stages_[st]) {
+      const Tensor* identity = x;
+      if (b.has_down) {
+        conv(b.down, *x, b.tdown);
+        identity = &b.tdown;
+      }
+      conv(b.a, *x, b.ta);
+      if (bottleneck_) {
+        conv(b.b, b.ta, b.tb);
+        conv(b.c, b.tb, b.out, identity);  // bias + residual + ReLU fused
+      } else {
+        conv(b.b, b.ta, b.out, identity);
+      }
+      x = &b.out;
+    }
+    out_.features[st + 1] = *x;  // C2..C5
+  }
+  // Neck: top-down with skips.
+  for (int i = 0; i < 5; ++i) conv(lateral_conv_[i], out_.features[static_cast<std::size_t>(i)], lat_[i]);
+  level_[4] = lat_[4];
+  for (int i = 3; i >= 0; --i) {
+    nn_.upsample2x(level_[i + 1], kernels::UpsampleMode::Bilinear, up_[i]);
+    nn_.concat_channels(up_[i], lat_[i], cat_[i]);
+    conv(fuse_conv_[i], cat_[i], level_[i]);
+  }
+  nn_.upsample2x(level_[0], kernels::UpsampleMode::Bilinear, up_[4]);  // input resolution
+  conv(full_conv_, up_[4], full_out_);
+  nn_.upsample2x(full_out_, kernels::UpsampleMode::Bilinear, up_[5]);  // twice the input
+  conv(heat_conv_, up_[5], heat_out_);
+  // Heads.
+  conv(occupancy_head_, full_out_, out_.occupancy);
+  nn_.sigmoid(out_.occupancy);
+  conv(heatmap_head_, heat_out_, out_.heatmap);
+  nn_.sigmoid(out_.heatmap);
+  nn_.global_avg_pool(out_.features[4], gap_);
+  nn_.linear(gap_, fc1_w_, fc1_b_, true, hidden_);
+  nn_.linear(hidden_, fc2_w_, fc2_b_, false, out_.trajectory);
+  return out_;
+}
+
+}  // namespace hoplan::nn

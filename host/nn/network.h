@@ -1,0 +1,83 @@
+#pragma once
+// The hoplan network (design.md §4): a torchvision-named ResNet encoder on the 6-channel
+// raster (C1..C5), a thin UNet neck (1x1 lateral convolutions, x2 bilinear upsampling,
+// concatenation, 3x3 convolutions) up to the input resolution and once more for the
+// heatmap, and three heads: trajectory (global average of C5, two fully connected
+// layers to T x 3), heatmap [T, 2H, 2W] and occupancy [T, H, W], both after sigmoid.
+// BatchNorm is folded at load; buffers are allocated once per input size and reused.
+#include <map>
+#include <string>
+#include <vector>
+
+#include "host/nn/resnet.h"
+#include "host/ops/conv2d_op.h"
+#include "host/ops/nn_ops.h"
+
+namespace hoplan::nn {
+
+struct NetworkConfig {
+  EncoderConfig encoder;
+  int steps = 16;                                   // T
+  std::vector<int> neck = {32, 48, 64, 96, 128};    // lateral channels at C1..C5
+  int neck_full = 32;                               // channels at the input resolution
+  int neck_heatmap = 16;                            // channels at twice the input resolution
+  int trajectory_hidden = 256;
+};
+
+// "hoplan-r50" (the paper), "hoplan-r18-small" (ResNet-18 at width 0.5, for CPU work
+// and tests). Throws std::invalid_argument listing the presets.
+NetworkConfig network_preset(const std::string& name);
+
+// Every tensor the network's weights file holds, with its shape (encoder + neck + heads).
+TensorShapes network_tensors(const NetworkConfig& c);
+
+// He-initialised random weights (BatchNorm near identity), deterministic per seed.
+std::map<std::string, FloatArray> random_weights(const NetworkConfig& c, std::uint32_t seed);
+
+struct NetworkOutputs {
+  Tensor trajectory;  // [1, T * 3, 1, 1]: (x, y, heading) per step
+  Tensor heatmap;     // [1, T, 2H, 2W]
+  Tensor occupancy;   // [1, T, H, W]
+  std::vector<Tensor> features;  // C1..C5
+};
+
+class Network {
+ public:
+  // Checks names and shapes (one error listing every problem), reads, folds BatchNorm.
+  Network(const NetworkConfig& config, const std::map<std::string, FloatArray>& weights, ops::ComputeDevice device);
+  static Network from_file(const NetworkConfig& config, const std::string& path, ops::ComputeDevice device);
+
+  // input [1, in_channels, H, W] with H, W multiples of 32. Throws std::invalid_argument
+  // for a wrong shape or NaN/Inf in the input.
+  const NetworkOutputs& forward(const Tensor& input);
+  const NetworkConfig& config() const { return config_; }
+
+ private:
+  struct Conv {
+    Tensor weight;
+    std::vector<float> bias;
+    kernels::Conv2dParams params;
+  };
+  struct Block {
+    Conv a, b, c;  // c unused for basic blocks
+    bool has_down = false;
+    Conv down;
+    Tensor ta, tb, tdown, out;  // this block's activations, allocated once per input size
+  };
+  void conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual = nullptr);
+
+  NetworkConfig config_;
+  ops::ComputeDevice device_;
+  ops::Conv2dOp conv_op_;
+  ops::NnOps nn_;
+  Conv stem_;
+  std::vector<std::vector<Block>> stages_;
+  Conv lateral_conv_[5], fuse_conv_[4], full_conv_, heat_conv_, occupancy_head_, heatmap_head_;
+  Tensor fc1_w_, fc2_w_;
+  std::vector<float> fc1_b_, fc2_b_;
+  bool bottleneck_ = true;
+  NetworkOutputs out_;
+  Tensor pooled_stem_, lat_[5], level_[5], up_[6], cat_[4], full_out_, heat_out_, gap_, hidden_;
+};
+
+}  // namespace hoplan::nn

@@ -1,0 +1,157 @@
+// The reference check against libtorch: the same network built from the same random
+// weights with libtorch's functional ops (BatchNorm unfolded, eval mode), outputs and
+// C1..C5 compared by relative L2 error: CPU within 1e-4; GLSL on llvmpipe (small preset,
+// 64 x 64 input) within 1e-3. libtorch is a test dependency only.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "host/nn/network.h"
+#include "tests/equivalence/harness.h"
+#include "tests/support/gl_fixture.h"
+
+namespace hoplan::nn {
+namespace {
+
+using Weights = std::map<std::string, FloatArray>;
+
+torch::Tensor T(const Weights& w, const std::string& name) {
+  const FloatArray& a = w.at(name);
+  return torch::from_blob(const_cast<float*>(a.data.data()), a.shape).clone();
+}
+
+struct TorchOutputs {
+  torch::Tensor trajectory, heatmap, occupancy;
+  std::vector<torch::Tensor> features;
+};
+
+torch::Tensor conv_bn(const Weights& w, const torch::Tensor& x, const std::string& conv, const std::string& bn,
+                      int stride, int pad) {
+  auto y = torch::conv2d(x, T(w, conv + ".weight"), {}, stride, pad);
+  return torch::batch_norm(y, T(w, bn + ".weight"), T(w, bn + ".bias"), T(w, bn + ".running_mean"),
+                           T(w, bn + ".running_var"), false, 0.1, 1e-5, false);
+}
+
+torch::Tensor up(const torch::Tensor& x) {
+  return torch::upsample_bilinear2d(x, {2 * x.size(2), 2 * x.size(3)}, false);
+}
+
+TorchOutputs torch_forward(const NetworkConfig& c, const Weights& w, const torch::Tensor& input) {
+  torch::NoGradGuard no_grad;
+  TorchOutputs o;
+  auto x = torch::relu(conv_bn(w, input, "conv1", "bn1", 2, 3));
+  o.features.push_back(x);
+  x = torch::max_pool2d(x, 3, 2, 1);
+  const int plan[3][4] = {{2, 2, 2, 2}, {3, 4, 6, 3}, {3, 4, 6, 3}};
+  const int* blocks = plan[c.encoder.depth == 18 ? 0 : c.encoder.depth == 34 ? 1 : 2];
+  for (int s = 0; s < 4; ++s) {
+    for (int b = 0; b < blocks[s]; ++b) {
+      const std::string p = "layer" + std::to_string(s + 1) + "." + std::to_string(b);
+      const int stride = (b == 0 && s > 0) ? 2 : 1;
+      torch::Tensor identity = w.count(p + ".downsample.0.weight")
+                                   ? conv_bn(w, x, p + ".downsample.0", p + ".downsample.1", stride, 0)
+                                   : x;
+      torch::Tensor y;
+      if (c.encoder.depth == 50) {
+        y = torch::relu(conv_bn(w, x, p + ".conv1", p + ".bn1", 1, 0));
+        y = torch::relu(conv_bn(w, y, p + ".conv2", p + ".bn2", stride, 1));
+        y = conv_bn(w, y, p + ".conv3", p + ".bn3", 1, 0);
+      } else {
+        y = torch::relu(conv_bn(w, x, p + ".conv1", p + ".bn1", stride, 1));
+        y = conv_bn(w, y, p + ".conv2", p + ".bn2", 1, 1);
+      }
+      x = torch::relu(y + identity);
+    }
+    o.features.push_back(x);
+  }
+  auto conv = [&](const torch::Tensor& in, const std::string& name, int pad) {
+    return torch::conv2d(in, T(w, name + ".weight"), T(w, name + ".bias"), 1, pad);
+  };
+  std::vector<torch::Tensor> lat;
+  for (int i = 0; i < 5; ++i) lat.push_back(torch::relu(conv(o.features[static_cast<std::size_t>(i)], "neck.lateral" + std::to_string(i + 1), 0)));
+  torch::Tensor level = lat[4];
+  for (int i = 3; i >= 0; --i) {
+    level = torch::relu(conv(torch::cat({up(level), lat[static_cast<std::size_t>(i)]}, 1), "neck.fuse" + std::to_string(i + 1), 1));
+  }
+  auto full = torch::relu(conv(up(level), "neck.full", 1));
+  auto heat = torch::relu(conv(up(full), "neck.heat", 1));
+  o.occupancy = torch::sigmoid(conv(full, "head.occupancy", 0));
+  o.heatmap = torch::sigmoid(conv(heat, "head.heatmap", 0));
+  auto g = o.features[4].mean({2, 3});
+  auto h = torch::relu(torch::linear(g, T(w, "head.trajectory.fc1.weight"), T(w, "head.trajectory.fc1.bias")));
+  o.trajectory = torch::linear(h, T(w, "head.trajectory.fc2.weight"), T(w, "head.trajectory.fc2.bias"));
+  return o;
+}
+
+double relative_l2(const Tensor& ours, const torch::Tensor& theirs_in) {
+  auto theirs = theirs_in.contiguous();
+  EXPECT_EQ(static_cast<std::size_t>(theirs.numel()), ours.size());
+  double num = 0, den = 0;
+  const float* t = theirs.data_ptr<float>();
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    const double d = static_cast<double>(ours.data()[i]) - t[i];
+    num += d * d;
+    den += static_cast<double>(t[i]) * t[i];
+  }
+  return std::sqrt(num / std::max(den, 1e-30));
+}
+
+void compare(const NetworkConfig& c, ops::ComputeDevice device, int size, double tolerance) {
+  const Weights w = random_weights(c, 9);
+  Tensor input({1, c.encoder.in_channels, size, size});
+  testing::Random r(10);
+  for (float& v : input.storage()) v = static_cast<float>(r.uniform(0, 1));
+  Network net(c, w, device);
+  const NetworkOutputs& ours = net.forward(input);
+  const TorchOutputs theirs = torch_forward(c, w, torch::from_blob(input.data(), {1, c.encoder.in_channels, size, size}));
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_LT(relative_l2(ours.features[static_cast<std::size_t>(i)], theirs.features[static_cast<std::size_t>(i)]), tolerance)
+        << "C" << i + 1;
+  }
+  EXPECT_LT(relative_l2(ours.trajectory, theirs.trajectory), tolerance) << "trajectory";
+  EXPECT_LT(relative_l2(ours.heatmap, theirs.heatmap), tolerance) << "heatmap";
+  EXPECT_LT(relative_l2(ours.occupancy, theirs.occupancy), tolerance) << "occupancy";
+  EXPECT_EQ(ours.heatmap.shape(), (Shape{1, c.steps, 2 * size, 2 * size}));
+  EXPECT_EQ(ours.occupancy.shape(), (Shape{1, c.steps, size, size}));
+}
+
+TEST(NetworkLibtorch, SmallPresetCpuWithin1e4) {
+  torch::set_num_threads(1);
+  compare(network_preset("hoplan-r18-small"), ops::ComputeDevice(), 64, 1e-4);
+}
+
+TEST(NetworkLibtorch, R50CpuWithin1e4) {
+  torch::set_num_threads(2);
+  compare(network_preset("hoplan-r50"), ops::ComputeDevice(), 96, 1e-4);
+}
+
+TEST(NetworkLibtorch, SmallPresetGlslWithin1e3) {
+  HOPLAN_REQUIRE_GL(rt);
+  compare(network_preset("hoplan-r18-small"), testing::shared_gl_device(), 64, 1e-3);
+}
+
+TEST(Network, BadWeightsAndInputAreClearErrors) {
+  const NetworkConfig c = network_preset("hoplan-r18-small");
+  Weights w = random_weights(c, 1);
+  w.erase("layer2.0.bn1.weight");
+  w["extra.weight"] = {{1}, {0}};
+  w["head.heatmap.bias"] = {{3}, {0, 0, 0}};
+  try {
+    Network net(c, w, ops::ComputeDevice());
+    FAIL() << "accepted bad weights";
+  } catch (const SafetensorsError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("missing tensors:\n  layer2.0.bn1.weight"), std::string::npos) << m;
+    EXPECT_NE(m.find("unexpected tensors:\n  extra.weight"), std::string::npos) << m;
+    EXPECT_NE(m.find("wrongly shaped tensors:\n  head.heatmap.bias"), std::string::npos) << m;
+  }
+  Network net(c, random_weights(c, 1), ops::ComputeDevice());
+  EXPECT_THROW(net.forward(Tensor({1, 5, 64, 64})), std::invalid_argument);
+  EXPECT_THROW(net.forward(Tensor({1, 6, 60, 64})), std::invalid_argument);
+  Tensor nan_input({1, 6, 64, 64});
+  nan_input.at(0, 2, 3, 4) = NAN;
+  EXPECT_THROW(net.forward(nan_input), std::invalid_argument);
+  EXPECT_THROW(network_preset("hoplan-r101"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hoplan::nn
