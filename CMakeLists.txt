@@ -100,7 +100,7 @@ target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::E
   PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT)
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp)
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
 hoplan_set_warnings(hoplan)
 

@@ -84,3 +84,9 @@ if(Torch_FOUND)
 else()
   message(WARNING "libtorch (libtorch-dev) not found: the network's libtorch reference test is not built")
 endif()
+add_test(NAME cli_infer_small_cpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --backend cpu
+         --out ${CMAKE_CURRENT_BINARY_DIR}/infer_cpu --repeat 1)
+add_test(NAME cli_infer_bad_weights COMMAND hoplan infer --model hoplan-r18-small
+         --weights ${CMAKE_SOURCE_DIR}/tests/data/bad_problem.json)
+set_tests_properties(cli_infer_bad_weights PROPERTIES PASS_REGULAR_EXPRESSION "bad_problem.json: ")
+set_tests_properties(cli_infer_small_cpu cli_infer_bad_weights PROPERTIES LABELS cli)

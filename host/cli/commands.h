@@ -18,5 +18,6 @@ struct GlFlags {
 void add_info(CLI::App& app);
 void add_demo(CLI::App& app);
 void add_solve(CLI::App& app);
+void add_infer(CLI::App& app);
 
 }  // namespace hoplan::cli

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   hoplan::cli::add_info(app);
   hoplan::cli::add_demo(app);
   hoplan::cli::add_solve(app);
+  hoplan::cli::add_infer(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

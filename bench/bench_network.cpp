@@ -1,0 +1,67 @@
+// Whole network, batch 1: hoplan's forward vs the same network in libtorch (its
+// functional ops, eval-mode BatchNorm), same threads, same run, on CPU; and the GLSL
+// forward (wall time). hoplan-r50 at 224 x 224 and hoplan-r18-small.
+#include <benchmark/benchmark.h>
+
+#include "bench/gl_bench.h"
+#include "host/nn/network.h"
+#include "tests/equivalence/harness.h"
+#include "tests/support/torch_network.h"
+
+namespace hoplan::bench {
+namespace {
+
+Tensor input_for(const nn::NetworkConfig& c, int size) {
+  testing::Random r(3);
+  Tensor t({1, c.encoder.in_channels, size, size});
+  for (float& v : t.storage()) v = static_cast<float>(r.uniform(0, 1));
+  return t;
+}
+
+void BM_network_hoplan_cpu(benchmark::State& state, std::string preset, int threads) {
+  (void)threads;  // the CPU kernels use every core; runs are made with 1 or 2 via taskset
+  const nn::NetworkConfig c = nn::network_preset(preset);
+  nn::Network net(c, nn::random_weights(c, 1), ops::ComputeDevice());
+  const Tensor in = input_for(c, 224);
+  net.forward(in);
+  for (auto _ : state) benchmark::DoNotOptimize(net.forward(in).heatmap.data());
+}
+
+void BM_network_libtorch_cpu(benchmark::State& state, std::string preset, int threads) {
+  torch::set_num_threads(threads);
+  const nn::NetworkConfig c = nn::network_preset(preset);
+  const auto w = nn::random_weights(c, 1);
+  Tensor in = input_for(c, 224);
+  const auto x = torch::from_blob(in.data(), {1, c.encoder.in_channels, 224, 224});
+  nn::torch_forward(c, w, x);
+  for (auto _ : state) benchmark::DoNotOptimize(nn::torch_forward(c, w, x).heatmap.data_ptr());
+}
+
+void BM_network_hoplan_gl(benchmark::State& state, std::string preset) {
+  auto rt = gl_runtime(state);
+  if (!rt) return;
+  const nn::NetworkConfig c = nn::network_preset(preset);
+  nn::Network net(c, nn::random_weights(c, 1), ops::ComputeDevice::on(rt));
+  const Tensor in = input_for(c, 224);
+  net.forward(in);
+  for (auto _ : state) benchmark::DoNotOptimize(net.forward(in).heatmap.data());
+  state.SetLabel(rt->info().renderer + " (wall)");
+}
+
+const bool registered = [] {
+  for (const char* preset : {"hoplan-r50", "hoplan-r18-small"}) {
+    const std::string p = preset;
+    benchmark::RegisterBenchmark(("BM_network_hoplan_cpu/" + p).c_str(), BM_network_hoplan_cpu, p, 2)
+        ->UseRealTime()->Unit(benchmark::kMillisecond);
+    benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + "/threads:2").c_str(), BM_network_libtorch_cpu, p, 2)
+        ->UseRealTime()->Unit(benchmark::kMillisecond);
+  }
+  benchmark::RegisterBenchmark("BM_network_hoplan_gl/hoplan-r18-small", BM_network_hoplan_gl, std::string("hoplan-r18-small"))
+      ->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+  return true;
+}();
+
+}  // namespace
+}  // namespace hoplan::bench
+
+BENCHMARK_MAIN();
