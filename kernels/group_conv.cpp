@@ -7,7 +7,8 @@
 #include "kernels/parallel.h"
 
 // Hot loops are compiled for AVX-512, AVX2 and baseline x86-64 and picked at load time.
-// No FMA contraction (ISO C++ mode), so every clone rounds the same way.
+// The AVX2 / AVX-512 clones may fuse a*b+c (GCC contracts by default), so results can
+// differ from the baseline clone in the last bits; tests compare with tolerances.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
 #define HOPLAN_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else

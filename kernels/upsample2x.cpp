@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <vector>
 
 #include "kernels/parallel.h"
 
@@ -20,6 +21,10 @@ void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int
     i1 = std::min(i0 + 1, size - 1);
     f = s - static_cast<float>(i0);
   };
+  // Column taps are the same for every row and plane: computed once.
+  std::vector<int> cx0(static_cast<std::size_t>(2 * w)), cx1(cx0.size());
+  std::vector<float> cfx(cx0.size());
+  for (int x = 0; x < 2 * w; ++x) taps(x, w, cx0[static_cast<std::size_t>(x)], cx1[static_cast<std::size_t>(x)], cfx[static_cast<std::size_t>(x)]);
   parallel_for(in.n() * in.c(), threads, [&](int plane) {
     const float* src = in.data + static_cast<std::size_t>(plane) * h * w;
     float* dst = out.data + static_cast<std::size_t>(plane) * 4 * h * w;
@@ -36,9 +41,8 @@ void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int
       const float* r0 = src + static_cast<std::size_t>(y0) * w;
       const float* r1 = src + static_cast<std::size_t>(y1) * w;
       for (int x = 0; x < 2 * w; ++x) {
-        int x0, x1;
-        float fx;
-        taps(x, w, x0, x1, fx);
+        const int x0 = cx0[static_cast<std::size_t>(x)], x1 = cx1[static_cast<std::size_t>(x)];
+        const float fx = cfx[static_cast<std::size_t>(x)];
         const float top = r0[x0] + fx * (r0[x1] - r0[x0]);
         const float bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
         row[x] = top + fy * (bottom - top);
