@@ -5,19 +5,15 @@
 #include <cstdint>
 #include <stdexcept>
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define HOPLAN_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define HOPLAN_SIMD_CLONES
-#endif
+#include "kernels/detail/simd.h"
 
 namespace hoplan::kernels {
 namespace {
 
-// The vector types live inside the cloned loop only.
-#pragma GCC diagnostic ignored "-Wpsabi"
-typedef float v16 __attribute__((vector_size(64)));
-typedef std::int32_t i16 __attribute__((vector_size(64)));
+using detail::i16;
+using detail::load16;
+using detail::store16;
+using detail::v16;
 
 // exp(x), 16 lanes, no libm call: x = n ln2 + r with |r| <= ln2 / 2 (Cody-Waite split of
 // ln2), a degree-6 polynomial for e^r (Cephes expf coefficients, ~1 ULP), scaled by 2^n
@@ -47,18 +43,12 @@ HOPLAN_SIMD_CLONES
 void sigmoid_loop(const float* __restrict in, float* __restrict out, std::size_t n) {
   std::size_t i = 0;
   for (; i + 16 <= n; i += 16) {
-    v16 x;
-    __builtin_memcpy(&x, in + i, sizeof x);
-    const v16 s = 1.0f / (1.0f + exp16(-x));
-    __builtin_memcpy(out + i, &s, sizeof s);
+    store16(out + i, 1.0f / (1.0f + exp16(-load16(in + i))));
   }
   if (i < n) {  // the tail through a padded block
     float tmp[16] = {};
     for (std::size_t k = i; k < n; ++k) tmp[k - i] = in[k];
-    v16 x;
-    __builtin_memcpy(&x, tmp, sizeof x);
-    const v16 s = 1.0f / (1.0f + exp16(-x));
-    __builtin_memcpy(tmp, &s, sizeof s);
+    store16(tmp, 1.0f / (1.0f + exp16(-load16(tmp))));
     for (std::size_t k = i; k < n; ++k) out[k] = tmp[k - i];
   }
 }

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <string>
 
-#include "kernels/gemm.h"
+#include "kernels/detail/gemm.h"
 #include "kernels/parallel.h"
 
 namespace hoplan::kernels {

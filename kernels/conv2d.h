@@ -34,7 +34,7 @@ void conv2d_reference_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
                           const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out);
 
 // The CPU kernel: per group, im2col (skipped for 1x1 stride-1 convolutions, whose input
-// already is the column matrix) and a packed GEMM (kernels/gemm.h) with the epilogue
+// already is the column matrix) and a packed GEMM (kernels/detail/gemm.h) with the epilogue
 // fused; `threads` (0 = all cores) over output columns, output channels (small late
 // layers) or groups (depthwise and the like).
 // `scratch` is reused between calls (no allocation once warm).

@@ -6,14 +6,7 @@
 
 #include "kernels/parallel.h"
 
-// Hot loops are compiled for AVX-512, AVX2 and baseline x86-64 and picked at load time.
-// The AVX2 / AVX-512 clones may fuse a*b+c (GCC contracts by default), so results can
-// differ from the baseline clone in the last bits; tests compare with tolerances.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define HOPLAN_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define HOPLAN_SIMD_CLONES
-#endif
+#include "kernels/detail/simd.h"
 
 namespace hoplan::kernels {
 namespace {
@@ -34,19 +27,11 @@ void check_shapes(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out) {
 // Output columns are computed kBlock at a time with the partial sums in registers
 // (7 vectors of 16 floats: half a 224-pixel row; GCC vector extensions, lowered to AVX-512, AVX2 or SSE by
 // the clone), so each term costs loads and multiply-adds but no store.
-// The vector type only lives inside conv_block's clones (load16 is always inlined), so
-// GCC's note that passing it by value would change the ABI does not apply.
-#pragma GCC diagnostic ignored "-Wpsabi"
-typedef float v16 __attribute__((vector_size(64)));
-constexpr int kLanes = 16;
+using detail::kLanes;
+using detail::load16;
+using detail::v16;
 constexpr int kVectors = 7;
 constexpr int kBlock = kLanes * kVectors;
-
-__attribute__((always_inline)) inline v16 load16(const float* p) {
-  v16 v;
-  __builtin_memcpy(&v, p, sizeof v);
-  return v;
-}
 
 // kBlock output columns [x0, x0 + kBlock) of one row: sum of the runs
 // w * (hi[x] - lo[x]) and the taps w * src[x]. Reads up to kBlock columns past the

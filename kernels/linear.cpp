@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "kernels/gemm.h"
+#include "kernels/detail/gemm.h"
 
 namespace hoplan::kernels {
 

@@ -1,30 +1,18 @@
-#include "kernels/gemm.h"
+#include "kernels/detail/gemm.h"
 
 #include <algorithm>
 #include <vector>
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
-#define HOPLAN_SIMD_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define HOPLAN_SIMD_CLONES
-#endif
-
-// The vector type stays inside the cloned function (load/store helpers always inline).
-#pragma GCC diagnostic ignored "-Wpsabi"
+#include "kernels/detail/simd.h"
 
 namespace hoplan::kernels {
 namespace {
 
-typedef float v16 __attribute__((vector_size(64)));
+using detail::load16;
+using detail::v16;
 constexpr int kMr = 6;    // rows of C per micro-tile
 constexpr int kNr = 16;   // columns of C per micro-tile (one 16-float vector)
 constexpr int kKc = 256;  // depth of a packed B panel (kKc x kNr floats = 16 KiB, L1-resident)
-
-__attribute__((always_inline)) inline v16 load16(const float* p) {
-  v16 v;
-  __builtin_memcpy(&v, p, sizeof v);
-  return v;
-}
 
 HOPLAN_SIMD_CLONES
 void gemm_kernel(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc,
