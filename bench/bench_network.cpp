@@ -18,8 +18,8 @@ Tensor input_for(const nn::NetworkConfig& c, int size) {
   return t;
 }
 
-void BM_network_hoplan_cpu(benchmark::State& state, std::string preset, int threads) {
-  (void)threads;  // the CPU kernels use every core; runs are made with 1 or 2 via taskset
+// hoplan's CPU kernels use every core: 2 on the benchmark machine, as libtorch's row.
+void BM_network_hoplan_cpu(benchmark::State& state, std::string preset) {
   const nn::NetworkConfig c = nn::network_preset(preset);
   nn::Network net(c, nn::random_weights(c, 1), ops::ComputeDevice());
   const Tensor in = input_for(c, 224);
@@ -51,7 +51,7 @@ void BM_network_hoplan_gl(benchmark::State& state, std::string preset) {
 const bool registered = [] {
   for (const char* preset : {"hoplan-r50", "hoplan-r18-small"}) {
     const std::string p = preset;
-    benchmark::RegisterBenchmark(("BM_network_hoplan_cpu/" + p).c_str(), BM_network_hoplan_cpu, p, 2)
+    benchmark::RegisterBenchmark(("BM_network_hoplan_cpu/" + p).c_str(), BM_network_hoplan_cpu, p)
         ->UseRealTime()->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + "/threads:2").c_str(), BM_network_libtorch_cpu, p, 2)
         ->UseRealTime()->Unit(benchmark::kMillisecond);

@@ -91,12 +91,11 @@ std::map<std::string, FloatArray> random_weights(const NetworkConfig& c, std::ui
 
 namespace {
 
+// Weights as NCHW tensors: convolutions [O, I, KH, KW] as they are, fully connected
+// [O, I] as [O, I, 1, 1] (the only ranks network_tensors() gives to_tensor).
 Tensor to_tensor(const FloatArray& a) {
   Shape s{1, 1, 1, 1};
-  for (std::size_t i = 0; i < a.shape.size() && i < 4; ++i) s[4 - a.shape.size() + i] = static_cast<int>(a.shape[i]);
-  if (a.shape.size() == 4) s = {static_cast<int>(a.shape[0]), static_cast<int>(a.shape[1]), static_cast<int>(a.shape[2]),
-                                static_cast<int>(a.shape[3])};
-  if (a.shape.size() == 2) s = {static_cast<int>(a.shape[0]), static_cast<int>(a.shape[1]), 1, 1};
+  for (std::size_t i = 0; i < a.shape.size(); ++i) s[i] = static_cast<int>(a.shape[i]);
   Tensor t(s);
   t.storage() = a.data;
   return t;
@@ -146,12 +145,11 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   };
   stem_ = folded("conv1", "bn1", 2, 3);
   stem_.params.relu = true;
-  bottleneck_ = config.encoder.depth == 50;
-  const int blocks[3][4] = {{2, 2, 2, 2}, {3, 4, 6, 3}, {3, 4, 6, 3}};
-  const int* plan = blocks[config.encoder.depth == 18 ? 0 : config.encoder.depth == 34 ? 1 : 2];
+  const ResnetPlan plan = resnet_plan(config.encoder.depth);
+  bottleneck_ = plan.bottleneck;
   stages_.resize(4);
   for (int s = 0; s < 4; ++s) {
-    for (int b = 0; b < plan[s]; ++b) {
+    for (int b = 0; b < plan.blocks[s]; ++b) {
       const std::string p = "layer" + std::to_string(s + 1) + "." + std::to_string(b);
       const int stride = (b == 0 && s > 0) ? 2 : 1;
       Block blk;

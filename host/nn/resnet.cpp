@@ -6,20 +6,6 @@
 namespace hoplan::nn {
 namespace {
 
-struct Plan {
-  bool bottleneck;
-  int blocks[4];
-};
-
-Plan plan_of(int depth) {
-  switch (depth) {
-    case 18: return {false, {2, 2, 2, 2}};
-    case 34: return {false, {3, 4, 6, 3}};
-    case 50: return {true, {3, 4, 6, 3}};
-    default: throw std::invalid_argument("resnet: depth must be 18, 34 or 50, got " + std::to_string(depth));
-  }
-}
-
 int scaled(int channels, double width) { return std::max(1, static_cast<int>(std::lround(channels * width))); }
 
 void add_bn(TensorShapes& t, const std::string& name, int c) {
@@ -28,8 +14,17 @@ void add_bn(TensorShapes& t, const std::string& name, int c) {
 
 }  // namespace
 
+ResnetPlan resnet_plan(int depth) {
+  switch (depth) {
+    case 18: return {false, {2, 2, 2, 2}};
+    case 34: return {false, {3, 4, 6, 3}};
+    case 50: return {true, {3, 4, 6, 3}};
+    default: throw std::invalid_argument("resnet: depth must be 18, 34 or 50, got " + std::to_string(depth));
+  }
+}
+
 TensorShapes resnet_encoder_tensors(const EncoderConfig& cfg) {
-  const Plan plan = plan_of(cfg.depth);
+  const ResnetPlan plan = resnet_plan(cfg.depth);
   if (!(cfg.width > 0) || cfg.in_channels < 1) throw std::invalid_argument("resnet: width must be > 0 and in_channels >= 1");
   TensorShapes t;
   const int stem = scaled(64, cfg.width);
@@ -68,7 +63,7 @@ TensorShapes resnet_encoder_tensors(const EncoderConfig& cfg) {
 }
 
 std::vector<int> resnet_stage_channels(const EncoderConfig& cfg) {
-  const Plan plan = plan_of(cfg.depth);
+  const ResnetPlan plan = resnet_plan(cfg.depth);
   const int expansion = plan.bottleneck ? 4 : 1;
   std::vector<int> c{scaled(64, cfg.width)};
   for (int stage = 0; stage < 4; ++stage) c.push_back(scaled(64 << stage, cfg.width) * expansion);

@@ -24,6 +24,14 @@ using TensorShapes = std::map<std::string, std::vector<std::int64_t>>;
 // running_var" [C] for BatchNorms. Throws std::invalid_argument for an unknown depth.
 TensorShapes resnet_encoder_tensors(const EncoderConfig& config);
 
+// Blocks per stage (layer1..layer4) and whether they are bottlenecks: the one place
+// this fact lives (18: 2 2 2 2 basic; 34: 3 4 6 3 basic; 50: 3 4 6 3 bottleneck).
+struct ResnetPlan {
+  bool bottleneck;
+  int blocks[4];
+};
+ResnetPlan resnet_plan(int depth);  // throws std::invalid_argument for another depth
+
 // Channels of C1..C5 (e.g. 64, 256, 512, 1024, 2048 for ResNet-50 at width 1).
 std::vector<int> resnet_stage_channels(const EncoderConfig& config);
 

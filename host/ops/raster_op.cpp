@@ -28,14 +28,10 @@ void RasterOp::run_prepared(const kernels::PreparedRaster& prepared, Tensor& out
 }
 
 void RasterOp::gl_upload(const kernels::PreparedRaster& p, bool clear_output) {
-  edges_.reserve(p.edges.size() * sizeof(kernels::RasterEdge));
-  edges_.upload(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
-  prims_.reserve(p.primitives.size() * sizeof(kernels::RasterPrimitive));
-  prims_.upload(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
-  channel_begin_.reserve(p.channel_begin.size() * sizeof(std::int32_t));
-  channel_begin_.upload(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
-  raster_bytes_ = static_cast<std::size_t>(p.channels) * p.grid.rows * p.grid.cols * sizeof(float);
-  raster_.reserve(raster_bytes_);
+  edges_.assign(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
+  prims_.assign(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
+  channel_begin_.assign(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
+  raster_.reserve(static_cast<std::size_t>(p.channels) * p.grid.rows * p.grid.cols * sizeof(float));
   if (clear_output) raster_.fill_zero();
 }
 

@@ -32,7 +32,6 @@ class RasterOp {
   ComputeDevice device_;
   kernels::PreparedRaster prepared_;  // storage reused between calls
   gl::Buffer edges_, prims_, channel_begin_, raster_;
-  std::size_t raster_bytes_ = 0;
 };
 
 }  // namespace hoplan::ops

@@ -55,9 +55,13 @@ SyntheticCase make_synthetic_case(std::uint32_t seed, ops::RasterOp& raster, ops
     statics.boxes.push_back({{o.x, o.y}, o.heading, 4.7, 2.0, 0, 1.0f});
   }
   Tensor drivable, static_occupancy;
-  const auto t0 = std::chrono::steady_clock::now();
+  // Timed: step 1 (these rasters) and steps 2-5 below; not the synthetic stand-ins for
+  // the network's outputs (agent occupancy, heatmap) made in between.
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
   collision::rasterize_plane(raster, road, config.grid, drivable);
   collision::rasterize_plane(raster, statics, config.grid, static_occupancy);
+  const double step1 = std::chrono::duration<double>(Clock::now() - t0).count();
 
   // Agent occupancy over the horizon: the slow car at its future positions.
   kernels::RasterScene agents;
@@ -101,8 +105,9 @@ SyntheticCase make_synthetic_case(std::uint32_t seed, ops::RasterOp& raster, ops
     }
   }
   // 2-5.
+  const auto t2 = Clock::now();
   collision::build_collision_map(ops, config, agent, static_occupancy, drivable, heatmap, tau, out.map);
-  out.map_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.map_seconds = step1 + std::chrono::duration<double>(Clock::now() - t2).count();
 
   Problem& p = out.problem;
   p.dt = kDt;

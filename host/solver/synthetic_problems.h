@@ -13,7 +13,7 @@ namespace hoplan::solver {
 struct SyntheticCase {
   Problem problem;
   collision::CollisionMap map;
-  double map_seconds = 0;  // time of steps 1-5 (rasters, merge, footprints, conv, selection)
+  double map_seconds = 0;  // time of steps 1-5 (static rasters, merge, footprints, conv, selection)
   std::string description;
 };
 

@@ -21,13 +21,12 @@ struct Pair {
   Tensor cpu, gpu;
 };
 
-Pair run_both(gl::Runtime* rt, const kernels::RasterScene& s, const kernels::GridSpec& g, int channels, Coverage cov,
+Pair run_both(const kernels::RasterScene& s, const kernels::GridSpec& g, int channels, Coverage cov,
               float initial = 0.0f) {
   const kernels::PreparedRaster p = kernels::prepare_raster(s, g, channels, cov);
   Pair out{Tensor({1, channels, g.rows, g.cols}, initial), Tensor({1, channels, g.rows, g.cols}, initial)};
   kernels::rasterize_cpu(p, out.cpu.view());
   ops::RasterOp op(testing::shared_gl_device());
-  (void)rt;
   op.run_prepared(p, out.gpu);
   return out;
 }
@@ -42,7 +41,7 @@ TEST_F(RasterEquivalence, RandomScenesAndShapesAllModes) {
     const kernels::RasterScene s = testing::random_scene(r, g, channels, 16);
     for (Coverage cov : {Coverage::Hard, Coverage::AntiAlias2, Coverage::AntiAlias4}) {
       const float initial = r.chance(0.3) ? 0.4f : 0.0f;
-      Pair p = run_both(rt, s, g, channels, cov, initial);
+      Pair p = run_both(s, g, channels, cov, initial);
       ASSERT_TRUE(testing::equivalent(p.cpu, p.gpu, testing::Tolerance::exact()))
           << "grid " << g.rows << "x" << g.cols << " samples " << static_cast<int>(cov);
     }
@@ -55,7 +54,7 @@ TEST_F(RasterEquivalence, BenchmarkSceneFullSize) {
   for (std::uint32_t seed : {1u, 2u}) {
     const kernels::RasterScene s = features::make_benchmark_scene(seed);
     for (Coverage cov : {Coverage::Hard, Coverage::AntiAlias2, Coverage::AntiAlias4}) {
-      Pair p = run_both(rt, s, kernels::kRasterGrid, features::kRasterChannels, cov);
+      Pair p = run_both(s, kernels::kRasterGrid, features::kRasterChannels, cov);
       EXPECT_TRUE(testing::equivalent(p.cpu, p.gpu, testing::Tolerance::exact())) << "seed " << seed;
       double sum = 0;
       for (float v : p.cpu.storage()) sum += v;
@@ -70,7 +69,7 @@ TEST_F(RasterEquivalence, DemoSceneAndOddGridSizes) {
   // Grid sizes that are not multiples of the workgroup size exercise the bounds checks.
   for (auto [rows, cols] : {std::pair{224, 224}, {1, 1}, {17, 33}, {250, 3}, {5, 301}}) {
     const kernels::GridSpec g{rows, cols, 0.5, 1.0, -2.0};
-    Pair p = run_both(rt, demo, g, features::kRasterChannels, Coverage::AntiAlias2);
+    Pair p = run_both(demo, g, features::kRasterChannels, Coverage::AntiAlias2);
     EXPECT_TRUE(testing::equivalent(p.cpu, p.gpu, testing::Tolerance::exact())) << rows << "x" << cols;
   }
 }

@@ -41,17 +41,16 @@ inline TorchOutputs torch_forward(const NetworkConfig& c, const Weights& w, cons
   auto x = torch::relu(conv_bn(w, input, "conv1", "bn1", 2, 3));
   o.features.push_back(x);
   x = torch::max_pool2d(x, 3, 2, 1);
-  const int plan[3][4] = {{2, 2, 2, 2}, {3, 4, 6, 3}, {3, 4, 6, 3}};
-  const int* blocks = plan[c.encoder.depth == 18 ? 0 : c.encoder.depth == 34 ? 1 : 2];
+  const ResnetPlan plan = resnet_plan(c.encoder.depth);
   for (int s = 0; s < 4; ++s) {
-    for (int b = 0; b < blocks[s]; ++b) {
+    for (int b = 0; b < plan.blocks[s]; ++b) {
       const std::string p = "layer" + std::to_string(s + 1) + "." + std::to_string(b);
       const int stride = (b == 0 && s > 0) ? 2 : 1;
       torch::Tensor identity = w.count(p + ".downsample.0.weight")
                                    ? conv_bn(w, x, p + ".downsample.0", p + ".downsample.1", stride, 0)
                                    : x;
       torch::Tensor y;
-      if (c.encoder.depth == 50) {
+      if (plan.bottleneck) {
         y = torch::relu(conv_bn(w, x, p + ".conv1", p + ".bn1", 1, 0));
         y = torch::relu(conv_bn(w, y, p + ".conv2", p + ".bn2", stride, 1));
         y = conv_bn(w, y, p + ".conv3", p + ".bn3", 1, 0);
