@@ -29,6 +29,9 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+# nuPlan data: logs are SQLite, maps are GeoPackage (SQLite) in WGS84 reprojected by PROJ.
+find_package(SQLite3 REQUIRED)
+pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj)
 # The GL headers only: libEGL and libOSMesa are opened at run time (dlopen), so one
 # binary runs on NVIDIA's EGL, on Mesa, or with only OSMesa, and says which is missing.
 find_path(HOPLAN_GL_INCLUDE GL/glcorearb.h REQUIRED)
@@ -88,7 +91,14 @@ add_library(hoplan_host STATIC
   host/nn/safetensors.cpp
   host/nn/resnet.cpp
   host/nn/network.cpp
-  host/report/solver_picture.cpp)
+  host/report/solver_picture.cpp
+  host/scene/geometry.cpp
+  host/scene/map.cpp
+  host/scene/scenario.cpp
+  host/nuplan/sqlite.cpp
+  host/nuplan/map_io.cpp
+  host/nuplan/log_io.cpp
+  host/nuplan/scenarios.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
 if(HOPLAN_SANITIZE)
@@ -97,7 +107,7 @@ if(HOPLAN_SANITIZE)
   target_link_libraries(hoplan_host INTERFACE $<TARGET_OBJECTS:hoplan_lsan_suppressions>)
 endif()
 target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen nlohmann_json::nlohmann_json
-  PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT)
+  PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT SQLite::SQLite3 PkgConfig::PROJ)
 hoplan_set_warnings(hoplan_host)
 
 add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp)

@@ -11,6 +11,8 @@ packages=(
   libegl-dev libegl1 libegl-mesa0 libgl-dev libgl1-mesa-dri libosmesa6 libosmesa6-dev glslang-tools
   # libraries
   libeigen3-dev libpng-dev libcli11-dev nlohmann-json3-dev coinor-libipopt-dev
+  # nuPlan data: SQLite logs, GeoPackage maps reprojected WGS84 -> UTM with PROJ
+  libsqlite3-dev libproj-dev proj-data
   # tests and benchmarks (peers: OpenCV imgproc for the raster, libtorch for the collision map)
   libgtest-dev libgmock-dev libbenchmark-dev libopencv-imgproc-dev libtorch-dev
 )

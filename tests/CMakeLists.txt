@@ -1,4 +1,6 @@
 find_package(GTest REQUIRED)
+# nuplan-mini: a nuPlan-format dataset with nuplan-devkit's own scores (see its README).
+set(HOPLAN_FIXTURES_DIR "${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
 include(GoogleTest)
 
 add_library(hoplan_test_support STATIC support/gl_fixture.cpp)
@@ -14,7 +16,8 @@ function(hoplan_test name)
   cmake_parse_arguments(ARG "" "LABEL" "SOURCES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE hoplan_test_support GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE HOPLAN_CLI="$<TARGET_FILE:hoplan>")
+  target_compile_definitions(${name} PRIVATE HOPLAN_CLI="$<TARGET_FILE:hoplan>"
+                             HOPLAN_FIXTURES="${HOPLAN_FIXTURES_DIR}")
   hoplan_set_warnings(${name})
   add_dependencies(${name} hoplan)
   gtest_discover_tests(${name} PROPERTIES LABELS ${ARG_LABEL} ENVIRONMENT "${HOPLAN_TEST_ENV}"
@@ -32,6 +35,7 @@ hoplan_test(test_host_solver LABEL host SOURCES host/test_solver.cpp)
 hoplan_test(test_host_collision_map LABEL host SOURCES host/test_collision_map.cpp)
 hoplan_test(test_host_safetensors LABEL host SOURCES host/test_safetensors.cpp)
 hoplan_test(test_host_resnet_names LABEL host SOURCES host/test_resnet_names.cpp)
+hoplan_test(test_nuplan_fixture LABEL nuplan SOURCES nuplan/test_fixture_reader.cpp)
 hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
 hoplan_test(test_equivalence_collision LABEL equivalence SOURCES equivalence/test_collision_equivalence.cpp)
 hoplan_test(test_equivalence_conv2d LABEL equivalence SOURCES equivalence/test_conv2d_equivalence.cpp)

@@ -1,0 +1,100 @@
+#pragma once
+// Planar geometry over the map frame (metres, radians): the small pure functions the
+// scene model, the synthetic world and the features share.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <span>
+#include <vector>
+
+#include "kernels/grid.h"
+
+namespace hoplan::scene {
+
+using Point = kernels::Vec2;
+using Polyline = std::vector<Point>;
+using Polygon = std::vector<Point>;  // outer ring, implicitly closed (no repeated first point)
+
+struct Pose {
+  double x = 0.0;
+  double y = 0.0;
+  double heading = 0.0;  // radians, counter-clockwise from +x
+  Point point() const { return {x, y}; }
+};
+
+inline double wrap_angle(double a) {
+  // (-pi, pi]
+  a = std::remainder(a, 2.0 * std::numbers::pi);
+  return a <= -std::numbers::pi ? a + 2.0 * std::numbers::pi : a;
+}
+
+inline Point operator+(Point a, Point b) { return {a.x + b.x, a.y + b.y}; }
+inline Point operator-(Point a, Point b) { return {a.x - b.x, a.y - b.y}; }
+inline Point operator*(double s, Point a) { return {s * a.x, s * a.y}; }
+inline double dot(Point a, Point b) { return a.x * b.x + a.y * b.y; }
+inline double cross(Point a, Point b) { return a.x * b.y - a.y * b.x; }
+inline double norm(Point a) { return std::hypot(a.x, a.y); }
+inline double distance(Point a, Point b) { return norm(a - b); }
+
+// Frame changes: `frame` is a pose in the outer frame; local x forward, y left.
+inline Point to_local(const Pose& frame, Point p) {
+  const double c = std::cos(frame.heading), s = std::sin(frame.heading);
+  const double dx = p.x - frame.x, dy = p.y - frame.y;
+  return {c * dx + s * dy, -s * dx + c * dy};
+}
+inline Point to_global(const Pose& frame, Point p) {
+  const double c = std::cos(frame.heading), s = std::sin(frame.heading);
+  return {frame.x + c * p.x - s * p.y, frame.y + s * p.x + c * p.y};
+}
+inline Pose to_local(const Pose& frame, const Pose& p) {
+  const Point q = to_local(frame, p.point());
+  return {q.x, q.y, wrap_angle(p.heading - frame.heading)};
+}
+
+struct Aabb {
+  double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+  void add(Point p) {
+    x0 = std::min(x0, p.x), y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+  }
+  bool empty() const { return !(x0 <= x1 && y0 <= y1); }
+  bool intersects(const Aabb& o) const { return x0 <= o.x1 && o.x0 <= x1 && y0 <= o.y1 && o.y0 <= y1; }
+  double distance_to(Point p) const {
+    const double dx = std::max({x0 - p.x, 0.0, p.x - x1});
+    const double dy = std::max({y0 - p.y, 0.0, p.y - y1});
+    return std::hypot(dx, dy);
+  }
+};
+Aabb bounds(std::span<const Point> points);
+
+// Even-odd point-in-polygon (points on an edge may go either way).
+bool contains(std::span<const Point> polygon, Point p);
+double distance_to_segment(Point p, Point a, Point b);
+double distance_to_polyline(std::span<const Point> line, Point p);
+// 0 inside, else the distance to the boundary.
+double distance_to_polygon(std::span<const Point> polygon, Point p);
+double signed_area(std::span<const Point> polygon);  // > 0 counter-clockwise
+
+// Oriented boxes: centre pose, length along the heading, width across.
+std::array<Point, 4> box_corners(const Pose& center, double length, double width);
+bool boxes_overlap(const std::array<Point, 4>& a, const std::array<Point, 4>& b);
+// Smallest distance between two convex polygons (0 when they overlap).
+double convex_distance(std::span<const Point> a, std::span<const Point> b);
+
+// Arc-length parametrisation of a polyline.
+double polyline_length(std::span<const Point> line);
+// Pose at arc length s (clamped to [0, length]); heading of the segment there.
+Pose pose_at(std::span<const Point> line, double s);
+struct Projection {
+  double arc = 0.0;      // arc length of the nearest point
+  double lateral = 0.0;  // signed distance, > 0 left of the direction of travel
+  double distance = 0.0;
+};
+Projection project(std::span<const Point> line, Point p);
+// A polyline offset sideways by `d` (> 0 to the left), vertex normals averaged.
+Polyline offset_polyline(std::span<const Point> line, double d);
+// Resample a polyline every `step` metres (keeps both ends).
+Polyline resample(std::span<const Point> line, double step);
+
+}  // namespace hoplan::scene
