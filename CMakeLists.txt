@@ -98,7 +98,12 @@ add_library(hoplan_host STATIC
   host/nuplan/sqlite.cpp
   host/nuplan/map_io.cpp
   host/nuplan/log_io.cpp
-  host/nuplan/scenarios.cpp)
+  host/nuplan/scenarios.cpp
+  host/synth/town.cpp
+  host/synth/world.cpp
+  host/synth/scenario_types.cpp
+  host/synth/suite.cpp
+  host/synth/expert_check.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
 if(HOPLAN_SANITIZE)
@@ -110,7 +115,7 @@ target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::E
   PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT SQLite::SQLite3 PkgConfig::PROJ)
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp)
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
 hoplan_set_warnings(hoplan)
 

@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   hoplan::cli::add_demo(app);
   hoplan::cli::add_solve(app);
   hoplan::cli::add_infer(app);
+  hoplan::cli::add_synth(app);
+  hoplan::cli::add_scenarios(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

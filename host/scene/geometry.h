@@ -10,6 +10,14 @@
 
 #include "kernels/grid.h"
 
+// Vector arithmetic on the kernels' point type, declared in its namespace so argument-
+// dependent lookup finds it everywhere.
+namespace hoplan::kernels {
+inline Vec2 operator+(Vec2 a, Vec2 b) { return {a.x + b.x, a.y + b.y}; }
+inline Vec2 operator-(Vec2 a, Vec2 b) { return {a.x - b.x, a.y - b.y}; }
+inline Vec2 operator*(double s, Vec2 a) { return {s * a.x, s * a.y}; }
+}  // namespace hoplan::kernels
+
 namespace hoplan::scene {
 
 using Point = kernels::Vec2;
@@ -29,9 +37,6 @@ inline double wrap_angle(double a) {
   return a <= -std::numbers::pi ? a + 2.0 * std::numbers::pi : a;
 }
 
-inline Point operator+(Point a, Point b) { return {a.x + b.x, a.y + b.y}; }
-inline Point operator-(Point a, Point b) { return {a.x - b.x, a.y - b.y}; }
-inline Point operator*(double s, Point a) { return {s * a.x, s * a.y}; }
 inline double dot(Point a, Point b) { return a.x * b.x + a.y * b.y; }
 inline double cross(Point a, Point b) { return a.x * b.y - a.y * b.x; }
 inline double norm(Point a) { return std::hypot(a.x, a.y); }

@@ -1,0 +1,64 @@
+#pragma once
+// The 14 Val14 scenario types in the synthetic town: for each, a world set up so the
+// type's trigger happens, and the trigger itself as a predicate on a log's frames.
+//
+// The reference gives the triggers only in words (nuPlan's tagger is not public);
+// hoplan reads them as follows, all on the 20 Hz log at frame k (ego = rear axle):
+//   lead vehicle: the nearest vehicle ahead with |lateral| < 1.5 m in the ego frame;
+//     gap = bumper to bumper along the ego heading.
+//   "start of" a manoeuvre: the condition holds at k and did not 0.5 s earlier.
+//   distances between vehicles: box to box (smallest distance of the oriented boxes).
+//   starting_left/right_turn: rear axle inside a left (right) turning lane connector
+//     (heading change > 0.6 rad), speed > 0.3 m/s, started.
+//   starting_straight_traffic_light_intersection_traversal: inside a straight,
+//     signalised lane connector, speed > 0.3 m/s, started.
+//   stopping_with_lead: accel < -0.6 m/s^2, speed < 0.3 m/s, lead gap < 6 m.
+//   high_lateral_acceleration: 1.5 < |a_lat| < 3 m/s^2, |yaw rate| > 0.1 rad/s,
+//     outside intersections and lane connectors.
+//   high_magnitude_speed: speed > 9 m/s, |accel| < 0.5 m/s^2.
+//   low_magnitude_speed: 0.3 < speed < 1.2 m/s, |accel| < 0.5 m/s^2.
+//   traversing_pickup_dropoff: ego centre inside a pick-up/drop-off area, speed > 0.3.
+//   waiting_for_pedestrian_to_cross: speed < 0.3, a pedestrian inside a crosswalk,
+//     ahead of the ego, within 8 m of the ego box.
+//   behind_long_vehicle: lead vehicle longer than 8 m, gap 3..10 m, |lateral| < 0.5 m.
+//   stationary_in_traffic: speed < 0.1, more than 6 vehicles within 8 m.
+//   near_multiple_vehicles: speed > 6, more than 6 moving (> 0.5 m/s) vehicles within 8 m.
+//   changing_lane: started moving sideways (> 0.15 m/s off its lane's baseline) and
+//     within 6 s in the adjacent lane of the same roadblock.
+//   following_lane_with_lead: speed > 3.5, lead speed > 3.5, lead gap < 7.5 m,
+//     |lateral| < 1.0 m.
+#include <random>
+#include <string>
+#include <vector>
+
+#include "host/scene/map.h"
+#include "host/scene/scenario.h"
+#include "host/synth/town.h"
+#include "host/synth/world.h"
+
+namespace hoplan::synth {
+
+// Deterministic 16-hex-character tokens from a 64-bit stream.
+class TokenSource {
+ public:
+  explicit TokenSource(std::uint64_t seed) : state_(seed) {}
+  std::string next();
+
+ private:
+  std::uint64_t state_;
+};
+
+struct ScenarioPlan {
+  std::string type;
+  WorldSpec world;
+  std::vector<scene::MapId> route_roadblocks;  // the ego route's roadblocks and connectors
+};
+
+ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::string& type, std::mt19937_64& rng,
+                           TokenSource& tokens);
+
+// Whether the type's trigger holds at frame k of a 20 Hz log (frames before k and after
+// it are used for the "started" and lane-change conditions).
+bool trigger_holds(const std::string& type, const scene::Map& map, const std::vector<scene::Frame>& frames, int k);
+
+}  // namespace hoplan::synth

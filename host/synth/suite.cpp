@@ -1,0 +1,188 @@
+#include "host/synth/suite.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <stdexcept>
+#include <thread>
+
+#include "host/nuplan/map_io.h"
+#include "host/scene/vehicle.h"
+#include "host/synth/scenario_types.h"
+
+namespace hoplan::synth {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
+  std::uint64_t z = a * 0x9E3779B97F4A7C15ull + b + 0x632BE59BD9B4E019ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+int type_index(const std::string& type) {
+  const auto& all = scene::val14_scenario_types();
+  const auto it = std::find(all.begin(), all.end(), type);
+  if (it == all.end()) throw std::invalid_argument("synth: unknown scenario type '" + type + "'");
+  return static_cast<int>(it - all.begin());
+}
+
+// The expert never overlaps another object (a 0.1 m margin is not required: touching is).
+bool expert_clear(const std::vector<scene::Frame>& frames) {
+  for (const auto& f : frames) {
+    const scene::Point c = scene::to_global(f.ego.rear_axle, {scene::kPacifica.center_offset(), 0.0});
+    const auto ego = scene::box_corners({c.x, c.y, f.ego.rear_axle.heading}, scene::kPacifica.length(), scene::kPacifica.width);
+    for (const auto& o : f.objects)
+      if (scene::boxes_overlap(ego, o.corners())) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::string& type, int index, std::uint64_t seed) {
+  const int ti = type_index(type);
+  std::string last_reason;
+  for (int attempt = 0; attempt < 12; ++attempt) {
+    const std::uint64_t log_seed = mix(mix(seed, static_cast<std::uint64_t>(ti)), static_cast<std::uint64_t>(index) * 64 + static_cast<std::uint64_t>(attempt));
+    std::mt19937_64 rng(log_seed);
+    TokenSource tokens(log_seed ^ 0x5bd1e995ull);
+    ScenarioPlan plan = plan_scenario(town, map, type, rng, tokens);
+    plan.world.duration_s = kLogDurationS;
+    SimulatedWorld world;
+    try {
+      world = simulate(map, plan.world);
+    } catch (const std::invalid_argument& e) {
+      last_reason = e.what();
+      continue;
+    }
+    if (!expert_clear(world.frames)) {
+      last_reason = "the expert touched another object";
+      continue;
+    }
+    const int k0 = static_cast<int>(kTagSearchBeginS / kLogDt), k1 = static_cast<int>(kTagSearchEndS / kLogDt);
+    int tag = -1;
+    for (int k = k0; k <= k1 && tag < 0; ++k)
+      if (trigger_holds(type, map, world.frames, k)) tag = k;
+    if (tag < 0) {
+      last_reason = "the trigger did not happen between 6 s and 20 s";
+      continue;
+    }
+    GeneratedLog out;
+    out.attempts = attempt + 1;
+    char name[96];
+    std::snprintf(name, sizeof name, "2021.10.%02d.12.00.00_veh-77_%05d_%05d", 1 + ti % 28, ti * 1000 + index,
+                  static_cast<int>(seed % 100000));
+    out.name = name;
+    nuplan::LogContent& log = out.content;
+    log.info = {tokens.next(), "veh-77", "2021-10-01", 0, name, "synthetic", kTownLocation};
+    const std::int64_t base = 1633089600000000LL + static_cast<std::int64_t>(ti * 1000 + index) * 3'600'000'000LL;
+    log.info.timestamp_us = base;
+    log.frames = std::move(world.frames);
+    for (auto& f : log.frames) {
+      f.timestamp_us += base;
+      f.ego.timestamp_us = f.timestamp_us;
+      f.token = tokens.next();
+    }
+    const int n = static_cast<int>(log.frames.size());
+    for (int s = 0; s * kFramesPerScene < n; ++s) {
+      char scene_name[32];
+      std::snprintf(scene_name, sizeof scene_name, "scene-%04d", s);
+      log.scenes.push_back({tokens.next(), scene_name, s * kFramesPerScene, "", n - 1, plan.route_roadblocks});
+    }
+    log.tags.push_back({tag, type, tokens.next(), ""});
+    return out;
+  }
+  throw std::runtime_error("synth: could not generate '" + type + "' #" + std::to_string(index) + " in 12 draws: " + last_reason);
+}
+
+SuiteSummary generate_suite(const SuiteOptions& opt) {
+  if (opt.out_dir.empty()) throw std::invalid_argument("synth: no output directory");
+  if (opt.per_type < 1) throw std::invalid_argument("synth: --per-type must be at least 1");
+  const std::vector<std::string> types = opt.types.empty() ? scene::val14_scenario_types() : opt.types;
+  for (const auto& t : types) type_index(t);  // unknown types fail before any work
+  const fs::path out(opt.out_dir);
+  if (fs::exists(out) && !opt.overwrite)
+    throw std::invalid_argument(opt.out_dir + ": already exists (pass --overwrite to replace it)");
+  fs::path tmp = out;
+  tmp += ".partial-" + std::to_string(::getpid());
+  fs::remove_all(tmp);
+  struct Cleanup {
+    fs::path p;
+    bool armed = true;
+    ~Cleanup() {
+      if (armed) {
+        std::error_code ec;
+        fs::remove_all(p, ec);
+      }
+    }
+  } cleanup{tmp};
+
+  const Town town = make_town(opt.seed);
+  const scene::Map map(town.map);
+  const fs::path map_dir = tmp / "maps" / kTownLocation / town.map.version;
+  fs::create_directories(map_dir);
+  fs::create_directories(tmp / "data");
+  nuplan::write_map_gpkg((map_dir / "map.gpkg").string(), town.map);
+  {
+    nlohmann::json versions;
+    versions[kTownLocation] = {{"version", town.map.version}, {"layers", nlohmann::json::object()}};
+    std::ofstream(tmp / "maps" / "nuplan-maps-v1.0.json") << versions.dump(2) << "\n";
+  }
+
+  struct Job {
+    std::string type;
+    int index;
+  };
+  std::vector<Job> jobs;
+  for (const auto& t : types)
+    for (int i = 0; i < opt.per_type; ++i) jobs.push_back({t, i});
+  std::vector<std::string> names(jobs.size());
+  std::atomic<size_t> next{0};
+  std::atomic<int> done{0};
+  std::mutex mu;
+  std::string error;
+  auto worker = [&] {
+    for (size_t j; (j = next++) < jobs.size();) {
+      try {
+        GeneratedLog g = generate_log(town, map, jobs[j].type, jobs[j].index, opt.seed);
+        nuplan::write_log((tmp / "data" / (g.name + ".db")).string(), g.content);
+        names[j] = g.name;
+      } catch (const std::exception& e) {
+        std::lock_guard lock(mu);
+        if (error.empty()) error = e.what();
+        next = jobs.size();
+      }
+      const int d = ++done;
+      if (opt.progress) {
+        std::lock_guard lock(mu);
+        opt.progress(d, static_cast<int>(jobs.size()));
+      }
+    }
+  };
+  const int threads = std::max(1, opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int i = 0; i < std::min<int>(threads, static_cast<int>(jobs.size())); ++i) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  if (!error.empty()) throw std::runtime_error(error);
+
+  if (fs::exists(out)) fs::remove_all(out);
+  fs::rename(tmp, out);
+  cleanup.armed = false;
+  SuiteSummary s;
+  s.logs = static_cast<int>(jobs.size());
+  s.map_path = (out / "maps" / kTownLocation / town.map.version / "map.gpkg").string();
+  for (const auto& n : names) s.log_paths.push_back((out / "data" / (n + ".db")).string());
+  return s;
+}
+
+}  // namespace hoplan::synth
