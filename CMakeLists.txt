@@ -82,6 +82,7 @@ add_library(hoplan_host STATIC
   host/ops/conv2d_op.cpp
   host/ops/nn_ops.cpp
   host/features/demo_scene.cpp
+  host/features/raster_features.cpp
   host/report/png.cpp
   host/report/raster_image.cpp
   host/solver/post_solver.cpp
@@ -115,7 +116,7 @@ target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::E
   PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT SQLite::SQLite3 PkgConfig::PROJ)
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp)
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
 hoplan_set_warnings(hoplan)
 

@@ -36,6 +36,8 @@ hoplan_test(test_host_collision_map LABEL host SOURCES host/test_collision_map.c
 hoplan_test(test_host_safetensors LABEL host SOURCES host/test_safetensors.cpp)
 hoplan_test(test_host_resnet_names LABEL host SOURCES host/test_resnet_names.cpp)
 hoplan_test(test_nuplan_fixture LABEL nuplan SOURCES nuplan/test_fixture_reader.cpp)
+hoplan_test(test_nuplan_roundtrip LABEL nuplan SOURCES nuplan/test_roundtrip.cpp)
+hoplan_test(test_synth LABEL synth SOURCES synth/test_synth.cpp)
 hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
 hoplan_test(test_equivalence_collision LABEL equivalence SOURCES equivalence/test_collision_equivalence.cpp)
 hoplan_test(test_equivalence_conv2d LABEL equivalence SOURCES equivalence/test_conv2d_equivalence.cpp)

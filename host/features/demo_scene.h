@@ -3,21 +3,11 @@
 // conventions of design.md §3, and the benchmark scene of the raster issue.
 #include <cstdint>
 
+#include "host/features/channels.h"
 #include "kernels/raster.h"
 
 namespace hoplan::features {
 
-// Raster channels (design.md §3).
-enum RasterChannel : int {
-  kChannelEgo = 0,
-  kChannelAgents = 1,
-  kChannelRoad = 2,
-  kChannelBaselines = 3,
-  kChannelRoute = 4,
-  kChannelSpeed = 5,
-  kRasterChannels = 6,
-};
-inline constexpr double kSpeedNormaliser = 30.0;  // m/s mapped to 1.0 in the speed channel
 
 // A four-way intersection in the ego frame: the ego 25 m before it, two lanes each way
 // on both roads, crosswalks, a stop line, turn connectors, a left-turn route, agents

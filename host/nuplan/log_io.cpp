@@ -114,12 +114,15 @@ scene::EgoState LogReader::read_ego(const std::string& ego_token, std::int64_t t
   const auto blob = token_blob(ego_token);
   s.bind_blob(1, blob.data(), 8);
   if (!s.step()) throw DataError(where + ": ego_pose " + ego_token + " is missing");
+  // SQLite stores a NaN as NULL: both are a bad pose.
+  static const char* names[] = {"x", "y", "qw", "qx", "qy", "qz", "vx", "vy", "acceleration_x", "acceleration_y", "angular_rate_z"};
+  for (int c = 0; c < 11; ++c)
+    if (s.is_null(c) || !std::isfinite(s.real(c)))
+      throw DataError(where + ": ego_pose " + ego_token + " field '" + names[c] + "' is NaN, infinite or NULL");
   scene::EgoState e;
   e.timestamp_us = timestamp;  // the lidar_pc time, as the devkit uses
   e.rear_axle = {s.real(0), s.real(1), quaternion_yaw(s.real(2), s.real(3), s.real(4), s.real(5))};
   e.vx = s.real(6), e.vy = s.real(7), e.ax = s.real(8), e.ay = s.real(9), e.yaw_rate = s.real(10);
-  for (double v : {e.rear_axle.x, e.rear_axle.y, e.rear_axle.heading, e.vx, e.vy, e.ax, e.ay, e.yaw_rate})
-    if (!std::isfinite(v)) throw DataError(where + ": ego_pose " + ego_token + " has a NaN or infinite field");
   return e;
 }
 
@@ -141,11 +144,13 @@ Frame LogReader::read_frame(int index) const {
     const auto type = scene::object_type_from_category(b.text(0));
     o.type = type ? *type : scene::ObjectType::GenericObject;
     o.center = {b.real(1), b.real(2), b.real(3)};
+    for (int col = 1; col <= 5; ++col)
+      if (b.is_null(col)) throw DataError(where + ": a lidar_box of track " + token_hex(b.blob(9)) + " has a NULL (or NaN) pose or size");
     o.width = b.real(4), o.length = b.real(5), o.height = b.real(6);
     o.vx = b.is_null(7) ? 0.0 : b.real(7), o.vy = b.is_null(8) ? 0.0 : b.real(8);
     o.track_token = token_hex(b.blob(9));
     for (double v : {o.center.x, o.center.y, o.center.heading, o.width, o.length})
-      if (!std::isfinite(v)) throw DataError(where + ": lidar_box of track " + o.track_token + " has a NaN or infinite field");
+      if (!std::isfinite(v)) throw DataError(where + ": a lidar_box of track " + o.track_token + " has an infinite pose or size");
     if (!std::isfinite(o.vx) || !std::isfinite(o.vy)) o.vx = o.vy = 0.0;  // NN velocity may be missing
     f.objects.push_back(std::move(o));
   }

@@ -151,6 +151,20 @@ std::vector<MapObjectRef> Map::objects_near(Point p, double radius, Layer layer)
   return out;
 }
 
+std::vector<MapObjectRef> Map::objects_in_box(const Aabb& box, Layer layer) const {
+  std::vector<MapObjectRef> out;
+  visit_cells(box, [&](size_t cell) {
+    for (int e : cells_[cell]) {
+      const Entry& en = entries_[static_cast<size_t>(e)];
+      if (en.ref.layer == layer && en.box.intersects(box)) out.push_back(en.ref);
+    }
+  });
+  // An object spanning several cells is met once per cell.
+  std::sort(out.begin(), out.end(), [](const MapObjectRef& a, const MapObjectRef& b) { return a.index < b.index; });
+  out.erase(std::unique(out.begin(), out.end(), [](const MapObjectRef& a, const MapObjectRef& b) { return a.index == b.index; }), out.end());
+  return out;
+}
+
 std::vector<MapObjectRef> Map::objects_at(Point p, Layer layer) const {
   std::vector<MapObjectRef> out;
   const Aabb q{p.x, p.y, p.x, p.y};

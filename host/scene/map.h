@@ -130,6 +130,9 @@ class Map {
 
   // Objects of `layer` whose polygon (or line) lies within `radius` of p.
   std::vector<MapObjectRef> objects_near(Point p, double radius, Layer layer) const;
+  // Objects of `layer` whose bounding box meets `box` (no exact test: the cheap query
+  // feature building uses before clipping to its grid).
+  std::vector<MapObjectRef> objects_in_box(const Aabb& box, Layer layer) const;
   // Polygons of `layer` containing p.
   std::vector<MapObjectRef> objects_at(Point p, Layer layer) const;
   bool in_layer(Point p, Layer layer) const { return !objects_at(p, layer).empty(); }

@@ -231,7 +231,7 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
     e.headway = 1.0;
     b.background();
   } else if (type == "stationary_in_traffic") {
-    const double t_green = b.uniform(26.0, 30.0);
+    const double t_green = b.uniform(17.0, 20.0);  // the queue moves off near the window's end
     b.green(0.0, t_green - 3.0, {N, S});
     b.green(t_green, 60.0, {W, E});
     // A stopped queue in all three lanes; the ego second in the middle lane.

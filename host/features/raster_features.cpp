@@ -1,0 +1,122 @@
+#include "host/features/raster_features.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include "host/scene/vehicle.h"
+
+namespace hoplan::features {
+
+using scene::Point;
+
+FeatureInput feature_input(const scene::Scenario& s, int iteration) {
+  FeatureInput in;
+  in.current = &s.at(iteration);
+  const int per_step = static_cast<int>(std::lround(kHistoryStepS / 0.1));
+  for (int k = 1; k <= kHistorySteps; ++k) {
+    const int back = k * per_step;
+    if (iteration - back < -static_cast<int>(s.history.size())) break;
+    in.past.push_back(&s.before(iteration, back));
+  }
+  in.route_roadblock_ids = s.route_roadblock_ids;
+  return in;
+}
+
+namespace {
+
+struct EgoFrame {
+  scene::Pose pose;
+  Point local(Point p) const { return scene::to_local(pose, p); }
+  std::vector<Point> local(std::span<const Point> pts) const {
+    std::vector<Point> out(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) out[i] = local(pts[i]);
+    return out;
+  }
+};
+
+}  // namespace
+
+void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out) {
+  out.clear();
+  if (!in.current) throw std::invalid_argument("features: no current frame");
+  const scene::EgoState& ego = in.current->ego;
+  for (double v : {ego.rear_axle.x, ego.rear_axle.y, ego.rear_axle.heading, ego.vx, ego.vy})
+    if (!std::isfinite(v)) throw std::invalid_argument("features: the ego state at t=" + std::to_string(ego.timestamp_us) + " us is not finite");
+  const EgoFrame f{ego.rear_axle};
+  // The map region the grid can see: a square around the ego of the grid's half diagonal.
+  const double reach = 0.5 * std::hypot(grid.rows * grid.resolution, grid.cols * grid.resolution) +
+                       std::hypot(grid.center_x, grid.center_y) + 1.0;
+  const scene::Aabb box{ego.rear_axle.x - reach, ego.rear_axle.y - reach, ego.rear_axle.x + reach, ego.rear_axle.y + reach};
+  std::unordered_map<scene::MapId, scene::LightStatus> light;
+  for (const auto& l : in.current->lights) light[l.lane_connector_id] = l.status;
+  auto is_red = [&](scene::MapId connector) {
+    const auto it = light.find(connector);
+    return it != light.end() && it->second == scene::LightStatus::Red;
+  };
+  const auto& d = map.data();
+
+  // 0: ego.
+  out.boxes.push_back({{scene::kPacifica.center_offset(), 0.0}, 0.0, scene::kPacifica.length(), scene::kPacifica.width,
+                       kChannelEgo, 1.0f});
+  // 1: objects, history dimmer.
+  auto add_objects = [&](const scene::Frame& fr, float value, bool agents_only) {
+    for (const auto& o : fr.objects) {
+      if (agents_only && !scene::is_agent(o.type)) continue;
+      const Point c = f.local(o.center.point());
+      out.boxes.push_back({c, scene::wrap_angle(o.center.heading - ego.rear_axle.heading), o.length, o.width, kChannelAgents, value});
+    }
+  };
+  for (size_t k = in.past.size(); k-- > 0;) add_objects(*in.past[k], static_cast<float>(0.8 - 0.2 * static_cast<double>(k)), true);
+  add_objects(*in.current, 1.0f, false);
+
+  // 2: road map.
+  for (const auto& r : map.objects_in_box(box, scene::Layer::Lane)) out.polygons.push_back({f.local(d.lanes[static_cast<size_t>(r.index)].polygon), kChannelRoad, 0.5f});
+  for (const auto& r : map.objects_in_box(box, scene::Layer::LaneConnector))
+    if (const auto& c = d.lane_connectors[static_cast<size_t>(r.index)]; c.polygon.size() >= 3)
+      out.polygons.push_back({f.local(c.polygon), kChannelRoad, 0.5f});
+  for (const auto& r : map.objects_in_box(box, scene::Layer::Intersection))
+    out.polygons.push_back({f.local(d.intersections[static_cast<size_t>(r.index)].polygon), kChannelRoad, 0.5f});
+  for (const auto& r : map.objects_in_box(box, scene::Layer::Crosswalk))
+    out.polygons.push_back({f.local(d.crosswalks[static_cast<size_t>(r.index)].polygon), kChannelRoad, 1.0f});
+  for (const auto& r : map.objects_in_box(box, scene::Layer::StopLine))
+    out.polygons.push_back({f.local(d.stop_lines[static_cast<size_t>(r.index)].polygon), kChannelRoad, 1.0f});
+
+  // 3: baselines, red connectors dimmed.
+  for (const auto& r : map.objects_in_box(box, scene::Layer::Lane))
+    out.polylines.push_back({f.local(d.lanes[static_cast<size_t>(r.index)].baseline), grid.resolution, kChannelBaselines, 1.0f});
+  for (const auto& r : map.objects_in_box(box, scene::Layer::LaneConnector)) {
+    const auto& c = d.lane_connectors[static_cast<size_t>(r.index)];
+    out.polylines.push_back({f.local(c.baseline), grid.resolution, kChannelBaselines, is_red(c.id) ? 0.5f : 1.0f});
+  }
+
+  // 4: route, cut at red connectors.
+  for (scene::MapId id : in.route_roadblock_ids) {
+    if (const auto* rb = map.roadblock(id)) {
+      if (scene::bounds(rb->polygon).intersects(box)) out.polygons.push_back({f.local(rb->polygon), kChannelRoute, 1.0f});
+    } else if (const auto* rbc = map.roadblock_connector(id)) {
+      if (!scene::bounds(rbc->polygon).intersects(box)) continue;
+      bool any_polygon = false;
+      for (scene::MapId cid : rbc->lane_connectors)
+        if (const auto* c = map.lane_connector(cid); c && c->polygon.size() >= 3) {
+          any_polygon = true;
+          if (!is_red(cid)) out.polygons.push_back({f.local(c->polygon), kChannelRoute, 1.0f});
+        }
+      if (!any_polygon) out.polygons.push_back({f.local(rbc->polygon), kChannelRoute, 1.0f});
+    }
+  }
+
+  // 5: speed plane over the whole grid.
+  const float speed = static_cast<float>(std::min(ego.speed() / kSpeedNormaliser, 1.0));
+  const double hx = 0.5 * grid.rows * grid.resolution + 1.0, hy = 0.5 * grid.cols * grid.resolution + 1.0;
+  out.polygons.push_back({{{grid.center_x - hx, grid.center_y - hy}, {grid.center_x + hx, grid.center_y - hy},
+                           {grid.center_x + hx, grid.center_y + hy}, {grid.center_x - hx, grid.center_y + hy}},
+                          kChannelSpeed, speed});
+}
+
+void FeatureBuilder::build(const scene::Map& map, const FeatureInput& in, Tensor& out) {
+  build_raster_scene(map, in, grid_, scene_);
+  op_.run(scene_, grid_, kRasterChannels, coverage_, out);
+}
+
+}  // namespace hoplan::features

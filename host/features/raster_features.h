@@ -1,0 +1,63 @@
+#pragma once
+// Step 1 of the paper: the 6-channel bird's-eye raster of a scene at one instant, in
+// the ego frame (design.md §3), built from the scene model through the raster kernel
+// (CPU or GLSL). The same code serves training and planning.
+//
+// Channels, as rasterized (max-combined):
+//   0 ego footprint (Pacifica box) at t0, 1.0
+//   1 other objects' boxes: agents with 2 s of history at 0.5 s steps, current 1.0 and
+//     each older sample 0.2 dimmer (0.8, 0.6, 0.4, 0.2); static objects 1.0
+//   2 road map: lanes, lane connectors and intersections 0.5; crosswalks and stop lines
+//     1.0. (design.md lists road 1.0 and crosswalks 0.5; under max-combination that
+//     would erase every crosswalk lying on a lane, so the values are swapped.)
+//   3 baseline paths, 1 px wide: lanes and lane connectors 1.0, lane connectors whose
+//     traffic light is red 0.5
+//   4 route: the route's roadblocks 1.0 and its roadblock connectors, drawn per lane
+//     connector, leaving out the connectors whose light is red
+//   5 ego speed: a constant plane, speed / 30 m/s (clamped to 1)
+// Traffic lights thus reach the network twice (dimmed baselines, the route cut at red
+// connectors) and the solver through the route (see host/collision).
+#include <span>
+#include <vector>
+
+#include "host/features/channels.h"
+#include "host/ops/raster_op.h"
+#include "host/scene/map.h"
+#include "host/scene/scenario.h"
+#include "host/tensor/tensor.h"
+#include "kernels/raster.h"
+
+namespace hoplan::features {
+
+struct FeatureInput {
+  const scene::Frame* current = nullptr;
+  std::vector<const scene::Frame*> past;  // 0.5, 1.0, 1.5, 2.0 s ago (nearest available), may be fewer
+  std::span<const scene::MapId> route_roadblock_ids;
+};
+
+// The scenario at iteration k (history reaches into the 21 samples before iteration 0).
+FeatureInput feature_input(const scene::Scenario& scenario, int iteration);
+
+inline constexpr double kHistoryStepS = 0.5;
+inline constexpr int kHistorySteps = 4;
+
+// The primitives of the six channels, in the ego frame, clipped to the grid's reach.
+void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out);
+
+// Builds the raster [1, 6, rows, cols] through the raster op; buffers reused per call.
+class FeatureBuilder {
+ public:
+  explicit FeatureBuilder(ops::ComputeDevice device, kernels::GridSpec grid = kernels::kRasterGrid,
+                          kernels::Coverage coverage = kernels::Coverage::Hard)
+      : op_(std::move(device)), grid_(grid), coverage_(coverage) {}
+  void build(const scene::Map& map, const FeatureInput& in, Tensor& out);
+  const kernels::RasterScene& last_scene() const { return scene_; }
+
+ private:
+  ops::RasterOp op_;
+  kernels::GridSpec grid_;
+  kernels::Coverage coverage_;
+  kernels::RasterScene scene_;
+};
+
+}  // namespace hoplan::features
