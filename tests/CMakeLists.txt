@@ -38,6 +38,7 @@ hoplan_test(test_host_resnet_names LABEL host SOURCES host/test_resnet_names.cpp
 hoplan_test(test_nuplan_fixture LABEL nuplan SOURCES nuplan/test_fixture_reader.cpp)
 hoplan_test(test_nuplan_roundtrip LABEL nuplan SOURCES nuplan/test_roundtrip.cpp)
 hoplan_test(test_synth LABEL synth SOURCES synth/test_synth.cpp)
+hoplan_test(test_features LABEL features SOURCES features/test_raster_features.cpp)
 hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
 hoplan_test(test_equivalence_collision LABEL equivalence SOURCES equivalence/test_collision_equivalence.cpp)
 hoplan_test(test_equivalence_conv2d LABEL equivalence SOURCES equivalence/test_conv2d_equivalence.cpp)
@@ -97,3 +98,24 @@ add_test(NAME cli_infer_bad_weights COMMAND hoplan infer --model hoplan-r18-smal
          --weights ${CMAKE_SOURCE_DIR}/tests/data/bad_problem.json)
 set_tests_properties(cli_infer_bad_weights PROPERTIES PASS_REGULAR_EXPRESSION "bad_problem.json: ")
 set_tests_properties(cli_infer_small_cpu cli_infer_bad_weights PROPERTIES LABELS cli)
+
+# The scenario world from the command line: a small suite, listed, rendered; the
+# fixture listed as the devkit extracts it.
+set(HOPLAN_CLI_SUITE ${CMAKE_CURRENT_BINARY_DIR}/cli_suite)
+add_test(NAME cli_synth COMMAND hoplan synth --types starting_left_turn,changing_lane --per-type 2 --seed 3
+         --out ${HOPLAN_CLI_SUITE} --overwrite)
+add_test(NAME cli_scenarios COMMAND hoplan scenarios ${HOPLAN_CLI_SUITE})
+set_tests_properties(cli_scenarios PROPERTIES DEPENDS cli_synth PASS_REGULAR_EXPRESSION "4 logs, 4 scenarios")
+add_test(NAME cli_scenarios_fixture COMMAND hoplan scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini)
+set_tests_properties(cli_scenarios_fixture PROPERTIES PASS_REGULAR_EXPRESSION "1 logs, 3 scenarios")
+add_test(NAME cli_render COMMAND hoplan render ${HOPLAN_CLI_SUITE} --type changing_lane --iteration 30 --expert-future
+         --out ${CMAKE_CURRENT_BINARY_DIR}/render_changing_lane.png)
+set_tests_properties(cli_render PROPERTIES DEPENDS cli_synth)
+add_test(NAME cli_render_fixture_gl COMMAND hoplan render ${HOPLAN_FIXTURES_DIR}/nuplan-mini --index 2 --iteration 0 --backend gl
+         --out ${CMAKE_CURRENT_BINARY_DIR}/render_fixture.png)
+add_test(NAME cli_render_bad_iteration COMMAND hoplan render ${HOPLAN_FIXTURES_DIR}/nuplan-mini --iteration 151 --out x.png)
+set_tests_properties(cli_render_bad_iteration PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli_synth_refuses_existing COMMAND hoplan synth --types changing_lane --out ${HOPLAN_CLI_SUITE})
+set_tests_properties(cli_synth_refuses_existing PROPERTIES DEPENDS cli_scenarios WILL_FAIL TRUE)
+set_tests_properties(cli_synth cli_scenarios cli_scenarios_fixture cli_render cli_render_fixture_gl cli_render_bad_iteration
+                     cli_synth_refuses_existing PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")

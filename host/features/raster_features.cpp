@@ -27,11 +27,25 @@ namespace {
 
 struct EgoFrame {
   scene::Pose pose;
-  Point local(Point p) const { return scene::to_local(pose, p); }
+  scene::Aabb view;  // what the grid can see, in the ego frame, with a margin
+  double c = std::cos(pose.heading), s = std::sin(pose.heading);
+  // scene::to_local with the rotation computed once per frame.
+  Point local(Point p) const {
+    const double dx = p.x - pose.x, dy = p.y - pose.y;
+    return {c * dx + s * dy, -s * dx + c * dy};
+  }
   std::vector<Point> local(std::span<const Point> pts) const {
     std::vector<Point> out(pts.size());
     for (size_t i = 0; i < pts.size(); ++i) out[i] = local(pts[i]);
     return out;
+  }
+  // Long map polygons (a lane runs for hundreds of metres) cut to the view first.
+  void polygon(kernels::RasterScene& out, std::span<const Point> pts, int channel, float value) const {
+    scene::Polygon p = scene::clip_polygon(local(pts), view);
+    if (p.size() >= 3) out.polygons.push_back({std::move(p), channel, value});
+  }
+  void polyline(kernels::RasterScene& out, std::span<const Point> pts, double width, int channel, float value) const {
+    for (auto& run : scene::clip_polyline(local(pts), view)) out.polylines.push_back({std::move(run), width, channel, value});
   }
 };
 
@@ -43,7 +57,10 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
   const scene::EgoState& ego = in.current->ego;
   for (double v : {ego.rear_axle.x, ego.rear_axle.y, ego.rear_axle.heading, ego.vx, ego.vy})
     if (!std::isfinite(v)) throw std::invalid_argument("features: the ego state at t=" + std::to_string(ego.timestamp_us) + " us is not finite");
-  const EgoFrame f{ego.rear_axle};
+  const double margin = 2.0;
+  const EgoFrame f{ego.rear_axle,
+                   {grid.center_x - 0.5 * grid.rows * grid.resolution - margin, grid.center_y - 0.5 * grid.cols * grid.resolution - margin,
+                    grid.center_x + 0.5 * grid.rows * grid.resolution + margin, grid.center_y + 0.5 * grid.cols * grid.resolution + margin}};
   // The map region the grid can see: a square around the ego of the grid's half diagonal.
   const double reach = 0.5 * std::hypot(grid.rows * grid.resolution, grid.cols * grid.resolution) +
                        std::hypot(grid.center_x, grid.center_y) + 1.0;
@@ -71,52 +88,55 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
   add_objects(*in.current, 1.0f, false);
 
   // 2: road map.
-  for (const auto& r : map.objects_in_box(box, scene::Layer::Lane)) out.polygons.push_back({f.local(d.lanes[static_cast<size_t>(r.index)].polygon), kChannelRoad, 0.5f});
+  for (const auto& r : map.objects_in_box(box, scene::Layer::Lane)) f.polygon(out, d.lanes[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.5f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::LaneConnector))
     if (const auto& c = d.lane_connectors[static_cast<size_t>(r.index)]; c.polygon.size() >= 3)
-      out.polygons.push_back({f.local(c.polygon), kChannelRoad, 0.5f});
+      f.polygon(out, c.polygon, kChannelRoad, 0.5f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::Intersection))
-    out.polygons.push_back({f.local(d.intersections[static_cast<size_t>(r.index)].polygon), kChannelRoad, 0.5f});
+    f.polygon(out, d.intersections[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.5f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::Crosswalk))
-    out.polygons.push_back({f.local(d.crosswalks[static_cast<size_t>(r.index)].polygon), kChannelRoad, 1.0f});
+    f.polygon(out, d.crosswalks[static_cast<size_t>(r.index)].polygon, kChannelRoad, 1.0f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::StopLine))
-    out.polygons.push_back({f.local(d.stop_lines[static_cast<size_t>(r.index)].polygon), kChannelRoad, 1.0f});
+    f.polygon(out, d.stop_lines[static_cast<size_t>(r.index)].polygon, kChannelRoad, 1.0f);
 
   // 3: baselines, red connectors dimmed.
   for (const auto& r : map.objects_in_box(box, scene::Layer::Lane))
-    out.polylines.push_back({f.local(d.lanes[static_cast<size_t>(r.index)].baseline), grid.resolution, kChannelBaselines, 1.0f});
+    f.polyline(out, d.lanes[static_cast<size_t>(r.index)].baseline, grid.resolution, kChannelBaselines, 1.0f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::LaneConnector)) {
     const auto& c = d.lane_connectors[static_cast<size_t>(r.index)];
-    out.polylines.push_back({f.local(c.baseline), grid.resolution, kChannelBaselines, is_red(c.id) ? 0.5f : 1.0f});
+    f.polyline(out, c.baseline, grid.resolution, kChannelBaselines, is_red(c.id) ? 0.5f : 1.0f);
   }
 
   // 4: route, cut at red connectors.
   for (scene::MapId id : in.route_roadblock_ids) {
     if (const auto* rb = map.roadblock(id)) {
-      if (scene::bounds(rb->polygon).intersects(box)) out.polygons.push_back({f.local(rb->polygon), kChannelRoute, 1.0f});
+      if (scene::bounds(rb->polygon).intersects(box)) f.polygon(out, rb->polygon, kChannelRoute, 1.0f);
     } else if (const auto* rbc = map.roadblock_connector(id)) {
       if (!scene::bounds(rbc->polygon).intersects(box)) continue;
       bool any_polygon = false;
       for (scene::MapId cid : rbc->lane_connectors)
         if (const auto* c = map.lane_connector(cid); c && c->polygon.size() >= 3) {
           any_polygon = true;
-          if (!is_red(cid)) out.polygons.push_back({f.local(c->polygon), kChannelRoute, 1.0f});
+          if (!is_red(cid)) f.polygon(out, c->polygon, kChannelRoute, 1.0f);
         }
-      if (!any_polygon) out.polygons.push_back({f.local(rbc->polygon), kChannelRoute, 1.0f});
+      if (!any_polygon) f.polygon(out, rbc->polygon, kChannelRoute, 1.0f);
     }
   }
 
-  // 5: speed plane over the whole grid.
-  const float speed = static_cast<float>(std::min(ego.speed() / kSpeedNormaliser, 1.0));
-  const double hx = 0.5 * grid.rows * grid.resolution + 1.0, hy = 0.5 * grid.cols * grid.resolution + 1.0;
-  out.polygons.push_back({{{grid.center_x - hx, grid.center_y - hy}, {grid.center_x + hx, grid.center_y - hy},
-                           {grid.center_x + hx, grid.center_y + hy}, {grid.center_x - hx, grid.center_y + hy}},
-                          kChannelSpeed, speed});
+  // 5: the speed plane is a constant, filled after rasterization (see speed_value).
+}
+
+float speed_value(const FeatureInput& in) {
+  return static_cast<float>(std::min(in.current->ego.speed() / kSpeedNormaliser, 1.0));
 }
 
 void FeatureBuilder::build(const scene::Map& map, const FeatureInput& in, Tensor& out) {
   build_raster_scene(map, in, grid_, scene_);
   op_.run(scene_, grid_, kRasterChannels, coverage_, out);
+  // Channel 5: a constant plane needs no coverage test.
+  const float v = speed_value(in);
+  const size_t plane = static_cast<size_t>(grid_.rows) * static_cast<size_t>(grid_.cols);
+  std::fill_n(out.data() + kChannelSpeed * plane, plane, v);
 }
 
 }  // namespace hoplan::features

@@ -41,8 +41,11 @@ FeatureInput feature_input(const scene::Scenario& scenario, int iteration);
 inline constexpr double kHistoryStepS = 0.5;
 inline constexpr int kHistorySteps = 4;
 
-// The primitives of the six channels, in the ego frame, clipped to the grid's reach.
+// The primitives of channels 0-4, in the ego frame, clipped to the grid's reach.
 void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out);
+
+// The speed channel's value: speed / 30 m/s, clamped to 1.
+float speed_value(const FeatureInput& in);
 
 // Builds the raster [1, 6, rows, cols] through the raster op; buffers reused per call.
 class FeatureBuilder {

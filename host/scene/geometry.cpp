@@ -100,6 +100,48 @@ double convex_distance(std::span<const Point> a, std::span<const Point> b) {
   return best;
 }
 
+Polygon clip_polygon(std::span<const Point> polygon, const Aabb& box) {
+  Polygon cur(polygon.begin(), polygon.end()), next;
+  // Clip against x >= x0, x <= x1, y >= y0, y <= y1 in turn.
+  auto clip = [&](auto inside, auto cut) {
+    next.clear();
+    const size_t n = cur.size();
+    for (size_t i = 0; i < n; ++i) {
+      const Point a = cur[i], b = cur[(i + 1) % n];
+      const bool ia = inside(a), ib = inside(b);
+      if (ia) next.push_back(a);
+      if (ia != ib) next.push_back(cut(a, b));
+    }
+    std::swap(cur, next);
+  };
+  auto at_x = [](Point a, Point b, double x) { return Point{x, a.y + (b.y - a.y) * (x - a.x) / (b.x - a.x)}; };
+  auto at_y = [](Point a, Point b, double y) { return Point{a.x + (b.x - a.x) * (y - a.y) / (b.y - a.y), y}; };
+  clip([&](Point p) { return p.x >= box.x0; }, [&](Point a, Point b) { return at_x(a, b, box.x0); });
+  if (cur.size() >= 3) clip([&](Point p) { return p.x <= box.x1; }, [&](Point a, Point b) { return at_x(a, b, box.x1); });
+  if (cur.size() >= 3) clip([&](Point p) { return p.y >= box.y0; }, [&](Point a, Point b) { return at_y(a, b, box.y0); });
+  if (cur.size() >= 3) clip([&](Point p) { return p.y <= box.y1; }, [&](Point a, Point b) { return at_y(a, b, box.y1); });
+  if (cur.size() < 3) cur.clear();
+  return cur;
+}
+
+std::vector<Polyline> clip_polyline(std::span<const Point> line, const Aabb& box) {
+  std::vector<Polyline> runs;
+  Polyline run;
+  for (size_t i = 0; i + 1 < line.size(); ++i) {
+    Aabb seg;
+    seg.add(line[i]), seg.add(line[i + 1]);
+    if (seg.intersects(box)) {
+      if (run.empty()) run.push_back(line[i]);
+      run.push_back(line[i + 1]);
+    } else if (!run.empty()) {
+      runs.push_back(std::move(run));
+      run.clear();
+    }
+  }
+  if (!run.empty()) runs.push_back(std::move(run));
+  return runs;
+}
+
 double polyline_length(std::span<const Point> line) {
   double s = 0.0;
   for (size_t i = 0; i + 1 < line.size(); ++i) s += distance(line[i], line[i + 1]);
@@ -154,6 +196,32 @@ Polyline offset_polyline(std::span<const Point> line, double d) {
     const double c = std::max(dot(normal, Point{-u1.y, u1.x}), 0.2);
     out.push_back(line[i] + (d / c) * normal);
   }
+  return out;
+}
+
+Polyline simplify(std::span<const Point> line, double tolerance) {
+  if (line.size() < 3) return Polyline(line.begin(), line.end());
+  std::vector<char> keep(line.size(), 0);
+  keep.front() = keep.back() = 1;
+  std::vector<std::pair<size_t, size_t>> stack{{0, line.size() - 1}};
+  while (!stack.empty()) {
+    const auto [a, b] = stack.back();
+    stack.pop_back();
+    double worst = -1.0;
+    size_t at = a;
+    for (size_t i = a + 1; i < b; ++i) {
+      const double d = distance_to_segment(line[i], line[a], line[b]);
+      if (d > worst) worst = d, at = i;
+    }
+    if (worst > tolerance) {
+      keep[at] = 1;
+      stack.push_back({a, at});
+      stack.push_back({at, b});
+    }
+  }
+  Polyline out;
+  for (size_t i = 0; i < line.size(); ++i)
+    if (keep[i]) out.push_back(line[i]);
   return out;
 }
 

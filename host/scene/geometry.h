@@ -87,6 +87,12 @@ bool boxes_overlap(const std::array<Point, 4>& a, const std::array<Point, 4>& b)
 // Smallest distance between two convex polygons (0 when they overlap).
 double convex_distance(std::span<const Point> a, std::span<const Point> b);
 
+// Sutherland-Hodgman clip of a polygon to a box (the result may be empty).
+Polygon clip_polygon(std::span<const Point> polygon, const Aabb& box);
+// The runs of a polyline whose segments meet the box, each run whole (not cut at the
+// box edge: a renderer clips pixels itself; this only drops what cannot be seen).
+std::vector<Polyline> clip_polyline(std::span<const Point> line, const Aabb& box);
+
 // Arc-length parametrisation of a polyline.
 double polyline_length(std::span<const Point> line);
 // Pose at arc length s (clamped to [0, length]); heading of the segment there.
@@ -99,6 +105,8 @@ struct Projection {
 Projection project(std::span<const Point> line, Point p);
 // A polyline offset sideways by `d` (> 0 to the left), vertex normals averaged.
 Polyline offset_polyline(std::span<const Point> line, double d);
+// Douglas-Peucker: drops vertices closer than `tolerance` to the simplified line.
+Polyline simplify(std::span<const Point> line, double tolerance);
 // Resample a polyline every `step` metres (keeps both ends).
 Polyline resample(std::span<const Point> line, double step);
 

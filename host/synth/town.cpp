@@ -219,6 +219,17 @@ Town make_town(std::uint64_t seed) {
     }
   }
 
+  // Straight stretches need two vertices, not one every metre: simplify every line and
+  // ring to 5 mm (the bend keeps its vertices). Boundaries stay identical to the lane
+  // sides they were made from.
+  const double tol = 0.005;
+  auto simple = [&](Polyline& l) { l = scene::simplify(l, tol); };
+  for (auto& l : m.lanes) simple(l.baseline), simple(l.left_boundary), simple(l.right_boundary), l.polygon = band(l.left_boundary, l.right_boundary);
+  for (auto& b : m.boundaries) simple(b.line);
+  for (auto& r : m.roadblocks) r.polygon = scene::simplify(r.polygon, tol);
+  for (auto& a : m.road_segments) a.polygon = scene::simplify(a.polygon, tol);
+  for (auto& a : m.walkways) a.polygon = scene::simplify(a.polygon, tol);
+
   // Local -> UTM.
   const Point o = t.origin_utm;
   for (auto& l : m.lanes) {
