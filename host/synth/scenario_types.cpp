@@ -41,9 +41,25 @@ struct Builder {
   MapId out_lane(int arm, int i) const { return town.arms[static_cast<size_t>(arm)].outbound_lanes.at(static_cast<size_t>(i)); }
   std::vector<MapId> route(int from_arm, int in_i, int to_arm, int out_i) const {
     const MapId a = in_lane(from_arm, in_i), b = out_lane(to_arm, out_i);
-    const auto it = town.lane_connector.find({a, b});
+    return extend_straight({a, connector(a, b), b});
+  }
+  MapId connector(MapId from, MapId to) const {
+    const auto it = town.lane_connector.find({from, to});
     if (it == town.lane_connector.end()) throw std::logic_error("synth: no connector between the lanes");
-    return {a, it->second, b};
+    return it->second;
+  }
+  // On through further junctions straight ahead, as long as the road goes on.
+  std::vector<MapId> extend_straight(std::vector<MapId> r) const {
+    for (int guard = 0; guard < 8; ++guard) {
+      const scene::Lane* last = map.lane(r.back());
+      MapId next = 0;
+      for (MapId c : last->outgoing)
+        if (town.connector_turn.at(c) == Turn::Straight) next = c;
+      if (!next) break;
+      r.push_back(next);
+      r.push_back(map.lane_connector(next)->to_lane);
+    }
+    return r;
   }
   double lane_length(MapId lane) const { return scene::polyline_length(map.lane(lane)->baseline); }
   // Arc on a west-arm inbound lane of the local x coordinate.
@@ -85,6 +101,7 @@ struct Builder {
     s.pose = {p.x, p.y, heading};
     if (type == scene::ObjectType::TrafficCone) s.length = s.width = 0.4, s.height = 0.7;
     if (type == scene::ObjectType::GenericObject) s.length = 1.0, s.width = 0.8, s.height = 1.0;
+    if (type == scene::ObjectType::Barrier) s.length = 2.0, s.width = 0.5, s.height = 1.0;
     plan.world.statics.push_back(s);
   }
   std::vector<MapId> from_arm(int arm) const {
@@ -116,6 +133,25 @@ struct Builder {
         }
       }
     }
+    // The unsignalised junction up the north arm: minor-road cars stopping at their
+    // stop signs, a southbound car on the priority road through it.
+    {
+      const auto& mw = town.minor_west;
+      const auto& me = town.minor_east;
+      const double len_w = lane_length(mw.inbound_lanes[0]);
+      car(extend_straight({mw.inbound_lanes[0], connector(mw.inbound_lanes[0], me.outbound_lanes[0]), me.outbound_lanes[0]}),
+          len_w - uniform(40.0, 90.0), 8.0, 10.0);
+      const double len_e = lane_length(me.inbound_lanes[0]);
+      car(extend_straight({me.inbound_lanes[0], connector(me.inbound_lanes[0], mw.outbound_lanes[0]), mw.outbound_lanes[0]}),
+          len_e - uniform(60.0, 120.0), 8.0, 10.0);
+      const auto& nb = town.north_beyond;
+      const int lane = integer(0, 1);
+      const MapId into_a = town.arms[static_cast<size_t>(N)].inbound_lanes[static_cast<size_t>(lane)];
+      std::vector<MapId> r{nb.inbound_lanes[static_cast<size_t>(lane)], connector(nb.inbound_lanes[static_cast<size_t>(lane)], into_a), into_a};
+      r.push_back(connector(into_a, out_lane(S, lane)));
+      r.push_back(out_lane(S, lane));
+      car(std::move(r), uniform(150.0, 300.0), 9.0, 10.0);
+    }
     // A cyclist westbound near the kerb.
     {
       auto& b = car(route(E, 2, W, 2), uniform(120.0, 200.0), 4.5, 4.5);
@@ -124,6 +160,9 @@ struct Builder {
     }
     for (int i = 0; i < integer(2, 5); ++i)
       parked({-240.0 + 6.0 * i, -3 * w - 10.0 - 10.0 * (i % 2)}, 0.5 * 3.14159265358979 + 0.02 * i);
+    // Cones and a barrier closing off part of the car park.
+    for (int i = 0; i < 3; ++i) parked({-200.0 - 1.5 * i, -3 * w - 6.0}, 0.0, scene::ObjectType::TrafficCone);
+    parked({-205.0, -3 * w - 8.0}, 0.0, scene::ObjectType::Barrier);
     // Pedestrians strolling along the north sidewalk of the west arm.
     for (int i = 0; i < integer(1, 3); ++i) {
       const double x0 = uniform(-250.0, -120.0), y = 3 * w + 2.0 + uniform(0.0, 1.0), speed = uniform(1.0, 1.5);

@@ -73,10 +73,29 @@ Town make_town(std::uint64_t seed) {
   m.version = "1.0." + std::to_string(seed);
   m.utm_epsg = 32611;
 
-  // Arm reference lines, outward from the intersection edge.
   const double pi = std::numbers::pi;
-  std::array<Polyline, 4> ref;
-  ref[0] = scene::resample(Polyline{{-t.half_x, 0}, {-t.half_x - t.west_length, 0}}, 2.0);
+  // The unsignalised intersection B up the north arm: the cross road goes straight
+  // through; a minor road (one lane each way) crosses it with stop signs.
+  const int minor_lanes = 1;
+  const double bx = cross_lanes * w + 6.0, by = minor_lanes * w + 6.0;
+  t.north_gap = std::round(uniform(110.0, 140.0));
+  t.north_intersection_y = t.half_y + t.north_gap + by;
+  const double yb = t.north_intersection_y;
+
+  // Road pieces: a reference line, lanes right of it (forward) and left (backward).
+  struct Piece {
+    Polyline ref;
+    int lanes;
+    double limit;
+    ArmInfo forward_backward;  // outbound = forward lanes, inbound = backward lanes
+  };
+  std::vector<Piece> pieces;
+  auto add_piece = [&](Polyline ref, int lanes, double limit) {
+    pieces.push_back({std::move(ref), lanes, limit, {}});
+    return static_cast<int>(pieces.size()) - 1;
+  };
+  const int pw = add_piece(scene::resample(Polyline{{-t.half_x, 0}, {-t.half_x - t.west_length, 0}}, 2.0), main_lanes, t.main_speed_limit);
+  int pe = 0;
   {
     // Straight, a 90-degree left bend of extent R with curvature easing in and out, north.
     const double cx = t.half_x + t.east_straight, R = t.curve_radius;
@@ -84,24 +103,23 @@ Town make_town(std::uint64_t seed) {
     const Polyline bend = bezier({cx, 0.0, 0.0}, {cx + R, R, 0.5 * pi}, 0.3);
     e.insert(e.end(), bend.begin(), bend.end());
     e.push_back({cx + R, R + 400.0});
-    ref[1] = scene::resample(e, 1.0);
+    pe = add_piece(scene::resample(e, 1.0), main_lanes, t.main_speed_limit);
   }
-  ref[2] = scene::resample(Polyline{{0, -t.half_y}, {0, -t.half_y - 400.0}}, 2.0);
-  ref[3] = scene::resample(Polyline{{0, t.half_y}, {0, t.half_y + 400.0}}, 2.0);
-  const std::array<int, 4> lanes_of{main_lanes, main_lanes, cross_lanes, cross_lanes};
-  const std::array<double, 4> limit_of{t.main_speed_limit, t.main_speed_limit, t.cross_speed_limit, t.cross_speed_limit};
+  const int ps = add_piece(scene::resample(Polyline{{0, -t.half_y}, {0, -t.half_y - 400.0}}, 2.0), cross_lanes, t.cross_speed_limit);
+  const int pn = add_piece(scene::resample(Polyline{{0, t.half_y}, {0, yb - by}}, 2.0), cross_lanes, t.cross_speed_limit);
+  const int pn2 = add_piece(scene::resample(Polyline{{0, yb + by}, {0, yb + by + 350.0}}, 2.0), cross_lanes, t.cross_speed_limit);
+  const int pbw = add_piece(scene::resample(Polyline{{-bx, yb}, {-bx - 160.0, yb}}, 2.0), minor_lanes, t.cross_speed_limit);
+  const int pbe = add_piece(scene::resample(Polyline{{bx, yb}, {bx + 160.0, yb}}, 2.0), minor_lanes, t.cross_speed_limit);
 
-  MapId next_lane = 2001, next_rb = 1001, next_boundary = 6001;
-  for (int a = 0; a < 4; ++a) {
-    const int n = lanes_of[a];
-    // Outbound lanes lie right of the outward reference line, inbound ones right of the
-    // inward line (left of the outward one).
+  MapId next_lane = 2001, next_rb = 1001, next_boundary = 6001, next_segment = 9301, next_walk = 9101;
+  for (Piece& pc : pieces) {
+    const int n = pc.lanes;
     for (int dir = 0; dir < 2; ++dir) {
-      const Polyline base = dir == 0 ? ref[a] : Polyline(ref[a].rbegin(), ref[a].rend());
+      const Polyline base = dir == 0 ? pc.ref : Polyline(pc.ref.rbegin(), pc.ref.rend());
       scene::Roadblock rb;
       rb.id = next_rb++;
-      std::vector<MapId>& ids = dir == 0 ? t.arms[a].outbound_lanes : t.arms[a].inbound_lanes;
-      (dir == 0 ? t.arms[a].outbound_roadblock : t.arms[a].inbound_roadblock) = rb.id;
+      std::vector<MapId>& ids = dir == 0 ? pc.forward_backward.outbound_lanes : pc.forward_backward.inbound_lanes;
+      (dir == 0 ? pc.forward_backward.outbound_roadblock : pc.forward_backward.inbound_roadblock) = rb.id;
       for (int i = 0; i < n; ++i) {
         scene::Lane l;
         l.id = next_lane++;
@@ -111,7 +129,7 @@ Town make_town(std::uint64_t seed) {
         l.left_boundary = scene::offset_polyline(base, -i * w);
         l.right_boundary = scene::offset_polyline(base, -(i + 1) * w);
         l.polygon = band(l.left_boundary, l.right_boundary);
-        l.speed_limit = limit_of[a];
+        l.speed_limit = pc.limit;
         m.boundaries.push_back({next_boundary++, l.left_boundary});
         m.boundaries.push_back({next_boundary++, l.right_boundary});
         ids.push_back(l.id);
@@ -121,35 +139,138 @@ Town make_town(std::uint64_t seed) {
       rb.polygon = band(scene::offset_polyline(base, 0.0), scene::offset_polyline(base, -n * w));
       m.roadblocks.push_back(std::move(rb));
     }
-    m.road_segments.push_back({9301 + a, band(scene::offset_polyline(ref[a], n * w), scene::offset_polyline(ref[a], -n * w))});
+    m.road_segments.push_back({next_segment++, band(scene::offset_polyline(pc.ref, n * w), scene::offset_polyline(pc.ref, -n * w))});
     // Sidewalks beside the road, 3 m wide, 0.5 m off the kerb.
-    m.walkways.push_back({9101 + 2 * a, band(scene::offset_polyline(ref[a], n * w + 3.5), scene::offset_polyline(ref[a], n * w + 0.5))});
-    m.walkways.push_back({9102 + 2 * a, band(scene::offset_polyline(ref[a], -n * w - 0.5), scene::offset_polyline(ref[a], -n * w - 3.5))});
+    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, n * w + 3.5), scene::offset_polyline(pc.ref, n * w + 0.5))});
+    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, -n * w - 0.5), scene::offset_polyline(pc.ref, -n * w - 3.5))});
   }
+  t.arms[0] = pieces[static_cast<size_t>(pw)].forward_backward;
+  t.arms[1] = pieces[static_cast<size_t>(pe)].forward_backward;
+  t.arms[2] = pieces[static_cast<size_t>(ps)].forward_backward;
+  t.arms[3] = pieces[static_cast<size_t>(pn)].forward_backward;
   m.intersections.push_back({7001, rect(-t.half_x, -t.half_y, t.half_x, t.half_y)});
+  m.intersections.push_back({7002, rect(-bx, yb - by, bx, yb + by)});
 
   auto lane_by_id = [&](MapId id) -> const scene::Lane& {
     for (const auto& l : m.lanes)
       if (l.id == id) return l;
     throw std::logic_error("town: lane");
   };
-  // Stop lines (traffic light) at each inbound lane group's end, 1 m deep, just
-  // behind the approach crosswalk (3 m wide at the intersection edge).
-  MapId next_stop = 8001, next_cross = 9001;
-  for (int a = 0; a < 4; ++a) {
-    const int n = lanes_of[a];
-    const Polyline& r = ref[a];
-    const scene::Pose p0 = scene::pose_at(r, 0.0);
-    const Point out{std::cos(p0.heading), std::sin(p0.heading)}, left{-out.y, out.x};
+  // An approach to an intersection: the lanes coming in and going out through one edge,
+  // and the outward direction of that edge.
+  struct Approach {
+    std::vector<MapId> in, out;
+    MapId in_roadblock, out_roadblock;
+    Point edge;     // reference point on the intersection edge
+    Point outward;  // unit vector away from the intersection
+    int lanes;
+  };
+  auto approach_at_start = [&](int piece) {
+    const Piece& pc = pieces[static_cast<size_t>(piece)];
+    const scene::Pose p0 = scene::pose_at(pc.ref, 0.0);
+    return Approach{pc.forward_backward.inbound_lanes, pc.forward_backward.outbound_lanes, pc.forward_backward.inbound_roadblock,
+                    pc.forward_backward.outbound_roadblock, p0.point(), {std::cos(p0.heading), std::sin(p0.heading)}, pc.lanes};
+  };
+  auto approach_at_end = [&](int piece) {
+    const Piece& pc = pieces[static_cast<size_t>(piece)];
+    const double len = scene::polyline_length(pc.ref);
+    const scene::Pose p1 = scene::pose_at(pc.ref, len);
+    return Approach{pc.forward_backward.outbound_lanes, pc.forward_backward.inbound_lanes, pc.forward_backward.outbound_roadblock,
+                    pc.forward_backward.inbound_roadblock, pc.ref.back(), {-std::cos(p1.heading), -std::sin(p1.heading)}, pc.lanes};
+  };
+
+  MapId next_stop = 8001, next_cross = 9001, next_conn = 4001, next_rbc = 3001;
+  // Stop line (1 m deep, 3-4 m before the edge, across the inbound lanes), crosswalk
+  // (the 3 m at the edge) and, where signalised, the traffic light of one approach.
+  auto approach_furniture = [&](const Approach& a, scene::StopLineType type) {
+    const Point left{-a.outward.y, a.outward.x};
     auto quad = [&](double s0, double s1, double l0, double l1) {
-      const Point b = p0.point();
-      return Polygon{b + s0 * out + l0 * left, b + s1 * out + l0 * left, b + s1 * out + l1 * left, b + s0 * out + l1 * left};
+      const Point b = a.edge;
+      return Polygon{b + s0 * a.outward + l0 * left, b + s1 * a.outward + l0 * left, b + s1 * a.outward + l1 * left,
+                     b + s0 * a.outward + l1 * left};
     };
-    // Inbound lanes are on the left of the outward line: lateral [0, n w].
-    t.arms[a].stop_line = next_stop;
-    m.stop_lines.push_back({next_stop++, quad(3.0, 4.0, 0.0, n * w), scene::StopLineType::TrafficLight});
-    m.crosswalks.push_back({next_cross++, quad(0.0, 3.0, -n * w - 0.5, n * w + 0.5)});
-    m.traffic_lights.push_back({next_stop + 100, p0.point() + 3.5 * out + (n * w + 0.3) * left});
+    // Inbound lanes are on the left of the outward direction: lateral [0, n w].
+    const MapId id = next_stop++;
+    m.stop_lines.push_back({id, quad(3.0, 4.0, 0.0, a.lanes * w), type});
+    m.crosswalks.push_back({next_cross++, quad(0.0, 3.0, -a.lanes * w - 0.5, a.lanes * w + 0.5)});
+    if (type == scene::StopLineType::TrafficLight) m.traffic_lights.push_back({id + 100, a.edge + 3.5 * a.outward + (a.lanes * w + 0.3) * left});
+    return id;
+  };
+  // Lane connectors between approaches: straight lane i -> lane i, left from the
+  // leftmost, right from the rightmost, as quintic curves.
+  auto connect = [&](const Approach& from, const Approach& to, MapId intersection, std::optional<MapId> stop_line, double limit,
+                     int from_arm, int to_arm) {
+    const double cross = from.outward.x * to.outward.y - from.outward.y * to.outward.x;
+    const double dot_io = from.outward.x * to.outward.x + from.outward.y * to.outward.y;
+    // Travelling in = -from.outward, out = to.outward: left turn if out is left of in.
+    const Turn turn = dot_io < -0.5 ? Turn::Straight : (-cross > 0.0 ? Turn::Left : Turn::Right);
+    std::vector<std::pair<MapId, MapId>> pairs;
+    if (turn == Turn::Straight)
+      for (size_t i = 0; i < std::min(from.in.size(), to.out.size()); ++i) pairs.push_back({from.in[i], to.out[i]});
+    else if (turn == Turn::Left)
+      pairs.push_back({from.in.front(), to.out.front()});
+    else
+      pairs.push_back({from.in.back(), to.out.back()});
+    scene::RoadblockConnector rbc;
+    rbc.id = next_rbc++;
+    rbc.from_roadblock = from.in_roadblock;
+    rbc.to_roadblock = to.out_roadblock;
+    rbc.intersection_id = intersection;
+    Polyline rbc_left, rbc_right;
+    for (const auto& [a, b] : pairs) {
+      const scene::Lane& lf = lane_by_id(a);
+      const scene::Lane& lt = lane_by_id(b);
+      scene::LaneConnector c;
+      c.id = next_conn++;
+      c.roadblock_connector_id = rbc.id;
+      c.from_lane = a;
+      c.to_lane = b;
+      c.intersection_id = intersection;
+      c.speed_limit = turn == Turn::Straight ? limit : 8.9408;  // 20 mph in turns
+      c.baseline = bezier(scene::pose_at(lf.baseline, scene::polyline_length(lf.baseline)), scene::pose_at(lt.baseline, 0.0));
+      c.left_boundary = scene::offset_polyline(c.baseline, 0.5 * w);
+      c.right_boundary = scene::offset_polyline(c.baseline, -0.5 * w);
+      c.polygon = band(c.left_boundary, c.right_boundary);
+      if (stop_line) c.stop_lines = {*stop_line};
+      if (rbc_left.empty()) rbc_left = c.left_boundary;
+      rbc_right = c.right_boundary;
+      t.lane_connector[{a, b}] = c.id;
+      t.connector_turn[c.id] = turn;
+      if (from_arm >= 0) t.connector_from_arm[c.id] = static_cast<Arm>(from_arm);
+      rbc.lane_connectors.push_back(c.id);
+      m.lane_connectors.push_back(std::move(c));
+    }
+    rbc.polygon = band(rbc_left, rbc_right);
+    if (from_arm >= 0) t.roadblock_connector[{from_arm, to_arm}] = rbc.id;
+    m.roadblock_connectors.push_back(std::move(rbc));
+  };
+  // Intersection A: signalised, all four approaches, every turn.
+  {
+    const std::array<Approach, 4> ap{approach_at_start(pw), approach_at_start(pe), approach_at_start(ps), approach_at_start(pn)};
+    std::array<MapId, 4> stops{};
+    for (int a = 0; a < 4; ++a) {
+      stops[static_cast<size_t>(a)] = approach_furniture(ap[static_cast<size_t>(a)], scene::StopLineType::TrafficLight);
+      t.arms[static_cast<size_t>(a)].stop_line = stops[static_cast<size_t>(a)];
+    }
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b)
+        if (a != b)
+          connect(ap[static_cast<size_t>(a)], ap[static_cast<size_t>(b)], 7001, stops[static_cast<size_t>(a)],
+                  a < 2 ? t.main_speed_limit : t.cross_speed_limit, a, b);
+  }
+  // Intersection B: stop signs on the minor road only; the cross road has priority.
+  {
+    const std::array<Approach, 4> ap{approach_at_start(pbw), approach_at_start(pbe), approach_at_end(pn), approach_at_start(pn2)};
+    for (int a = 0; a < 4; ++a) {
+      const bool minor = a < 2;
+      if (minor) t.stop_signs.push_back(approach_furniture(ap[static_cast<size_t>(a)], scene::StopLineType::StopSign));
+    }
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b)
+        if (a != b) connect(ap[static_cast<size_t>(a)], ap[static_cast<size_t>(b)], 7002, std::nullopt, t.cross_speed_limit, -1, -1);
+    t.minor_west = pieces[static_cast<size_t>(pbw)].forward_backward;
+    t.minor_east = pieces[static_cast<size_t>(pbe)].forward_backward;
+    t.north_beyond = pieces[static_cast<size_t>(pn2)].forward_backward;
   }
   // The mid-block crosswalk on the west arm with pedestrian stop lines on both sides.
   {
@@ -165,59 +286,7 @@ Town make_town(std::uint64_t seed) {
   t.carpark = 9201;
   m.carparks.push_back({t.carpark, rect(-245.0, -main_lanes * w - 30.0, -195.0, -main_lanes * w - 4.0)});
   m.generic_drivable.push_back({9501, rect(-225.0, -main_lanes * w - 4.0, -215.0, -main_lanes * w)});  // driveway
-
-  // Lane connectors: straight lane i -> lane i, left from the leftmost, right from the rightmost.
-  const std::array<Arm, 4> opposite{Arm::East, Arm::West, Arm::North, Arm::South};
-  // Left of travel for traffic arriving from arm a (heading inward).
-  const std::array<Arm, 4> left_of{Arm::North, Arm::South, Arm::West, Arm::East};
-  const std::array<Arm, 4> right_of{Arm::South, Arm::North, Arm::East, Arm::West};
-  MapId next_conn = 4001, next_rbc = 3001;
-  for (int a = 0; a < 4; ++a) {
-    for (Turn turn : {Turn::Straight, Turn::Left, Turn::Right}) {
-      const int b = static_cast<int>(turn == Turn::Straight ? opposite[a] : turn == Turn::Left ? left_of[a] : right_of[a]);
-      const auto& in = t.arms[a].inbound_lanes;
-      const auto& out = t.arms[b].outbound_lanes;
-      std::vector<std::pair<MapId, MapId>> pairs;
-      if (turn == Turn::Straight)
-        for (size_t i = 0; i < std::min(in.size(), out.size()); ++i) pairs.push_back({in[i], out[i]});
-      else if (turn == Turn::Left)
-        pairs.push_back({in.front(), out.front()});
-      else
-        pairs.push_back({in.back(), out.back()});
-      scene::RoadblockConnector rbc;
-      rbc.id = next_rbc++;
-      rbc.from_roadblock = t.arms[a].inbound_roadblock;
-      rbc.to_roadblock = t.arms[b].outbound_roadblock;
-      rbc.intersection_id = 7001;
-      Polyline rbc_left, rbc_right;
-      for (const auto& [from, to] : pairs) {
-        const scene::Lane& lf = lane_by_id(from);
-        const scene::Lane& lt = lane_by_id(to);
-        scene::LaneConnector c;
-        c.id = next_conn++;
-        c.roadblock_connector_id = rbc.id;
-        c.from_lane = from;
-        c.to_lane = to;
-        c.intersection_id = 7001;
-        c.speed_limit = turn == Turn::Straight ? limit_of[a] : 8.9408;  // 20 mph in turns
-        c.baseline = bezier(scene::pose_at(lf.baseline, scene::polyline_length(lf.baseline)), scene::pose_at(lt.baseline, 0.0));
-        c.left_boundary = scene::offset_polyline(c.baseline, 0.5 * w);
-        c.right_boundary = scene::offset_polyline(c.baseline, -0.5 * w);
-        c.polygon = band(c.left_boundary, c.right_boundary);
-        c.stop_lines = {t.arms[a].stop_line};
-        if (rbc_left.empty()) rbc_left = c.left_boundary;
-        rbc_right = c.right_boundary;
-        t.lane_connector[{from, to}] = c.id;
-        t.connector_turn[c.id] = turn;
-        t.connector_from_arm[c.id] = static_cast<Arm>(a);
-        rbc.lane_connectors.push_back(c.id);
-        m.lane_connectors.push_back(std::move(c));
-      }
-      rbc.polygon = band(rbc_left, rbc_right);
-      t.roadblock_connector[{a, b}] = rbc.id;
-      m.roadblock_connectors.push_back(std::move(rbc));
-    }
-  }
+  (void)lane_by_id;
 
   // Straight stretches need two vertices, not one every metre: simplify every line and
   // ring to 5 mm (the bend keeps its vertices). Boundaries stay identical to the lane

@@ -1,8 +1,10 @@
 #pragma once
 // The synthetic town: a procedural nuPlan-style map, deterministic from a seed.
 //
-// One signalised four-way intersection at the origin of the local frame: a main road
-// (3 lanes each way) west-east and a cross road (2 lanes each way) south-north. The
+// A signalised four-way intersection at the origin of the local frame: a main road
+// (3 lanes each way) west-east and a cross road (2 lanes each way) south-north. Up the
+// north arm an unsignalised four-way intersection crosses a minor road (one lane each
+// way) that has stop signs; the cross road goes through with priority. The
 // east arm runs straight, then curves left by 90 degrees (radius from the seed) and goes
 // north, for the high-lateral-acceleration scenarios. The west arm holds a mid-block
 // crosswalk with pedestrian stop lines and a pick-up/drop-off area over its right
@@ -47,6 +49,12 @@ struct Town {
   scene::Point origin_utm;  // local (0, 0) in UTM metres
   double half_x = 0.0, half_y = 0.0;  // intersection half extents (local)
   double west_length = 260.0, east_straight = 110.0;
+  // The unsignalised intersection (id 7002) north of the signalised one (7001).
+  double north_gap = 120.0;             // length of the cross road between them
+  double north_intersection_y = 0.0;    // its centre (local)
+  std::vector<scene::MapId> stop_signs;  // STOP_SIGN stop lines of the minor approaches
+  ArmInfo minor_west, minor_east;       // minor road arms (inbound = towards the intersection)
+  ArmInfo north_beyond;                 // the cross road north of it (outbound = northbound)
 };
 
 struct TownParams {

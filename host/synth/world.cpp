@@ -118,6 +118,18 @@ struct Driver {
   double center = 0.0;  // reference point -> geometric centre
   std::vector<std::pair<double, double>> crosswalks;  // arc intervals inside crosswalks
   std::vector<std::pair<double, MapId>> lights;       // (connector start arc, connector) with a traffic light
+  struct StopSign {
+    double arc = 0.0;                       // where the path enters the stop line
+    const scene::Polygon* junction = nullptr;  // the intersection it guards
+    double waited = 0.0;                    // seconds at standstill at the line
+    bool served = false;
+  };
+  std::vector<StopSign> stop_signs;
+  bool waiting_at_sign(double front_s) const {
+    for (const auto& st : stop_signs)
+      if (!st.served && st.arc - front_s < 2.0 && st.arc - front_s > -0.5) return true;
+    return false;
+  }
 };
 
 double smoothstep5(double x) {
@@ -176,6 +188,18 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
     for (size_t k = 0; k < d.path.elements().size(); ++k)
       if (const auto* c = map.lane_connector(d.path.elements()[k]); c && c->has_traffic_light())
         d.lights.push_back({d.path.element_start(k), c->id});
+    for (const scene::StopLine& sl : map.data().stop_lines) {
+      if (sl.type != scene::StopLineType::StopSign) continue;
+      for (double s = 0.0; s < d.path.length(); s += 0.25)
+        if (scene::contains(sl.polygon, d.path.pose(s).point())) {
+          Driver::StopSign st;
+          st.arc = s;
+          for (const scene::Area& in : map.data().intersections)
+            if (scene::distance_to_polygon(in.polygon, sl.polygon[0]) < 6.0) st.junction = &in.polygon;
+          d.stop_signs.push_back(st);
+          break;
+        }
+    }
     drivers.push_back(std::move(d));
   }
   if (ego < 0) throw std::invalid_argument("world: no ego vehicle");
@@ -337,6 +361,24 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
           stops.push_back(gap);
         }
       if (vs.stop_at && (!vs.stop_until_t || t < *vs.stop_until_t)) stops.push_back(*vs.stop_at - front_s);
+      // Stop signs: come to a full stop at the line, wait 1.5 s, then go once no one on
+      // the priority road will reach the junction within 4 s (or is in it).
+      for (auto& st : d.stop_signs) {
+        const double gap = st.arc - front_s;
+        if (st.served || gap < -0.5 || gap > 80.0) continue;
+        stops.push_back(gap);
+        if (d.v < 0.05 && gap < 1.0) {
+          st.waited += kLogDt;
+          bool clear = true;
+          for (size_t j = 0; j < drivers.size() && clear && st.junction; ++j) {
+            if (j == i || drivers[j].gone) continue;
+            const Point c = scene::to_global(pose[j], {drivers[j].center, 0.0});
+            const double dist = scene::distance_to_polygon(*st.junction, c);
+            if (dist < 3.0 + 4.0 * drivers[j].v && !drivers[j].waiting_at_sign(drivers[j].s + drivers[j].front)) clear = false;
+          }
+          if (st.waited >= 1.5 && clear) st.served = true;
+        }
+      }
 
       for (double gap : stops) {
         const double dist = gap - 0.3;

@@ -20,20 +20,23 @@ namespace hoplan::synth {
 namespace {
 
 namespace fs = std::filesystem;
+using scene::MapId;
 
 TEST(Town, ConnectorsJoinTheirLanesAndTheGraphIsComplete) {
   const Town t = make_town(5);
   const scene::Map map(t.map);
-  // 4 approaches: straight per lane (3, 3, 2, 2) plus one left and one right each.
-  EXPECT_EQ(t.map.lane_connectors.size(), 3u + 3u + 2u + 2u + 8u);
-  EXPECT_EQ(t.map.roadblock_connectors.size(), 12u);
+  // Signalised: straight per lane (3, 3, 2, 2) plus one left and one right per approach;
+  // unsignalised: the same with (1, 1, 2, 2) lanes.
+  EXPECT_EQ(t.map.lane_connectors.size(), (3u + 3u + 2u + 2u + 8u) + (1u + 1u + 2u + 2u + 8u));
+  EXPECT_EQ(t.map.roadblock_connectors.size(), 24u);
+  EXPECT_EQ(t.map.intersections.size(), 2u);
   for (const auto& c : t.map.lane_connectors) {
     const scene::Lane* from = map.lane(c.from_lane);
     const scene::Lane* to = map.lane(c.to_lane);
     ASSERT_TRUE(from && to);
     EXPECT_LT(scene::distance(from->baseline.back(), c.baseline.front()), 1e-9);
     EXPECT_LT(scene::distance(to->baseline.front(), c.baseline.back()), 1e-9);
-    EXPECT_TRUE(c.has_traffic_light());
+    EXPECT_EQ(c.has_traffic_light(), c.intersection_id == 7001);
     const auto* rbc = map.roadblock_connector(c.roadblock_connector_id);
     ASSERT_NE(rbc, nullptr);
     EXPECT_EQ(rbc->from_roadblock, from->roadblock_id);
@@ -92,6 +95,50 @@ TEST(World, ACarStopsAtARedLightBehindTheStopLine) {
   const ExpertReport r = check_expert(map, out.frames);
   EXPECT_TRUE(r.comfortable()) << r.summary();
   EXPECT_EQ(light_at(w, ego.route[1], 3.0), scene::LightStatus::Red);
+}
+
+TEST(World, AtAStopSignACarStopsWaitsAndYieldsToThePriorityRoad) {
+  const Town t = make_town(5);
+  const scene::Map map(t.map);
+  ASSERT_EQ(t.stop_signs.size(), 2u);
+  for (const MapId id : t.stop_signs) EXPECT_EQ(map.stop_line(id)->type, scene::StopLineType::StopSign);
+  WorldSpec w;
+  // The ego drives north on the priority road through the unsignalised junction.
+  VehicleSpec ego;
+  ego.token = "00000000000000e0";
+  ego.is_ego = true;
+  const auto& north = t.arms[3];
+  const MapId n_lane = north.outbound_lanes[1];
+  const MapId beyond = t.north_beyond.outbound_lanes[1];
+  ego.route = {n_lane, t.lane_connector.at({n_lane, beyond}), beyond};
+  ego.s0 = 10.0, ego.v0 = 10.0, ego.desired_speed = 10.0;
+  w.vehicles.push_back(ego);
+  // A minor-road car reaches its stop line at about the same time.
+  VehicleSpec minor;
+  minor.token = "00000000000000a1";
+  const MapId in = t.minor_west.inbound_lanes[0], out = t.minor_east.outbound_lanes[0];
+  minor.route = {in, t.lane_connector.at({in, out}), out};
+  minor.s0 = scene::polyline_length(map.lane(in)->baseline) - 60.0, minor.v0 = 8.0, minor.desired_speed = 8.0;
+  w.vehicles.push_back(minor);
+  w.duration_s = 30.0;
+  const SimulatedWorld sim = simulate(map, w);
+  const scene::Polygon& junction = map.data().intersections[1].polygon;
+  double stopped = 0.0, entered_at = -1.0, ego_left_at = -1.0;
+  for (size_t k = 0; k < sim.frames.size(); ++k) {
+    const auto& f = sim.frames[k];
+    const double t_s = static_cast<double>(k) * kLogDt;
+    for (const auto& o : f.objects)
+      if (o.track_token == minor.token) {
+        if (o.speed() < 0.05 && entered_at < 0.0) stopped += kLogDt;
+        if (entered_at < 0.0 && scene::contains(junction, o.center.point())) entered_at = t_s;
+      }
+    if (ego_left_at < 0.0 && f.ego.rear_axle.y - t.origin_utm.y > t.north_intersection_y + 15.0) ego_left_at = t_s;
+  }
+  EXPECT_GE(stopped, 1.5);  // a full stop, held
+  ASSERT_GT(entered_at, 0.0);  // and then it goes
+  ASSERT_GT(ego_left_at, 0.0);
+  EXPECT_GT(entered_at, ego_left_at - 2.0);  // not before the priority car has (almost) passed
+  EXPECT_EQ(check_expert(map, sim.frames).collisions, 0);
 }
 
 class GeneratedSuite : public ::testing::Test {
