@@ -96,6 +96,7 @@ add_library(hoplan_host STATIC
   host/scene/geometry.cpp
   host/scene/map.cpp
   host/scene/scenario.cpp
+  host/scene/path.cpp
   host/nuplan/sqlite.cpp
   host/nuplan/map_io.cpp
   host/nuplan/log_io.cpp
@@ -104,7 +105,21 @@ add_library(hoplan_host STATIC
   host/synth/world.cpp
   host/synth/scenario_types.cpp
   host/synth/suite.cpp
-  host/synth/expert_check.cpp)
+  host/synth/expert_check.cpp
+  host/sim/trajectory.cpp
+  host/sim/controller.cpp
+  host/sim/simulation.cpp
+  host/sim/idm_agents.cpp
+  host/sim/runner.cpp
+  host/metrics/savgol.cpp
+  host/metrics/route.cpp
+  host/metrics/metrics.cpp
+  host/metrics/open_loop.cpp
+  host/planners/route_path.cpp
+  host/planners/log_replay.cpp
+  host/planners/idm_planner.cpp
+  host/planners/pdm_closed.cpp
+  host/planners/registry.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
 if(HOPLAN_SANITIZE)
@@ -116,7 +131,7 @@ target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::E
   PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT SQLite::SQLite3 PkgConfig::PROJ)
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp)
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
 hoplan_set_warnings(hoplan)
 

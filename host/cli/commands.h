@@ -22,5 +22,6 @@ void add_infer(CLI::App& app);
 void add_synth(CLI::App& app);
 void add_scenarios(CLI::App& app);
 void add_render(CLI::App& app);
+void add_simulate(CLI::App& app);  // and merge
 
 }  // namespace hoplan::cli

@@ -34,6 +34,8 @@ struct EgoState {
   double vx = 0.0, vy = 0.0;  // rear-axle velocity, ego frame
   double ax = 0.0, ay = 0.0;  // rear-axle acceleration, ego frame
   double yaw_rate = 0.0;
+  double yaw_acceleration = 0.0;  // simulated states; 0 for log states
+  double steering_angle = 0.0;    // tire steering angle; 0 for log states (as the devkit builds them)
   double speed() const { return std::hypot(vx, vy); }
 };
 

@@ -11,33 +11,12 @@
 #include <vector>
 
 #include "host/scene/map.h"
+#include "host/scene/path.h"
 #include "host/scene/scenario.h"
 
 namespace hoplan::synth {
 
-// A smooth arc-length path over a sequence of lanes and lane connectors.
-class Path {
- public:
-  Path() = default;
-  Path(const scene::Map& map, std::vector<scene::MapId> elements);
-  double length() const { return s_.empty() ? 0.0 : s_.back(); }
-  scene::Pose pose(double s, double lateral = 0.0) const;
-  double heading(double s) const;
-  double curvature(double s) const;
-  // The lane / connector at arc length s, and where each element starts.
-  scene::MapId element_at(double s) const;
-  const std::vector<scene::MapId>& elements() const { return elements_; }
-  double element_start(size_t i) const { return element_start_[i]; }
-  // Projection of p onto the path near arc s_hint (searching [s_hint - back, s_hint + ahead]).
-  scene::Projection project_near(scene::Point p, double s_hint, double back, double ahead) const;
-
- private:
-  int segment(double s) const;
-  std::vector<scene::MapId> elements_;
-  std::vector<double> element_start_;
-  std::vector<scene::Point> pts_;
-  std::vector<double> s_, heading_, curvature_;
-};
+using scene::Path;
 
 struct VehicleSpec {
   std::string token;  // track token (16 hex characters); names the vehicle in messages

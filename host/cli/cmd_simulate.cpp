@@ -1,0 +1,86 @@
+// hoplan simulate: a planner over a scenario set in OLS / CLS-NR / CLS-R, scored as nuPlan.
+// hoplan merge: the tables of several runs (shards) as one run would give them.
+#include <iostream>
+#include <sstream>
+
+#include "host/cli/commands.h"
+#include "host/cli/progress.h"
+#include "host/sim/runner.h"
+
+namespace hoplan::cli {
+namespace {
+
+struct SimulateArgs {
+  std::string planner = "log_replay", challenge = "cls-nr", scenarios, out, shard = "1/1";
+  std::vector<std::string> types, tokens, logs;
+  int workers = 1;
+  int per_type = 0;
+  bool all_tags = false;
+};
+
+void run_simulate(const SimulateArgs& a) {
+  sim::RunOptions o;
+  o.planner = a.planner;
+  sim::make_planner(a.planner);  // unknown names fail before any work
+  if (a.challenge == "all") o.challenges = {sim::Challenge::OpenLoop, sim::Challenge::ClosedLoopNonReactive, sim::Challenge::ClosedLoopReactive};
+  else o.challenges = {sim::parse_challenge(a.challenge)};
+  o.scenarios_dir = a.scenarios;
+  o.filter = a.all_tags ? nuplan::ScenarioFilter{} : nuplan::ScenarioFilter::challenge();
+  if (!a.types.empty()) o.filter.types = a.types;
+  o.filter.tokens = a.tokens;
+  o.filter.log_names = a.logs;
+  if (a.per_type > 0) o.filter.num_scenarios_per_type = a.per_type;
+  o.workers = a.workers;
+  o.out_dir = a.out;
+  {
+    const auto slash = a.shard.find('/');
+    try {
+      if (slash == std::string::npos) throw std::invalid_argument("");
+      o.shard = std::stoi(a.shard.substr(0, slash));
+      o.shards = std::stoi(a.shard.substr(slash + 1));
+    } catch (...) {
+      throw std::invalid_argument("--shard '" + a.shard + "': expected K/N, e.g. 3/8");
+    }
+  }
+  ProgressBar bar("scenario runs");
+  o.progress = [&](int d, int t) { bar.update(d, t); };
+  const sim::RunSummary s = sim::run_benchmark(o);
+  std::cout << s.total << " scenario runs (" << s.skipped << " already done, skipped; " << s.failed << " failed) in " << s.wall_s << " s wall, "
+            << a.workers << " workers\n";
+  if (s.wall_s > 0.0 && s.simulated_s > 0.0)
+    std::cout << "  " << s.simulated_s << " s simulated: " << s.simulated_s / s.wall_s / std::max(1, a.workers)
+              << "x real time per worker; planner " << s.planner_s << " s, metrics " << s.metrics_s << " s\n";
+  std::cout << sim::write_tables({a.out}, a.out) << "tables: " << a.out << "/summary.md and " << a.out << "/<challenge>_<planner>.csv\n";
+}
+
+struct MergeArgs {
+  std::vector<std::string> runs;
+  std::string out;
+};
+
+}  // namespace
+
+void add_simulate(CLI::App& app) {
+  auto* cmd = app.add_subcommand("simulate", "Simulate a planner on nuPlan-format scenarios and score it as nuPlan does");
+  auto a = std::make_shared<SimulateArgs>();
+  cmd->add_option("--planner", a->planner, "log_replay (oracle) | idm | pdm_closed");
+  cmd->add_option("--challenge", a->challenge, "ols | cls-nr | cls-r | all");
+  cmd->add_option("--scenarios", a->scenarios, "Dataset directory (maps/ and data/)")->required();
+  cmd->add_option("--out", a->out, "Run directory (re-running skips finished scenarios)")->required();
+  cmd->add_option("--types", a->types, "Scenario types")->delimiter(',');
+  cmd->add_option("--tokens", a->tokens, "Scenario tokens")->delimiter(',');
+  cmd->add_option("--logs", a->logs, "Log names")->delimiter(',');
+  cmd->add_option("--per-type", a->per_type, "At most N scenarios per type (equisampled)");
+  cmd->add_flag("--all-tags", a->all_tags, "Every tagged type, not only the 14 challenge types");
+  cmd->add_option("--workers", a->workers, "Parallel workers (one planner each)")->check(CLI::PositiveNumber);
+  cmd->add_option("--shard", a->shard, "Run the K-th of N deterministic slices (K/N)");
+  cmd->callback([a] { run_simulate(*a); });
+
+  auto* merge = app.add_subcommand("merge", "Aggregate the scenario results of several runs (shards) into one set of tables");
+  auto m = std::make_shared<MergeArgs>();
+  merge->add_option("runs", m->runs, "Run directories")->required();
+  merge->add_option("--out", m->out, "Where to write the tables (default: the first run)");
+  merge->callback([m] { std::cout << sim::write_tables(m->runs, m->out.empty() ? m->runs.front() : m->out); });
+}
+
+}  // namespace hoplan::cli

@@ -1,0 +1,462 @@
+#include "host/metrics/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <set>
+#include <stdexcept>
+
+#include "host/metrics/route_detail.h"
+#include "host/metrics/savgol.h"
+#include "host/scene/vehicle.h"
+
+namespace hoplan::metrics {
+
+using scene::Point;
+using namespace detail;
+
+double MetricResult::statistic(const std::string& key) const {
+  for (const auto& [k, v] : statistics)
+    if (k == key) return v;
+  throw std::out_of_range("metric " + name + " has no statistic " + key);
+}
+
+const MetricResult& ScenarioMetrics::metric(const std::string& name) const {
+  for (const auto& m : metrics)
+    if (m.name == name) return m;
+  throw std::out_of_range("no metric " + name);
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Frames {
+  std::vector<scene::EgoState> ego;
+  std::vector<std::vector<scene::TrackedObject>> objects;
+  std::vector<double> t;  // seconds
+  std::vector<std::int64_t> t_us;
+  std::vector<Point> centers;
+  std::vector<std::array<Point, 4>> corners;
+};
+
+Frames frames_of(const sim::SimulationHistory& h) {
+  Frames f;
+  for (const auto& s : h.samples) {
+    f.ego.push_back(s.ego);
+    f.objects.push_back(s.objects);
+    f.t_us.push_back(s.ego.timestamp_us);
+    f.t.push_back(static_cast<double>(s.ego.timestamp_us) * 1e-6);
+    f.centers.push_back(ego_center(s.ego.rear_axle));
+    f.corners.push_back(ego_corners(s.ego.rear_axle));
+  }
+  return f;
+}
+
+std::array<Point, 4> ego_box(const scene::EgoState& e) {
+  const Point c = ego_center(e.rear_axle);
+  return scene::box_corners({c.x, c.y, e.rear_axle.heading}, scene::kPacifica.length(), scene::kPacifica.width);
+}
+
+// ---------------------------------------------------------------- comfort (§2.4)
+struct Bounded {
+  const char* name;
+  const char* stat;
+  std::vector<double> values;
+  double lo, hi;
+};
+
+MetricResult within_bound(const Bounded& b) {
+  MetricResult r{b.name, std::nullopt, {}};
+  const auto& v = b.values;
+  const double mx = *std::max_element(v.begin(), v.end()), mn = *std::min_element(v.begin(), v.end());
+  const double avg = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+  bool ok = true;
+  for (double x : v) ok = ok && x > b.lo && x < b.hi;
+  const std::string s = b.stat;
+  r.statistics = {{"max_" + s, mx}, {"min_" + s, mn}, {"avg_" + s, avg}, {"p90_" + s, percentile(v, 90.0)},
+                  {"abs_" + s + "_within_bounds", ok ? 1.0 : 0.0}};
+  return r;
+}
+
+std::vector<MetricResult> comfort(const Frames& f) {
+  const int n = static_cast<int>(f.ego.size());
+  const double d = scene::kPacifica.center_offset();
+  std::vector<double> lon(static_cast<size_t>(n)), lat(static_cast<size_t>(n)), mag(static_cast<size_t>(n)), heading(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const auto& e = f.ego[static_cast<size_t>(i)];
+    // center_acceleration_2d: the rear-axle acceleration plus d (omega^2 + alpha) along x.
+    lon[static_cast<size_t>(i)] = e.ax + d * (e.yaw_rate * e.yaw_rate + e.yaw_acceleration);
+    lat[static_cast<size_t>(i)] = e.ay;
+    mag[static_cast<size_t>(i)] = std::hypot(e.ax, e.ay);
+    heading[static_cast<size_t>(i)] = i == 0 ? e.rear_axle.heading : heading[static_cast<size_t>(i - 1)] + scene::wrap_angle(e.rear_axle.heading - heading[static_cast<size_t>(i - 1)]);
+  }
+  auto smooth = [&](const std::vector<double>& x) {
+    auto y = savgol_filter(x, std::min(8, n), 2);
+    for (double& v : y) v = round_to(v, 8);
+    return y;
+  };
+  auto deriv = [&](const std::vector<double>& x, int window, int order, int k) {
+    auto y = approximate_derivatives(x, f.t, window, order, k);
+    for (double& v : y) v = round_to(v, 8);
+    return y;
+  };
+  const auto a_lon = smooth(lon), a_lat = smooth(lat), a_mag = smooth(mag);
+  std::vector<MetricResult> out;
+  out.push_back(within_bound({"ego_jerk", "ego_jerk", deriv(a_mag, 15, 2, 1), -8.37, 8.37}));
+  out.push_back(within_bound({"ego_lat_acceleration", "ego_lat_acceleration", a_lat, -4.89, 4.89}));
+  out.push_back(within_bound({"ego_lon_acceleration", "ego_lon_acceleration", a_lon, -4.05, 2.40}));
+  out.push_back(within_bound({"ego_lon_jerk", "ego_lon_jerk", deriv(a_lon, 15, 2, 1), -4.13, 4.13}));
+  // The yaw signals use approximate_derivatives' default window of 5 (§7.9).
+  out.push_back(within_bound({"ego_yaw_acceleration", "ego_yaw_acceleration", deriv(heading, 5, 3, 2), -1.93, 1.93}));
+  out.push_back(within_bound({"ego_yaw_rate", "ego_yaw_rate", deriv(heading, 5, 2, 1), -0.95, 0.95}));
+  return out;
+}
+
+// ---------------------------------------------------------------- collisions (§2.3)
+enum class CollisionType { StoppedEgo, StoppedTrack, ActiveFront, ActiveRear, ActiveLateral };
+
+bool segment_hits_box(Point a, Point b, const std::array<Point, 4>& box) {
+  if (scene::contains(box, a) || scene::contains(box, b)) return true;
+  for (int i = 0; i < 4; ++i) {
+    const Point c = box[static_cast<size_t>(i)], d = box[static_cast<size_t>((i + 1) % 4)];
+    const double d1 = scene::cross(b - a, c - a), d2 = scene::cross(b - a, d - a);
+    const double d3 = scene::cross(d - c, a - c), d4 = scene::cross(d - c, b - c);
+    if (((d1 >= 0) != (d2 >= 0) || d1 == 0 || d2 == 0) && ((d3 >= 0) != (d4 >= 0) || d3 == 0 || d4 == 0) &&
+        std::min(a.x, b.x) <= std::max(c.x, d.x) + 1e-12 && std::min(c.x, d.x) <= std::max(a.x, b.x) + 1e-12 &&
+        std::min(a.y, b.y) <= std::max(c.y, d.y) + 1e-12 && std::min(c.y, d.y) <= std::max(a.y, b.y) + 1e-12)
+      return true;
+  }
+  return false;
+}
+
+double angle_to(const scene::Pose& from, Point to) {
+  return std::abs(scene::wrap_angle(std::atan2(to.y - from.y, to.x - from.x) - from.heading));
+}
+
+bool is_vru(scene::ObjectType t) { return t == scene::ObjectType::Pedestrian || t == scene::ObjectType::Bicycle; }
+
+struct Collisions {
+  std::set<int> at_fault_frames;
+  std::vector<std::pair<int, std::string>> all;  // (frame, track) for every first collision
+  int vru = 0, vehicle = 0, object = 0;
+};
+
+Collisions collisions(const Frames& f, const std::set<std::int64_t>& in_common) {
+  Collisions c;
+  std::set<std::string> seen;
+  for (size_t k = 0; k < f.ego.size(); ++k) {
+    const auto& e = f.ego[k];
+    const auto box = ego_box(e);
+    const double ego_speed = e.speed();
+    for (const auto& o : f.objects[k]) {
+      if (seen.count(o.track_token)) continue;
+      const auto ob = o.corners();
+      if (!scene::boxes_overlap(box, ob)) continue;
+      seen.insert(o.track_token);
+      c.all.push_back({static_cast<int>(k), o.track_token});
+      CollisionType type;
+      const bool track_stopped = !scene::is_agent(o.type) || o.speed() <= 0.05;
+      if (ego_speed <= 0.05) type = CollisionType::StoppedEgo;
+      else if (track_stopped) type = CollisionType::StoppedTrack;
+      else if (angle_to(e.rear_axle, o.center.point()) > 150.0 * M_PI / 180.0) type = CollisionType::ActiveRear;
+      else if (segment_hits_box(f.corners[k][0], f.corners[k][3], ob)) type = CollisionType::ActiveFront;
+      else type = CollisionType::ActiveLateral;
+      const bool at_fault = type == CollisionType::ActiveFront || type == CollisionType::StoppedTrack ||
+                            (type == CollisionType::ActiveLateral && !in_common.count(f.t_us[k]));
+      if (!at_fault) continue;
+      c.at_fault_frames.insert(static_cast<int>(k));
+      if (is_vru(o.type)) ++c.vru;
+      else if (o.type == scene::ObjectType::Vehicle) ++c.vehicle;
+      else ++c.object;
+    }
+  }
+  return c;
+}
+
+// ---------------------------------------------------------------- TTC (§2.4)
+std::array<Point, 4> moved(const std::array<Point, 4>& b, Point d) {
+  return {b[0] + d, b[1] + d, b[2] + d, b[3] + d};
+}
+
+std::vector<double> time_to_collision(const scene::Map& map, const Frames& f, const Collisions& col,
+                                      const std::set<std::int64_t>& in_common) {
+  std::vector<double> ttc(f.ego.size(), kInf);
+  std::map<std::string, int> collided_at;
+  for (const auto& [k, track] : col.all) collided_at.emplace(track, k);
+  const std::vector<double> steps = [] {
+    std::vector<double> s;
+    for (int i = 1; i * 0.1 < 3.0 - 1e-9; ++i) s.push_back(0.1 * i);
+    return s;
+  }();
+  for (size_t k = 0; k < f.ego.size(); ++k) {
+    if (col.at_fault_frames.count(static_cast<int>(k))) {
+      ttc[k] = 0.0;
+      continue;
+    }
+    const auto& e = f.ego[k];
+    const double speed = e.speed();
+    if (speed <= 0.005) continue;
+    const bool in_intersection = map.in_layer(e.rear_axle.point(), scene::Layer::Intersection);
+    const bool off_common = !in_common.count(f.t_us[k]);
+    const Point dir{std::cos(e.rear_axle.heading), std::sin(e.rear_axle.heading)};
+    const auto ebox = ego_box(e);
+    // Swept boxes over 3 s.
+    const Point ec = ego_center(e.rear_axle);
+    const auto ego_swept = scene::box_corners({ec.x + dir.x * speed * 1.5, ec.y + dir.y * speed * 1.5, e.rear_axle.heading},
+                                              scene::kPacifica.length() + speed * 3.0, scene::kPacifica.width);
+    struct Track {
+      std::array<Point, 4> box;
+      Point velocity;
+    };
+    std::vector<Track> tracks;
+    for (const auto& o : f.objects[k]) {
+      if (auto it = collided_at.find(o.track_token); it != collided_at.end() && it->second <= static_cast<int>(k)) continue;
+      const double a = angle_to(e.rear_axle, o.center.point());
+      const bool keep = a < 30.0 * M_PI / 180.0 || (a <= 150.0 * M_PI / 180.0 && (off_common || in_intersection));
+      if (!keep) continue;
+      const double v = scene::is_agent(o.type) ? o.speed() : 0.0;
+      const Point od{std::cos(o.center.heading), std::sin(o.center.heading)};
+      const auto swept = scene::box_corners({o.center.x + od.x * v * 1.5, o.center.y + od.y * v * 1.5, o.center.heading},
+                                            o.length + v * 3.0, o.width);
+      if (!scene::boxes_overlap(ego_swept, swept)) continue;
+      tracks.push_back({o.corners(), v * od});
+    }
+    if (tracks.empty()) continue;
+    for (double t : steps) {
+      const auto eb = moved(ebox, t * speed * dir);
+      bool hit = false;
+      for (const auto& tr : tracks)
+        if (scene::boxes_overlap(eb, moved(tr.box, t * tr.velocity))) hit = true;
+      if (hit) {
+        ttc[k] = t;
+        break;
+      }
+    }
+  }
+  return ttc;
+}
+
+// ---------------------------------------------------------------- drivable area (§2.3)
+std::vector<double> corners_off_drivable(const scene::Map& map, const Frames& f, const std::vector<RouteObjects>& ego_route) {
+  std::vector<double> far(f.ego.size(), 0.0);
+  for (size_t k = 0; k < f.ego.size(); ++k) {
+    for (const Point& c : f.corners[k]) {
+      if (!current_route_objects(map, c).empty() || map.in_drivable_area(c)) continue;
+      bool near = false;
+      if (!ego_route[k].empty() && scene::distance_to_polygon(polygon(map, ego_route[k][0]), c) < 0.3) near = true;
+      if (!near && map.distance_to_drivable_area(c, 1.0) < 0.3) near = true;
+      if (!near) far[k] = 1.0;
+    }
+  }
+  return far;
+}
+
+// ---------------------------------------------------------------- driving direction (§2.3)
+double worst_backward_progress(const scene::Map& map, const Frames& f, const std::vector<RouteObjects>& ego_route) {
+  const size_t n = f.ego.size();
+  std::vector<double> progress(n, 0.0);
+  double prev_arc = 0.0;
+  std::optional<RouteObject> prev_obj;
+  for (size_t k = 0; k < n; ++k) {
+    if (ego_route[k].empty()) {
+      prev_obj.reset();
+      continue;
+    }
+    const RouteObject obj = ego_route[k][0];
+    const double arc = scene::project(baseline(map, obj), f.centers[k]).arc;
+    if (prev_obj && *prev_obj == obj && arc != 0.0) progress[k] = arc - prev_arc;
+    prev_arc = arc;
+    prev_obj = obj;
+  }
+  double mean_dt = 0.0;
+  for (size_t k = 1; k < n; ++k) mean_dt += static_cast<double>(f.t_us[k] - f.t_us[k - 1]);
+  mean_dt /= static_cast<double>(n - 1);
+  const int horizon = static_cast<int>(1e6 / mean_dt);
+  double worst = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    double s = 0.0;
+    for (size_t j = k >= static_cast<size_t>(horizon) ? k - static_cast<size_t>(horizon) : 0; j <= k; ++j) s += progress[j];
+    worst = std::min(worst, s);
+  }
+  return worst;
+}
+
+// ---------------------------------------------------------------- speed limit (§2.4)
+std::vector<double> speed_limits(const scene::Map& map, const std::vector<RouteObjects>& ego_route) {
+  std::vector<double> out(ego_route.size(), NAN);
+  for (size_t k = 0; k < ego_route.size(); ++k) {
+    const auto& r = ego_route[k];
+    if (r.empty()) continue;
+    if (!r[0].connector) {
+      const auto* l = map.lane(r[0].id);
+      if (l && l->speed_limit && *l->speed_limit > 0.0) out[k] = *l->speed_limit;
+      continue;
+    }
+    double lim = 0.0;
+    bool missing = false;
+    for (const auto& o : r) {
+      const auto* c = map.lane_connector(o.id);
+      if (!c) continue;
+      for (scene::MapId lid : {c->from_lane, c->to_lane}) {
+        const auto* l = map.lane(lid);
+        if (!l || !l->speed_limit || *l->speed_limit <= 0.0) missing = true;
+        else lim = std::max(lim, *l->speed_limit);
+      }
+    }
+    if (!missing && lim > 0.0) out[k] = lim;
+  }
+  return out;
+}
+
+std::vector<Point> centers_of(const std::vector<scene::Frame>& frames) {
+  std::vector<Point> c;
+  for (const auto& f : frames) c.push_back(ego_center(f.ego.rear_axle));
+  return c;
+}
+
+}  // namespace
+
+ScenarioMetrics closed_loop_metrics(const scene::Scenario& s, const scene::Map& map, const sim::SimulationHistory& h) {
+  if (h.samples.size() < 2) throw std::invalid_argument("metrics: the history has fewer than 2 samples");
+  const Frames f = frames_of(h);
+  const size_t n = f.ego.size();
+  ScenarioMetrics out;
+  const auto ego_route = get_route(map, f.centers);
+  const auto common = common_or_connected(map, f.corners);
+  std::set<std::int64_t> in_common;
+  for (size_t k = 0; k < n; ++k)
+    if (common[k] && !common[k]->empty()) in_common.insert(f.t_us[k]);
+
+  // Low level: lane change (not scored), comfort signals.
+  {
+    int changes = 0;
+    for (size_t k = 1; k < n; ++k)
+      if (common[k - 1] && !common[k]) ++changes;
+    out.metrics.push_back({"ego_lane_change", std::nullopt, {{"number_of_ego_lane_change", static_cast<double>(changes)}}});
+  }
+  const auto comfort_metrics = comfort(f);
+  for (const auto& m : comfort_metrics) out.metrics.push_back(m);
+
+  // Progress along the expert route.
+  const auto expert_centers = centers_of(s.frames);
+  const auto expert_route = get_route(map, expert_centers);
+  std::vector<RouteObjects> simplified;
+  for (const auto& r : expert_route) {
+    if (r.empty()) continue;
+    if (simplified.empty()) {
+      simplified.push_back(r);
+      continue;
+    }
+    bool repeated = false;
+    for (const auto& o : simplified.back()) repeated = repeated || has(r, o);
+    if (!repeated) simplified.push_back(r);
+  }
+  double ratio = 1.0, ego_total = 0.0, expert_total = 0.0;
+  if (!simplified.empty()) {
+    const auto ego_p = progress_along_route(map, simplified, f.centers);
+    const auto exp_p = progress_along_route(map, simplified, expert_centers);
+    ego_total = std::accumulate(ego_p.begin(), ego_p.end(), 0.0);
+    expert_total = std::accumulate(exp_p.begin(), exp_p.end(), 0.0);
+    ratio = ego_total < -2.0 ? 0.0 : std::min(1.0, std::max(ego_total, 2.0) / std::max(expert_total, 2.0));
+  }
+  out.metrics.push_back({"ego_progress_along_expert_route",
+                         ratio,
+                         {{"expert_total_progress_along_route", expert_total},
+                          {"ego_total_progress_along_route", ego_total},
+                          {"ego_expert_progress_along_route_ratio", ratio}}});
+
+  // Drivable area.
+  const auto far = corners_off_drivable(map, f, ego_route);
+  const bool drivable = std::all_of(far.begin(), far.end(), [](double v) { return v == 0.0; });
+  out.metrics.push_back({"drivable_area_compliance", drivable ? 1.0 : 0.0, {{"drivable_area_compliance", drivable ? 1.0 : 0.0}}});
+
+  // Collisions.
+  const Collisions col = collisions(f, in_common);
+  const double c_score = std::max(0.0, 1.0 - col.vru / 1.0) * std::max(0.0, 1.0 - col.vehicle / 1.0) * std::max(0.0, 1.0 - col.object / 2.0);
+  out.metrics.push_back({"no_ego_at_fault_collisions",
+                         c_score,
+                         {{"no_ego_at_fault_collisions", c_score},
+                          {"number_of_all_at_fault_collisions", static_cast<double>(col.vru + col.vehicle + col.object)},
+                          {"number_of_at_fault_collisions_with_VRUs", static_cast<double>(col.vru)},
+                          {"number_of_at_fault_collisions_with_vehicles", static_cast<double>(col.vehicle)},
+                          {"number_of_at_fault_collisions_with_objects", static_cast<double>(col.object)}}});
+
+  // TTC.
+  const auto ttc = time_to_collision(map, f, col, in_common);
+  const double min_ttc = *std::min_element(ttc.begin(), ttc.end());
+  const bool ttc_ok = std::all_of(ttc.begin(), ttc.end(), [](double v) { return v > 0.95; });
+  out.metrics.push_back({"time_to_collision_within_bound",
+                         ttc_ok ? 1.0 : 0.0,
+                         {{"min_time_to_collision", min_ttc}, {"time_to_collision_within_bound", ttc_ok ? 1.0 : 0.0}}});
+
+  // Speed limit.
+  const auto limits = speed_limits(map, ego_route);
+  double violation = 0.0;
+  bool any = false;
+  for (size_t k = 0; k < n; ++k)
+    if (!std::isnan(limits[k])) {
+      const double depth = std::max(0.0, f.ego[k].speed() - limits[k]);
+      violation += depth;
+      any = any || depth > 0.0;
+    }
+  const double duration = f.t.back() - f.t.front();
+  const double mean_dt = duration / static_cast<double>(n - 1);
+  const double sl = any ? std::max(0.0, 1.0 - violation * mean_dt / (2.23 * duration)) : 1.0;
+  out.metrics.push_back({"speed_limit_compliance", sl, {{"speed_limit_compliance", sl}}});
+
+  // Comfort, making progress, driving direction.
+  bool comfortable = true;
+  for (const auto& m : comfort_metrics) comfortable = comfortable && m.statistics.back().second == 1.0;
+  out.metrics.push_back({"ego_is_comfortable", comfortable ? 1.0 : 0.0, {{"ego_is_comfortable", comfortable ? 1.0 : 0.0}}});
+  const bool progressing = ratio >= 0.2;
+  out.metrics.push_back({"ego_is_making_progress", progressing ? 1.0 : 0.0, {{"ego_is_making_progress", progressing ? 1.0 : 0.0}}});
+  const double worst = worst_backward_progress(map, f, ego_route);
+  const double m_back = std::abs(worst);
+  const double dd = m_back < 2.0 ? 1.0 : m_back < 6.0 ? 0.5 : 0.0;
+  out.metrics.push_back({"driving_direction_compliance",
+                         dd,
+                         {{"driving_direction_compliance_score", dd}, {"min_progress_along_driving_direction_in_1_second_interval", worst}}});
+
+  out.score = aggregate_scenario(sim::Challenge::ClosedLoopNonReactive, out.metrics);
+  // Series for reports.
+  std::vector<double> t(n), speed(n), a_lon(n);
+  for (size_t k = 0; k < n; ++k) t[k] = f.t[k] - f.t[0], speed[k] = f.ego[k].speed(), a_lon[k] = f.ego[k].ax;
+  out.series = {{"time_s", t}, {"speed", speed}, {"speed_limit", limits}, {"ttc", ttc}, {"a_lon", a_lon}, {"corner_off_drivable", far}};
+  return out;
+}
+
+double aggregate_scenario(sim::Challenge c, const std::vector<MetricResult>& metrics) {
+  std::map<std::string, double> weights;
+  std::set<std::string> multipliers;
+  if (c == sim::Challenge::OpenLoop) {
+    weights = {{"planner_expert_average_l2_error_within_bound", 1.0},
+               {"planner_expert_final_l2_error_within_bound", 1.0},
+               {"planner_expert_average_heading_error_within_bound", 2.0},
+               {"planner_expert_final_heading_error_within_bound", 2.0}};
+    multipliers = {"planner_miss_rate_within_bound"};
+  } else {
+    weights = {{"ego_progress_along_expert_route", 5.0}, {"time_to_collision_within_bound", 5.0}, {"speed_limit_compliance", 4.0},
+               {"ego_is_comfortable", 2.0}};
+    multipliers = {"no_ego_at_fault_collisions", "drivable_area_compliance", "ego_is_making_progress", "driving_direction_compliance"};
+  }
+  double factor = 1.0, num = 0.0, den = 0.0;
+  for (const auto& m : metrics) {
+    if (!m.score) continue;
+    if (multipliers.count(m.name)) {
+      factor *= *m.score;
+    } else {
+      const auto it = weights.find(m.name);
+      const double w = it == weights.end() ? 1.0 : it->second;
+      num += w * *m.score;
+      den += w;
+    }
+  }
+  return den > 0.0 ? factor * num / den : 0.0;
+}
+
+ScenarioMetrics compute_metrics(sim::Challenge c, const scene::Scenario& s, const scene::Map& map, const sim::SimulationHistory& h) {
+  return c == sim::Challenge::OpenLoop ? open_loop_metrics(s, map, h) : closed_loop_metrics(s, map, h);
+}
+
+}  // namespace hoplan::metrics

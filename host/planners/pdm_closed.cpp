@@ -1,0 +1,178 @@
+// A PDM-Closed-style planner (tuplan_garage's rule-based anchor): the route centreline,
+// 15 proposals (5 fractions of the target speed x lateral offsets -1/0/+1 m) over 4 s at
+// 10 Hz driven by IDM, each scored against constant-velocity predictions of the agents
+// with the same criteria as nuPlan's metrics (at-fault collision, drivable area, making
+// progress as multipliers; progress, TTC and comfort weighted), the best extended to
+// 8 s along the centreline; an emergency brake when every proposal collides.
+// Proposals are rolled out kinematically along their offset paths (PDM runs its LQR +
+// bicycle model there; here the simulator's own controller tracks the chosen one).
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include "host/planners/planners.h"
+#include "host/planners/route_path.h"
+#include "host/scene/vehicle.h"
+
+namespace hoplan::planners {
+
+namespace {
+
+constexpr double kProposalHorizon = 4.0, kStep = 0.1;
+constexpr double kSpeedFractions[5] = {0.2, 0.4, 0.6, 0.8, 1.0};
+constexpr double kOffsets[3] = {-1.0, 0.0, 1.0};
+
+struct Rollout {
+  std::vector<scene::Pose> poses;  // rear axle, every 0.1 s from now (k = 0 is now)
+  std::vector<double> speed, accel;
+  double progress = 0.0, final_arc = 0.0, final_speed = 0.0;
+  double score = 0.0;
+};
+
+class PdmClosedPlanner : public sim::Planner {
+ public:
+  std::string name() const override { return "pdm_closed"; }
+  void initialize(const sim::PlannerInitialization& init) override {
+    init_ = init;
+    has_path_ = false;
+  }
+
+  sim::Trajectory compute_trajectory(const sim::PlannerInput& in) override {
+    const scene::Map& map = *init_.map;
+    const scene::EgoState& ego = in.ego();
+    const scene::MapId here = locate(map, ego.rear_axle, init_.route_roadblock_ids);
+    if (!here) throw std::runtime_error("pdm_closed: the ego is on no lane");
+    const bool on_path = has_path_ && std::find(path_.elements().begin(), path_.elements().end(), here) != path_.elements().end();
+    if (!on_path || path_.length() - path_.project_near(ego.rear_axle.point(), hint_, 20.0, 40.0).arc < 150.0) {
+      path_ = scene::Path(map, route_elements(map, here, init_.route_roadblock_ids, element_length(map, here) + 200.0));
+      has_path_ = true;
+      hint_ = path_.project_near(ego.rear_axle.point(), 0.5 * path_.length(), path_.length(), path_.length()).arc;
+    }
+    const double s0 = path_.project_near(ego.rear_axle.point(), hint_, 20.0, 40.0).arc;
+    hint_ = s0;
+    std::unordered_map<scene::MapId, scene::LightStatus> lights;
+    for (const auto& l : in.traffic_lights) lights[l.lane_connector_id] = l.status;
+    std::vector<double> stops;
+    for (size_t k = 0; k < path_.elements().size(); ++k)
+      if (auto it = lights.find(path_.elements()[k]); it != lights.end() && it->second == scene::LightStatus::Red) stops.push_back(path_.element_start(k));
+    std::vector<scene::TrackedObject> nearby;
+    for (const auto& o : in.objects())
+      if (scene::distance(o.center.point(), ego.rear_axle.point()) < 60.0) nearby.push_back(o);
+    double limit = 15.0;
+    if (const auto lim = speed_limit(map, here); lim && *lim > 0.0) limit = *lim;
+
+    std::vector<Rollout> rollouts;
+    for (double frac : kSpeedFractions)
+      for (double off : kOffsets) rollouts.push_back(rollout(ego, s0, frac * limit, off, nearby, stops));
+    double best_progress = 0.0;
+    for (const auto& r : rollouts) best_progress = std::max(best_progress, r.progress);
+    for (auto& r : rollouts) r.score = score(map, r, nearby, best_progress);
+    const auto best = std::max_element(rollouts.begin(), rollouts.end(), [](const Rollout& a, const Rollout& b) { return a.score < b.score; });
+    Rollout chosen = *best;
+    if (best->score <= 0.0) chosen = brake(ego, s0);
+    // The proposal, then on along the centreline at its final speed to 8 s.
+    std::vector<sim::TrajectoryPoint> pts;
+    for (size_t k = 0; k < chosen.poses.size(); ++k)
+      pts.push_back({in.time_us + static_cast<std::int64_t>(k) * 100'000, k == 0 ? ego.rear_axle : chosen.poses[k]});
+    double arc = chosen.final_arc;
+    for (int k = static_cast<int>(chosen.poses.size()); k <= 80; ++k) {
+      arc = std::min(arc + chosen.final_speed * kStep, path_.length());
+      pts.push_back({in.time_us + static_cast<std::int64_t>(k) * 100'000, path_.pose(arc)});
+    }
+    return sim::Trajectory(std::move(pts));
+  }
+
+ private:
+  Rollout rollout(const scene::EgoState& ego, double s0, double target, double offset, const std::vector<scene::TrackedObject>& objects,
+                  const std::vector<double>& stops) const {
+    Rollout r;
+    IdmParameters p;
+    p.target_velocity = std::max(target, 0.1);
+    p.decel_max = 3.0;
+    p.accel_max = 1.5;
+    double v = std::max(ego.vx, 0.0), arc = s0;
+    // The lateral offset blends in over the first 2 s (smoothstep) from the ego's own.
+    const double lat0 = path_.project_near(ego.rear_axle.point(), s0, 1.0, 1.0).lateral;
+    const int n = static_cast<int>(std::lround(kProposalHorizon / kStep));
+    for (int k = 0; k <= n; ++k) {
+      const double u = std::min(1.0, k * kStep / 2.0), blend = u * u * (3.0 - 2.0 * u);
+      const double lat = lat0 + (offset - lat0) * blend;
+      r.poses.push_back(path_.pose(arc, lat));
+      r.speed.push_back(v);
+      const Leader lead = leader_on_path(path_, arc, scene::kPacifica.front_length, 0.5 * scene::kPacifica.width, predicted(objects, k * kStep), stops);
+      const double a = idm_acceleration(p, v, lead.gap, lead.speed);
+      r.accel.push_back(a);
+      const double v_next = std::max(0.0, v + a * kStep);
+      arc = std::min(arc + 0.5 * (v + v_next) * kStep, path_.length());
+      v = v_next;
+    }
+    r.progress = arc - s0;
+    r.final_arc = arc;
+    r.final_speed = v;
+    return r;
+  }
+
+  static std::vector<scene::TrackedObject> predicted(const std::vector<scene::TrackedObject>& objects, double t) {
+    std::vector<scene::TrackedObject> out = objects;
+    for (auto& o : out) o.center.x += o.vx * t, o.center.y += o.vy * t;
+    return out;
+  }
+
+  double score(const scene::Map& map, const Rollout& r, const std::vector<scene::TrackedObject>& objects, double best_progress) const {
+    bool collision = false, off_road = false, ttc_ok = true, comfortable = true;
+    for (size_t k = 0; k < r.poses.size(); ++k) {
+      const scene::Point c = scene::to_global(r.poses[k], {scene::kPacifica.center_offset(), 0.0});
+      const auto box = scene::box_corners({c.x, c.y, r.poses[k].heading}, scene::kPacifica.length(), scene::kPacifica.width);
+      for (const scene::Point& q : box)
+        if (map.distance_to_drivable_area(q, 1.0) > 0.3) off_road = true;
+      const double t = static_cast<double>(k) * kStep;
+      for (const auto& o : predicted(objects, t)) {
+        if (!scene::boxes_overlap(box, o.corners())) continue;
+        // At fault unless the object comes from behind (the ego is then hit).
+        if (r.speed[k] > 0.05 && std::abs(scene::wrap_angle(std::atan2(o.center.y - r.poses[k].y, o.center.x - r.poses[k].x) - r.poses[k].heading)) < 2.6)
+          collision = true;
+      }
+      // TTC: the ego continuing at constant velocity for 1 s from here meets something.
+      if (ttc_ok && r.speed[k] > 0.005 && k % 5 == 0)
+        for (double dt = 0.1; dt < 0.95; dt += 0.1) {
+          const scene::Point d{std::cos(r.poses[k].heading) * r.speed[k] * dt, std::sin(r.poses[k].heading) * r.speed[k] * dt};
+          const auto moved = scene::box_corners({c.x + d.x, c.y + d.y, r.poses[k].heading}, scene::kPacifica.length(), scene::kPacifica.width);
+          for (const auto& o : predicted(objects, t + dt))
+            if (scene::boxes_overlap(moved, o.corners()) &&
+                std::abs(scene::wrap_angle(std::atan2(o.center.y - r.poses[k].y, o.center.x - r.poses[k].x) - r.poses[k].heading)) < 0.52)
+              ttc_ok = false;
+        }
+      if (r.accel[k] < -4.05 || r.accel[k] > 2.4) comfortable = false;
+    }
+    const double progress = best_progress > 5.0 ? std::clamp(r.progress / best_progress, 0.0, 1.0) : 1.0;
+    const double making_progress = best_progress > 5.0 && r.progress < 0.2 * best_progress ? 0.0 : 1.0;
+    const double mult = (collision ? 0.0 : 1.0) * (off_road ? 0.0 : 1.0) * making_progress;
+    return mult * (5.0 * progress + 5.0 * (ttc_ok ? 1.0 : 0.0) + 2.0 * (comfortable ? 1.0 : 0.0)) / 12.0;
+  }
+
+  Rollout brake(const scene::EgoState& ego, double s0) const {
+    Rollout r;
+    double v = std::max(ego.vx, 0.0), arc = s0;
+    for (int k = 0; k <= 40; ++k) {
+      r.poses.push_back(path_.pose(arc));
+      const double v_next = std::max(0.0, v - 4.0 * kStep);
+      arc += 0.5 * (v + v_next) * kStep;
+      v = v_next;
+    }
+    r.final_arc = arc;
+    r.final_speed = 0.0;
+    return r;
+  }
+
+  sim::PlannerInitialization init_;
+  scene::Path path_;
+  bool has_path_ = false;
+  double hint_ = 0.0;
+};
+
+}  // namespace
+
+std::unique_ptr<sim::Planner> make_pdm_closed() { return std::make_unique<PdmClosedPlanner>(); }
+
+}  // namespace hoplan::planners
+

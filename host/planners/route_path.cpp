@@ -1,0 +1,121 @@
+#include "host/planners/route_path.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+namespace hoplan::planners {
+
+using scene::MapId;
+
+double element_length(const scene::Map& map, MapId id) {
+  const scene::Polyline* b = map.baseline(id);
+  return b ? scene::polyline_length(*b) : 0.0;
+}
+
+std::optional<double> speed_limit(const scene::Map& map, MapId id) {
+  if (const auto* l = map.lane(id)) return l->speed_limit;
+  if (const auto* c = map.lane_connector(id)) return c->speed_limit;
+  return std::nullopt;
+}
+
+namespace {
+MapId roadblock_of(const scene::Map& map, MapId id) {
+  if (const auto* l = map.lane(id)) return l->roadblock_id;
+  if (const auto* c = map.lane_connector(id)) return c->roadblock_connector_id;
+  return 0;
+}
+std::vector<MapId> outgoing(const scene::Map& map, MapId id) {
+  if (const auto* l = map.lane(id)) return l->outgoing;
+  if (const auto* c = map.lane_connector(id)) return {c->to_lane};
+  return {};
+}
+double start_curvature(const scene::Map& map, MapId id) {
+  const scene::Polyline* b = map.baseline(id);
+  if (!b || b->size() < 3) return 0.0;
+  const scene::Pose p0 = scene::pose_at(*b, 0.0), p1 = scene::pose_at(*b, std::min(5.0, scene::polyline_length(*b)));
+  return std::abs(scene::wrap_angle(p1.heading - p0.heading));
+}
+}  // namespace
+
+MapId locate(const scene::Map& map, const scene::Pose& pose, const std::vector<MapId>& route) {
+  const std::set<MapId> in_route(route.begin(), route.end());
+  MapId best = 0;
+  double best_cost = INFINITY;
+  for (scene::Layer layer : {scene::Layer::Lane, scene::Layer::LaneConnector})
+    for (const auto& ref : map.objects_near(pose.point(), 10.0, layer)) {
+      const MapId id = map.id_of(ref);
+      const scene::Polyline& b = *map.baseline(id);
+      const auto pr = scene::project(b, pose.point());
+      const double dh = std::abs(scene::wrap_angle(scene::pose_at(b, pr.arc).heading - pose.heading));
+      if (dh > 1.2) continue;
+      const bool inside = scene::contains(map.polygon_of(ref), pose.point());
+      const double cost = (inside ? 0.0 : 3.0 + pr.distance) + dh + (in_route.count(roadblock_of(map, id)) ? 0.0 : 5.0);
+      if (cost < best_cost) best_cost = cost, best = id;
+    }
+  return best;
+}
+
+std::vector<MapId> route_elements(const scene::Map& map, MapId start, const std::vector<MapId>& route, double min_length) {
+  std::vector<MapId> out{start};
+  double length = element_length(map, start);
+  auto route_index = [&](MapId id) {
+    const auto it = std::find(route.begin(), route.end(), roadblock_of(map, id));
+    return it == route.end() ? -1 : static_cast<int>(it - route.begin());
+  };
+  while (length < min_length && out.size() < 64) {
+    const std::vector<MapId> next = outgoing(map, out.back());
+    if (next.empty()) break;
+    const int here = route_index(out.back());
+    MapId pick = 0;
+    // The next roadblock of the route if an edge leads there, else the straightest edge.
+    if (here >= 0)
+      for (MapId n : next)
+        if (route_index(n) == here + 1) pick = n;
+    if (!pick) {
+      double best = INFINITY;
+      for (MapId n : next)
+        if (const double c = start_curvature(map, n); c < best) best = c, pick = n;
+    }
+    out.push_back(pick);
+    length += element_length(map, pick);
+  }
+  return out;
+}
+
+double idm_acceleration(const IdmParameters& p, double v, double gap, double v_lead) {
+  const double s_star = p.min_gap + v * p.headway + v * (v - v_lead) / (2.0 * std::sqrt(p.accel_max * p.decel_max));
+  const double s = std::max(gap, p.min_gap);
+  const double a = p.accel_max * (1.0 - std::pow(v / std::max(p.target_velocity, 0.1), 4) - std::pow(s_star / s, 2));
+  return std::clamp(a, -p.decel_max, p.accel_max);
+}
+
+Leader leader_on_path(const scene::Path& path, double s, double front, double half_width, const std::vector<scene::TrackedObject>& objects,
+                      const std::vector<double>& stop_arcs, double horizon) {
+  Leader best;
+  const scene::Pose here = path.pose(s);
+  for (const auto& o : objects) {
+    if (scene::distance(o.center.point(), here.point()) > horizon + 10.0) continue;
+    // The nearest corner of its box ahead within the corridor.
+    double nearest = INFINITY;
+    for (const scene::Point& c : o.corners()) {
+      const auto pr = path.project_near(c, s, 2.0, horizon);
+      if (pr.arc > s && std::abs(pr.lateral) < half_width + 0.2 && pr.arc < s + horizon) nearest = std::min(nearest, pr.arc);
+    }
+    const auto pc = path.project_near(o.center.point(), s, 2.0, horizon);
+    if (pc.arc > s && std::abs(pc.lateral) < half_width + 0.5 * o.width) nearest = std::min(nearest, pc.arc - 0.5 * o.length);
+    if (!std::isfinite(nearest)) continue;
+    const double gap = nearest - s - front;
+    if (gap < best.gap) {
+      const double dh = scene::wrap_angle(o.center.heading - path.heading(std::min(nearest, path.length())));
+      best = {gap, scene::is_agent(o.type) ? o.speed() * std::cos(dh) : 0.0};
+    }
+  }
+  for (double a : stop_arcs) {
+    const double gap = a - s - front;
+    if (gap > -0.5 && gap < best.gap) best = {std::max(gap, 0.0), 0.0};
+  }
+  return best;
+}
+
+}  // namespace hoplan::planners

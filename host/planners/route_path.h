@@ -1,0 +1,37 @@
+#pragma once
+// The lanes a rule-based driver follows: from the lane or connector the ego is in, along
+// the route's roadblocks, then straight on. Shared by the IDM and PDM-style planners.
+#include <vector>
+
+#include "host/scene/path.h"
+#include "host/scene/scenario.h"
+
+namespace hoplan::planners {
+
+// The lane / connector best matching a pose: containing it (or within 3 m), preferring
+// route members and the smallest heading difference. 0 if none within 10 m.
+scene::MapId locate(const scene::Map& map, const scene::Pose& pose, const std::vector<scene::MapId>& route);
+// Elements from `start` on, at least `min_length` metres (fewer if the road ends).
+std::vector<scene::MapId> route_elements(const scene::Map& map, scene::MapId start, const std::vector<scene::MapId>& route,
+                                         double min_length);
+double element_length(const scene::Map& map, scene::MapId id);
+// The speed limit of a lane or connector (nullopt if unknown).
+std::optional<double> speed_limit(const scene::Map& map, scene::MapId id);
+
+// One IDM step's acceleration (exponent 4).
+struct IdmParameters {
+  double target_velocity = 10.0, min_gap = 1.0, headway = 1.5, accel_max = 1.0, decel_max = 3.0;
+};
+double idm_acceleration(const IdmParameters& p, double v, double gap, double v_lead);
+
+// The nearest obstacle ahead on a path: gap (from the front of a body at arc s with
+// front offset `front`) and its speed along the path. Obstacles are boxes in the global
+// frame; stop points are arcs.
+struct Leader {
+  double gap = INFINITY;
+  double speed = 0.0;
+};
+Leader leader_on_path(const scene::Path& path, double s, double front, double half_width, const std::vector<scene::TrackedObject>& objects,
+                      const std::vector<double>& stop_arcs, double horizon = 80.0);
+
+}  // namespace hoplan::planners

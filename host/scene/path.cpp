@@ -1,0 +1,95 @@
+#include "host/scene/path.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace hoplan::scene {
+
+Path::Path(const Map& map, std::vector<MapId> elements) : elements_(std::move(elements)) {
+  Polyline raw;
+  double arc = 0.0;
+  for (size_t k = 0; k < elements_.size(); ++k) {
+    const Polyline* line = map.baseline(elements_[k]);
+    if (!line || line->size() < 2) throw std::invalid_argument("path: element " + std::to_string(elements_[k]) + " is not a lane or lane connector");
+    if (!raw.empty() && distance(raw.back(), line->front()) > 1.0)
+      throw std::invalid_argument("path: element " + std::to_string(elements_[k]) + " does not start where " +
+                                  std::to_string(elements_[k - 1]) + " ends");
+    element_start_.push_back(arc);
+    arc += polyline_length(*line);
+    raw.insert(raw.end(), raw.empty() ? line->begin() : line->begin() + 1, line->end());
+  }
+  pts_ = resample(raw, 0.5);
+  const size_t n = pts_.size();
+  s_.resize(n);
+  for (size_t i = 1; i < n; ++i) s_[i] = s_[i - 1] + distance(pts_[i - 1], pts_[i]);
+  // Element starts in the resampled arc (scale by the length ratio).
+  const double scale = arc > 0.0 ? s_.back() / arc : 1.0;
+  for (double& e : element_start_) e *= scale;
+  heading_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Point d = pts_[std::min(i + 1, n - 1)] - pts_[i > 0 ? i - 1 : 0];
+    heading_[i] = std::atan2(d.y, d.x);
+    if (i > 0) heading_[i] = heading_[i - 1] + wrap_angle(heading_[i] - heading_[i - 1]);
+  }
+  std::vector<double> k(n, 0.0);
+  for (size_t i = 1; i + 1 < n; ++i) k[i] = (heading_[i + 1] - heading_[i - 1]) / std::max(s_[i + 1] - s_[i - 1], 1e-6);
+  curvature_.assign(n, 0.0);
+  for (size_t i = 0; i < n; ++i) {  // 9-point moving average: resampling noise off
+    double sum = 0.0;
+    int c = 0;
+    for (int j = -4; j <= 4; ++j) {
+      const auto q = static_cast<long>(i) + j;
+      if (q >= 0 && q < static_cast<long>(n)) sum += k[static_cast<size_t>(q)], ++c;
+    }
+    curvature_[i] = sum / c;
+  }
+}
+
+int Path::segment(double s) const {
+  const auto it = std::upper_bound(s_.begin(), s_.end(), s);
+  return std::clamp(static_cast<int>(it - s_.begin()) - 1, 0, static_cast<int>(s_.size()) - 2);
+}
+
+Pose Path::pose(double s, double lateral) const {
+  const int i = segment(s);
+  const auto u = static_cast<size_t>(i);
+  const double len = s_[u + 1] - s_[u];
+  const double t = len > 0.0 ? std::clamp((s - s_[u]) / len, 0.0, 1.0) : 0.0;
+  const Point p = pts_[u] + t * (pts_[u + 1] - pts_[u]);
+  const double h = heading_[u] + t * (heading_[u + 1] - heading_[u]);
+  return {p.x - lateral * std::sin(h), p.y + lateral * std::cos(h), wrap_angle(h)};
+}
+
+double Path::heading(double s) const { return pose(s).heading; }
+
+double Path::curvature(double s) const {
+  const int i = segment(s);
+  const auto u = static_cast<size_t>(i);
+  const double len = s_[u + 1] - s_[u];
+  const double t = len > 0.0 ? std::clamp((s - s_[u]) / len, 0.0, 1.0) : 0.0;
+  return curvature_[u] + t * (curvature_[u + 1] - curvature_[u]);
+}
+
+MapId Path::element_at(double s) const {
+  const auto it = std::upper_bound(element_start_.begin(), element_start_.end(), s);
+  const size_t k = it == element_start_.begin() ? 0 : static_cast<size_t>(it - element_start_.begin()) - 1;
+  return elements_[k];
+}
+
+Projection Path::project_near(Point p, double hint, double back, double ahead) const {
+  const int i0 = segment(hint - back), i1 = segment(hint + ahead) + 1;
+  Projection best{0.0, 0.0, INFINITY};
+  for (int i = i0; i < i1; ++i) {
+    const auto u = static_cast<size_t>(i);
+    const Point a = pts_[u], ab = pts_[u + 1] - a;
+    const double len2 = dot(ab, ab);
+    const double t = len2 > 0.0 ? std::clamp(dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
+    const double d = distance(p, a + t * ab);
+    if (d < best.distance) best = {s_[u] + t * std::sqrt(len2), cross(ab, p - a) >= 0.0 ? d : -d, d};
+  }
+  return best;
+}
+
+}  // namespace hoplan::scene

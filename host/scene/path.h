@@ -1,0 +1,35 @@
+#pragma once
+// A smooth arc-length path over a sequence of lanes and lane connectors: baselines
+// joined, resampled every 0.5 m, with interpolated heading and smoothed curvature. The
+// synthetic world's drivers, the IDM agents and the rule-based planners follow it.
+#include <vector>
+
+#include "host/scene/map.h"
+
+namespace hoplan::scene {
+
+// A smooth arc-length path over a sequence of lanes and lane connectors.
+class Path {
+ public:
+  Path() = default;
+  Path(const Map& map, std::vector<MapId> elements);
+  double length() const { return s_.empty() ? 0.0 : s_.back(); }
+  Pose pose(double s, double lateral = 0.0) const;
+  double heading(double s) const;
+  double curvature(double s) const;
+  // The lane / connector at arc length s, and where each element starts.
+  MapId element_at(double s) const;
+  const std::vector<MapId>& elements() const { return elements_; }
+  double element_start(size_t i) const { return element_start_[i]; }
+  // Projection of p onto the path near arc s_hint (searching [s_hint - back, s_hint + ahead]).
+  Projection project_near(Point p, double s_hint, double back, double ahead) const;
+
+ private:
+  int segment(double s) const;
+  std::vector<MapId> elements_;
+  std::vector<double> element_start_;
+  std::vector<Point> pts_;
+  std::vector<double> s_, heading_, curvature_;
+};
+
+}  // namespace hoplan::scene

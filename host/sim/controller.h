@@ -1,0 +1,55 @@
+#pragma once
+// nuPlan's TwoStageController (reference §1.4): the LQR tracker turns the planned
+// trajectory into acceleration and steering-rate commands, and the kinematic bicycle
+// model, with its first-order command lags, propagates the ego by one step.
+#include <cstdint>
+
+#include "host/scene/scenario.h"
+#include "host/scene/vehicle.h"
+#include "host/sim/trajectory.h"
+
+namespace hoplan::sim {
+
+struct LqrParameters {
+  double q_longitudinal = 10.0, r_longitudinal = 1.0;
+  double q_lateral[3] = {1.0, 10.0, 0.0};
+  double r_lateral = 1.0;
+  double discretization_time = 0.1;
+  int tracking_horizon = 10;
+  double jerk_penalty = 1e-4;
+  double curvature_rate_penalty = 1e-2;
+  double initial_curvature_penalty = 1e-10;
+  double stopping_proportional_gain = 0.5;
+  double stopping_velocity = 0.2;
+};
+
+struct Command {
+  double acceleration = 0.0;   // rear axle, m/s^2
+  double steering_rate = 0.0;  // rad/s
+};
+
+// The tracker at time now_us for a trajectory covering it.
+Command lqr_track(const scene::EgoState& ego, std::int64_t now_us, const Trajectory& trajectory,
+                  const LqrParameters& p = {}, const scene::VehicleParameters& vehicle = scene::kPacifica);
+
+struct BicycleParameters {
+  double max_steering_angle = 1.0471975511965976;  // pi / 3
+  double accel_time_constant = 0.2;
+  double steering_angle_time_constant = 0.05;
+};
+
+// One forward-Euler step of dt seconds (the next state's timestamp is now + dt).
+scene::EgoState propagate(const scene::EgoState& ego, const Command& command, std::int64_t next_time_us,
+                          const BicycleParameters& p = {}, const scene::VehicleParameters& vehicle = scene::kPacifica);
+
+// The least-squares profiles the tracker fits to poses sampled every dt (exposed for tests).
+struct FittedProfiles {
+  std::vector<double> velocity, acceleration, curvature, curvature_rate;
+};
+FittedProfiles fit_profiles(const std::vector<scene::Pose>& poses, double dt, double jerk_penalty, double curvature_rate_penalty,
+                            double initial_curvature_penalty = 1e-10);
+
+// ((a - b + pi) mod 2 pi) - pi, Python's floor modulo: nuPlan's angle_diff.
+double angle_diff(double a, double b);
+
+}  // namespace hoplan::sim

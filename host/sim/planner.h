@@ -1,0 +1,50 @@
+#pragma once
+// The planner API, mirroring nuPlan's AbstractPlanner (reference §1.3): initialize once
+// per scenario with the route, the mission goal and the map; compute_trajectory at
+// every 0.1 s iteration with the 22-sample history buffer and the traffic lights.
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "host/scene/map.h"
+#include "host/scene/scenario.h"
+#include "host/sim/trajectory.h"
+
+namespace hoplan::sim {
+
+struct PlannerInitialization {
+  std::vector<scene::MapId> route_roadblock_ids;
+  std::optional<scene::Pose> mission_goal;
+  const scene::Map* map = nullptr;
+};
+
+struct PlannerInput {
+  int iteration = 0;
+  std::int64_t time_us = 0;
+  // Oldest to newest; the last is the current state. 22 entries at 0.1 s once full.
+  std::span<const scene::EgoState> ego_history;
+  std::span<const std::vector<scene::TrackedObject>> observation_history;
+  std::span<const scene::TrafficLight> traffic_lights;
+  const scene::EgoState& ego() const { return ego_history.back(); }
+  const std::vector<scene::TrackedObject>& objects() const { return observation_history.back(); }
+};
+
+class Planner {
+ public:
+  virtual ~Planner() = default;
+  virtual std::string name() const = 0;
+  virtual void initialize(const PlannerInitialization& init) = 0;
+  // Must cover the current time and at least 8 s after it.
+  virtual Trajectory compute_trajectory(const PlannerInput& input) = 0;
+  // Oracles read the scenario itself (the log); they are marked as such in results.
+  virtual bool is_oracle() const { return false; }
+  virtual void set_scenario(const scene::Scenario*) {}
+};
+
+// The planners hoplan ships, by name: log_replay (oracle), idm, pdm_closed.
+std::unique_ptr<Planner> make_planner(const std::string& name);
+std::vector<std::string> planner_names();
+
+}  // namespace hoplan::sim

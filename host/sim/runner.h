@@ -1,0 +1,45 @@
+#pragma once
+// Benchmark runs: scenarios x challenges for one planner, in parallel on one machine
+// (one planner instance per worker, maps loaded once and shared read-only), resumable
+// (finished scenarios are skipped), sliceable into deterministic shards, every
+// scenario's result written as JSON, failures counted and named, and the tables
+// aggregated as nuPlan's weighted-average aggregator does.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "host/nuplan/scenarios.h"
+#include "host/sim/simulation.h"
+
+namespace hoplan::sim {
+
+struct RunOptions {
+  std::string planner = "log_replay";
+  std::vector<Challenge> challenges{Challenge::ClosedLoopNonReactive};
+  std::string scenarios_dir;
+  nuplan::ScenarioFilter filter = nuplan::ScenarioFilter::challenge();
+  int workers = 1;
+  int shard = 1, shards = 1;  // 1-based K of N
+  std::string out_dir;
+  std::function<void(int done, int total)> progress;
+};
+
+struct RunSummary {
+  int total = 0, skipped = 0, failed = 0;
+  double wall_s = 0.0, simulated_s = 0.0, planner_s = 0.0, metrics_s = 0.0;
+};
+
+// Runs (or resumes) the benchmark; writes <out>/scenarios/<challenge>/<planner>/<token>.json.
+RunSummary run_benchmark(const RunOptions& options);
+
+// The scenario slice a shard runs: sorted by (log, token), every N-th from K-1.
+std::vector<nuplan::ScenarioRef> shard_slice(std::vector<nuplan::ScenarioRef> refs, int shard, int shards);
+
+// Reads every scenario JSON under the run directories and writes the tables to out_dir:
+// <challenge>_<planner>.csv (scenario rows, per-type rows, final row) and summary.md
+// (the paper's layout: final score per challenge, then the metric averages per type).
+// Returns the summary text.
+std::string write_tables(const std::vector<std::string>& run_dirs, const std::string& out_dir);
+
+}  // namespace hoplan::sim
