@@ -119,7 +119,8 @@ add_library(hoplan_host STATIC
   host/planners/log_replay.cpp
   host/planners/idm_planner.cpp
   host/planners/pdm_closed.cpp
-  host/planners/registry.cpp)
+  host/planners/registry.cpp
+  host/report/html_report.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${HOPLAN_GL_INCLUDE} ${HOPLAN_EGL_INCLUDE} ${HOPLAN_OSMESA_INCLUDE})
 if(HOPLAN_SANITIZE)

@@ -5,6 +5,7 @@
 
 #include "host/cli/commands.h"
 #include "host/cli/progress.h"
+#include "host/report/html_report.h"
 #include "host/sim/runner.h"
 
 namespace hoplan::cli {
@@ -81,6 +82,12 @@ void add_simulate(CLI::App& app) {
   merge->add_option("runs", m->runs, "Run directories")->required();
   merge->add_option("--out", m->out, "Where to write the tables (default: the first run)");
   merge->callback([m] { std::cout << sim::write_tables(m->runs, m->out.empty() ? m->runs.front() : m->out); });
+
+  auto* report = app.add_subcommand("report", "Write an HTML report of a run: tables, per-scenario time series and BEV playback");
+  auto r = std::make_shared<report::ReportOptions>();
+  report->add_option("run", r->run_dir, "Run directory")->required();
+  report->add_option("--playbacks", r->max_playbacks, "How many scenario runs get BEV frames (one per type and challenge first)");
+  report->callback([r] { std::cout << "wrote " << report::write_html_report(*r) << "\n"; });
 }
 
 }  // namespace hoplan::cli

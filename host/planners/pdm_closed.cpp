@@ -61,12 +61,16 @@ class PdmClosedPlanner : public sim::Planner {
     double limit = 15.0;
     if (const auto lim = speed_limit(map, here); lim && *lim > 0.0) limit = *lim;
 
+    // Constant-velocity predictions of the agents every 0.1 s over the proposal horizon
+    // and the 1 s TTC look-ahead, shared by all proposals.
+    predictions_.clear();
+    for (int k = 0; k <= static_cast<int>(std::lround((kProposalHorizon + 1.0) / kStep)); ++k) predictions_.push_back(predicted(nearby, k * kStep));
     std::vector<Rollout> rollouts;
     for (double frac : kSpeedFractions)
-      for (double off : kOffsets) rollouts.push_back(rollout(ego, s0, frac * limit, off, nearby, stops));
+      for (double off : kOffsets) rollouts.push_back(rollout(ego, s0, frac * limit, off, stops));
     double best_progress = 0.0;
     for (const auto& r : rollouts) best_progress = std::max(best_progress, r.progress);
-    for (auto& r : rollouts) r.score = score(map, r, nearby, best_progress);
+    for (auto& r : rollouts) r.score = score(map, r, best_progress);
     const auto best = std::max_element(rollouts.begin(), rollouts.end(), [](const Rollout& a, const Rollout& b) { return a.score < b.score; });
     Rollout chosen = *best;
     if (best->score <= 0.0) chosen = brake(ego, s0);
@@ -83,8 +87,7 @@ class PdmClosedPlanner : public sim::Planner {
   }
 
  private:
-  Rollout rollout(const scene::EgoState& ego, double s0, double target, double offset, const std::vector<scene::TrackedObject>& objects,
-                  const std::vector<double>& stops) const {
+  Rollout rollout(const scene::EgoState& ego, double s0, double target, double offset, const std::vector<double>& stops) const {
     Rollout r;
     IdmParameters p;
     p.target_velocity = std::max(target, 0.1);
@@ -99,7 +102,7 @@ class PdmClosedPlanner : public sim::Planner {
       const double lat = lat0 + (offset - lat0) * blend;
       r.poses.push_back(path_.pose(arc, lat));
       r.speed.push_back(v);
-      const Leader lead = leader_on_path(path_, arc, scene::kPacifica.front_length, 0.5 * scene::kPacifica.width, predicted(objects, k * kStep), stops);
+      const Leader lead = leader_on_path(path_, arc, scene::kPacifica.front_length, 0.5 * scene::kPacifica.width, predictions_[static_cast<size_t>(k)], stops);
       const double a = idm_acceleration(p, v, lead.gap, lead.speed);
       r.accel.push_back(a);
       const double v_next = std::max(0.0, v + a * kStep);
@@ -118,15 +121,15 @@ class PdmClosedPlanner : public sim::Planner {
     return out;
   }
 
-  double score(const scene::Map& map, const Rollout& r, const std::vector<scene::TrackedObject>& objects, double best_progress) const {
+  double score(const scene::Map& map, const Rollout& r, double best_progress) const {
     bool collision = false, off_road = false, ttc_ok = true, comfortable = true;
     for (size_t k = 0; k < r.poses.size(); ++k) {
       const scene::Point c = scene::to_global(r.poses[k], {scene::kPacifica.center_offset(), 0.0});
       const auto box = scene::box_corners({c.x, c.y, r.poses[k].heading}, scene::kPacifica.length(), scene::kPacifica.width);
-      for (const scene::Point& q : box)
-        if (map.distance_to_drivable_area(q, 1.0) > 0.3) off_road = true;
-      const double t = static_cast<double>(k) * kStep;
-      for (const auto& o : predicted(objects, t)) {
+      if (k % 2 == 0 && !off_road)  // every 0.2 s
+        for (const scene::Point& q : box)
+          if (map.distance_to_drivable_area(q, 1.0) > 0.3) off_road = true;
+      for (const auto& o : predictions_[k]) {
         if (!scene::boxes_overlap(box, o.corners())) continue;
         // At fault unless the object comes from behind (the ego is then hit).
         if (r.speed[k] > 0.05 && std::abs(scene::wrap_angle(std::atan2(o.center.y - r.poses[k].y, o.center.x - r.poses[k].x) - r.poses[k].heading)) < 2.6)
@@ -137,7 +140,7 @@ class PdmClosedPlanner : public sim::Planner {
         for (double dt = 0.1; dt < 0.95; dt += 0.1) {
           const scene::Point d{std::cos(r.poses[k].heading) * r.speed[k] * dt, std::sin(r.poses[k].heading) * r.speed[k] * dt};
           const auto moved = scene::box_corners({c.x + d.x, c.y + d.y, r.poses[k].heading}, scene::kPacifica.length(), scene::kPacifica.width);
-          for (const auto& o : predicted(objects, t + dt))
+          for (const auto& o : predictions_[k + static_cast<size_t>(std::lround(dt / kStep))])
             if (scene::boxes_overlap(moved, o.corners()) &&
                 std::abs(scene::wrap_angle(std::atan2(o.center.y - r.poses[k].y, o.center.x - r.poses[k].x) - r.poses[k].heading)) < 0.52)
               ttc_ok = false;
@@ -166,6 +169,7 @@ class PdmClosedPlanner : public sim::Planner {
 
   sim::PlannerInitialization init_;
   scene::Path path_;
+  std::vector<std::vector<scene::TrackedObject>> predictions_;
   bool has_path_ = false;
   double hint_ = 0.0;
 };

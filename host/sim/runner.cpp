@@ -45,6 +45,21 @@ nlohmann::json result_json(const nuplan::ScenarioRef& r, Challenge c, const std:
   j["score"] = m && error.empty() && !h.failed ? m->score : 0.0;
   j["wall_s"] = wall_s;
   j["history_samples"] = h.samples.size();
+  // The simulated ego (rear axle x, y, heading, speed) and every 10th plan, for reports.
+  nlohmann::json ego = nlohmann::json::array(), plans = nlohmann::json::object();
+  for (const auto& smp : h.samples) {
+    ego.push_back({smp.ego.rear_axle.x, smp.ego.rear_axle.y, smp.ego.rear_axle.heading, smp.ego.speed()});
+    if (smp.iteration % 10 == 0 && !smp.trajectory.empty()) {
+      nlohmann::json pts = nlohmann::json::array();
+      for (std::int64_t t = smp.trajectory.start_us(); t <= smp.trajectory.end_us(); t += 500'000) {
+        const scene::Pose p = smp.trajectory.at(t);
+        pts.push_back({p.x, p.y});
+      }
+      plans[std::to_string(smp.iteration)] = pts;
+    }
+  }
+  j["ego"] = ego;
+  j["plans"] = plans;
   nlohmann::json rt = nlohmann::json::array();
   for (double t : h.planner_runtimes_s) rt.push_back(t);
   j["planner_runtimes_s"] = rt;
@@ -144,6 +159,13 @@ RunSummary run_benchmark(const RunOptions& o) {
       }
     }
   };
+  {
+    nlohmann::json run;
+    run["scenarios_dir"] = fs::absolute(o.scenarios_dir).string();
+    run["planner"] = o.planner;
+    run["shard"] = std::to_string(o.shard) + "/" + std::to_string(o.shards);
+    write_atomic(fs::path(o.out_dir) / "run.json", run.dump(1));
+  }
   std::vector<std::thread> pool;
   for (int w = 0; w < std::max(1, std::min(o.workers, static_cast<int>(jobs.size()))); ++w) pool.emplace_back(worker);
   for (auto& t : pool) t.join();

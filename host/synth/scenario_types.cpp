@@ -165,7 +165,7 @@ struct Builder {
     parked({-205.0, -3 * w - 8.0}, 0.0, scene::ObjectType::Barrier);
     // Pedestrians strolling along the north sidewalk of the west arm.
     for (int i = 0; i < integer(1, 3); ++i) {
-      const double x0 = uniform(-250.0, -120.0), y = 3 * w + 2.0 + uniform(0.0, 1.0), speed = uniform(1.0, 1.5);
+      const double x0 = uniform(-250.0, -120.0), y = 3 * w + 2.5 + uniform(0.0, 1.5), speed = uniform(1.0, 1.5);
       const double dir = i % 2 ? 1.0 : -1.0;
       pedestrian({0.0, 40.0}, {{x0, y}, {x0 + dir * speed * 40.0, y}});
     }
@@ -256,7 +256,7 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
     // Steps off the south kerb when the ego is ~30 m away, crosses at 1.2-1.4 m/s.
     const double t_step = std::max(2.0, (cx - ego_x - 35.0) / 8.0);
     const double speed = b.uniform(1.2, 1.4);
-    const double y0 = -3 * w - 1.5, y1 = 3 * w + 1.5;
+    const double y0 = -3 * w - 2.5, y1 = 3 * w + 2.5;  // sidewalk to sidewalk
     b.pedestrian({0.0, t_step, t_step + (y1 - y0) / speed}, {{cx + b.uniform(-1.0, 1.0), y0}, {cx, y0}, {cx, y1}});
     b.background();
   } else if (type == "behind_long_vehicle") {

@@ -21,6 +21,8 @@ Polygon band(const Polyline& left, const Polyline& right) {
   return p;
 }
 
+constexpr double kGutter = 1.0;  // paved strip between the outer lane line and the kerb
+
 Polygon rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
 
 // Quintic Bezier from pose a to pose b with zero curvature at both ends (control
@@ -139,10 +141,12 @@ Town make_town(std::uint64_t seed) {
       rb.polygon = band(scene::offset_polyline(base, 0.0), scene::offset_polyline(base, -n * w));
       m.roadblocks.push_back(std::move(rb));
     }
-    m.road_segments.push_back({next_segment++, band(scene::offset_polyline(pc.ref, n * w), scene::offset_polyline(pc.ref, -n * w))});
-    // Sidewalks beside the road, 3 m wide, 0.5 m off the kerb.
-    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, n * w + 3.5), scene::offset_polyline(pc.ref, n * w + 0.5))});
-    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, -n * w - 0.5), scene::offset_polyline(pc.ref, -n * w - 3.5))});
+    // The road segment includes a 1 m paved gutter beyond the outer lane lines.
+    m.road_segments.push_back({next_segment++, band(scene::offset_polyline(pc.ref, n * w + kGutter), scene::offset_polyline(pc.ref, -n * w - kGutter))});
+    // Sidewalks beside the road, 3 m wide, 0.5 m beyond the gutter.
+    const double kerb = n * w + kGutter + 0.5;
+    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, kerb + 3.0), scene::offset_polyline(pc.ref, kerb))});
+    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, -kerb), scene::offset_polyline(pc.ref, -kerb - 3.0))});
   }
   t.arms[0] = pieces[static_cast<size_t>(pw)].forward_backward;
   t.arms[1] = pieces[static_cast<size_t>(pe)].forward_backward;
@@ -192,7 +196,7 @@ Town make_town(std::uint64_t seed) {
     // Inbound lanes are on the left of the outward direction: lateral [0, n w].
     const MapId id = next_stop++;
     m.stop_lines.push_back({id, quad(3.0, 4.0, 0.0, a.lanes * w), type});
-    m.crosswalks.push_back({next_cross++, quad(0.0, 3.0, -a.lanes * w - 0.5, a.lanes * w + 0.5)});
+    m.crosswalks.push_back({next_cross++, quad(0.0, 3.0, -a.lanes * w - kGutter - 0.5, a.lanes * w + kGutter + 0.5)});
     if (type == scene::StopLineType::TrafficLight) m.traffic_lights.push_back({id + 100, a.edge + 3.5 * a.outward + (a.lanes * w + 0.3) * left});
     return id;
   };
@@ -276,7 +280,7 @@ Town make_town(std::uint64_t seed) {
   {
     const double x = t.midblock_crosswalk_x, n = main_lanes;
     t.midblock_crosswalk = next_cross;
-    m.crosswalks.push_back({next_cross++, rect(x - 2.5, -n * w - 0.5, x + 2.5, n * w + 0.5)});
+    m.crosswalks.push_back({next_cross++, rect(x - 2.5, -n * w - kGutter - 0.5, x + 2.5, n * w + kGutter + 0.5)});
     m.stop_lines.push_back({next_stop++, rect(x - 4.5, -n * w, x - 3.5, 0.0), scene::StopLineType::PedCrossing});
     m.stop_lines.push_back({next_stop++, rect(x + 3.5, 0.0, x + 4.5, n * w), scene::StopLineType::PedCrossing});
   }
