@@ -122,3 +122,21 @@ add_test(NAME cli_synth_refuses_existing COMMAND hoplan synth --types changing_l
 set_tests_properties(cli_synth_refuses_existing PROPERTIES DEPENDS cli_scenarios WILL_FAIL TRUE)
 set_tests_properties(cli_synth cli_scenarios cli_scenarios_fixture cli_render cli_render_fixture_gl cli_render_bad_iteration
                      cli_synth_refuses_existing PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")
+
+# Simulation from the command line: a run on nuplan-mini, resumed, merged, reported.
+set(HOPLAN_CLI_RUN ${CMAKE_CURRENT_BINARY_DIR}/cli_run)
+add_test(NAME cli_simulate_clean COMMAND ${CMAKE_COMMAND} -E rm -rf ${HOPLAN_CLI_RUN})
+add_test(NAME cli_simulate COMMAND hoplan simulate --planner log_replay --challenge all --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini
+         --out ${HOPLAN_CLI_RUN} --workers 2)
+set_tests_properties(cli_simulate PROPERTIES DEPENDS cli_simulate_clean PASS_REGULAR_EXPRESSION "\\| log_replay \\| 100.00 \\| 99.79 \\| 99.79 \\|")
+add_test(NAME cli_simulate_resumes COMMAND hoplan simulate --planner log_replay --challenge all --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini
+         --out ${HOPLAN_CLI_RUN})
+set_tests_properties(cli_simulate_resumes PROPERTIES DEPENDS cli_simulate PASS_REGULAR_EXPRESSION "9 already done, skipped")
+add_test(NAME cli_merge COMMAND hoplan merge ${HOPLAN_CLI_RUN} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_merged)
+set_tests_properties(cli_merge PROPERTIES DEPENDS cli_simulate PASS_REGULAR_EXPRESSION "Final score")
+add_test(NAME cli_report COMMAND hoplan report ${HOPLAN_CLI_RUN} --playbacks 2)
+set_tests_properties(cli_report PROPERTIES DEPENDS cli_simulate PASS_REGULAR_EXPRESSION "report/index.html")
+add_test(NAME cli_simulate_bad_planner COMMAND hoplan simulate --planner nope --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
+set_tests_properties(cli_simulate_bad_planner PROPERTIES WILL_FAIL TRUE)
+set_tests_properties(cli_simulate_clean cli_simulate cli_simulate_resumes cli_merge cli_report cli_simulate_bad_planner
+                     PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")

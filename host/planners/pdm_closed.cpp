@@ -64,7 +64,27 @@ class PdmClosedPlanner : public sim::Planner {
     // Constant-velocity predictions of the agents every 0.1 s over the proposal horizon
     // and the 1 s TTC look-ahead, shared by all proposals.
     predictions_.clear();
-    for (int k = 0; k <= static_cast<int>(std::lround((kProposalHorizon + 1.0) / kStep)); ++k) predictions_.push_back(predicted(nearby, k * kStep));
+    projected_.clear();
+    for (int k = 0; k <= static_cast<int>(std::lround((kProposalHorizon + 1.0) / kStep)); ++k) {
+      predictions_.push_back(predicted(nearby, k * kStep));
+      // Each predicted box projected onto the centreline once, for every proposal.
+      std::vector<Projected> pk;
+      for (const auto& o : predictions_.back()) {
+        Projected pr;
+        const auto corners = o.corners();
+        for (int c = 0; c < 4; ++c) {
+          const auto q = path_.project_near(corners[static_cast<size_t>(c)], s0, 5.0, 120.0);
+          pr.arc[c] = q.arc, pr.lat[c] = q.lateral;
+        }
+        const auto q = path_.project_near(o.center.point(), s0, 5.0, 120.0);
+        pr.arc[4] = q.arc, pr.lat[4] = q.lateral;
+        pr.half_length = 0.5 * o.length, pr.half_width = 0.5 * o.width;
+        const double dh = scene::wrap_angle(o.center.heading - path_.heading(std::clamp(q.arc, 0.0, path_.length())));
+        pr.speed = scene::is_agent(o.type) ? o.speed() * std::cos(dh) : 0.0;
+        pk.push_back(pr);
+      }
+      projected_.push_back(std::move(pk));
+    }
     std::vector<Rollout> rollouts;
     for (double frac : kSpeedFractions)
       for (double off : kOffsets) rollouts.push_back(rollout(ego, s0, frac * limit, off, stops));
@@ -102,7 +122,7 @@ class PdmClosedPlanner : public sim::Planner {
       const double lat = lat0 + (offset - lat0) * blend;
       r.poses.push_back(path_.pose(arc, lat));
       r.speed.push_back(v);
-      const Leader lead = leader_on_path(path_, arc, scene::kPacifica.front_length, 0.5 * scene::kPacifica.width, predictions_[static_cast<size_t>(k)], stops);
+      const Leader lead = leader(projected_[static_cast<size_t>(k)], arc, lat, stops);
       const double a = idm_acceleration(p, v, lead.gap, lead.speed);
       r.accel.push_back(a);
       const double v_next = std::max(0.0, v + a * kStep);
@@ -113,6 +133,28 @@ class PdmClosedPlanner : public sim::Planner {
     r.final_arc = arc;
     r.final_speed = v;
     return r;
+  }
+
+  struct Projected {
+    double arc[5], lat[5];  // 4 corners, centre
+    double half_length, half_width, speed;
+  };
+  // The nearest projected obstacle ahead of arc s in the corridor of a proposal at lateral offset lat.
+  static Leader leader(const std::vector<Projected>& objects, double s, double lat, const std::vector<double>& stops) {
+    const double front = scene::kPacifica.front_length, hw = 0.5 * scene::kPacifica.width;
+    Leader best;
+    for (const auto& o : objects) {
+      double nearest = INFINITY;
+      for (int c = 0; c < 4; ++c)
+        if (o.arc[c] > s && o.arc[c] < s + 80.0 && std::abs(o.lat[c] - lat) < hw + 0.2) nearest = std::min(nearest, o.arc[c]);
+      if (o.arc[4] > s && std::abs(o.lat[4] - lat) < hw + o.half_width) nearest = std::min(nearest, o.arc[4] - o.half_length);
+      if (nearest - s - front < best.gap) best = {nearest - s - front, o.speed};
+    }
+    for (double a : stops) {
+      const double gap = a - s - front;
+      if (gap > -0.5 && gap < best.gap) best = {std::max(gap, 0.0), 0.0};
+    }
+    return best;
   }
 
   static std::vector<scene::TrackedObject> predicted(const std::vector<scene::TrackedObject>& objects, double t) {
@@ -170,6 +212,7 @@ class PdmClosedPlanner : public sim::Planner {
   sim::PlannerInitialization init_;
   scene::Path path_;
   std::vector<std::vector<scene::TrackedObject>> predictions_;
+  std::vector<std::vector<Projected>> projected_;
   bool has_path_ = false;
   double hint_ = 0.0;
 };

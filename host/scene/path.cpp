@@ -86,9 +86,12 @@ Projection Path::project_near(Point p, double hint, double back, double ahead) c
     const Point a = pts_[u], ab = pts_[u + 1] - a;
     const double len2 = dot(ab, ab);
     const double t = len2 > 0.0 ? std::clamp(dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
-    const double d = distance(p, a + t * ab);
-    if (d < best.distance) best = {s_[u] + t * std::sqrt(len2), cross(ab, p - a) >= 0.0 ? d : -d, d};
+    const Point q = p - (a + t * ab);
+    const double d2 = dot(q, q);  // squared: one square root for the winner only
+    if (d2 < best.distance) best = {s_[u] + t * std::sqrt(len2), cross(ab, p - a) >= 0.0 ? 1.0 : -1.0, d2};
   }
+  best.distance = std::sqrt(best.distance);
+  best.lateral *= best.distance;
   return best;
 }
 
