@@ -10,7 +10,7 @@ namespace hoplan::report {
 
 struct ReportOptions {
   std::string run_dir;
-  int max_playbacks = 28;  // scenario runs that get BEV frames (the first per type, in order)
+  int max_playbacks = 14;  // scenario runs that get BEV frames (the first per type and challenge)
   int frame_step = 10;     // iterations between frames
 };
 
