@@ -41,25 +41,21 @@ bool contains(const scene::Map& m, const RouteObject& o, Point p) {
   return poly.size() >= 3 && scene::contains(poly, p);
 }
 
-RouteObjects outgoing(const scene::Map& m, const RouteObject& o) {
-  RouteObjects out;
+namespace {
+// A lane's connectors, or a connector's lane, in one direction of the lane graph.
+RouteObjects edges(const scene::Map& m, const RouteObject& o, bool out) {
+  RouteObjects r;
   if (o.connector) {
-    if (const auto* c = m.lane_connector(o.id)) out.push_back({c->to_lane, false});
+    if (const auto* c = m.lane_connector(o.id)) r.push_back({out ? c->to_lane : c->from_lane, false});
   } else if (const auto* l = m.lane(o.id)) {
-    for (auto id : l->outgoing) out.push_back({id, true});
+    for (auto id : out ? l->outgoing : l->incoming) r.push_back({id, true});
   }
-  return out;
+  return r;
 }
+}  // namespace
 
-RouteObjects incoming(const scene::Map& m, const RouteObject& o) {
-  RouteObjects out;
-  if (o.connector) {
-    if (const auto* c = m.lane_connector(o.id)) out.push_back({c->from_lane, false});
-  } else if (const auto* l = m.lane(o.id)) {
-    for (auto id : l->incoming) out.push_back({id, true});
-  }
-  return out;
-}
+RouteObjects outgoing(const scene::Map& m, const RouteObject& o) { return edges(m, o, true); }
+RouteObjects incoming(const scene::Map& m, const RouteObject& o) { return edges(m, o, false); }
 
 scene::MapId roadblock_of(const scene::Map& m, const RouteObject& o) {
   if (o.connector) {

@@ -169,8 +169,6 @@ std::vector<Frame> LogReader::read_frames(int begin, int end, int step) const {
   return out;
 }
 
-std::vector<scene::TrafficLight> LogContent::lights_for_frame(int i) const { return frames.at(static_cast<size_t>(i)).lights; }
-
 // ---------------------------------------------------------------- write
 void write_log(const std::string& path, const LogContent& log) {
   std::filesystem::remove(path);

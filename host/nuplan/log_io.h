@@ -84,7 +84,6 @@ struct LogContent {
     std::string agent_track_token;
   };
   std::vector<Tag> tags;
-  std::vector<scene::TrafficLight> lights_for_frame(int) const;
 };
 
 // Writes the log with nuPlan's schema (the tables the devkit reads). Deterministic.

@@ -2,6 +2,7 @@
 
 #include <proj.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -93,24 +94,20 @@ class WkbReader {
   void need(size_t k) const {
     if (pos_ + k > n_) bad("truncated");
   }
-  std::uint32_t u32() {
-    need(4);
-    std::uint32_t v;
-    std::memcpy(&v, p_ + pos_, 4);
-    pos_ += 4;
-    if (!little_) v = __builtin_bswap32(v);
+  // The next value of T in the geometry's byte order.
+  template <class T>
+  T read() {
+    need(sizeof(T));
+    unsigned char b[sizeof(T)];
+    std::memcpy(b, p_ + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    if (!little_) std::reverse(b, b + sizeof(T));
+    T v;
+    std::memcpy(&v, b, sizeof(T));
     return v;
   }
-  double f64() {
-    need(8);
-    std::uint64_t v;
-    std::memcpy(&v, p_ + pos_, 8);
-    pos_ += 8;
-    if (!little_) v = __builtin_bswap64(v);
-    double d;
-    std::memcpy(&d, &v, 8);
-    return d;
-  }
+  std::uint32_t u32() { return read<std::uint32_t>(); }
+  double f64() { return read<double>(); }
   void read_one(Geometry& g, bool top) {
     need(1);
     little_ = p_[pos_++] == 1;
@@ -530,22 +527,20 @@ void write_map_gpkg(const std::string& path, const scene::MapData& m) {
 
   // Boundaries are looked up by exact line: give each lane/connector side its own fid.
   MapId next_boundary = 1'000'000;
-  std::map<std::pair<MapId, int>, MapId> side_fid;
   for (const auto& b : m.boundaries) insert("boundaries", b.id, 2, b.line, "");
-  auto boundary_fid = [&](MapId owner, int side, const scene::Polyline& line) -> std::string {
+  auto boundary_fid = [&](const scene::Polyline& line) -> std::string {
     if (line.empty()) return "NULL";
     for (const auto& b : m.boundaries)
       if (b.line.size() == line.size() && std::equal(b.line.begin(), b.line.end(), line.begin(),
                                                       [](Point a, Point c) { return a.x == c.x && a.y == c.y; }))
         return std::to_string(b.id);
     const MapId id = next_boundary++;
-    side_fid[{owner, side}] = id;
     insert("boundaries", id, 2, line, "");
     return std::to_string(id);
   };
   MapId baseline_fid = 1;
   for (const auto& l : m.lanes) {
-    const std::string lb = boundary_fid(l.id, 0, l.left_boundary), rb = boundary_fid(l.id, 1, l.right_boundary);
+    const std::string lb = boundary_fid(l.left_boundary), rb = boundary_fid(l.right_boundary);
     insert("lanes_polygons", l.id, 3, l.polygon,
            std::to_string(l.id) + ", " + std::to_string(l.roadblock_id) + ", " + std::to_string(l.lane_index) + ", " + lb + ", " + rb +
                ", " + opt(l.speed_limit));
@@ -558,7 +553,7 @@ void write_map_gpkg(const std::string& path, const scene::MapData& m) {
            std::to_string(c.from_lane) + ", " + std::to_string(c.to_lane) + ", " + std::to_string(c.roadblock_connector_id) + ", " +
                opt_id(c.intersection_id) + ", " + opt(c.speed_limit) + ", " + (stops.empty() ? "NULL" : "'" + stops + "'"));
     insert("baseline_paths", baseline_fid++, 2, c.baseline, "NULL, " + std::to_string(c.id));
-    const std::string lb = boundary_fid(c.id, 0, c.left_boundary), rb = boundary_fid(c.id, 1, c.right_boundary);
+    const std::string lb = boundary_fid(c.left_boundary), rb = boundary_fid(c.right_boundary);
     insert("gen_lane_connectors_scaled_width_polygons", c.id, 3, c.polygon, std::to_string(c.id) + ", " + lb + ", " + rb);
   }
   for (const auto& r : m.roadblocks) insert("lane_groups_polygons", r.id, 3, r.polygon, "");

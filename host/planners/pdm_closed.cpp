@@ -8,7 +8,6 @@
 // bicycle model there; here the simulator's own controller tracks the chosen one).
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
 
 #include "host/planners/planners.h"
 #include "host/planners/route_path.h"
@@ -34,30 +33,16 @@ class PdmClosedPlanner : public sim::Planner {
   std::string name() const override { return "pdm_closed"; }
   void initialize(const sim::PlannerInitialization& init) override {
     init_ = init;
-    has_path_ = false;
+    follower_.reset();
   }
 
   sim::Trajectory compute_trajectory(const sim::PlannerInput& in) override {
     const scene::Map& map = *init_.map;
     const scene::EgoState& ego = in.ego();
-    const scene::MapId here = locate(map, ego.rear_axle, init_.route_roadblock_ids);
-    if (!here) throw std::runtime_error("pdm_closed: the ego is on no lane");
-    const bool on_path = has_path_ && std::find(path_.elements().begin(), path_.elements().end(), here) != path_.elements().end();
-    if (!on_path || path_.length() - path_.project_near(ego.rear_axle.point(), hint_, 20.0, 40.0).arc < 150.0) {
-      path_ = scene::Path(map, route_elements(map, here, init_.route_roadblock_ids, element_length(map, here) + 200.0));
-      has_path_ = true;
-      hint_ = path_.project_near(ego.rear_axle.point(), 0.5 * path_.length(), path_.length(), path_.length()).arc;
-    }
-    const double s0 = path_.project_near(ego.rear_axle.point(), hint_, 20.0, 40.0).arc;
-    hint_ = s0;
-    std::unordered_map<scene::MapId, scene::LightStatus> lights;
-    for (const auto& l : in.traffic_lights) lights[l.lane_connector_id] = l.status;
-    std::vector<double> stops;
-    for (size_t k = 0; k < path_.elements().size(); ++k)
-      if (auto it = lights.find(path_.elements()[k]); it != lights.end() && it->second == scene::LightStatus::Red) stops.push_back(path_.element_start(k));
-    std::vector<scene::TrackedObject> nearby;
-    for (const auto& o : in.objects())
-      if (scene::distance(o.center.point(), ego.rear_axle.point()) < 60.0) nearby.push_back(o);
+    const double s0 = follower_.update(map, init_.route_roadblock_ids, ego.rear_axle, {200.0, 150.0, 20.0, 40.0}, "pdm_closed");
+    const scene::MapId here = follower_.element();
+    const std::vector<double> stops = red_stop_arcs(path(), in.traffic_lights);
+    const auto nearby = objects_within(in.objects(), ego.rear_axle.point(), 60.0);
     double limit = 15.0;
     if (const auto lim = speed_limit(map, here); lim && *lim > 0.0) limit = *lim;
 
@@ -73,13 +58,13 @@ class PdmClosedPlanner : public sim::Planner {
         Projected pr;
         const auto corners = o.corners();
         for (int c = 0; c < 4; ++c) {
-          const auto q = path_.project_near(corners[static_cast<size_t>(c)], s0, 5.0, 120.0);
+          const auto q = path().project_near(corners[static_cast<size_t>(c)], s0, 5.0, 120.0);
           pr.arc[c] = q.arc, pr.lat[c] = q.lateral;
         }
-        const auto q = path_.project_near(o.center.point(), s0, 5.0, 120.0);
+        const auto q = path().project_near(o.center.point(), s0, 5.0, 120.0);
         pr.arc[4] = q.arc, pr.lat[4] = q.lateral;
         pr.half_length = 0.5 * o.length, pr.half_width = 0.5 * o.width;
-        const double dh = scene::wrap_angle(o.center.heading - path_.heading(std::clamp(q.arc, 0.0, path_.length())));
+        const double dh = scene::wrap_angle(o.center.heading - path().heading(std::clamp(q.arc, 0.0, path().length())));
         pr.speed = scene::is_agent(o.type) ? o.speed() * std::cos(dh) : 0.0;
         pk.push_back(pr);
       }
@@ -100,8 +85,8 @@ class PdmClosedPlanner : public sim::Planner {
       pts.push_back({in.time_us + static_cast<std::int64_t>(k) * 100'000, k == 0 ? ego.rear_axle : chosen.poses[k]});
     double arc = chosen.final_arc;
     for (int k = static_cast<int>(chosen.poses.size()); k <= 80; ++k) {
-      arc = std::min(arc + chosen.final_speed * kStep, path_.length());
-      pts.push_back({in.time_us + static_cast<std::int64_t>(k) * 100'000, path_.pose(arc)});
+      arc = std::min(arc + chosen.final_speed * kStep, path().length());
+      pts.push_back({in.time_us + static_cast<std::int64_t>(k) * 100'000, path().pose(arc)});
     }
     return sim::Trajectory(std::move(pts));
   }
@@ -115,18 +100,18 @@ class PdmClosedPlanner : public sim::Planner {
     p.accel_max = 1.5;
     double v = std::max(ego.vx, 0.0), arc = s0;
     // The lateral offset blends in over the first 2 s (smoothstep) from the ego's own.
-    const double lat0 = path_.project_near(ego.rear_axle.point(), s0, 1.0, 1.0).lateral;
+    const double lat0 = path().project_near(ego.rear_axle.point(), s0, 1.0, 1.0).lateral;
     const int n = static_cast<int>(std::lround(kProposalHorizon / kStep));
     for (int k = 0; k <= n; ++k) {
       const double u = std::min(1.0, k * kStep / 2.0), blend = u * u * (3.0 - 2.0 * u);
       const double lat = lat0 + (offset - lat0) * blend;
-      r.poses.push_back(path_.pose(arc, lat));
+      r.poses.push_back(path().pose(arc, lat));
       r.speed.push_back(v);
       const Leader lead = leader(projected_[static_cast<size_t>(k)], arc, lat, stops);
       const double a = idm_acceleration(p, v, lead.gap, lead.speed);
       r.accel.push_back(a);
       const double v_next = std::max(0.0, v + a * kStep);
-      arc = std::min(arc + 0.5 * (v + v_next) * kStep, path_.length());
+      arc = std::min(arc + 0.5 * (v + v_next) * kStep, path().length());
       v = v_next;
     }
     r.progress = arc - s0;
@@ -199,7 +184,7 @@ class PdmClosedPlanner : public sim::Planner {
     Rollout r;
     double v = std::max(ego.vx, 0.0), arc = s0;
     for (int k = 0; k <= 40; ++k) {
-      r.poses.push_back(path_.pose(arc));
+      r.poses.push_back(path().pose(arc));
       const double v_next = std::max(0.0, v - 4.0 * kStep);
       arc += 0.5 * (v + v_next) * kStep;
       v = v_next;
@@ -210,11 +195,10 @@ class PdmClosedPlanner : public sim::Planner {
   }
 
   sim::PlannerInitialization init_;
-  scene::Path path_;
+  const scene::Path& path() const { return follower_.path(); }  // the route centreline
+  RouteFollower follower_;
   std::vector<std::vector<scene::TrackedObject>> predictions_;
   std::vector<std::vector<Projected>> projected_;
-  bool has_path_ = false;
-  double hint_ = 0.0;
 };
 
 }  // namespace

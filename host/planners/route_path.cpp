@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
 
 namespace hoplan::planners {
 
@@ -80,6 +83,50 @@ std::vector<MapId> route_elements(const scene::Map& map, MapId start, const std:
     out.push_back(pick);
     length += element_length(map, pick);
   }
+  return out;
+}
+
+double RouteFollower::update(const scene::Map& map, const std::vector<MapId>& route, const scene::Pose& ego, const Settings& st,
+                             const char* who) {
+  element_ = locate(map, ego, route);
+  if (!element_) throw std::runtime_error(std::string(who) + ": the ego is on no lane");
+  const auto& els = path_.elements();
+  const bool on_path = planned_ && std::find(els.begin(), els.end(), element_) != els.end();
+  const double windowed = planned_ ? path_.project_near(ego.point(), arc_, st.search_back, st.search_ahead).arc : 0.0;
+  auto full = [&] { return path_.project_near(ego.point(), 0.5 * path_.length(), path_.length(), path_.length()).arc; };
+  if (!on_path || path_.length() - windowed < st.replan_within) {
+    path_ = scene::Path(map, route_elements(map, element_, route, element_length(map, element_) + st.plan_beyond));
+    planned_ = true;
+    arc_ = full();
+  } else {
+    // A jump means the window missed the ego (e.g. the path doubles back): search it all.
+    arc_ = std::abs(windowed - arc_) > 20.0 ? full() : windowed;
+  }
+  return arc_;
+}
+
+LightStatusMap light_status_map(std::span<const scene::TrafficLight> lights) {
+  LightStatusMap status;
+  for (const auto& l : lights) status[l.lane_connector_id] = l.status;
+  return status;
+}
+
+std::vector<double> red_stop_arcs(const scene::Path& path, const LightStatusMap& status) {
+  std::vector<double> stops;
+  for (size_t k = 0; k < path.elements().size(); ++k)
+    if (auto it = status.find(path.elements()[k]); it != status.end() && it->second == scene::LightStatus::Red)
+      stops.push_back(path.element_start(k));
+  return stops;
+}
+
+std::vector<double> red_stop_arcs(const scene::Path& path, std::span<const scene::TrafficLight> lights) {
+  return red_stop_arcs(path, light_status_map(lights));
+}
+
+std::vector<scene::TrackedObject> objects_within(std::span<const scene::TrackedObject> objects, scene::Point p, double radius) {
+  std::vector<scene::TrackedObject> out;
+  for (const auto& o : objects)
+    if (scene::distance(o.center.point(), p) < radius) out.push_back(o);
   return out;
 }
 

@@ -1,6 +1,8 @@
 #pragma once
 // The lanes a rule-based driver follows: from the lane or connector the ego is in, along
 // the route's roadblocks, then straight on. Shared by the IDM and PDM-style planners.
+#include <span>
+#include <unordered_map>
 #include <vector>
 
 #include "host/scene/path.h"
@@ -17,6 +19,40 @@ std::vector<scene::MapId> route_elements(const scene::Map& map, scene::MapId sta
 double element_length(const scene::Map& map, scene::MapId id);
 // The speed limit of a lane or connector (nullopt if unknown).
 std::optional<double> speed_limit(const scene::Map& map, scene::MapId id);
+
+// The path a rule-based driver follows and where the ego is on it. The path is planned
+// from the element the ego is in along the route, and planned again when the ego leaves
+// its elements or fewer than `replan_within` metres of it remain ahead.
+class RouteFollower {
+ public:
+  struct Settings {
+    double plan_beyond;    // metres planned beyond the end of the ego's element
+    double replan_within;  // re-plan when less than this remains ahead
+    double search_back, search_ahead;  // the projection window around the last arc
+  };
+  void reset() { planned_ = false; }
+  // The ego's arc length on the (possibly new) path; throws naming `who` if the ego is
+  // on no lane.
+  double update(const scene::Map& map, const std::vector<scene::MapId>& route, const scene::Pose& ego, const Settings& settings,
+                const char* who);
+  const scene::Path& path() const { return path_; }
+  scene::MapId element() const { return element_; }  // the lane / connector the ego is in
+
+ private:
+  scene::Path path_;
+  bool planned_ = false;
+  double arc_ = 0.0;
+  scene::MapId element_ = 0;
+};
+
+// The light status of each signalised lane connector.
+using LightStatusMap = std::unordered_map<scene::MapId, scene::LightStatus>;
+LightStatusMap light_status_map(std::span<const scene::TrafficLight> lights);
+// Arc lengths where the path enters a lane connector whose light is red.
+std::vector<double> red_stop_arcs(const scene::Path& path, const LightStatusMap& status);
+std::vector<double> red_stop_arcs(const scene::Path& path, std::span<const scene::TrafficLight> lights);
+// The objects whose centre lies within `radius` of p.
+std::vector<scene::TrackedObject> objects_within(std::span<const scene::TrackedObject> objects, scene::Point p, double radius);
 
 // One IDM step's acceleration (exponent 4).
 struct IdmParameters {

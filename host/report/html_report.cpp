@@ -29,14 +29,6 @@ std::string esc(const std::string& s) {
   return o;
 }
 
-std::string fmt(double v, int p = 3) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(p);
-  o << v;
-  return o.str();
-}
-
 // Markdown tables (as write_tables makes them) to HTML.
 std::string markdown_to_html(const std::string& md) {
   std::istringstream in(md);
@@ -83,7 +75,7 @@ std::string svg_chart(const std::string& title, const std::vector<double>& t, co
   auto X = [&](double v) { return L + (W - L - 10) * (v - t0) / (t1 - t0); };
   auto Y = [&](double v) { return 20 + (H - B) * (1.0 - (std::clamp(v, y_lo, y_hi) - y_lo) / (y_hi - y_lo)); };
   for (double g : {y_lo, 0.5 * (y_lo + y_hi), y_hi})
-    o << "<text x='2' y='" << Y(g) + 4 << "' font-size='10'>" << fmt(g, 1) << "</text><line x1='" << L << "' x2='" << W - 10 << "' y1='" << Y(g)
+    o << "<text x='2' y='" << Y(g) + 4 << "' font-size='10'>" << sim::fixed_decimals(g, 1) << "</text><line x1='" << L << "' x2='" << W - 10 << "' y1='" << Y(g)
       << "' y2='" << Y(g) << "' stroke='#eee'/>";
   for (const auto& [name, v] : bounds)
     o << "<line x1='" << L << "' x2='" << W - 10 << "' y1='" << Y(v) << "' y2='" << Y(v) << "' stroke='#d33' stroke-dasharray='4 3'/><text x='" << W - 120
@@ -151,18 +143,18 @@ std::string write_html_report(const ReportOptions& o) {
     const std::string page = challenge + "_" + planner + "_" + token + ".html";
     const bool ok = j["succeeded"];
     index << "<tr><td>" << challenge << "</td><td>" << planner << "</td><td>" << type << "</td><td><a href='" << page << "'>" << token << "</a></td><td>"
-          << fmt(j["score"].get<double>(), 4) << "</td><td" << (ok ? ">ok" : " class='fail'>" + esc(j["failure"].get<std::string>())) << "</td></tr>\n";
+          << sim::fixed_decimals(j["score"].get<double>(), 4) << "</td><td" << (ok ? ">ok" : " class='fail'>" + esc(j["failure"].get<std::string>())) << "</td></tr>\n";
     std::ostringstream p;
     p << "<html><head><meta charset='utf-8'><title>" << token << "</title>" << kStyle << "</head><body><p><a href='index.html'>back</a></p>";
     p << "<h1>" << esc(type) << " — " << token << "</h1><p>" << challenge << ", planner " << planner << ", log " << esc(j["log_name"].get<std::string>())
-      << ", score <b>" << fmt(j["score"].get<double>(), 4) << "</b>" << (ok ? "" : " — <span class='fail'>" + esc(j["failure"].get<std::string>()) + "</span>")
+      << ", score <b>" << sim::fixed_decimals(j["score"].get<double>(), 4) << "</b>" << (ok ? "" : " — <span class='fail'>" + esc(j["failure"].get<std::string>()) + "</span>")
       << "</p>";
     if (j.contains("metric_scores")) {
       p << "<table><tr><th>metric</th><th>score</th><th>statistics</th></tr>";
       for (const auto& [name, score] : j["metric_scores"].items()) {
-        p << "<tr><td>" << name << "</td><td>" << (score.is_null() ? "-" : fmt(score.get<double>(), 4)) << "</td><td>";
+        p << "<tr><td>" << name << "</td><td>" << (score.is_null() ? "-" : sim::fixed_decimals(score.get<double>(), 4)) << "</td><td>";
         if (j["statistics"].contains(name))
-          for (const auto& [k, v] : j["statistics"][name].items()) p << esc(k) << "=" << fmt(v.get<double>(), 4) << " ";
+          for (const auto& [k, v] : j["statistics"][name].items()) p << esc(k) << "=" << sim::fixed_decimals(v.get<double>(), 4) << " ";
         p << "</td></tr>";
       }
       p << "</table>";

@@ -130,24 +130,15 @@ MapId Map::id_of(MapObjectRef r) const {
 }
 
 std::vector<MapObjectRef> Map::objects_near(Point p, double radius, Layer layer) const {
+  // Candidates by bounding box, each once and by index; then the exact distance.
   std::vector<MapObjectRef> out;
-  const Aabb q{p.x - radius, p.y - radius, p.x + radius, p.y + radius};
-  std::vector<int> seen;
-  visit_cells(q, [&](size_t cell) {
-    for (int e : cells_[cell]) {
-      const Entry& en = entries_[static_cast<size_t>(e)];
-      if (en.ref.layer != layer || en.box.distance_to(p) > radius) continue;
-      if (std::find(seen.begin(), seen.end(), e) != seen.end()) continue;
-      seen.push_back(e);
-      const Polygon& poly = polygon_of(en.ref);
-      double d = distance_to_polygon(poly, p);
-      if (layer == Layer::Lane) d = std::min(d, distance_to_polyline(data_.lanes[static_cast<size_t>(en.ref.index)].baseline, p));
-      if (layer == Layer::LaneConnector)
-        d = std::min(d, distance_to_polyline(data_.lane_connectors[static_cast<size_t>(en.ref.index)].baseline, p));
-      if (d <= radius) out.push_back(en.ref);
-    }
-  });
-  std::sort(out.begin(), out.end(), [](const MapObjectRef& a, const MapObjectRef& b) { return a.index < b.index; });
+  for (const MapObjectRef& ref : objects_in_box({p.x - radius, p.y - radius, p.x + radius, p.y + radius}, layer)) {
+    const auto i = static_cast<size_t>(ref.index);
+    double d = distance_to_polygon(polygon_of(ref), p);
+    if (layer == Layer::Lane) d = std::min(d, distance_to_polyline(data_.lanes[i].baseline, p));
+    if (layer == Layer::LaneConnector) d = std::min(d, distance_to_polyline(data_.lane_connectors[i].baseline, p));
+    if (d <= radius) out.push_back(ref);
+  }
   return out;
 }
 

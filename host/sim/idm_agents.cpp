@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
-#include <unordered_map>
 
 #include "host/planners/route_path.h"
 #include "host/scene/path.h"
@@ -61,7 +60,7 @@ class IdmAgentsObservation : public Observation {
       a.s = arc;
       a.v = std::isfinite(o.speed()) ? o.speed() : ego.speed();
       if (const auto lim = planners::speed_limit(map, best); lim && *lim > 0.0) a.target = *lim;
-      extend(a, s.at(0).lights);
+      extend(a, planners::light_status_map(s.at(0).lights));
       const scene::Pose p = a.path.pose(a.s);
       const scene::Point c = p.point();
       const auto box = scene::box_corners({c.x, c.y, p.heading}, o.length, o.width);
@@ -91,8 +90,7 @@ class IdmAgentsObservation : public Observation {
   void update(int i, const scene::EgoState& ego, const std::vector<scene::TrafficLight>& lights) override {
     const double dt = static_cast<double>(s_.at(i + 1).timestamp_us - s_.at(i).timestamp_us) * 1e-6;
     const scene::Point ec = scene::to_global(ego.rear_axle, {scene::kPacifica.center_offset(), 0.0});
-    std::unordered_map<MapId, scene::LightStatus> status;
-    for (const auto& l : lights) status[l.lane_connector_id] = l.status;
+    const planners::LightStatusMap status = planners::light_status_map(lights);
     // Obstacles every agent sees: the ego (its footprint), the open-loop objects, and
     // the other agents' projected footprints (1.5 s ahead along their paths).
     scene::TrackedObject ego_obj;
@@ -125,14 +123,11 @@ class IdmAgentsObservation : public Observation {
       Agent& a = agents_[k];
       if (!a.alive) continue;
       const size_t mine = pj++;
-      extend(a, lights);
+      extend(a, status);
       std::vector<scene::TrackedObject> obstacles = base;
       for (size_t q = 0; q < projected.size(); ++q)
         if (q != mine) obstacles.push_back(projected[q]);
-      std::vector<double> stops;
-      for (size_t e = 0; e < a.path.elements().size(); ++e)
-        if (auto it = status.find(a.path.elements()[e]); it != status.end() && it->second == scene::LightStatus::Red)
-          stops.push_back(a.path.element_start(e));
+      const std::vector<double> stops = planners::red_stop_arcs(a.path, status);
       const planners::Leader lead = planners::leader_on_path(a.path, a.s, 0.5 * a.box.length, 0.5 * a.box.width, obstacles, stops, 60.0);
       planners::IdmParameters p{a.target, 1.0, 1.5, 1.0, 2.0};
       double gap = lead.gap, v_lead = lead.speed;
@@ -151,9 +146,7 @@ class IdmAgentsObservation : public Observation {
  private:
   // Appends outgoing edges while less than 20 m + 1.5 s at the target speed remain:
   // signalised edges only if green, others unless red; the straightest first. At most 5.
-  void extend(Agent& a, const std::vector<scene::TrafficLight>& lights) {
-    std::unordered_map<MapId, scene::LightStatus> status;
-    for (const auto& l : lights) status[l.lane_connector_id] = l.status;
+  void extend(Agent& a, const planners::LightStatusMap& status) {
     bool changed = a.path.elements().empty();
     auto length_from = [&]() {
       double len = 0.0;

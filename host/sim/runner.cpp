@@ -189,15 +189,17 @@ const std::vector<std::string>& ols_columns() {
   return c;
 }
 
-std::string fmt(double v, int prec = 4) {
+std::string fmt(double v, int prec = 4) { return fixed_decimals(v, prec); }
+
+}  // namespace
+
+std::string fixed_decimals(double v, int decimals) {
   std::ostringstream o;
   o.setf(std::ios::fixed);
-  o.precision(prec);
+  o.precision(decimals);
   o << v;
   return o.str();
 }
-
-}  // namespace
 
 std::string write_tables(const std::vector<std::string>& run_dirs, const std::string& out_dir) {
   // (challenge, planner) -> token -> result (the first run directory holding it wins).

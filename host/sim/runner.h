@@ -42,4 +42,7 @@ std::vector<nuplan::ScenarioRef> shard_slice(std::vector<nuplan::ScenarioRef> re
 // Returns the summary text.
 std::string write_tables(const std::vector<std::string>& run_dirs, const std::string& out_dir);
 
+// A number with a fixed count of decimals, as the tables (and reports) print them.
+std::string fixed_decimals(double v, int decimals);
+
 }  // namespace hoplan::sim

@@ -192,8 +192,7 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
   const double w = town.lane_width;
   const double stop_x = -town.half_x - 4.5;  // where a front bumper waits at the west stop line
   const double limit = town.main_speed_limit;
-  const double rear = scene::kPacifica.rear_length, front = scene::kPacifica.front_length;
-  (void)rear;
+  const double front = scene::kPacifica.front_length;
 
   if (type == "starting_left_turn") {
     b.green(0.0, 60.0, {W});  // protected left: the west approach alone

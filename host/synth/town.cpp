@@ -203,7 +203,7 @@ Town make_town(std::uint64_t seed) {
   // Lane connectors between approaches: straight lane i -> lane i, left from the
   // leftmost, right from the rightmost, as quintic curves.
   auto connect = [&](const Approach& from, const Approach& to, MapId intersection, std::optional<MapId> stop_line, double limit,
-                     int from_arm, int to_arm) {
+                     int from_arm) {
     const double cross = from.outward.x * to.outward.y - from.outward.y * to.outward.x;
     const double dot_io = from.outward.x * to.outward.x + from.outward.y * to.outward.y;
     // Travelling in = -from.outward, out = to.outward: left turn if out is left of in.
@@ -245,7 +245,6 @@ Town make_town(std::uint64_t seed) {
       m.lane_connectors.push_back(std::move(c));
     }
     rbc.polygon = band(rbc_left, rbc_right);
-    if (from_arm >= 0) t.roadblock_connector[{from_arm, to_arm}] = rbc.id;
     m.roadblock_connectors.push_back(std::move(rbc));
   };
   // Intersection A: signalised, all four approaches, every turn.
@@ -260,7 +259,7 @@ Town make_town(std::uint64_t seed) {
       for (int b = 0; b < 4; ++b)
         if (a != b)
           connect(ap[static_cast<size_t>(a)], ap[static_cast<size_t>(b)], 7001, stops[static_cast<size_t>(a)],
-                  a < 2 ? t.main_speed_limit : t.cross_speed_limit, a, b);
+                  a < 2 ? t.main_speed_limit : t.cross_speed_limit, a);
   }
   // Intersection B: stop signs on the minor road only; the cross road has priority.
   {
@@ -271,7 +270,7 @@ Town make_town(std::uint64_t seed) {
     }
     for (int a = 0; a < 4; ++a)
       for (int b = 0; b < 4; ++b)
-        if (a != b) connect(ap[static_cast<size_t>(a)], ap[static_cast<size_t>(b)], 7002, std::nullopt, t.cross_speed_limit, -1, -1);
+        if (a != b) connect(ap[static_cast<size_t>(a)], ap[static_cast<size_t>(b)], 7002, std::nullopt, t.cross_speed_limit, -1);
     t.minor_west = pieces[static_cast<size_t>(pbw)].forward_backward;
     t.minor_east = pieces[static_cast<size_t>(pbe)].forward_backward;
     t.north_beyond = pieces[static_cast<size_t>(pn2)].forward_backward;
@@ -290,7 +289,6 @@ Town make_town(std::uint64_t seed) {
   t.carpark = 9201;
   m.carparks.push_back({t.carpark, rect(-245.0, -main_lanes * w - 30.0, -195.0, -main_lanes * w - 4.0)});
   m.generic_drivable.push_back({9501, rect(-225.0, -main_lanes * w - 4.0, -215.0, -main_lanes * w)});  // driveway
-  (void)lane_by_id;
 
   // Straight stretches need two vertices, not one every metre: simplify every line and
   // ring to 5 mm (the bend keeps its vertices). Boundaries stay identical to the lane

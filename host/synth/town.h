@@ -36,8 +36,7 @@ struct Town {
   double main_speed_limit = 13.4112;   // 30 mph
   double cross_speed_limit = 11.176;   // 25 mph
   std::array<ArmInfo, 4> arms;
-  // (inbound arm, outbound arm) -> roadblock connector; (from lane, to lane) -> lane connector.
-  std::map<std::pair<int, int>, scene::MapId> roadblock_connector;
+  // (from lane, to lane) -> lane connector.
   std::map<std::pair<scene::MapId, scene::MapId>, scene::MapId> lane_connector;
   std::map<scene::MapId, Turn> connector_turn;
   std::map<scene::MapId, Arm> connector_from_arm;
@@ -55,11 +54,6 @@ struct Town {
   std::vector<scene::MapId> stop_signs;  // STOP_SIGN stop lines of the minor approaches
   ArmInfo minor_west, minor_east;       // minor road arms (inbound = towards the intersection)
   ArmInfo north_beyond;                 // the cross road north of it (outbound = northbound)
-};
-
-struct TownParams {
-  std::uint64_t seed = 0;
-  static TownParams from_seed(std::uint64_t seed) { return {seed}; }
 };
 
 // Builds the town; map objects in UTM (local + origin_utm).

@@ -53,16 +53,22 @@ TEST(Town, ConnectorsJoinTheirLanesAndTheGraphIsComplete) {
   EXPECT_GT(map.distance_to_drivable_area(scene::to_global(p, {0.0, 4 * t.lane_width + 5.0})), 1.0);
 }
 
+// The ego on a route, at arc s0 with speed v0, wishing to drive at `desired`.
+VehicleSpec ego_on(std::vector<MapId> route, double s0, double v0, double desired) {
+  VehicleSpec ego;
+  ego.token = "00000000000000e0";
+  ego.is_ego = true;
+  ego.route = std::move(route);
+  ego.s0 = s0, ego.v0 = v0, ego.desired_speed = desired;
+  return ego;
+}
+
 TEST(World, ACarAtConstantSpeedCoversSpeedTimesTime) {
   const Town t = make_town(5);
   const scene::Map map(t.map);
   WorldSpec w;
-  VehicleSpec ego;
-  ego.token = "00000000000000e0";
-  ego.is_ego = true;
-  ego.route = {t.arms[0].inbound_lanes[1]};
-  ego.s0 = 20.0, ego.v0 = 10.0, ego.desired_speed = 10.0;  // at the limit of its own wish: IDM's a = 0
-  w.vehicles.push_back(ego);
+  // At the limit of its own wish: IDM's a = 0.
+  w.vehicles.push_back(ego_on({t.arms[0].inbound_lanes[1]}, 20.0, 10.0, 10.0));
   w.duration_s = 2.05;
   const SimulatedWorld out = simulate(map, w);
   ASSERT_EQ(out.frames.size(), 41u);
@@ -75,13 +81,10 @@ TEST(World, ACarStopsAtARedLightBehindTheStopLine) {
   const Town t = make_town(5);
   const scene::Map map(t.map);
   WorldSpec w;
-  VehicleSpec ego;
-  ego.token = "00000000000000e0";
-  ego.is_ego = true;
   const scene::MapId lane = t.arms[0].inbound_lanes[1];
-  ego.route = {lane, t.lane_connector.at({lane, t.arms[1].outbound_lanes[1]}), t.arms[1].outbound_lanes[1]};
   const double lane_length = scene::polyline_length(map.lane(lane)->baseline);
-  ego.s0 = lane_length - 80.0, ego.v0 = 10.0, ego.desired_speed = 12.0;
+  const VehicleSpec ego =
+      ego_on({lane, t.lane_connector.at({lane, t.arms[1].outbound_lanes[1]}), t.arms[1].outbound_lanes[1]}, lane_length - 80.0, 10.0, 12.0);
   w.vehicles.push_back(ego);
   w.duration_s = 20.0;  // no phase: every signalised connector is red
   const SimulatedWorld out = simulate(map, w);
@@ -104,15 +107,9 @@ TEST(World, AtAStopSignACarStopsWaitsAndYieldsToThePriorityRoad) {
   for (const MapId id : t.stop_signs) EXPECT_EQ(map.stop_line(id)->type, scene::StopLineType::StopSign);
   WorldSpec w;
   // The ego drives north on the priority road through the unsignalised junction.
-  VehicleSpec ego;
-  ego.token = "00000000000000e0";
-  ego.is_ego = true;
-  const auto& north = t.arms[3];
-  const MapId n_lane = north.outbound_lanes[1];
+  const MapId n_lane = t.arms[3].outbound_lanes[1];
   const MapId beyond = t.north_beyond.outbound_lanes[1];
-  ego.route = {n_lane, t.lane_connector.at({n_lane, beyond}), beyond};
-  ego.s0 = 10.0, ego.v0 = 10.0, ego.desired_speed = 10.0;
-  w.vehicles.push_back(ego);
+  w.vehicles.push_back(ego_on({n_lane, t.lane_connector.at({n_lane, beyond}), beyond}, 10.0, 10.0, 10.0));
   // A minor-road car reaches its stop line at about the same time.
   VehicleSpec minor;
   minor.token = "00000000000000a1";
