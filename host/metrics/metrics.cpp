@@ -47,16 +47,12 @@ Frames frames_of(const sim::SimulationHistory& h) {
     f.objects.push_back(s.objects);
     f.t_us.push_back(s.ego.timestamp_us);
     f.t.push_back(static_cast<double>(s.ego.timestamp_us) * 1e-6);
-    f.centers.push_back(ego_center(s.ego.rear_axle));
-    f.corners.push_back(ego_corners(s.ego.rear_axle));
+    f.centers.push_back(scene::center_of(s.ego.rear_axle));
+    f.corners.push_back(scene::footprint(s.ego.rear_axle));
   }
   return f;
 }
 
-std::array<Point, 4> ego_box(const scene::EgoState& e) {
-  const Point c = ego_center(e.rear_axle);
-  return scene::box_corners({c.x, c.y, e.rear_axle.heading}, scene::kPacifica.length(), scene::kPacifica.width);
-}
 
 // ---------------------------------------------------------------- comfort (§2.4)
 struct Bounded {
@@ -147,7 +143,7 @@ Collisions collisions(const Frames& f, const std::set<std::int64_t>& in_common) 
   std::set<std::string> seen;
   for (size_t k = 0; k < f.ego.size(); ++k) {
     const auto& e = f.ego[k];
-    const auto box = ego_box(e);
+    const auto& box = f.corners[k];
     const double ego_speed = e.speed();
     for (const auto& o : f.objects[k]) {
       if (seen.count(o.track_token)) continue;
@@ -200,9 +196,9 @@ std::vector<double> time_to_collision(const scene::Map& map, const Frames& f, co
     const bool in_intersection = map.in_layer(e.rear_axle.point(), scene::Layer::Intersection);
     const bool off_common = !in_common.count(f.t_us[k]);
     const Point dir{std::cos(e.rear_axle.heading), std::sin(e.rear_axle.heading)};
-    const auto ebox = ego_box(e);
+    const auto& ebox = f.corners[k];
     // Swept boxes over 3 s.
-    const Point ec = ego_center(e.rear_axle);
+    const Point ec = f.centers[k];
     const auto ego_swept = scene::box_corners({ec.x + dir.x * speed * 1.5, ec.y + dir.y * speed * 1.5, e.rear_axle.heading},
                                               scene::kPacifica.length() + speed * 3.0, scene::kPacifica.width);
     struct Track {
@@ -311,7 +307,7 @@ std::vector<double> speed_limits(const scene::Map& map, const std::vector<RouteO
 
 std::vector<Point> centers_of(const std::vector<scene::Frame>& frames) {
   std::vector<Point> c;
-  for (const auto& f : frames) c.push_back(ego_center(f.ego.rear_axle));
+  for (const auto& f : frames) c.push_back(scene::center_of(f.ego.rear_axle));
   return c;
 }
 

@@ -52,9 +52,6 @@ std::vector<RouteObjects> get_route(const scene::Map& map, const std::vector<sce
 // Per frame: the common-or-connected set of the four corners' objects (nullopt: None).
 std::vector<std::optional<RouteObjects>> common_or_connected(const scene::Map& map,
                                                              const std::vector<std::array<scene::Point, 4>>& corners_fl_rl_rr_fr);
-// The ego footprint corners in nuPlan's order: front-left, rear-left, rear-right, front-right.
-std::array<scene::Point, 4> ego_corners(const scene::Pose& rear_axle);
-scene::Point ego_center(const scene::Pose& rear_axle);
 
 // Progress along the expert's roadblock chain (per-frame, first 0), for ego and expert.
 std::vector<double> progress_along_route(const scene::Map& map, const std::vector<RouteObjects>& expert_route,

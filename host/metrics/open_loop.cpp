@@ -9,12 +9,6 @@
 
 namespace hoplan::metrics {
 
-namespace {
-scene::Pose center_pose(const scene::Pose& r) {
-  const scene::Point c = ego_center(r);
-  return {c.x, c.y, r.heading};
-}
-}  // namespace
 
 ScenarioMetrics open_loop_metrics(const scene::Scenario& s, const scene::Map&, const sim::SimulationHistory& h) {
   // The expert at every iteration, continued by the log's future.
@@ -34,16 +28,16 @@ ScenarioMetrics open_loop_metrics(const scene::Scenario& s, const scene::Map&, c
       if (idx >= expert.size()) break;
       const scene::Frame& ex = *expert[idx];
       scene::Pose planned;
-      scene::Pose truth = center_pose(ex.ego.rear_axle);
+      scene::Pose truth = scene::center_pose(ex.ego.rear_axle);
       if (ex.timestamp_us <= smp.trajectory.end_us()) {
-        planned = center_pose(smp.trajectory.at(ex.timestamp_us));
+        planned = scene::center_pose(smp.trajectory.at(ex.timestamp_us));
       } else {
         // A trajectory shorter than 8 s: its last state against the expert at that time.
-        planned = center_pose(smp.trajectory.points().back().rear_axle);
+        planned = scene::center_pose(smp.trajectory.points().back().rear_axle);
         const scene::Frame& before = *expert[idx - 10];
         const double u = static_cast<double>(smp.trajectory.end_us() - before.timestamp_us) /
                          static_cast<double>(ex.timestamp_us - before.timestamp_us);
-        const scene::Pose a = center_pose(before.ego.rear_axle);
+        const scene::Pose a = scene::center_pose(before.ego.rear_axle);
         truth = {a.x + u * (truth.x - a.x), a.y + u * (truth.y - a.y), scene::wrap_angle(a.heading + u * scene::wrap_angle(truth.heading - a.heading))};
         e.push_back(std::hypot(planned.x - truth.x, planned.y - truth.y));
         hd.push_back(std::abs(scene::wrap_angle(planned.heading - truth.heading)));

@@ -10,14 +10,6 @@ namespace hoplan::metrics {
 
 using scene::Point;
 
-scene::Point ego_center(const scene::Pose& r) { return scene::to_global(r, {scene::kPacifica.center_offset(), 0.0}); }
-
-std::array<Point, 4> ego_corners(const scene::Pose& r) {
-  const auto& v = scene::kPacifica;
-  return {scene::to_global(r, {v.front_length, 0.5 * v.width}), scene::to_global(r, {-v.rear_length, 0.5 * v.width}),
-          scene::to_global(r, {-v.rear_length, -0.5 * v.width}), scene::to_global(r, {v.front_length, -0.5 * v.width})};
-}
-
 namespace detail {
 
 const scene::Polygon& polygon(const scene::Map& m, const RouteObject& o) {

@@ -151,8 +151,8 @@ class PdmClosedPlanner : public sim::Planner {
   double score(const scene::Map& map, const Rollout& r, double best_progress) const {
     bool collision = false, off_road = false, ttc_ok = true, comfortable = true;
     for (size_t k = 0; k < r.poses.size(); ++k) {
-      const scene::Point c = scene::to_global(r.poses[k], {scene::kPacifica.center_offset(), 0.0});
-      const auto box = scene::box_corners({c.x, c.y, r.poses[k].heading}, scene::kPacifica.length(), scene::kPacifica.width);
+      const scene::Pose& pose = r.poses[k];
+      const auto box = scene::footprint(pose);
       if (k % 2 == 0 && !off_road)  // every 0.2 s
         for (const scene::Point& q : box)
           if (map.distance_to_drivable_area(q, 1.0) > 0.3) off_road = true;
@@ -166,7 +166,7 @@ class PdmClosedPlanner : public sim::Planner {
       if (ttc_ok && r.speed[k] > 0.005 && k % 5 == 0)
         for (double dt = 0.1; dt < 0.95; dt += 0.1) {
           const scene::Point d{std::cos(r.poses[k].heading) * r.speed[k] * dt, std::sin(r.poses[k].heading) * r.speed[k] * dt};
-          const auto moved = scene::box_corners({c.x + d.x, c.y + d.y, r.poses[k].heading}, scene::kPacifica.length(), scene::kPacifica.width);
+          const auto moved = scene::footprint({pose.x + d.x, pose.y + d.y, pose.heading});
           for (const auto& o : predictions_[k + static_cast<size_t>(std::lround(dt / kStep))])
             if (scene::boxes_overlap(moved, o.corners()) &&
                 std::abs(scene::wrap_angle(std::atan2(o.center.y - r.poses[k].y, o.center.x - r.poses[k].x) - r.poses[k].heading)) < 0.52)

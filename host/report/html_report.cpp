@@ -200,10 +200,7 @@ std::string write_html_report(const ReportOptions& o) {
           for (size_t q = k + 5; q < sc.frames.size() && q < k + 80; q += 5) dot(sc.frames[q].ego.rear_axle.point(), {255, 40, 220}, 1);
           if (j["plans"].contains(std::to_string(k)))
             for (const auto& pt : j["plans"][std::to_string(k)]) dot({pt[0].get<double>(), pt[1].get<double>()}, {60, 255, 60}, 2);
-          for (const scene::Point& c : scene::box_corners({fr.ego.rear_axle.x + 1.461 * std::cos(fr.ego.rear_axle.heading),
-                                                           fr.ego.rear_axle.y + 1.461 * std::sin(fr.ego.rear_axle.heading), fr.ego.rear_axle.heading},
-                                                          scene::kPacifica.length(), scene::kPacifica.width))
-            dot(c, {255, 255, 255}, 1);
+          for (const scene::Point& c : scene::footprint(fr.ego.rear_axle)) dot(c, {255, 255, 255}, 1);
           const std::string name = challenge + "_" + planner + "_" + token + "_" + std::to_string(k) + ".png";
           write_png((out / name).string(), img);
           frames.push_back(name);

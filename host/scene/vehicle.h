@@ -1,5 +1,9 @@
 #pragma once
 // Vehicle geometry: the one place for it. Poses are rear-axle poses (nuPlan's).
+#include <array>
+
+#include "host/scene/geometry.h"
+
 namespace hoplan::scene {
 
 struct VehicleParameters {
@@ -14,5 +18,18 @@ struct VehicleParameters {
 
 // nuPlan's Chrysler Pacifica (get_pacifica_parameters).
 inline constexpr VehicleParameters kPacifica{4.049, 1.127, 2.297, 3.089};
+
+// The geometric centre of a vehicle at a rear-axle pose, and the pose there.
+inline Point center_of(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
+  return to_global(rear_axle, {v.center_offset(), 0.0});
+}
+inline Pose center_pose(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
+  const Point c = center_of(rear_axle, v);
+  return {c.x, c.y, rear_axle.heading};
+}
+// Its footprint corners in nuPlan's order: front-left, rear-left, rear-right, front-right.
+inline std::array<Point, 4> footprint(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
+  return box_corners(center_pose(rear_axle, v), v.length(), v.width);
+}
 
 }  // namespace hoplan::scene

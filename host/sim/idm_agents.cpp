@@ -33,9 +33,7 @@ class IdmAgentsObservation : public Observation {
  public:
   IdmAgentsObservation(const scene::Scenario& s, const scene::Map& map) : s_(s), map_(map) {
     const scene::EgoState ego = initial_ego_state(s);
-    const scene::Point ec = scene::to_global(ego.rear_axle, {scene::kPacifica.center_offset(), 0.0});
-    const auto ego_box = scene::box_corners({ec.x, ec.y, ego.rear_axle.heading}, scene::kPacifica.length(), scene::kPacifica.width);
-    std::vector<std::array<scene::Point, 4>> occupied{ego_box};
+    std::vector<std::array<scene::Point, 4>> occupied{scene::footprint(ego.rear_axle)};
     for (const auto& o : s.at(0).objects)
       if (open_loop_type(o.type)) occupied.push_back(o.corners());
     for (const auto& o : s.at(0).objects) {
@@ -89,7 +87,7 @@ class IdmAgentsObservation : public Observation {
 
   void update(int i, const scene::EgoState& ego, const std::vector<scene::TrafficLight>& lights) override {
     const double dt = static_cast<double>(s_.at(i + 1).timestamp_us - s_.at(i).timestamp_us) * 1e-6;
-    const scene::Point ec = scene::to_global(ego.rear_axle, {scene::kPacifica.center_offset(), 0.0});
+    const scene::Point ec = scene::center_of(ego.rear_axle);
     const planners::LightStatusMap status = planners::light_status_map(lights);
     // Obstacles every agent sees: the ego (its footprint), the open-loop objects, and
     // the other agents' projected footprints (1.5 s ahead along their paths).

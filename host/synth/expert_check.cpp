@@ -24,8 +24,7 @@ ExpertReport check_expert(const scene::Map& map, const std::vector<scene::Frame>
     const scene::Pose& p = f.ego.rear_axle;
     t[i] = static_cast<double>(f.timestamp_us - frames[0].timestamp_us) * 1e-6;
     heading[i] = i == 0 ? p.heading : heading[i - 1] + scene::wrap_angle(p.heading - heading[i - 1]);
-    const scene::Point c = scene::to_global(p, {scene::kPacifica.center_offset(), 0.0});
-    const auto box = scene::box_corners({c.x, c.y, p.heading}, scene::kPacifica.length(), scene::kPacifica.width);
+    const auto box = scene::footprint(p);
     for (const auto& o : f.objects)
       if (scene::boxes_overlap(box, o.corners())) {
         ++r.collisions;

@@ -351,9 +351,8 @@ struct EgoView {
 EgoView ego_view(const scene::Frame& f) {
   EgoView e;
   e.rear = f.ego.rear_axle;
-  const Point c = scene::to_global(e.rear, {scene::kPacifica.center_offset(), 0.0});
-  e.center = {c.x, c.y, e.rear.heading};
-  e.box = scene::box_corners(e.center, scene::kPacifica.length(), scene::kPacifica.width);
+  e.center = scene::center_pose(e.rear);
+  e.box = scene::footprint(e.rear);
   e.speed = f.ego.speed(), e.ax = f.ego.ax, e.ay = f.ego.ay, e.yaw_rate = f.ego.yaw_rate;
   return e;
 }

@@ -39,8 +39,7 @@ int type_index(const std::string& type) {
 // The expert never overlaps another object (a 0.1 m margin is not required: touching is).
 bool expert_clear(const std::vector<scene::Frame>& frames) {
   for (const auto& f : frames) {
-    const scene::Point c = scene::to_global(f.ego.rear_axle, {scene::kPacifica.center_offset(), 0.0});
-    const auto ego = scene::box_corners({c.x, c.y, f.ego.rear_axle.heading}, scene::kPacifica.length(), scene::kPacifica.width);
+    const auto ego = scene::footprint(f.ego.rear_axle);
     for (const auto& o : f.objects)
       if (scene::boxes_overlap(ego, o.corners())) return false;
   }

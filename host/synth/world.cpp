@@ -30,7 +30,11 @@ struct Driver {
   bool gone = false;
   double front = 0.0;  // reference point -> front bumper
   double center = 0.0;  // reference point -> geometric centre
-  std::vector<std::pair<double, double>> crosswalks;  // arc intervals inside crosswalks
+  struct CrosswalkSpan {
+    double a0, a1;                   // arc interval of the path inside it
+    const scene::Polygon* polygon;  // the crosswalk
+  };
+  std::vector<CrosswalkSpan> crosswalks;
   std::vector<std::pair<double, MapId>> lights;       // (connector start arc, connector) with a traffic light
   struct StopSign {
     double arc = 0.0;                       // where the path enters the stop line
@@ -97,7 +101,7 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
           if (a0 < 0.0) a0 = s;
           a1 = s;
         }
-      if (a0 >= 0.0) d.crosswalks.push_back({a0, a1});
+      if (a0 >= 0.0) d.crosswalks.push_back({a0, a1, &cw.polygon});
     }
     for (size_t k = 0; k < d.path.elements().size(); ++k)
       if (const auto* c = map.lane_connector(d.path.elements()[k]); c && c->has_traffic_light())
@@ -256,12 +260,10 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
           const Point q = pedestrian_at(p, t + dt);
           const auto pr = d.path.project_near(q, d.s, 5.0, 60.0);
           if (pr.arc > d.s && std::abs(pr.lateral - my_lat) < 0.5 * my_width + 1.0) stops.push_back(pr.arc - front_s - 2.5);
-          for (const auto& [a0, a1] : d.crosswalks) {
-            if (a1 < front_s || a0 > d.s + 60.0) continue;
-            if (front_s > a0 + 0.5) continue;  // already in it: clear it
-            for (const scene::Area& cw : map.data().crosswalks)
-              if (scene::contains(cw.polygon, q) && scene::distance_to_polygon(cw.polygon, d.path.pose(0.5 * (a0 + a1)).point()) == 0.0)
-                stops.push_back(a0 - front_s - 1.0);
+          for (const auto& cw : d.crosswalks) {
+            if (cw.a1 < front_s || cw.a0 > d.s + 60.0) continue;
+            if (front_s > cw.a0 + 0.5) continue;  // already in it: clear it
+            if (scene::contains(*cw.polygon, q)) stops.push_back(cw.a0 - front_s - 1.0);
           }
         }
       }
