@@ -159,6 +159,18 @@ TEST(Runner, ResumesAndShardsMergeIntoTheTablesOfOneRun) {
   const std::string merged = write_tables(shards, (base / "merged_tables").string());
   EXPECT_EQ(merged, whole);
   EXPECT_NE(whole.find("| idm |"), std::string::npos);
+  // A failed scenario counts as 0 in the mean and is named, never dropped.
+  {
+    const fs::path failed = base / "failed" / "scenarios" / "closed_loop_nonreactive_agents" / "idm";
+    fs::create_directories(failed);
+    nlohmann::json j{{"token", "00000000000000ff"}, {"scenario_type", "following_lane_with_lead"}, {"log_name", "a_log"},
+                     {"challenge", "closed_loop_nonreactive_agents"}, {"planner", "idm"}, {"succeeded", false},
+                     {"failure", "planner threw at iteration 7: boom"}, {"score", 0.0}};
+    std::ofstream(failed / "00000000000000ff.json") << j.dump();
+    const std::string with_failure = write_tables({(base / "whole").string(), (base / "failed").string()}, (base / "failed_tables").string());
+    EXPECT_NE(with_failure.find("over 4 scenarios (1 failed, counted as 0)"), std::string::npos) << with_failure;
+    EXPECT_NE(with_failure.find("00000000000000ff (following_lane_with_lead): planner threw at iteration 7: boom"), std::string::npos);
+  }
   fs::remove_all(base);
 }
 
