@@ -56,6 +56,8 @@ add_library(hoplan_kernels STATIC
   kernels/group_conv.cpp
   kernels/select_points.cpp
   kernels/conv2d.cpp
+  kernels/parallel.cpp
+  kernels/detail/packed_gemm.cpp
   kernels/detail/gemm.cpp
   kernels/pool2d.cpp
   kernels/upsample2x.cpp

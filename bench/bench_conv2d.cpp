@@ -63,8 +63,9 @@ void BM_conv2d_cpu(benchmark::State& state, Layer l, int threads) {
   Case c = make(l);
   Tensor out(kernels::conv2d_output_shape(c.in.shape(), c.w.shape(), c.p));
   kernels::Conv2dScratch scratch;
+  const auto packed = kernels::conv2d_pack_weights(c.w.view(), c.p);  // once, as the network does at load
   for (auto _ : state) {
-    kernels::conv2d_cpu(c.in.view(), c.w.view(), c.bias, nullptr, c.p, out.view(), scratch, threads);
+    kernels::conv2d_cpu(c.in.view(), c.w.view(), c.bias, nullptr, c.p, out.view(), scratch, threads, &packed);
     benchmark::DoNotOptimize(out.data());
   }
   gflops(state, c.macs);

@@ -25,16 +25,24 @@ void BM_network_hoplan_cpu(benchmark::State& state, std::string preset) {
   const Tensor in = input_for(c, 224);
   net.forward(in);
   for (auto _ : state) benchmark::DoNotOptimize(net.forward(in).heatmap.data());
+  state.counters["GFLOP/s"] = benchmark::Counter(net.last_forward_flops() * 1e-9 * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
 }
 
-void BM_network_libtorch_cpu(benchmark::State& state, std::string preset, int threads) {
+// libtorch at its best: weights as tensors once, BatchNorm folded; NCHW or channels-last.
+void BM_network_libtorch_cpu(benchmark::State& state, std::string preset, int threads, bool channels_last) {
   torch::set_num_threads(threads);
   const nn::NetworkConfig c = nn::network_preset(preset);
-  const auto w = nn::random_weights(c, 1);
+  const auto w = nn::folded_torch_weights(nn::random_weights(c, 1), channels_last);
   Tensor in = input_for(c, 224);
-  const auto x = torch::from_blob(in.data(), {1, c.encoder.in_channels, 224, 224});
+  auto x = torch::from_blob(in.data(), {1, c.encoder.in_channels, 224, 224});
+  if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
   nn::torch_forward(c, w, x);
   for (auto _ : state) benchmark::DoNotOptimize(nn::torch_forward(c, w, x).heatmap.data_ptr());
+  nn::Network same(c, nn::random_weights(c, 1), ops::ComputeDevice());  // for the FLOP count
+  same.forward(input_for(c, 224));
+  state.counters["GFLOP/s"] = benchmark::Counter(same.last_forward_flops() * 1e-9 * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
 }
 
 void BM_network_hoplan_gl(benchmark::State& state, std::string preset) {
@@ -53,8 +61,11 @@ const bool registered = [] {
     const std::string p = preset;
     benchmark::RegisterBenchmark(("BM_network_hoplan_cpu/" + p).c_str(), BM_network_hoplan_cpu, p)
         ->UseRealTime()->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + "/threads:2").c_str(), BM_network_libtorch_cpu, p, 2)
-        ->UseRealTime()->Unit(benchmark::kMillisecond);
+    for (bool cl : {false, true}) {
+      benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + (cl ? "/channels_last" : "/nchw") + "/threads:2").c_str(),
+                                   BM_network_libtorch_cpu, p, 2, cl)
+          ->UseRealTime()->Unit(benchmark::kMillisecond);
+    }
   }
   benchmark::RegisterBenchmark("BM_network_hoplan_gl/hoplan-r18-small", BM_network_hoplan_gl, std::string("hoplan-r18-small"))
       ->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);

@@ -1,9 +1,11 @@
 #include "kernels/conv2d.h"
 
 #include <algorithm>
+#include <cstring>
 #include <string>
 
 #include "kernels/detail/gemm.h"
+#include "kernels/detail/packed_gemm.h"
 #include "kernels/parallel.h"
 
 namespace hoplan::kernels {
@@ -91,17 +93,19 @@ void conv2d_reference_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
   }
 }
 
-void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
-                const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
-                int threads) {
-  check_all(in, weight, bias, residual, p, out);
+namespace {
+
+// im2col + small-tile GEMM, threads over groups when there are many: for groups with few
+// output channels, where a 14-row register tile would mostly compute zeros.
+void conv2d_small_groups(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
+                         const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out,
+                         Conv2dScratch& scratch, int threads) {
   const int kh = weight.h(), kw = weight.w();
   const int cg_in = weight.c(), cg_out = weight.n() / p.groups;
   const int h = in.h(), w = in.w(), ho = out.h(), wo = out.w();
   const int k = cg_in * kh * kw;
   const int cols = ho * wo;
   const bool pointwise = kh == 1 && kw == 1 && p.stride_h == 1 && p.stride_w == 1 && p.pad_h == 0 && p.pad_w == 0;
-  if (threads <= 0) threads = default_threads();
 
   // im2col of group g of image n for output columns [c0, c1): row (ci, i, j), column
   // y * wo + x. Disjoint column ranges may be filled concurrently.
@@ -184,6 +188,296 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
       }
     }
   }
+}
+
+
+// Where the patch rows of one input group come from: the planes themselves, or (stride_w
+// > 1) their column phases, phase r of plane c holding columns r, r + s, r + 2s, ...
+struct PatchSource {
+  const float* planes;
+  int h, w, wp;  // input plane size; phase plane width (w when unstrided)
+  int kh, kw, sh, sw, ph, pw, dh, dw, wo;
+  bool pointwise;  // 1x1, stride 1, no padding: patch rows are the planes' own rows
+};
+
+// Patch block rows [k0, k0 + kc) x output pixels [col0, col0 + nr) into a kc x kNr panel
+// (zero columns past nr). Pixels are cut into runs of one output row, each a contiguous
+// (phase-)row segment of the input with zeros where it leaves the image.
+void pack_patches(const PatchSource& s, int k0, int kc, int col0, int nr, float* dst) {
+  using detail::kNr;
+  if (s.pointwise) {
+    const std::size_t plane = static_cast<std::size_t>(s.h) * s.w;
+    for (int kk = 0; kk < kc; ++kk) {
+      float* row = dst + kk * kNr;
+      std::memcpy(row, s.planes + (k0 + kk) * plane + col0, sizeof(float) * static_cast<std::size_t>(nr));
+      std::fill(row + nr, row + kNr, 0.0f);
+    }
+    return;
+  }
+  struct Run {
+    int y, x, len, at;
+  };
+  Run runs[kNr];
+  int n_runs = 0;
+  for (int q = 0; q < nr;) {
+    const int y = (col0 + q) / s.wo, x = (col0 + q) % s.wo;
+    const int len = std::min(nr - q, s.wo - x);
+    runs[n_runs++] = {y, x, len, q};
+    q += len;
+  }
+  const int taps = s.kh * s.kw;
+  int ci = k0 / taps, i = (k0 % taps) / s.kw, j = k0 % s.kw;
+  for (int kk = 0; kk < kc; ++kk) {
+    float* row = dst + kk * kNr;
+    const int t = j * s.dw - s.pw;            // column offset of this tap
+    const int r = ((t % s.sw) + s.sw) % s.sw;  // its phase
+    const int shift = (t - r) / s.sw;          // and shift within the phase plane
+    const int valid = (s.w - r + s.sw - 1) / s.sw;
+    const float* plane = s.planes + (static_cast<std::size_t>(ci) * s.sw + r) * s.h * s.wp;
+    for (int u = 0; u < n_runs; ++u) {
+      const Run& run = runs[u];
+      float* d = row + run.at;
+      const int yy = run.y * s.sh - s.ph + i * s.dh;
+      if (yy < 0 || yy >= s.h) {
+        std::fill(d, d + run.len, 0.0f);
+        continue;
+      }
+      const int xs = run.x + shift;
+      const int lo = std::clamp(-xs, 0, run.len), hi = std::clamp(valid - xs, lo, run.len);
+      std::fill(d, d + lo, 0.0f);
+      std::memcpy(d + lo, plane + static_cast<std::size_t>(yy) * s.wp + xs + lo, sizeof(float) * static_cast<std::size_t>(hi - lo));
+      std::fill(d + hi, d + run.len, 0.0f);
+    }
+    std::fill(row + nr, row + kNr, 0.0f);
+    if (++j == s.kw) {
+      j = 0;
+      if (++i == s.kh) i = 0, ++ci;
+    }
+  }
+}
+
+constexpr int kBlockPanels = 8;  // B panels packed per block: 8 x 32 pixels x kc (256 KiB, L2)
+
+void conv2d_packed(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
+                   const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
+                   int threads) {
+  using detail::kMr;
+  using detail::kNr;
+  const int kh = packed.shape[2], kw = packed.shape[3];
+  const int cg_in = packed.shape[1], cg_out = packed.shape[0] / p.groups;
+  const int h = in.h(), w = in.w(), cols = out.h() * out.w();
+  const int sw = p.stride_w, wp = (w + sw - 1) / sw;
+  const bool pointwise = kh == 1 && kw == 1 && p.stride_h == 1 && p.stride_w == 1 && p.pad_h == 0 && p.pad_w == 0;
+  const int n_panels = (cols + kNr - 1) / kNr;
+  const int m_panels = (cg_out + kMr - 1) / kMr;
+  // Output pixels when there are plenty, else output channels (small late layers).
+  const bool by_pixels = n_panels >= 4 * threads || m_panels < threads;
+  const int chunks = std::max(1, std::min(threads, by_pixels ? n_panels : m_panels));
+  const std::size_t block_floats = static_cast<std::size_t>(detail::kKc) * kBlockPanels * kNr;
+  if (scratch.panels.size() < block_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(block_floats * chunks);
+  auto phase_used = [&](int r) {  // by some tap: r = (j dw - pw) mod sw
+    for (int j = 0; j < kw; ++j)
+      if (((j * p.dilation_w - p.pad_w) % sw + sw) % sw == r) return true;
+    return false;
+  };
+  if (sw > 1) scratch.phases.resize(static_cast<std::size_t>(cg_in) * sw * h * wp);
+
+  for (int n = 0; n < in.n(); ++n) {
+    for (int g = 0; g < p.groups; ++g) {
+      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
+      if (sw > 1) {
+        parallel_for(cg_in, threads, [&](int c) {
+          for (int r = 0; r < sw; ++r) {
+            if (!phase_used(r)) continue;
+            float* dst = scratch.phases.data() + (static_cast<std::size_t>(c) * sw + r) * h * wp;
+            const float* plane = src + static_cast<std::size_t>(c) * h * w;
+            for (int y = 0; y < h; ++y) {
+              for (int x = 0; x < wp; ++x) {
+                const int xx = x * sw + r;
+                dst[static_cast<std::size_t>(y) * wp + x] = xx < w ? plane[static_cast<std::size_t>(y) * w + xx] : 0.0f;
+              }
+            }
+          }
+        });
+      }
+      const PatchSource ps{sw > 1 ? scratch.phases.data() : src, h, w, sw > 1 ? wp : w, kh, kw, p.stride_h, sw,
+                           p.pad_h, p.pad_w, p.dilation_h, p.dilation_w, out.w(), pointwise};
+      const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
+      const std::size_t plane0 = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
+      float* c = out.data + plane0 * cols;
+      const float* res = residual ? residual->data + plane0 * cols : nullptr;
+      const float* b = bias.empty() ? nullptr : bias.data() + static_cast<std::size_t>(g) * cg_out;
+      parallel_for(chunks, chunks, [&](int t) {
+        float* panels = scratch.panels.data() + block_floats * static_cast<std::size_t>(t);
+        const int np0 = by_pixels ? static_cast<int>(static_cast<long>(n_panels) * t / chunks) : 0;
+        const int np1 = by_pixels ? static_cast<int>(static_cast<long>(n_panels) * (t + 1) / chunks) : n_panels;
+        const int mp0 = by_pixels ? 0 : static_cast<int>(static_cast<long>(m_panels) * t / chunks);
+        const int mp1 = by_pixels ? m_panels : static_cast<int>(static_cast<long>(m_panels) * (t + 1) / chunks);
+        for (int nb0 = np0; nb0 < np1; nb0 += kBlockPanels) {
+          const int nb1 = std::min(np1, nb0 + kBlockPanels);
+          for (int blk = 0; blk < a.blocks(); ++blk) {
+            const int k0 = a.k_begin[static_cast<std::size_t>(blk)];
+            const int kc = a.k_begin[static_cast<std::size_t>(blk) + 1] - k0;
+            for (int q = nb0; q < nb1; ++q) {
+              pack_patches(ps, k0, kc, q * kNr, std::min(kNr, cols - q * kNr), panels + static_cast<std::size_t>(q - nb0) * kc * kNr);
+            }
+            const bool last = blk + 1 == a.blocks();
+            for (int mp = mp0; mp < mp1; ++mp) {
+              const int row0 = mp * kMr, mr = std::min(kMr, cg_out - row0);
+              for (int q = nb0; q < nb1; ++q) {
+                const int col = q * kNr;
+                const std::size_t at = static_cast<std::size_t>(row0) * cols + col;
+                const detail::Epilogue e{b, res ? res + at : nullptr, p.relu};
+                detail::micro_tile(kc, a.panel(blk, mp), panels + static_cast<std::size_t>(q - nb0) * kc * kNr, c + at,
+                                   cols, mr, std::min(kNr, cols - col), blk > 0, last, e, row0);
+              }
+            }
+          }
+        }
+      });
+    }
+  }
+}
+
+constexpr int kMinPackedRows = 8;   // output channels per group worth a 14-row register tile
+constexpr int kMaxDirectRows = 32;  // beyond, a packed block serves enough tiles to pay for itself
+
+bool has_direct_form(const std::array<int, 4>& weight, const Conv2dParams& p) {
+  const int cg_out = weight[0] / p.groups;
+  return p.stride_w == 1 && cg_out >= kMinPackedRows && cg_out <= kMaxDirectRows;
+}
+
+void pack_weights_into(ConstTensorViewF weight, const Conv2dParams& p, Conv2dPackedWeights& out) {
+  out.shape = weight.shape;
+  out.groups = p.groups;
+  out.per_group.resize(static_cast<std::size_t>(p.groups));
+  out.direct_per_group.resize(has_direct_form(weight.shape, p) ? static_cast<std::size_t>(p.groups) : 0);
+  const int cg_out = weight.n() / p.groups, k = weight.c() * weight.h() * weight.w();
+  for (int g = 0; g < p.groups; ++g) {
+    const float* wg = weight.data + static_cast<std::size_t>(g) * cg_out * k;
+    detail::pack_a(wg, cg_out, k, k, out.per_group[static_cast<std::size_t>(g)]);
+    if (!out.direct_per_group.empty()) detail::pack_direct_a(wg, cg_out, k, k, out.direct_per_group[static_cast<std::size_t>(g)]);
+  }
+}
+
+// The direct kernel over one group: threads over (output row, 48-pixel segment) items.
+// Interior items read the image in place; items whose taps leave it first copy their
+// input rows, zero-padded, into a per-thread edge buffer.
+void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
+                   const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
+                   int threads) {
+  using detail::kDirectMr;
+  using detail::kDirectNr;
+  const int kh = packed.shape[2], kw = packed.shape[3];
+  const int cg_in = packed.shape[1], cg_out = packed.shape[0] / p.groups;
+  const int h = in.h(), w = in.w(), ho = out.h(), wo = out.w(), cols = ho * wo;
+  const int k = cg_in * kh * kw;
+  const int span = kDirectNr + (kw - 1) * p.dilation_w;  // input columns one item reads per tap row
+  const int segments = (wo + kDirectNr - 1) / kDirectNr;
+  const int items = ho * segments;
+  const int chunks = std::max(1, std::min(threads, items));
+  const std::size_t edge_floats = static_cast<std::size_t>(cg_in) * kh * span;
+  if (scratch.panels.size() < edge_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(edge_floats * chunks);
+  // Tap offsets: in the image (plane ci, row i dh, column j dw) and in the edge rows.
+  scratch.offsets.resize(2 * static_cast<std::size_t>(k));
+  int* in_image = scratch.offsets.data();
+  int* in_edge = in_image + k;
+  for (int ci = 0, t = 0; ci < cg_in; ++ci) {
+    for (int i = 0; i < kh; ++i) {
+      for (int j = 0; j < kw; ++j, ++t) {
+        in_image[t] = (ci * h + i * p.dilation_h) * w + j * p.dilation_w;
+        in_edge[t] = (ci * kh + i) * span + j * p.dilation_w;
+      }
+    }
+  }
+  const int m_panels = (cg_out + kDirectMr - 1) / kDirectMr;
+  for (int n = 0; n < in.n(); ++n) {
+    for (int g = 0; g < p.groups; ++g) {
+      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
+      const detail::DirectA& a = packed.direct_per_group[static_cast<std::size_t>(g)];
+      const std::size_t plane0 = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
+      float* c = out.data + plane0 * cols;
+      const float* res = residual ? residual->data + plane0 * cols : nullptr;
+      const float* b = bias.empty() ? nullptr : bias.data() + static_cast<std::size_t>(g) * cg_out;
+      parallel_for(chunks, chunks, [&](int t) {
+        float* edge = scratch.panels.data() + edge_floats * static_cast<std::size_t>(t);
+        const int i0 = static_cast<int>(static_cast<long>(items) * t / chunks);
+        const int i1 = static_cast<int>(static_cast<long>(items) * (t + 1) / chunks);
+        for (int item = i0; item < i1; ++item) {
+          const int y = item / segments, x0 = (item % segments) * kDirectNr;
+          const int nr = std::min(kDirectNr, wo - x0);
+          const int yy0 = y * p.stride_h - p.pad_h, xx0 = x0 - p.pad_w;
+          const bool interior = yy0 >= 0 && yy0 + (kh - 1) * p.dilation_h < h && xx0 >= 0 && xx0 + span <= w;
+          const float* base;
+          const int* offsets;
+          if (interior) {
+            base = src + static_cast<std::size_t>(yy0) * w + xx0;
+            offsets = in_image;
+          } else {
+            for (int ci = 0; ci < cg_in; ++ci) {
+              for (int i = 0; i < kh; ++i) {
+                float* row = edge + (static_cast<std::size_t>(ci) * kh + i) * span;
+                const int yy = yy0 + i * p.dilation_h;
+                if (yy < 0 || yy >= h) {
+                  std::fill(row, row + span, 0.0f);
+                  continue;
+                }
+                const float* srow = src + (static_cast<std::size_t>(ci) * h + yy) * w;
+                const int lo = std::clamp(-xx0, 0, span), hi = std::clamp(w - xx0, lo, span);
+                std::fill(row, row + lo, 0.0f);
+                std::memcpy(row + lo, srow + xx0 + lo, sizeof(float) * static_cast<std::size_t>(hi - lo));
+                std::fill(row + hi, row + span, 0.0f);
+              }
+            }
+            base = edge;
+            offsets = in_edge;
+          }
+          for (int mp = 0; mp < m_panels; ++mp) {
+            const int row0 = mp * kDirectMr, mr = std::min(kDirectMr, cg_out - row0);
+            const std::size_t at = static_cast<std::size_t>(row0) * cols + static_cast<std::size_t>(y) * wo + x0;
+            const detail::Epilogue e{b, res ? res + at : nullptr, p.relu};
+            detail::direct_tile(k, a.panel(mp), base, offsets, c + at, cols, mr, nr, e, row0);
+          }
+        }
+      });
+    }
+  }
+}
+
+}  // namespace
+
+Conv2dPackedWeights conv2d_pack_weights(ConstTensorViewF weight, const Conv2dParams& p) {
+  if (p.groups < 1 || weight.n() % p.groups != 0) {
+    throw std::invalid_argument("conv2d_pack_weights: " + std::to_string(weight.n()) +
+                                " output channels are not divisible by groups " + std::to_string(p.groups));
+  }
+  Conv2dPackedWeights packed;
+  pack_weights_into(weight, p, packed);
+  return packed;
+}
+
+void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
+                const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
+                int threads, const Conv2dPackedWeights* packed) {
+  check_all(in, weight, bias, residual, p, out);
+  if (threads <= 0) threads = default_threads();
+  if (weight.n() / p.groups < kMinPackedRows) {
+    conv2d_small_groups(in, weight, bias, residual, p, out, scratch, threads);
+    return;
+  }
+  const bool direct = has_direct_form(weight.shape, p) && out.w() >= detail::kDirectNr;
+  if (packed && (packed->shape != weight.shape || packed->groups != p.groups ||
+                 packed->direct_per_group.empty() == has_direct_form(weight.shape, p))) {
+    throw std::invalid_argument("conv2d: packed weights are " + dims(packed->shape) + " in " +
+                                std::to_string(packed->groups) + " groups for other parameters, the weight is " +
+                                dims(weight.shape) + " in " + std::to_string(p.groups));
+  }
+  if (!packed) {
+    pack_weights_into(weight, p, scratch.packed);
+    packed = &scratch.packed;
+  }
+  if (direct) conv2d_direct(in, *packed, bias, residual, p, out, scratch, threads);
+  else conv2d_packed(in, *packed, bias, residual, p, out, scratch, threads);
 }
 
 }  // namespace hoplan::kernels

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "kernels/detail/packed_gemm.h"
 #include "kernels/tensor_view.h"
 
 namespace hoplan::kernels {
@@ -33,16 +34,37 @@ std::array<int, 4> conv2d_output_shape(const std::array<int, 4>& in, const std::
 void conv2d_reference_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
                           const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out);
 
-// The CPU kernel: per group, im2col (skipped for 1x1 stride-1 convolutions, whose input
-// already is the column matrix) and a packed GEMM (kernels/detail/gemm.h) with the epilogue
-// fused; `threads` (0 = all cores) over output columns, output channels (small late
-// layers) or groups (depthwise and the like).
-// `scratch` is reused between calls (no allocation once warm).
+// Weights packed for the CPU kernel, one matrix per group: pack once at load and pass to
+// conv2d_cpu (packing a 3x3 512 -> 512 layer is a 9 MB copy). Layers the direct kernel
+// may take (stride 1 along rows, 8..32 output channels per group) also get its layout.
+struct Conv2dPackedWeights {
+  std::array<int, 4> shape{0, 0, 0, 0};
+  int groups = 0;
+  std::vector<detail::PackedA> per_group;
+  std::vector<detail::DirectA> direct_per_group;
+};
+Conv2dPackedWeights conv2d_pack_weights(ConstTensorViewF weight, const Conv2dParams& p);
+
+// The CPU kernel. Per group, a packed GEMM (kernels/detail/packed_gemm.h): weights x
+// input patches, the patches packed block by block straight from the image (strided
+// convolutions read column-phase copies of the input so every patch row is contiguous),
+// bias / residual / ReLU applied as each tile is stored. Wide rows (>= 48 output pixels)
+// of layers with 8..32 output channels per group and stride 1 along rows go to the direct
+// kernel instead, which reads the image in place (a packed block would serve only one or
+// two register tiles there). Groups with fewer than 8 output
+// channels (depthwise and the like) use im2col and a small-tile GEMM instead, threads over
+// groups. `threads` (0 = all cores) split output pixels, or output channels when the
+// image is small. `packed` may be null (the weights are then packed per call); scratch
+// is reused between calls (no allocation once warm).
 struct Conv2dScratch {
-  std::vector<float> columns;
+  std::vector<float> columns;  // im2col (small-group path)
+  std::vector<float> phases;   // column phases of a strided convolution's input
+  std::vector<float> panels;   // packed patch blocks (direct kernel: edge rows), one per thread
+  std::vector<int> offsets;    // direct kernel: tap offsets in the image and in the edge rows
+  Conv2dPackedWeights packed;  // when the caller passes none
 };
 void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
                 const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
-                int threads = 0);
+                int threads = 0, const Conv2dPackedWeights* packed = nullptr);
 
 }  // namespace hoplan::kernels

@@ -1,13 +1,21 @@
 #pragma once
-// parallel_for over [0, n) on up to `threads` std::threads (0 = hardware concurrency).
-// Chunks are contiguous and fixed by (n, threads), so results never depend on timing.
+// parallel_for over [0, n) on up to `threads` threads (0 = hardware concurrency).
+// Chunks are contiguous and fixed by (n, threads), so results never depend on timing or
+// on which thread ran a chunk. The work goes to a persistent pool (starting threads per
+// call cost ~50 us each, a few ms per network forward); a call made from inside a pool
+// task, or while another thread holds the pool, runs its chunks inline.
 #include <algorithm>
 #include <thread>
-#include <vector>
 
 namespace hoplan::kernels {
 
 inline int default_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
+
+namespace detail {
+// Runs chunk(k) for k in [0, chunks) on the pool (chunk 0 on the caller); returns when
+// all are done. `fn(ctx, k)` is the type-erased chunk.
+void run_chunks(int chunks, void (*fn)(void*, int), void* ctx);
+}  // namespace detail
 
 template <typename Body>
 void parallel_for(int n, int threads, Body body) {
@@ -17,16 +25,19 @@ void parallel_for(int n, int threads, Body body) {
     for (int i = 0; i < n; ++i) body(i);
     return;
   }
-  std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(threads - 1));
-  auto run = [&](int k) {
-    const int begin = static_cast<int>(static_cast<long>(n) * k / threads);
-    const int end = static_cast<int>(static_cast<long>(n) * (k + 1) / threads);
-    for (int i = begin; i < end; ++i) body(i);
-  };
-  for (int k = 1; k < threads; ++k) pool.emplace_back(run, k);
-  run(0);
-  for (auto& t : pool) t.join();
+  struct Ctx {
+    Body* body;
+    int n, threads;
+  } ctx{&body, n, threads};
+  detail::run_chunks(
+      threads,
+      [](void* p, int k) {
+        const Ctx& c = *static_cast<Ctx*>(p);
+        const int begin = static_cast<int>(static_cast<long>(c.n) * k / c.threads);
+        const int end = static_cast<int>(static_cast<long>(c.n) * (k + 1) / c.threads);
+        for (int i = begin; i < end; ++i) (*c.body)(i);
+      },
+      &ctx);
 }
 
 }  // namespace hoplan::kernels

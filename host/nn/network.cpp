@@ -1,5 +1,6 @@
 #include "host/nn/network.h"
 
+#include <chrono>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -126,6 +127,7 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   }
   auto folded = [&](const std::string& conv_name, const std::string& bn, int stride, int pad) {
     Conv c;
+    c.name = conv_name;
     std::vector<float> w = weights.at(conv_name + ".weight").data;
     fold_batchnorm(w, c.bias, weights.at(bn + ".weight").data, weights.at(bn + ".bias").data,
                    weights.at(bn + ".running_mean").data, weights.at(bn + ".running_var").data);
@@ -137,6 +139,7 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   };
   auto plain = [&](const std::string& name, int pad, bool relu) {
     Conv c;
+    c.name = name;
     c.weight = to_tensor(weights.at(name + ".weight"));
     c.bias = weights.at(name + ".bias").data;
     c.params.pad_h = c.params.pad_w = pad;
@@ -181,6 +184,21 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   fc2_w_ = to_tensor(weights.at("head.trajectory.fc2.weight"));
   fc2_b_ = weights.at("head.trajectory.fc2.bias").data;
   out_.features.resize(5);
+  if (!device_.uses_gl()) {  // the CPU kernel's GEMM layout, once
+    auto pack = [](Conv& c) { c.packed = kernels::conv2d_pack_weights(c.weight.view(), c.params); };
+    pack(stem_);
+    for (auto& stage : stages_) {
+      for (Block& b : stage) {
+        pack(b.a);
+        pack(b.b);
+        if (bottleneck_) pack(b.c);
+        if (b.has_down) pack(b.down);
+      }
+    }
+    for (Conv& c : lateral_conv_) pack(c);
+    for (Conv& c : fuse_conv_) pack(c);
+    for (Conv* c : {&full_conv_, &heat_conv_, &occupancy_head_, &heatmap_head_}) pack(*c);
+  }
 }
 
 Network Network::from_file(const NetworkConfig& config, const std::string& path, ops::ComputeDevice device) {
@@ -197,8 +215,23 @@ Network Network::from_file(const NetworkConfig& config, const std::string& path,
   }
 }
 
+template <typename F>
+void Network::step(const char* name, const Tensor& out, double macs_per_output, F&& run) {
+  const auto t0 = std::chrono::steady_clock::now();
+  run();
+  const double flops = 2.0 * static_cast<double>(out.size()) * macs_per_output;
+  flops_ += flops;
+  if (!profiling_) return;
+  if (device_.uses_gl()) device_.runtime().finish();
+  timings_.push_back({name, shape_string(out.shape()), flops,
+                      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()});
+}
+
 void Network::conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual) {
-  conv_op_.run(in, c.weight, c.bias, residual, c.params, out);
+  const Shape& w = c.weight.shape();
+  step(c.name.c_str(), out, static_cast<double>(w[1]) * w[2] * w[3], [&] {
+    conv_op_.run(in, c.weight, c.bias, residual, c.params, out, 0, c.packed.groups > 0 ? &c.packed : nullptr);
+  });
 }
 
 const NetworkOutputs& Network::forward(const Tensor& input) {
@@ -212,12 +245,16 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
       throw std::invalid_argument("network input holds NaN or Inf at flat index " + std::to_string(i));
     }
   }
+  timings_.clear();
+  flops_ = 0;
   // Encoder.
-  conv(stem_, input, out_.features[0]);                        // C1, stride 2
-  nn_.max_pool2d(out_.features[0], {3, 2, 1}, pooled_stem_);  // stride 4
+  conv(stem_, input, out_.features[0]);  // C1, stride 2
+  step("maxpool", pooled_stem_, 0, [&] { nn_.max_pool2d(out_.features[0], {3, 2, 1}, pooled_stem_); });  // stride 4
   const Tensor* x = &pooled_stem_;
   for (std::size_t st = 0; st < 4; ++st) {
     for (Block& b : stages_[st]) {
+      // The stage's last block writes C2..C5 straight into the outputs.
+      Tensor& result = &b == &stages_[st].back() ? out_.features[st + 1] : b.out;
       const Tensor* identity = x;
       if (b.has_down) {
         conv(b.down, *x, b.tdown);
@@ -226,34 +263,33 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
       conv(b.a, *x, b.ta);
       if (bottleneck_) {
         conv(b.b, b.ta, b.tb);
-        conv(b.c, b.tb, b.out, identity);  // bias + residual + ReLU fused
+        conv(b.c, b.tb, result, identity);  // bias + residual + ReLU fused
       } else {
-        conv(b.b, b.ta, b.out, identity);
+        conv(b.b, b.ta, result, identity);
       }
-      x = &b.out;
+      x = &result;
     }
-    out_.features[st + 1] = *x;  // C2..C5
   }
   // Neck: top-down with skips.
   for (int i = 0; i < 5; ++i) conv(lateral_conv_[i], out_.features[static_cast<std::size_t>(i)], lat_[i]);
-  level_[4] = lat_[4];
   for (int i = 3; i >= 0; --i) {
-    nn_.upsample2x(level_[i + 1], kernels::UpsampleMode::Bilinear, up_[i]);
-    nn_.concat_channels(up_[i], lat_[i], cat_[i]);
+    step("upsample", up_[i], 0, [&] { nn_.upsample2x(i == 3 ? lat_[4] : level_[i + 1], kernels::UpsampleMode::Bilinear, up_[i]); });
+    step("concat", cat_[i], 0, [&] { nn_.concat_channels(up_[i], lat_[i], cat_[i]); });
     conv(fuse_conv_[i], cat_[i], level_[i]);
   }
-  nn_.upsample2x(level_[0], kernels::UpsampleMode::Bilinear, up_[4]);  // input resolution
+  step("upsample", up_[4], 0, [&] { nn_.upsample2x(level_[0], kernels::UpsampleMode::Bilinear, up_[4]); });  // input resolution
   conv(full_conv_, up_[4], full_out_);
-  nn_.upsample2x(full_out_, kernels::UpsampleMode::Bilinear, up_[5]);  // twice the input
+  step("upsample", up_[5], 0, [&] { nn_.upsample2x(full_out_, kernels::UpsampleMode::Bilinear, up_[5]); });  // twice the input
   conv(heat_conv_, up_[5], heat_out_);
   // Heads.
   conv(occupancy_head_, full_out_, out_.occupancy);
-  nn_.sigmoid(out_.occupancy);
+  step("sigmoid", out_.occupancy, 0, [&] { nn_.sigmoid(out_.occupancy); });
   conv(heatmap_head_, heat_out_, out_.heatmap);
-  nn_.sigmoid(out_.heatmap);
-  nn_.global_avg_pool(out_.features[4], gap_);
-  nn_.linear(gap_, fc1_w_, fc1_b_, true, hidden_);
-  nn_.linear(hidden_, fc2_w_, fc2_b_, false, out_.trajectory);
+  step("sigmoid", out_.heatmap, 0, [&] { nn_.sigmoid(out_.heatmap); });
+  step("avgpool", gap_, 0, [&] { nn_.global_avg_pool(out_.features[4], gap_); });
+  step("head.trajectory.fc1", hidden_, fc1_w_.shape()[1], [&] { nn_.linear(gap_, fc1_w_, fc1_b_, true, hidden_); });
+  step("head.trajectory.fc2", out_.trajectory, fc2_w_.shape()[1],
+       [&] { nn_.linear(hidden_, fc2_w_, fc2_b_, false, out_.trajectory); });
   return out_;
 }
 

@@ -34,6 +34,14 @@ TensorShapes network_tensors(const NetworkConfig& c);
 // He-initialised random weights (BatchNorm near identity), deterministic per seed.
 std::map<std::string, FloatArray> random_weights(const NetworkConfig& c, std::uint32_t seed);
 
+// One step of a profiled forward pass.
+struct LayerTiming {
+  std::string name;   // weight names' prefix ("layer2.0.conv2", "neck.fuse1") or the op
+  std::string shape;  // output shape
+  double flops = 0;   // 2 x multiply-adds (convolutions, fully connected); 0 for the rest
+  double ms = 0;
+};
+
 struct NetworkOutputs {
   Tensor trajectory;  // [1, T * 3, 1, 1]: (x, y, heading) per step
   Tensor heatmap;     // [1, T, 2H, 2W]
@@ -52,11 +60,19 @@ class Network {
   const NetworkOutputs& forward(const Tensor& input);
   const NetworkConfig& config() const { return config_; }
 
+  // When on, each forward records every step's wall time (after a device sync on GL).
+  void set_profiling(bool on) { profiling_ = on; }
+  const std::vector<LayerTiming>& layer_timings() const { return timings_; }
+  // 2 x multiply-adds of the last forward pass (convolutions and fully connected).
+  double last_forward_flops() const { return flops_; }
+
  private:
   struct Conv {
+    std::string name;
     Tensor weight;
     std::vector<float> bias;
     kernels::Conv2dParams params;
+    kernels::Conv2dPackedWeights packed;  // for the CPU kernel (empty on GL)
   };
   struct Block {
     Conv a, b, c;  // c unused for basic blocks
@@ -65,6 +81,10 @@ class Network {
     Tensor ta, tb, tdown, out;  // this block's activations, allocated once per input size
   };
   void conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual = nullptr);
+  // Runs one step; counts its FLOPs (2 x out.size() x macs_per_output) and, when
+  // profiling, records its time.
+  template <typename F>
+  void step(const char* name, const Tensor& out, double macs_per_output, F&& run);
 
   NetworkConfig config_;
   ops::ComputeDevice device_;
@@ -76,6 +96,9 @@ class Network {
   Tensor fc1_w_, fc2_w_;
   std::vector<float> fc1_b_, fc2_b_;
   bool bottleneck_ = true;
+  bool profiling_ = false;
+  double flops_ = 0;
+  std::vector<LayerTiming> timings_;
   NetworkOutputs out_;
   Tensor pooled_stem_, lat_[5], level_[5], up_[6], cat_[4], full_out_, heat_out_, gap_, hidden_;
 };

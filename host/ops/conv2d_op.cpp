@@ -3,12 +3,13 @@
 namespace hoplan::ops {
 
 void Conv2dOp::run(const Tensor& in, const Tensor& weight, std::span<const float> bias, const Tensor* residual,
-                   const kernels::Conv2dParams& p, Tensor& out, int cpu_threads) {
+                   const kernels::Conv2dParams& p, Tensor& out, int cpu_threads,
+                   const kernels::Conv2dPackedWeights* packed) {
   out.resize(kernels::conv2d_output_shape(in.shape(), weight.shape(), p));  // validates the parameters
   const kernels::ConstTensorViewF res_view = residual ? residual->view() : kernels::ConstTensorViewF{};
   if (!device_.uses_gl()) {
     kernels::conv2d_cpu(in.view(), weight.view(), bias, residual ? &res_view : nullptr, p, out.view(), scratch_,
-                        cpu_threads);
+                        cpu_threads, packed);
     return;
   }
   if ((!bias.empty() && static_cast<int>(bias.size()) != weight.shape()[0]) ||

@@ -12,9 +12,11 @@ namespace hoplan::ops {
 class Conv2dOp {
  public:
   explicit Conv2dOp(ComputeDevice device) : device_(std::move(device)) {}
-  // out is resized to the output shape. bias may be empty, residual null.
+  // out is resized to the output shape. bias may be empty, residual null; `packed`
+  // (optional, CPU only) are the weights packed once by kernels::conv2d_pack_weights.
   void run(const Tensor& in, const Tensor& weight, std::span<const float> bias, const Tensor* residual,
-           const kernels::Conv2dParams& p, Tensor& out, int cpu_threads = 0);
+           const kernels::Conv2dParams& p, Tensor& out, int cpu_threads = 0,
+           const kernels::Conv2dPackedWeights* packed = nullptr);
 
  private:
   ComputeDevice device_;

@@ -33,7 +33,7 @@ void compare(const NetworkConfig& c, ops::ComputeDevice device, int size, double
   for (float& v : input.storage()) v = static_cast<float>(r.uniform(0, 1));
   Network net(c, w, device);
   const NetworkOutputs& ours = net.forward(input);
-  const TorchOutputs theirs = torch_forward(c, w, torch::from_blob(input.data(), {1, c.encoder.in_channels, size, size}));
+  const TorchOutputs theirs = torch_forward(c, torch_weights(w), torch::from_blob(input.data(), {1, c.encoder.in_channels, size, size}));
   for (int i = 0; i < 5; ++i) {
     EXPECT_LT(relative_l2(ours.features[static_cast<std::size_t>(i)], theirs.features[static_cast<std::size_t>(i)]), tolerance)
         << "C" << i + 1;
@@ -53,6 +53,24 @@ TEST(NetworkLibtorch, SmallPresetCpuWithin1e4) {
 TEST(NetworkLibtorch, R50CpuWithin1e4) {
   torch::set_num_threads(2);
   compare(network_preset("hoplan-r50"), ops::ComputeDevice(), 96, 1e-4);
+}
+
+// The benchmark's peer (BatchNorm folded, channels-last) computes the same network.
+TEST(NetworkLibtorch, FoldedChannelsLastPeerIsTheSameNetwork) {
+  torch::set_num_threads(1);
+  const NetworkConfig c = network_preset("hoplan-r18-small");
+  const Weights w = random_weights(c, 4);
+  Tensor input({1, c.encoder.in_channels, 64, 64});
+  testing::Random r(5);
+  for (float& v : input.storage()) v = static_cast<float>(r.uniform(0, 1));
+  const auto x = torch::from_blob(input.data(), {1, c.encoder.in_channels, 64, 64});
+  const TorchOutputs plain = torch_forward(c, torch_weights(w), x);
+  const TorchOutputs folded =
+      torch_forward(c, folded_torch_weights(w, true), x.contiguous(torch::MemoryFormat::ChannelsLast));
+  for (const auto& [a, b] : {std::pair{plain.heatmap, folded.heatmap}, std::pair{plain.trajectory, folded.trajectory},
+                             std::pair{plain.features[4], folded.features[4]}}) {
+    EXPECT_LT((a - b.contiguous()).norm().item<double>() / a.norm().item<double>(), 1e-5);
+  }
 }
 
 TEST(NetworkLibtorch, SmallPresetGlslWithin1e3) {

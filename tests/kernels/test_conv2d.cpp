@@ -1,9 +1,11 @@
 // conv2d on the CPU: closed-form cases and the GEMM kernel against the direct spec on
-// random shapes (strides, padding, dilation, groups, depthwise, fused epilogue).
+// random shapes (strides, padding, dilation, groups, depthwise, fused epilogue), through
+// every instruction-set path of the packed GEMM and with weights packed once.
 #include <gtest/gtest.h>
 
 #include "host/tensor/tensor.h"
 #include "kernels/conv2d.h"
+#include "kernels/detail/packed_gemm.h"
 #include "tests/equivalence/harness.h"
 
 namespace hoplan {
@@ -80,6 +82,67 @@ TEST(Conv2d, GemmKernelMatchesDirectSpec) {
     // Float GEMM vs double accumulation over at most 4 * 25 terms of magnitude <= 1.
     ASSERT_TRUE(testing::equivalent(ref, fast, {1e-5, 1e-5}));
   });
+}
+
+// Shapes around the packed GEMM's blocking: output channels across the 14-row tile,
+// pixels across the 32-pixel panel and the 8-panel block, depth across 256-deep blocks,
+// strided and dilated patches; every ISA path this CPU has, pre-packed weights or not.
+// `wide`: rows of 48..110 output pixels, 8..32 output channels per group, stride 1 along
+// rows: the direct kernel's shapes (interior and edge segments, partial last segment).
+void packed_sweep(std::uint32_t seed, int cases, bool wide) {
+  testing::sweep(seed, cases, [wide](testing::Random& r, int) {
+    Conv2dParams p;
+    p.groups = r.chance(0.2) ? 2 : 1;
+    const int cin = p.groups * r.integer(1, wide ? 12 : 40), cout = p.groups * r.integer(8, wide ? 32 : 45);
+    const int kh = r.chance(0.3) ? 1 : r.integer(2, 4), kw = r.chance(0.8) ? kh : r.integer(1, 4);
+    p.stride_h = r.integer(1, 2);
+    p.stride_w = wide ? 1 : r.chance(0.8) ? p.stride_h : r.integer(1, 3);
+    p.pad_h = r.integer(0, kh / 2 + 1);
+    p.pad_w = r.integer(0, kw / 2 + 1);
+    p.dilation_h = p.dilation_w = r.chance(0.8) ? 1 : 2;
+    p.relu = r.chance(0.5);
+    const int h = r.integer(kh * p.dilation_h, wide ? 8 : 40);
+    const int w = wide ? r.integer(48 + (kw - 1) * p.dilation_w, 110) : r.integer(kw * p.dilation_w, 40);
+    const Shape in_shape{r.integer(1, 2), cin, h, w}, w_shape{cout, cin / p.groups, kh, kw};
+    const auto out_shape = kernels::conv2d_output_shape(in_shape, w_shape, p);
+    const Tensor in = random_tensor(r, in_shape), wt = random_tensor(r, w_shape, -0.3, 0.3);
+    const std::vector<float> bias = random_tensor(r, {1, 1, 1, cout}).storage();
+    const Tensor res = random_tensor(r, out_shape);
+    const kernels::ConstTensorViewF rv = res.view();
+    const bool with_res = r.chance(0.5);
+    Tensor ref(out_shape);
+    kernels::conv2d_reference_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, ref.view());
+    const auto packed = kernels::conv2d_pack_weights(wt.view(), p);
+    const int threads = r.integer(1, 3);
+    for (const auto isa : {kernels::detail::Isa::Avx512, kernels::detail::Isa::Avx2, kernels::detail::Isa::Sse2}) {
+      try {
+        kernels::detail::force_gemm_isa(isa);
+      } catch (const std::invalid_argument&) {
+        continue;  // this CPU lacks it
+      }
+      Tensor fast(out_shape, 7.0f), prepacked(out_shape, -7.0f);
+      kernels::Conv2dScratch scratch;
+      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, fast.view(), scratch, threads);
+      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, prepacked.view(), scratch, threads,
+                          &packed);
+      // Float accumulation of up to 40 * 16 products of magnitude <= 0.3 vs double.
+      ASSERT_TRUE(testing::equivalent(ref, fast, {2e-5, 2e-5})) << kernels::detail::isa_name(isa);
+      ASSERT_EQ(fast.storage(), prepacked.storage()) << "pre-packed weights change the result";
+    }
+    kernels::detail::force_gemm_isa(kernels::detail::gemm_isa_best());
+  });
+}
+
+TEST(Conv2d, PackedGemmMatchesDirectSpecAcrossBlocking) { packed_sweep(47, 60, false); }
+TEST(Conv2d, DirectKernelMatchesDirectSpecOnWideRows) { packed_sweep(53, 60, true); }
+
+TEST(Conv2d, PackedWeightsOfAnotherShapeAreRefused) {
+  const Tensor in({1, 8, 6, 6}, 1.0f), w({8, 8, 3, 3}, 1.0f), other({8, 8, 1, 1}, 1.0f);
+  Tensor out({1, 8, 4, 4});
+  const auto packed = kernels::conv2d_pack_weights(other.view(), {});
+  kernels::Conv2dScratch scratch;
+  EXPECT_THROW(kernels::conv2d_cpu(in.view(), w.view(), {}, nullptr, {}, out.view(), scratch, 1, &packed),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
 #pragma once
 // The hoplan network written with libtorch's functional ops from the same weight map
 // (BatchNorm unfolded, eval mode): the reference for tests/host/test_network_libtorch.cpp
-// and the peer of bench/bench_network.cpp. Test and benchmark code only.
+// and the peer of bench/bench_network.cpp, which gives libtorch its best case: tensors
+// made once, BatchNorm folded into the convolutions (folded_torch_weights), optionally
+// channels-last. Test and benchmark code only.
 #include <torch/torch.h>
 
 #include <map>
@@ -13,10 +15,55 @@
 namespace hoplan::nn {
 
 using Weights = std::map<std::string, FloatArray>;
+using TorchWeights = std::map<std::string, torch::Tensor>;
 
-inline torch::Tensor T(const Weights& w, const std::string& name) {
-  const FloatArray& a = w.at(name);
+inline torch::Tensor to_torch(const FloatArray& a) {
   return torch::from_blob(const_cast<float*>(a.data.data()), a.shape).clone();
+}
+
+inline TorchWeights torch_weights(const Weights& w) {
+  TorchWeights t;
+  for (const auto& [name, a] : w) t.emplace(name, to_torch(a));
+  return t;
+}
+
+// Every conv + BatchNorm pair as one convolution with a bias (what torch.jit.freeze or
+// fuse_modules would give a PyTorch user); the neck and heads are as they are.
+inline TorchWeights folded_torch_weights(const Weights& w, bool channels_last) {
+  TorchWeights t;
+  for (const auto& [name, a] : w) {
+    const bool bn = name.find("running_") != std::string::npos ||
+                    (w.count(name.substr(0, name.rfind('.')) + ".running_mean") > 0);
+    if (bn) continue;
+    t.emplace(name, to_torch(a));
+  }
+  for (const auto& [name, a] : w) {
+    const std::string suffix = ".running_mean";
+    if (name.size() < suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0) continue;
+    const std::string bn = name.substr(0, name.size() - suffix.size());
+    // bnN pairs with convN; downsample.1 with downsample.0.
+    std::string conv = bn;
+    if (conv.size() > 2 && conv.compare(conv.size() - 2, 2, ".1") == 0) conv = conv.substr(0, conv.size() - 1) + "0";
+    else conv.replace(conv.rfind("bn"), 2, "conv");
+    std::vector<float> weight = w.at(conv + ".weight").data, bias;
+    fold_batchnorm(weight, bias, w.at(bn + ".weight").data, w.at(bn + ".bias").data, w.at(bn + ".running_mean").data,
+                   w.at(bn + ".running_var").data);
+    FloatArray fw{w.at(conv + ".weight").shape, weight}, fb{{static_cast<std::int64_t>(bias.size())}, bias};
+    t[conv + ".weight"] = to_torch(fw);
+    t[conv + ".bias"] = to_torch(fb);
+    t[conv + ".folded"] = torch::empty({0});  // marks the pair as folded
+  }
+  if (channels_last) {
+    for (auto& [name, v] : t)
+      if (v.dim() == 4) v = v.contiguous(torch::MemoryFormat::ChannelsLast);
+  }
+  return t;
+}
+
+inline const torch::Tensor& T(const TorchWeights& w, const std::string& name) {
+  auto it = w.find(name);
+  if (it == w.end()) throw std::out_of_range("no tensor " + name);
+  return it->second;
 }
 
 struct TorchOutputs {
@@ -24,8 +71,9 @@ struct TorchOutputs {
   std::vector<torch::Tensor> features;
 };
 
-inline torch::Tensor conv_bn(const Weights& w, const torch::Tensor& x, const std::string& conv, const std::string& bn,
+inline torch::Tensor conv_bn(const TorchWeights& w, const torch::Tensor& x, const std::string& conv, const std::string& bn,
                       int stride, int pad) {
+  if (w.count(conv + ".folded")) return torch::conv2d(x, T(w, conv + ".weight"), T(w, conv + ".bias"), stride, pad);
   auto y = torch::conv2d(x, T(w, conv + ".weight"), {}, stride, pad);
   return torch::batch_norm(y, T(w, bn + ".weight"), T(w, bn + ".bias"), T(w, bn + ".running_mean"),
                            T(w, bn + ".running_var"), false, 0.1, 1e-5, false);
@@ -35,7 +83,7 @@ inline torch::Tensor up(const torch::Tensor& x) {
   return torch::upsample_bilinear2d(x, {2 * x.size(2), 2 * x.size(3)}, false);
 }
 
-inline TorchOutputs torch_forward(const NetworkConfig& c, const Weights& w, const torch::Tensor& input) {
+inline TorchOutputs torch_forward(const NetworkConfig& c, const TorchWeights& w, const torch::Tensor& input) {
   torch::NoGradGuard no_grad;
   TorchOutputs o;
   auto x = torch::relu(conv_bn(w, input, "conv1", "bn1", 2, 3));
