@@ -29,11 +29,12 @@ void BM_network_hoplan_cpu(benchmark::State& state, std::string preset) {
                                                  benchmark::Counter::kIsRate);
 }
 
-// libtorch at its best: weights as tensors once, BatchNorm folded; NCHW or channels-last.
-void BM_network_libtorch_cpu(benchmark::State& state, std::string preset, int threads, bool channels_last) {
+// libtorch with tensors made once; the input NCHW or channels-last, BatchNorm as is or
+// folded (with libtorch 1.13 the fastest is channels-last input, BatchNorm as is).
+void BM_network_libtorch_cpu(benchmark::State& state, std::string preset, int threads, bool channels_last, bool folded) {
   torch::set_num_threads(threads);
   const nn::NetworkConfig c = nn::network_preset(preset);
-  const auto w = nn::folded_torch_weights(nn::random_weights(c, 1), channels_last);
+  const auto w = folded ? nn::folded_torch_weights(nn::random_weights(c, 1)) : nn::torch_weights(nn::random_weights(c, 1));
   Tensor in = input_for(c, 224);
   auto x = torch::from_blob(in.data(), {1, c.encoder.in_channels, 224, 224});
   if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
@@ -61,9 +62,10 @@ const bool registered = [] {
     const std::string p = preset;
     benchmark::RegisterBenchmark(("BM_network_hoplan_cpu/" + p).c_str(), BM_network_hoplan_cpu, p)
         ->UseRealTime()->Unit(benchmark::kMillisecond);
-    for (bool cl : {false, true}) {
-      benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + (cl ? "/channels_last" : "/nchw") + "/threads:2").c_str(),
-                                   BM_network_libtorch_cpu, p, 2, cl)
+    for (const auto& [cl, folded] : {std::pair{true, false}, std::pair{false, false}, std::pair{true, true}}) {
+      const std::string variant = std::string(cl ? "/channels_last" : "/nchw") + (folded ? "/bn_folded" : "/bn");
+      benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + variant + "/threads:2").c_str(),
+                                   BM_network_libtorch_cpu, p, 2, cl, folded)
           ->UseRealTime()->Unit(benchmark::kMillisecond);
     }
   }

@@ -1,9 +1,11 @@
 #include "kernels/conv2d.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <string>
 
+#include "kernels/activation.h"
 #include "kernels/detail/gemm.h"
 #include "kernels/detail/packed_gemm.h"
 #include "kernels/parallel.h"
@@ -17,6 +19,14 @@ std::string dims(const std::array<int, 4>& s) {
 }
 
 constexpr int kMinRowsPerThread = 16;  // output channels worth a thread of their own
+
+// The sigmoid of the heads, on rows just stored (still in cache): rows x n floats, ld apart.
+void sigmoid_rows(float* c, std::size_t ld, int rows, int n) {
+  for (int r = 0; r < rows; ++r) {
+    const std::span<float> row(c + static_cast<std::size_t>(r) * ld, static_cast<std::size_t>(n));
+    sigmoid_cpu(row, row);
+  }
+}
 
 void check_all(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
                const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out) {
@@ -49,6 +59,7 @@ std::array<int, 4> conv2d_output_shape(const std::array<int, 4>& in, const std::
   auto fail = [&](const std::string& why) -> std::array<int, 4> {
     throw std::invalid_argument("conv2d: " + why + " (input " + dims(in) + ", weight " + dims(w) + ")");
   };
+  if (p.relu && p.sigmoid) return fail("relu and sigmoid are both set");
   if (p.groups < 1 || p.stride_h < 1 || p.stride_w < 1 || p.dilation_h < 1 || p.dilation_w < 1 || p.pad_h < 0 ||
       p.pad_w < 0) {
     return fail("groups, strides and dilations must be >= 1 and padding >= 0");
@@ -86,7 +97,9 @@ void conv2d_reference_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
             }
           }
           if (residual) acc += residual->at(n, co, y, x);
-          out.at(n, co, y, x) = static_cast<float>(p.relu ? std::max(acc, 0.0) : acc);
+          if (p.relu) acc = std::max(acc, 0.0);
+          if (p.sigmoid) acc = 1.0 / (1.0 + std::exp(-acc));
+          out.at(n, co, y, x) = static_cast<float>(acc);
         }
       }
     }
@@ -138,6 +151,7 @@ void conv2d_small_groups(ConstTensorViewF in, ConstTensorViewF weight, std::span
       const float b = bias.empty() ? 0.0f : bias[static_cast<std::size_t>(oc)];
       const float* res = residual ? residual->data + (static_cast<std::size_t>(n) * out.c() + oc) * cols + c0 : nullptr;
       epilogue(dst + static_cast<std::size_t>(co) * cols + c0, static_cast<std::size_t>(c1 - c0), b, res, p.relu);
+      if (p.sigmoid) sigmoid_rows(dst + static_cast<std::size_t>(co) * cols + c0, 0, 1, c1 - c0);
     }
   };
 
@@ -330,6 +344,7 @@ void conv2d_packed(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
                 const detail::Epilogue e{b, res ? res + at : nullptr, p.relu};
                 detail::micro_tile(kc, a.panel(blk, mp), panels + static_cast<std::size_t>(q - nb0) * kc * kNr, c + at,
                                    cols, mr, std::min(kNr, cols - col), blk > 0, last, e, row0);
+                if (last && p.sigmoid) sigmoid_rows(c + at, static_cast<std::size_t>(cols), mr, std::min(kNr, cols - col));
               }
             }
           }
@@ -345,6 +360,84 @@ constexpr int kMaxDirectRows = 32;  // beyond, a packed block serves enough tile
 bool has_direct_form(const std::array<int, 4>& weight, const Conv2dParams& p) {
   const int cg_out = weight[0] / p.groups;
   return p.stride_w == 1 && cg_out >= kMinPackedRows && cg_out <= kMaxDirectRows;
+}
+
+// Stride-1 convolutions larger than 1x1 on the padded input's grid (see conv2d.h): tile
+// sums into scratch.grid [cg_out x ho * wp], then rows out with bias, residual and ReLU.
+void conv2d_flat(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
+                 const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
+                 int threads) {
+  using detail::kMr;
+  using detail::kNr;
+  const int kh = packed.shape[2], kw = packed.shape[3];
+  const int cg_in = packed.shape[1], cg_out = packed.shape[0] / p.groups;
+  const int h = in.h(), w = in.w(), ho = out.h(), wo = out.w(), cols = ho * wo;
+  const int hp = h + 2 * p.pad_h, wp = w + 2 * p.pad_w;
+  const std::size_t plane = static_cast<std::size_t>(hp) * wp;
+  const int grid = ho * wp;  // output pixels on the padded grid, wp - wo of each row unused
+  const int k = cg_in * kh * kw;
+  // Slack past the last plane: the last tile reads kNr floats from its last tap.
+  scratch.phases.assign(static_cast<std::size_t>(cg_in) * plane + kNr + static_cast<std::size_t>(wp), 0.0f);
+  scratch.grid.resize(static_cast<std::size_t>(cg_out) * grid);
+  scratch.offsets.resize(static_cast<std::size_t>(k));
+  for (int ci = 0, t = 0; ci < cg_in; ++ci)
+    for (int i = 0; i < kh; ++i)
+      for (int j = 0; j < kw; ++j, ++t)
+        scratch.offsets[static_cast<std::size_t>(t)] = static_cast<int>(ci * plane) + i * p.dilation_h * wp + j * p.dilation_w;
+  const int n_tiles = (grid + kNr - 1) / kNr;
+  const int m_panels = (cg_out + kMr - 1) / kMr;
+  const bool by_pixels = n_tiles >= 4 * threads || m_panels < threads;
+  const int chunks = std::max(1, std::min(threads, by_pixels ? n_tiles : m_panels));
+  for (int n = 0; n < in.n(); ++n) {
+    for (int g = 0; g < p.groups; ++g) {
+      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
+      float* padded = scratch.phases.data();
+      parallel_for(cg_in, threads, [&](int c) {
+        for (int y = 0; y < h; ++y) {
+          std::memcpy(padded + c * plane + static_cast<std::size_t>(y + p.pad_h) * wp + p.pad_w,
+                      src + (static_cast<std::size_t>(c) * h + y) * w, sizeof(float) * static_cast<std::size_t>(w));
+        }
+      });
+      const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
+      float* sums = scratch.grid.data();
+      parallel_for(chunks, chunks, [&](int t) {
+        const int tp0 = by_pixels ? static_cast<int>(static_cast<long>(n_tiles) * t / chunks) : 0;
+        const int tp1 = by_pixels ? static_cast<int>(static_cast<long>(n_tiles) * (t + 1) / chunks) : n_tiles;
+        const int mp0 = by_pixels ? 0 : static_cast<int>(static_cast<long>(m_panels) * t / chunks);
+        const int mp1 = by_pixels ? m_panels : static_cast<int>(static_cast<long>(m_panels) * (t + 1) / chunks);
+        for (int tb0 = tp0; tb0 < tp1; tb0 += kBlockPanels) {
+          const int tb1 = std::min(tp1, tb0 + kBlockPanels);
+          for (int blk = 0; blk < a.blocks(); ++blk) {
+            const int k0 = a.k_begin[static_cast<std::size_t>(blk)];
+            const int kc = a.k_begin[static_cast<std::size_t>(blk) + 1] - k0;
+            for (int mp = mp0; mp < mp1; ++mp) {
+              const int row0 = mp * kMr, mr = std::min(kMr, cg_out - row0);
+              for (int q = tb0; q < tb1; ++q) {
+                const int col = q * kNr;
+                detail::offset_tile(kc, a.panel(blk, mp), padded + col, scratch.offsets.data() + k0,
+                                    sums + static_cast<std::size_t>(row0) * grid + col, grid, mr, std::min(kNr, grid - col),
+                                    blk > 0);
+              }
+            }
+          }
+        }
+      });
+      const std::size_t plane0 = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
+      parallel_for(cg_out, threads, [&](int co) {
+        const float b = bias.empty() ? 0.0f : bias[static_cast<std::size_t>(g) * cg_out + co];
+        for (int y = 0; y < ho; ++y) {
+          const float* s = sums + static_cast<std::size_t>(co) * grid + static_cast<std::size_t>(y) * wp;
+          float* d = out.data + (plane0 + co) * cols + static_cast<std::size_t>(y) * wo;
+          const float* r = residual ? residual->data + (plane0 + co) * cols + static_cast<std::size_t>(y) * wo : nullptr;
+          for (int x = 0; x < wo; ++x) {
+            const float v = s[x] + b + (r ? r[x] : 0.0f);
+            d[x] = p.relu ? std::max(v, 0.0f) : v;
+          }
+          if (p.sigmoid) sigmoid_rows(d, 0, 1, wo);
+        }
+      });
+    }
+  }
 }
 
 void pack_weights_into(ConstTensorViewF weight, const Conv2dParams& p, Conv2dPackedWeights& out) {
@@ -437,6 +530,7 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
             const std::size_t at = static_cast<std::size_t>(row0) * cols + static_cast<std::size_t>(y) * wo + x0;
             const detail::Epilogue e{b, res ? res + at : nullptr, p.relu};
             detail::direct_tile(k, a.panel(mp), base, offsets, c + at, cols, mr, nr, e, row0);
+            if (p.sigmoid) sigmoid_rows(c + at, static_cast<std::size_t>(cols), mr, nr);
           }
         }
       });
@@ -476,7 +570,9 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
     pack_weights_into(weight, p, scratch.packed);
     packed = &scratch.packed;
   }
+  const bool flat = p.stride_h == 1 && p.stride_w == 1 && weight.h() * weight.w() > 1;
   if (direct) conv2d_direct(in, *packed, bias, residual, p, out, scratch, threads);
+  else if (flat) conv2d_flat(in, *packed, bias, residual, p, out, scratch, threads);
   else conv2d_packed(in, *packed, bias, residual, p, out, scratch, threads);
 }
 

@@ -1,9 +1,10 @@
 #pragma once
 // 2D convolution (cross-correlation, as PyTorch's conv2d) with fused epilogue:
-//   out[n, co, y, x] = relu?( bias[co] + residual[n, co, y, x]
+//   out[n, co, y, x] = act( bias[co] + residual[n, co, y, x]
 //                            + sum_{ci in group(co), i, j} w[co, ci, i, j]
 //                                  * in[n, g*Cg + ci, y*sh - ph + i*dh, x*sw - pw + j*dw] )
-// zero padding; any kernel size, stride, padding, dilation and groups.
+// with act = ReLU, sigmoid (1 / (1 + exp(-x)), the heads') or none; zero padding; any
+// kernel size, stride, padding, dilation and groups.
 // Shapes: in [N, Cin, H, W], weight [Cout, Cin / groups, KH, KW], bias [Cout] or empty,
 // residual [N, Cout, Ho, Wo] or null, out [N, Cout, Ho, Wo] with
 //   Ho = (H + 2 ph - dh (KH - 1) - 1) / sh + 1 (and the same for W).
@@ -23,6 +24,7 @@ struct Conv2dParams {
   int dilation_h = 1, dilation_w = 1;
   int groups = 1;
   bool relu = false;
+  bool sigmoid = false;  // not with relu
 };
 
 // Output spatial size; throws std::invalid_argument naming the problem when the
@@ -48,7 +50,10 @@ Conv2dPackedWeights conv2d_pack_weights(ConstTensorViewF weight, const Conv2dPar
 // The CPU kernel. Per group, a packed GEMM (kernels/detail/packed_gemm.h): weights x
 // input patches, the patches packed block by block straight from the image (strided
 // convolutions read column-phase copies of the input so every patch row is contiguous),
-// bias / residual / ReLU applied as each tile is stored. Wide rows (>= 48 output pixels)
+// bias / residual / ReLU applied as each tile is stored. Other stride-1 convolutions
+// larger than 1x1 are computed on the zero-padded input's own grid, where every tap is one
+// constant offset for all output pixels, so patch rows are read in place (no packing);
+// the grid's extra columns are dropped as the epilogue copies rows out. Wide rows (>= 48 output pixels)
 // of layers with 8..32 output channels per group and stride 1 along rows go to the direct
 // kernel instead, which reads the image in place (a packed block would serve only one or
 // two register tiles there). Groups with fewer than 8 output
@@ -60,7 +65,8 @@ struct Conv2dScratch {
   std::vector<float> columns;  // im2col (small-group path)
   std::vector<float> phases;   // column phases of a strided convolution's input
   std::vector<float> panels;   // packed patch blocks (direct kernel: edge rows), one per thread
-  std::vector<int> offsets;    // direct kernel: tap offsets in the image and in the edge rows
+  std::vector<int> offsets;    // in-place kernels: tap offsets
+  std::vector<float> grid;     // flat-grid kernel: sums on the padded input's grid
   Conv2dPackedWeights packed;  // when the caller passes none
 };
 void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,

@@ -4,9 +4,34 @@
 #include <stdexcept>
 #include <vector>
 
+#include "kernels/detail/simd.h"
 #include "kernels/parallel.h"
 
 namespace hoplan::kernels {
+namespace {
+
+// One source row to 2w columns. Inside, column 2i is r[i-1] + 0.75 (r[i] - r[i-1]) and
+// column 2i+1 is r[i] + 0.25 (r[i+1] - r[i]) (the general taps give exactly these weights
+// at scale 2); the two border columns, and rows narrower than 2, go through the taps.
+HOPLAN_SIMD_CLONES
+void upsample_row(const float* r, int w, const int* cx0, const int* cx1, const float* cfx, float* out) {
+  if (w < 2) {
+    for (int x = 0; x < 2 * w; ++x) out[x] = r[cx0[x]] + cfx[x] * (r[cx1[x]] - r[cx0[x]]);
+    return;
+  }
+  out[0] = r[0] + cfx[0] * (r[cx1[0]] - r[0]);
+  for (int i = 1; i < w; ++i) out[2 * i] = r[i - 1] + 0.75f * (r[i] - r[i - 1]);
+  for (int i = 0; i + 1 < w; ++i) out[2 * i + 1] = r[i] + 0.25f * (r[i + 1] - r[i]);
+  const int last = 2 * w - 1;
+  out[last] = r[cx0[last]] + cfx[last] * (r[cx1[last]] - r[cx0[last]]);
+}
+
+HOPLAN_SIMD_CLONES
+void blend_rows(const float* top, const float* bottom, float fy, int n, float* out) {
+  for (int x = 0; x < n; ++x) out[x] = top[x] + fy * (bottom[x] - top[x]);
+}
+
+}  // namespace
 
 void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads) {
   if (out.shape != std::array<int, 4>{in.n(), in.c(), 2 * in.h(), 2 * in.w()}) {
@@ -28,25 +53,28 @@ void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int
   parallel_for(in.n() * in.c(), threads, [&](int plane) {
     const float* src = in.data + static_cast<std::size_t>(plane) * h * w;
     float* dst = out.data + static_cast<std::size_t>(plane) * 4 * h * w;
-    for (int y = 0; y < 2 * h; ++y) {
-      float* row = dst + static_cast<std::size_t>(y) * 2 * w;
-      if (mode == UpsampleMode::Nearest) {
+    if (mode == UpsampleMode::Nearest) {
+      for (int y = 0; y < 2 * h; ++y) {
+        float* row = dst + static_cast<std::size_t>(y) * 2 * w;
         const float* s = src + static_cast<std::size_t>(y / 2) * w;
         for (int x = 0; x < 2 * w; ++x) row[x] = s[x / 2];
-        continue;
       }
+      return;
+    }
+    // Rows first, then columns: the same arithmetic as lerp(lerp(r0), lerp(r1), fy) per
+    // output pixel, as contiguous loops.
+    thread_local std::vector<float> across;
+    across.resize(static_cast<std::size_t>(h) * 2 * w);
+    for (int y = 0; y < h; ++y) {
+      upsample_row(src + static_cast<std::size_t>(y) * w, w, cx0.data(), cx1.data(), cfx.data(),
+                   across.data() + static_cast<std::size_t>(y) * 2 * w);
+    }
+    for (int y = 0; y < 2 * h; ++y) {
       int y0, y1;
       float fy;
       taps(y, h, y0, y1, fy);
-      const float* r0 = src + static_cast<std::size_t>(y0) * w;
-      const float* r1 = src + static_cast<std::size_t>(y1) * w;
-      for (int x = 0; x < 2 * w; ++x) {
-        const int x0 = cx0[static_cast<std::size_t>(x)], x1 = cx1[static_cast<std::size_t>(x)];
-        const float fx = cfx[static_cast<std::size_t>(x)];
-        const float top = r0[x0] + fx * (r0[x1] - r0[x0]);
-        const float bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
-        row[x] = top + fy * (bottom - top);
-      }
+      blend_rows(across.data() + static_cast<std::size_t>(y0) * 2 * w, across.data() + static_cast<std::size_t>(y1) * 2 * w,
+                 fy, 2 * w, dst + static_cast<std::size_t>(y) * 2 * w);
     }
   });
 }

@@ -1,5 +1,5 @@
 #version 430
-// 2D convolution with fused bias, residual add and ReLU: the GPU twin of
+// 2D convolution with fused bias, residual add and ReLU or sigmoid: the GPU twin of
 // kernels/conv2d.cpp (generic variant: any kernel size, stride, padding, dilation and
 // groups). One invocation per output element: x = column, y = row, z = n * Cout + co.
 #ifndef LOCAL_X
@@ -22,7 +22,7 @@ uniform ivec2 u_stride;   // (h, w)
 uniform ivec2 u_pad;
 uniform ivec2 u_dilation;
 uniform int u_groups;
-uniform ivec3 u_flags;    // has bias, has residual, relu
+uniform ivec4 u_flags;    // has bias, has residual, relu, sigmoid
 
 void main() {
   int x = int(gl_GlobalInvocationID.x);
@@ -50,5 +50,6 @@ void main() {
   if (u_flags.x != 0) acc += bias[co];
   if (u_flags.y != 0) acc += residual[o];
   if (u_flags.z != 0) acc = max(acc, 0.0);
+  if (u_flags.w != 0) acc = 1.0 / (1.0 + exp(-acc));
   dst[o] = acc;
 }

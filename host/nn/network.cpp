@@ -179,6 +179,7 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   heat_conv_ = plain("neck.heat", 1, true);
   occupancy_head_ = plain("head.occupancy", 0, false);
   heatmap_head_ = plain("head.heatmap", 0, false);
+  occupancy_head_.params.sigmoid = heatmap_head_.params.sigmoid = true;
   fc1_w_ = to_tensor(weights.at("head.trajectory.fc1.weight"));
   fc1_b_ = weights.at("head.trajectory.fc1.bias").data;
   fc2_w_ = to_tensor(weights.at("head.trajectory.fc2.weight"));
@@ -282,10 +283,8 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
   step("upsample", up_[5], 0, [&] { nn_.upsample2x(full_out_, kernels::UpsampleMode::Bilinear, up_[5]); });  // twice the input
   conv(heat_conv_, up_[5], heat_out_);
   // Heads.
-  conv(occupancy_head_, full_out_, out_.occupancy);
-  step("sigmoid", out_.occupancy, 0, [&] { nn_.sigmoid(out_.occupancy); });
+  conv(occupancy_head_, full_out_, out_.occupancy);  // sigmoid fused
   conv(heatmap_head_, heat_out_, out_.heatmap);
-  step("sigmoid", out_.heatmap, 0, [&] { nn_.sigmoid(out_.heatmap); });
   step("avgpool", gap_, 0, [&] { nn_.global_avg_pool(out_.features[4], gap_); });
   step("head.trajectory.fc1", hidden_, fc1_w_.shape()[1], [&] { nn_.linear(gap_, fc1_w_, fc1_b_, true, hidden_); });
   step("head.trajectory.fc2", out_.trajectory, fc2_w_.shape()[1],

@@ -36,7 +36,7 @@ void Conv2dOp::run(const Tensor& in, const Tensor& weight, std::span<const float
   gl.Uniform2i(prog.uniform("u_pad"), p.pad_h, p.pad_w);
   gl.Uniform2i(prog.uniform("u_dilation"), p.dilation_h, p.dilation_w);
   gl.Uniform1i(prog.uniform("u_groups"), p.groups);
-  gl.Uniform3i(prog.uniform("u_flags"), bias.empty() ? 0 : 1, residual ? 1 : 0, p.relu ? 1 : 0);
+  gl.Uniform4i(prog.uniform("u_flags"), bias.empty() ? 0 : 1, residual ? 1 : 0, p.relu ? 1 : 0, p.sigmoid ? 1 : 0);
   rt.dispatch(prog, {o[3], o[2], o[0] * o[1]});
   out_.download(out.data(), out.size() * 4);
 }

@@ -111,6 +111,21 @@ void tile_sse2(HOPLAN_TILE_ARGS) {
     tile_columns<v4, 1, kMr>(kc, a, PanelRows{b}, col0, c, ldc, mr, nr, accumulate, last, e, row0);
 }
 
+#define HOPLAN_OFFSET_ARGS \
+  int kc, const float *a, const float *base, const int *offsets, float *c, std::ptrdiff_t ldc, int mr, int nr, bool accumulate
+
+__attribute__((target("avx512f,fma"))) void offset_avx512(HOPLAN_OFFSET_ARGS) {
+  tile_columns<v16, 2, kMr>(kc, a, TapRows{base, offsets}, 0, c, ldc, mr, nr, accumulate, false, Epilogue{}, 0);
+}
+__attribute__((target("avx2,fma"))) void offset_avx2(HOPLAN_OFFSET_ARGS) {
+  for (int col0 = 0; col0 < nr; col0 += 8)
+    tile_columns<v8, 1, kMr>(kc, a, TapRows{base, offsets}, col0, c, ldc, mr, nr, accumulate, false, Epilogue{}, 0);
+}
+void offset_sse2(HOPLAN_OFFSET_ARGS) {
+  for (int col0 = 0; col0 < nr; col0 += 4)
+    tile_columns<v4, 1, kMr>(kc, a, TapRows{base, offsets}, col0, c, ldc, mr, nr, accumulate, false, Epilogue{}, 0);
+}
+
 #define HOPLAN_DIRECT_ARGS                                                                                 \
   int k, const float *a, const float *base, const int *offsets, float *c, std::ptrdiff_t ldc, int mr, int nr, \
       const Epilogue &e, int row0
@@ -189,6 +204,15 @@ void pack_direct_a(const float* a, int m, int k, int lda, DirectA& p) {
       const float* src = a + static_cast<std::size_t>(q * kDirectMr + r) * lda;
       for (int kk = 0; kk < k; ++kk) dst[kk * kDirectMr + r] = src[kk];
     }
+  }
+}
+
+void offset_tile(int kc, const float* a_panel, const float* base, const int* offsets, float* c, std::ptrdiff_t ldc,
+                 int mr, int nr, bool accumulate) {
+  switch (current_isa().load(std::memory_order_relaxed)) {
+    case Isa::Avx512: return offset_avx512(kc, a_panel, base, offsets, c, ldc, mr, nr, accumulate);
+    case Isa::Avx2: return offset_avx2(kc, a_panel, base, offsets, c, ldc, mr, nr, accumulate);
+    case Isa::Sse2: return offset_sse2(kc, a_panel, base, offsets, c, ldc, mr, nr, accumulate);
   }
 }
 

@@ -47,6 +47,11 @@ struct Epilogue {
 void micro_tile(int kc, const float* a_panel, const float* b_panel, float* c, std::ptrdiff_t ldc, int mr, int nr,
                 bool accumulate, bool last, const Epilogue& e, int row0);
 
+// micro_tile with B rows read in place, step kk's at base + offsets[kk] (kNr floats are
+// read, whatever nr is), and no epilogue: the flat-grid convolution's tile.
+void offset_tile(int kc, const float* a_panel, const float* base, const int* offsets, float* c, std::ptrdiff_t ldc,
+                 int mr, int nr, bool accumulate);
+
 // The direct convolution (stride 1 along rows): a kDirectMr x kDirectNr tile of output
 // channels x pixels of one output row, over all K taps, reading B straight from the
 // input: tap kk's row starts at base + offsets[kk] (kDirectNr floats are read, whatever

@@ -31,6 +31,7 @@ TEST(Conv2dEquivalence, RandomShapesAndParameters) {
     p.pad_h = p.pad_w = r.integer(0, 2);
     p.dilation_h = p.dilation_w = r.integer(1, 2);
     p.relu = r.chance(0.5);
+    p.sigmoid = !p.relu && r.chance(0.4);
     const Shape in_shape{r.integer(1, 2), cin, r.integer(k * 2, 24), r.integer(k * 2, 24)};
     const Tensor in = random_tensor(r, in_shape), w = random_tensor(r, {cout, cin / p.groups, k, k});
     std::vector<float> bias;

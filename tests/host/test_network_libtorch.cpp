@@ -66,7 +66,7 @@ TEST(NetworkLibtorch, FoldedChannelsLastPeerIsTheSameNetwork) {
   const auto x = torch::from_blob(input.data(), {1, c.encoder.in_channels, 64, 64});
   const TorchOutputs plain = torch_forward(c, torch_weights(w), x);
   const TorchOutputs folded =
-      torch_forward(c, folded_torch_weights(w, true), x.contiguous(torch::MemoryFormat::ChannelsLast));
+      torch_forward(c, folded_torch_weights(w), x.contiguous(torch::MemoryFormat::ChannelsLast));
   for (const auto& [a, b] : {std::pair{plain.heatmap, folded.heatmap}, std::pair{plain.trajectory, folded.trajectory},
                              std::pair{plain.features[4], folded.features[4]}}) {
     EXPECT_LT((a - b.contiguous()).norm().item<double>() / a.norm().item<double>(), 1e-5);

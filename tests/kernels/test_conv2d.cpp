@@ -66,6 +66,7 @@ TEST(Conv2d, GemmKernelMatchesDirectSpec) {
     p.dilation_h = r.integer(1, 2);
     p.dilation_w = r.integer(1, 2);
     p.relu = r.chance(0.5);
+    p.sigmoid = !p.relu && r.chance(0.4);
     const Shape in_shape{r.integer(1, 2), cin, r.integer(kh * p.dilation_h, 20), r.integer(kw * p.dilation_w, 20)};
     const Shape w_shape{cout, cin / p.groups, kh, kw};
     const auto out_shape = kernels::conv2d_output_shape(in_shape, w_shape, p);
@@ -101,6 +102,7 @@ void packed_sweep(std::uint32_t seed, int cases, bool wide) {
     p.pad_w = r.integer(0, kw / 2 + 1);
     p.dilation_h = p.dilation_w = r.chance(0.8) ? 1 : 2;
     p.relu = r.chance(0.5);
+    p.sigmoid = !p.relu && r.chance(0.4);
     const int h = r.integer(kh * p.dilation_h, wide ? 8 : 40);
     const int w = wide ? r.integer(48 + (kw - 1) * p.dilation_w, 110) : r.integer(kw * p.dilation_w, 40);
     const Shape in_shape{r.integer(1, 2), cin, h, w}, w_shape{cout, cin / p.groups, kh, kw};

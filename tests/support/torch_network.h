@@ -1,9 +1,9 @@
 #pragma once
 // The hoplan network written with libtorch's functional ops from the same weight map
 // (BatchNorm unfolded, eval mode): the reference for tests/host/test_network_libtorch.cpp
-// and the peer of bench/bench_network.cpp, which gives libtorch its best case: tensors
-// made once, BatchNorm folded into the convolutions (folded_torch_weights), optionally
-// channels-last. Test and benchmark code only.
+// and the peer of bench/bench_network.cpp, which runs it with tensors made once, NCHW or
+// channels-last input, BatchNorm as is or folded into the convolutions
+// (folded_torch_weights), and takes the fastest. Test and benchmark code only.
 #include <torch/torch.h>
 
 #include <map>
@@ -29,7 +29,7 @@ inline TorchWeights torch_weights(const Weights& w) {
 
 // Every conv + BatchNorm pair as one convolution with a bias (what torch.jit.freeze or
 // fuse_modules would give a PyTorch user); the neck and heads are as they are.
-inline TorchWeights folded_torch_weights(const Weights& w, bool channels_last) {
+inline TorchWeights folded_torch_weights(const Weights& w) {
   TorchWeights t;
   for (const auto& [name, a] : w) {
     const bool bn = name.find("running_") != std::string::npos ||
@@ -52,10 +52,6 @@ inline TorchWeights folded_torch_weights(const Weights& w, bool channels_last) {
     t[conv + ".weight"] = to_torch(fw);
     t[conv + ".bias"] = to_torch(fb);
     t[conv + ".folded"] = torch::empty({0});  // marks the pair as folded
-  }
-  if (channels_last) {
-    for (auto& [name, v] : t)
-      if (v.dim() == 4) v = v.contiguous(torch::MemoryFormat::ChannelsLast);
   }
   return t;
 }
