@@ -22,12 +22,15 @@ struct Layer {
   const char* name;
   int cin, cout, size, k, stride, groups;
 };
-// ResNet-50 at 224: the stem, a bottleneck's 1x1 and 3x3 at each stage.
+// ResNet-50 at 224: the stem, a bottleneck's 1x1 and 3x3 at each stage; the neck.
 const Layer kLayers[] = {
     {"stem_7x7s2_3-64@224", 3, 64, 224, 7, 2, 1},   {"l1_1x1_64-256@56", 64, 256, 56, 1, 1, 1},
     {"l1_3x3_64-64@56", 64, 64, 56, 3, 1, 1},       {"l2_3x3_128-128@28", 128, 128, 28, 3, 1, 1},
     {"l3_3x3_256-256@14", 256, 256, 14, 3, 1, 1},   {"l4_1x1_2048-512@7", 2048, 512, 7, 1, 1, 1},
     {"l4_3x3_512-512@7", 512, 512, 7, 3, 1, 1},
+    // the neck and heads of hoplan-r50
+    {"neck_heat_3x3_32-16@448", 32, 16, 448, 3, 1, 1}, {"neck_full_3x3_32-32@224", 32, 32, 224, 3, 1, 1},
+    {"head_1x1_16-16@448", 16, 16, 448, 1, 1, 1},
 };
 
 struct Case {

@@ -205,83 +205,29 @@ void conv2d_small_groups(ConstTensorViewF in, ConstTensorViewF weight, std::span
 }
 
 
-// Where the patch rows of one input group come from: the planes themselves, or (stride_w
-// > 1) their column phases, phase r of plane c holding columns r, r + s, r + 2s, ...
-struct PatchSource {
-  const float* planes;
-  int h, w, wp;  // input plane size; phase plane width (w when unstrided)
-  int kh, kw, sh, sw, ph, pw, dh, dw, wo;
-  bool pointwise;  // 1x1, stride 1, no padding: patch rows are the planes' own rows
-};
-
-// Patch block rows [k0, k0 + kc) x output pixels [col0, col0 + nr) into a kc x kNr panel
-// (zero columns past nr). Pixels are cut into runs of one output row, each a contiguous
-// (phase-)row segment of the input with zeros where it leaves the image.
-void pack_patches(const PatchSource& s, int k0, int kc, int col0, int nr, float* dst) {
+// Rows [k0, k0 + kc) (input channels) x pixels [col0, col0 + nr) of a 1x1 stride-1
+// convolution's input into a kc x kNr panel, zero columns past nr.
+void pack_pointwise(const float* planes, std::size_t plane, int k0, int kc, int col0, int nr, float* dst) {
   using detail::kNr;
-  if (s.pointwise) {
-    const std::size_t plane = static_cast<std::size_t>(s.h) * s.w;
-    for (int kk = 0; kk < kc; ++kk) {
-      float* row = dst + kk * kNr;
-      std::memcpy(row, s.planes + (k0 + kk) * plane + col0, sizeof(float) * static_cast<std::size_t>(nr));
-      std::fill(row + nr, row + kNr, 0.0f);
-    }
-    return;
-  }
-  struct Run {
-    int y, x, len, at;
-  };
-  Run runs[kNr];
-  int n_runs = 0;
-  for (int q = 0; q < nr;) {
-    const int y = (col0 + q) / s.wo, x = (col0 + q) % s.wo;
-    const int len = std::min(nr - q, s.wo - x);
-    runs[n_runs++] = {y, x, len, q};
-    q += len;
-  }
-  const int taps = s.kh * s.kw;
-  int ci = k0 / taps, i = (k0 % taps) / s.kw, j = k0 % s.kw;
   for (int kk = 0; kk < kc; ++kk) {
     float* row = dst + kk * kNr;
-    const int t = j * s.dw - s.pw;            // column offset of this tap
-    const int r = ((t % s.sw) + s.sw) % s.sw;  // its phase
-    const int shift = (t - r) / s.sw;          // and shift within the phase plane
-    const int valid = (s.w - r + s.sw - 1) / s.sw;
-    const float* plane = s.planes + (static_cast<std::size_t>(ci) * s.sw + r) * s.h * s.wp;
-    for (int u = 0; u < n_runs; ++u) {
-      const Run& run = runs[u];
-      float* d = row + run.at;
-      const int yy = run.y * s.sh - s.ph + i * s.dh;
-      if (yy < 0 || yy >= s.h) {
-        std::fill(d, d + run.len, 0.0f);
-        continue;
-      }
-      const int xs = run.x + shift;
-      const int lo = std::clamp(-xs, 0, run.len), hi = std::clamp(valid - xs, lo, run.len);
-      std::fill(d, d + lo, 0.0f);
-      std::memcpy(d + lo, plane + static_cast<std::size_t>(yy) * s.wp + xs + lo, sizeof(float) * static_cast<std::size_t>(hi - lo));
-      std::fill(d + hi, d + run.len, 0.0f);
-    }
+    std::memcpy(row, planes + (k0 + kk) * plane + col0, sizeof(float) * static_cast<std::size_t>(nr));
     std::fill(row + nr, row + kNr, 0.0f);
-    if (++j == s.kw) {
-      j = 0;
-      if (++i == s.kh) i = 0, ++ci;
-    }
   }
 }
 
 constexpr int kBlockPanels = 8;  // B panels packed per block: 8 x 32 pixels x kc (256 KiB, L2)
 
-void conv2d_packed(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
-                   const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
-                   int threads) {
+// 1x1 stride-1 convolutions: the packed GEMM, each packed input block serving every
+// output channel's tiles.
+void conv2d_pointwise(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
+                      const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
+                      int threads) {
   using detail::kMr;
   using detail::kNr;
-  const int kh = packed.shape[2], kw = packed.shape[3];
   const int cg_in = packed.shape[1], cg_out = packed.shape[0] / p.groups;
-  const int h = in.h(), w = in.w(), cols = out.h() * out.w();
-  const int sw = p.stride_w, wp = (w + sw - 1) / sw;
-  const bool pointwise = kh == 1 && kw == 1 && p.stride_h == 1 && p.stride_w == 1 && p.pad_h == 0 && p.pad_w == 0;
+  const std::size_t plane = static_cast<std::size_t>(in.h()) * in.w();
+  const int cols = out.h() * out.w();
   const int n_panels = (cols + kNr - 1) / kNr;
   const int m_panels = (cg_out + kMr - 1) / kMr;
   // Output pixels when there are plenty, else output channels (small late layers).
@@ -289,33 +235,9 @@ void conv2d_packed(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
   const int chunks = std::max(1, std::min(threads, by_pixels ? n_panels : m_panels));
   const std::size_t block_floats = static_cast<std::size_t>(detail::kKc) * kBlockPanels * kNr;
   if (scratch.panels.size() < block_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(block_floats * chunks);
-  auto phase_used = [&](int r) {  // by some tap: r = (j dw - pw) mod sw
-    for (int j = 0; j < kw; ++j)
-      if (((j * p.dilation_w - p.pad_w) % sw + sw) % sw == r) return true;
-    return false;
-  };
-  if (sw > 1) scratch.phases.resize(static_cast<std::size_t>(cg_in) * sw * h * wp);
-
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
-      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
-      if (sw > 1) {
-        parallel_for(cg_in, threads, [&](int c) {
-          for (int r = 0; r < sw; ++r) {
-            if (!phase_used(r)) continue;
-            float* dst = scratch.phases.data() + (static_cast<std::size_t>(c) * sw + r) * h * wp;
-            const float* plane = src + static_cast<std::size_t>(c) * h * w;
-            for (int y = 0; y < h; ++y) {
-              for (int x = 0; x < wp; ++x) {
-                const int xx = x * sw + r;
-                dst[static_cast<std::size_t>(y) * wp + x] = xx < w ? plane[static_cast<std::size_t>(y) * w + xx] : 0.0f;
-              }
-            }
-          }
-        });
-      }
-      const PatchSource ps{sw > 1 ? scratch.phases.data() : src, h, w, sw > 1 ? wp : w, kh, kw, p.stride_h, sw,
-                           p.pad_h, p.pad_w, p.dilation_h, p.dilation_w, out.w(), pointwise};
+      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * plane;
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
       const std::size_t plane0 = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
       float* c = out.data + plane0 * cols;
@@ -333,7 +255,8 @@ void conv2d_packed(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
             const int k0 = a.k_begin[static_cast<std::size_t>(blk)];
             const int kc = a.k_begin[static_cast<std::size_t>(blk) + 1] - k0;
             for (int q = nb0; q < nb1; ++q) {
-              pack_patches(ps, k0, kc, q * kNr, std::min(kNr, cols - q * kNr), panels + static_cast<std::size_t>(q - nb0) * kc * kNr);
+              pack_pointwise(src, plane, k0, kc, q * kNr, std::min(kNr, cols - q * kNr),
+                             panels + static_cast<std::size_t>(q - nb0) * kc * kNr);
             }
             const bool last = blk + 1 == a.blocks();
             for (int mp = mp0; mp < mp1; ++mp) {
@@ -362,9 +285,12 @@ bool has_direct_form(const std::array<int, 4>& weight, const Conv2dParams& p) {
   return p.stride_w == 1 && cg_out >= kMinPackedRows && cg_out <= kMaxDirectRows;
 }
 
-// Stride-1 convolutions larger than 1x1 on the padded input's grid (see conv2d.h): tile
-// sums into scratch.grid [cg_out x ho * wp], then rows out with bias, residual and ReLU.
-void conv2d_flat(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
+// Convolutions on the grid of their input's phases (conv2d.h): phase (a, b) of the
+// zero-padded input holds its rows a, a + sh, ... and columns b, b + sw, ...; tap (ci, i,
+// j) of output pixel (y, x) is then phase (i dh mod sh, j dw mod sw) at row y + i dh / sh,
+// column x + j dw / sw: one constant offset for all pixels q = y wq + x. Tile sums go to
+// scratch.grid [cg_out x ho wq], then rows out with bias, residual and activation.
+void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
                  const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
                  int threads) {
   using detail::kMr;
@@ -372,18 +298,33 @@ void conv2d_flat(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::sp
   const int kh = packed.shape[2], kw = packed.shape[3];
   const int cg_in = packed.shape[1], cg_out = packed.shape[0] / p.groups;
   const int h = in.h(), w = in.w(), ho = out.h(), wo = out.w(), cols = ho * wo;
-  const int hp = h + 2 * p.pad_h, wp = w + 2 * p.pad_w;
-  const std::size_t plane = static_cast<std::size_t>(hp) * wp;
-  const int grid = ho * wp;  // output pixels on the padded grid, wp - wo of each row unused
+  const int sh = p.stride_h, sw = p.stride_w;
+  const int hq = (h + 2 * p.pad_h + sh - 1) / sh, wq = (w + 2 * p.pad_w + sw - 1) / sw;  // one phase
+  const std::size_t phase = static_cast<std::size_t>(hq) * wq;
+  const std::size_t channel = phase * sh * sw;
+  const int grid = ho * wq;  // output pixels on the phase grid, wq - wo of each row unused
   const int k = cg_in * kh * kw;
-  // Slack past the last plane: the last tile reads kNr floats from its last tap.
-  scratch.phases.assign(static_cast<std::size_t>(cg_in) * plane + kNr + static_cast<std::size_t>(wp), 0.0f);
+  auto phase_used = [&](int a, int b) {
+    for (int i = 0; i < kh; ++i)
+      for (int j = 0; j < kw; ++j)
+        if ((i * p.dilation_h) % sh == a && (j * p.dilation_w) % sw == b) return true;
+    return false;
+  };
+  // Slack past the last channel: the last tile reads kNr floats from its last tap.
+  const std::size_t slack = kNr + static_cast<std::size_t>(wq);
+  scratch.phases.resize(static_cast<std::size_t>(cg_in) * channel + slack);
+  std::fill(scratch.phases.end() - static_cast<std::ptrdiff_t>(slack), scratch.phases.end(), 0.0f);
   scratch.grid.resize(static_cast<std::size_t>(cg_out) * grid);
   scratch.offsets.resize(static_cast<std::size_t>(k));
-  for (int ci = 0, t = 0; ci < cg_in; ++ci)
-    for (int i = 0; i < kh; ++i)
-      for (int j = 0; j < kw; ++j, ++t)
-        scratch.offsets[static_cast<std::size_t>(t)] = static_cast<int>(ci * plane) + i * p.dilation_h * wp + j * p.dilation_w;
+  for (int ci = 0, t = 0; ci < cg_in; ++ci) {
+    for (int i = 0; i < kh; ++i) {
+      for (int j = 0; j < kw; ++j, ++t) {
+        const int ii = i * p.dilation_h, jj = j * p.dilation_w;
+        scratch.offsets[static_cast<std::size_t>(t)] =
+            static_cast<int>(ci * channel + static_cast<std::size_t>((ii % sh) * sw + jj % sw) * phase) + (ii / sh) * wq + jj / sw;
+      }
+    }
+  }
   const int n_tiles = (grid + kNr - 1) / kNr;
   const int m_panels = (cg_out + kMr - 1) / kMr;
   const bool by_pixels = n_tiles >= 4 * threads || m_panels < threads;
@@ -393,9 +334,31 @@ void conv2d_flat(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::sp
       const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
       float* padded = scratch.phases.data();
       parallel_for(cg_in, threads, [&](int c) {
-        for (int y = 0; y < h; ++y) {
-          std::memcpy(padded + c * plane + static_cast<std::size_t>(y + p.pad_h) * wp + p.pad_w,
-                      src + (static_cast<std::size_t>(c) * h + y) * w, sizeof(float) * static_cast<std::size_t>(w));
+        const float* plane = src + static_cast<std::size_t>(c) * h * w;
+        for (int a = 0; a < sh; ++a) {
+          for (int b = 0; b < sw; ++b) {
+            if (!phase_used(a, b)) continue;
+            float* dst = padded + c * channel + static_cast<std::size_t>(a * sw + b) * phase;
+            // Columns v with 0 <= v sw + b - pw < w.
+            const int v_lo = std::clamp((p.pad_w - b + sw - 1) / sw, 0, wq);
+            const int v_hi = std::clamp((w + p.pad_w - b + sw - 1) / sw, v_lo, wq);
+            for (int u = 0; u < hq; ++u) {
+              float* row = dst + static_cast<std::size_t>(u) * wq;
+              const int yy = u * sh + a - p.pad_h;
+              if (yy < 0 || yy >= h) {
+                std::fill(row, row + wq, 0.0f);
+                continue;
+              }
+              const float* s = plane + static_cast<std::size_t>(yy) * w + (v_lo * sw + b - p.pad_w);
+              std::fill(row, row + v_lo, 0.0f);
+              if (sw == 1) {
+                std::memcpy(row + v_lo, s, sizeof(float) * static_cast<std::size_t>(v_hi - v_lo));
+              } else {
+                for (int v = v_lo; v < v_hi; ++v) row[v] = s[(v - v_lo) * sw];
+              }
+              std::fill(row + v_hi, row + wq, 0.0f);
+            }
+          }
         }
       });
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
@@ -407,6 +370,12 @@ void conv2d_flat(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::sp
         const int mp1 = by_pixels ? m_panels : static_cast<int>(static_cast<long>(m_panels) * (t + 1) / chunks);
         for (int tb0 = tp0; tb0 < tp1; tb0 += kBlockPanels) {
           const int tb1 = std::min(tp1, tb0 + kBlockPanels);
+          // The next block's leading tap row of every channel (see conv2d_direct).
+          for (int ci = 0; ci < cg_in && tb1 < tp1; ++ci) {
+            const float* row = padded + scratch.offsets[static_cast<std::size_t>((ci + 1) * kh * kw - 1)] +
+                               static_cast<std::size_t>(tb1) * kNr;
+            for (int x = 0; x < kBlockPanels * kNr; x += 16) __builtin_prefetch(row + x);
+          }
           for (int blk = 0; blk < a.blocks(); ++blk) {
             const int k0 = a.k_begin[static_cast<std::size_t>(blk)];
             const int kc = a.k_begin[static_cast<std::size_t>(blk) + 1] - k0;
@@ -426,7 +395,7 @@ void conv2d_flat(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::sp
       parallel_for(cg_out, threads, [&](int co) {
         const float b = bias.empty() ? 0.0f : bias[static_cast<std::size_t>(g) * cg_out + co];
         for (int y = 0; y < ho; ++y) {
-          const float* s = sums + static_cast<std::size_t>(co) * grid + static_cast<std::size_t>(y) * wp;
+          const float* s = sums + static_cast<std::size_t>(co) * grid + static_cast<std::size_t>(y) * wq;
           float* d = out.data + (plane0 + co) * cols + static_cast<std::size_t>(y) * wo;
           const float* r = residual ? residual->data + (plane0 + co) * cols + static_cast<std::size_t>(y) * wo : nullptr;
           for (int x = 0; x < wo; ++x) {
@@ -501,6 +470,16 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
           const int nr = std::min(kDirectNr, wo - x0);
           const int yy0 = y * p.stride_h - p.pad_h, xx0 = x0 - p.pad_w;
           const bool interior = yy0 >= 0 && yy0 + (kh - 1) * p.dilation_h < h && xx0 >= 0 && xx0 + span <= w;
+          // The one input row the next output row adds, from every plane: 32+ rows a
+          // plane apart are more streams than the hardware prefetcher follows.
+          const int ahead = yy0 + p.stride_h + (kh - 1) * p.dilation_h;
+          if (ahead >= 0 && ahead < h) {
+            const int x_lo = std::max(0, xx0), x_hi = std::min(w, xx0 + span);
+            for (int ci = 0; ci < cg_in; ++ci) {
+              const float* row = src + (static_cast<std::size_t>(ci) * h + ahead) * w;
+              for (int x = x_lo; x < x_hi; x += 16) __builtin_prefetch(row + x);
+            }
+          }
           const float* base;
           const int* offsets;
           if (interior) {
@@ -570,10 +549,11 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
     pack_weights_into(weight, p, scratch.packed);
     packed = &scratch.packed;
   }
-  const bool flat = p.stride_h == 1 && p.stride_w == 1 && weight.h() * weight.w() > 1;
+  const bool pointwise = weight.h() == 1 && weight.w() == 1 && p.stride_h == 1 && p.stride_w == 1 && p.pad_h == 0 &&
+                         p.pad_w == 0;
   if (direct) conv2d_direct(in, *packed, bias, residual, p, out, scratch, threads);
-  else if (flat) conv2d_flat(in, *packed, bias, residual, p, out, scratch, threads);
-  else conv2d_packed(in, *packed, bias, residual, p, out, scratch, threads);
+  else if (pointwise) conv2d_pointwise(in, *packed, bias, residual, p, out, scratch, threads);
+  else conv2d_phase_grid(in, *packed, bias, residual, p, out, scratch, threads);
 }
 
 }  // namespace hoplan::kernels

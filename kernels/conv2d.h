@@ -47,26 +47,28 @@ struct Conv2dPackedWeights {
 };
 Conv2dPackedWeights conv2d_pack_weights(ConstTensorViewF weight, const Conv2dParams& p);
 
-// The CPU kernel. Per group, a packed GEMM (kernels/detail/packed_gemm.h): weights x
-// input patches, the patches packed block by block straight from the image (strided
-// convolutions read column-phase copies of the input so every patch row is contiguous),
-// bias / residual / ReLU applied as each tile is stored. Other stride-1 convolutions
-// larger than 1x1 are computed on the zero-padded input's own grid, where every tap is one
-// constant offset for all output pixels, so patch rows are read in place (no packing);
-// the grid's extra columns are dropped as the epilogue copies rows out. Wide rows (>= 48 output pixels)
-// of layers with 8..32 output channels per group and stride 1 along rows go to the direct
-// kernel instead, which reads the image in place (a packed block would serve only one or
-// two register tiles there). Groups with fewer than 8 output
-// channels (depthwise and the like) use im2col and a small-tile GEMM instead, threads over
-// groups. `threads` (0 = all cores) split output pixels, or output channels when the
-// image is small. `packed` may be null (the weights are then packed per call); scratch
-// is reused between calls (no allocation once warm).
+// The CPU kernel, per group, on 14 x 32 (channels x pixels) register tiles of
+// kernels/detail/packed_gemm.h, bias / residual / activation fused:
+//  - 1x1 stride 1: a packed GEMM, weights x input blocks packed to fit L2, each block
+//    serving every output channel;
+//  - every other shape: the "phase grid". Phase (a, b) of the zero-padded input holds its
+//    rows a, a + sh, ... and columns b, b + sw, ...; on that grid each tap of every output
+//    pixel is one constant offset, so patch rows are read in place (no im2col, no
+//    packing), and the grid's few extra columns are dropped as rows are copied out;
+//  - rows of >= 48 output pixels in layers with 8..32 output channels per group and
+//    stride 1 along rows (the neck and heads): the direct kernel, 8 x 48 tiles reading
+//    the image itself, its next rows prefetched;
+//  - groups with fewer than 8 output channels (depthwise and the like): im2col and a
+//    small-tile GEMM, threads over groups.
+// `threads` (0 = all cores) split output pixels, or output channels when the image is
+// small. `packed` may be null (the weights are then packed per call); scratch is reused
+// between calls (no allocation once warm).
 struct Conv2dScratch {
   std::vector<float> columns;  // im2col (small-group path)
-  std::vector<float> phases;   // column phases of a strided convolution's input
-  std::vector<float> panels;   // packed patch blocks (direct kernel: edge rows), one per thread
+  std::vector<float> phases;   // phase-grid kernel: the padded input's phases
+  std::vector<float> panels;   // packed input blocks (direct kernel: edge rows), one per thread
   std::vector<int> offsets;    // in-place kernels: tap offsets
-  std::vector<float> grid;     // flat-grid kernel: sums on the padded input's grid
+  std::vector<float> grid;     // phase-grid kernel: tile sums on the grid
   Conv2dPackedWeights packed;  // when the caller passes none
 };
 void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,

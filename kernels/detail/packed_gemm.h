@@ -48,7 +48,7 @@ void micro_tile(int kc, const float* a_panel, const float* b_panel, float* c, st
                 bool accumulate, bool last, const Epilogue& e, int row0);
 
 // micro_tile with B rows read in place, step kk's at base + offsets[kk] (kNr floats are
-// read, whatever nr is), and no epilogue: the flat-grid convolution's tile.
+// read, whatever nr is), and no epilogue: the phase-grid convolution's tile.
 void offset_tile(int kc, const float* a_panel, const float* base, const int* offsets, float* c, std::ptrdiff_t ldc,
                  int mr, int nr, bool accumulate);
 
