@@ -199,7 +199,32 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
     for (Conv& c : lateral_conv_) pack(c);
     for (Conv& c : fuse_conv_) pack(c);
     for (Conv* c : {&full_conv_, &heat_conv_, &occupancy_head_, &heatmap_head_}) pack(*c);
+  } else {
+    upload_weights();
   }
+}
+
+void Network::upload_weights() {
+  auto up = [](Conv& c) {
+    c.gpu_weight.upload_f32(c.weight.data(), c.weight.shape());
+    if (!c.bias.empty()) c.gpu_bias.assign(c.bias.data(), c.bias.size() * 4);
+  };
+  up(stem_);
+  for (auto& stage : stages_) {
+    for (Block& b : stage) {
+      up(b.a);
+      up(b.b);
+      if (bottleneck_) up(b.c);
+      if (b.has_down) up(b.down);
+    }
+  }
+  for (Conv& c : lateral_conv_) up(c);
+  for (Conv& c : fuse_conv_) up(c);
+  for (Conv* c : {&full_conv_, &heat_conv_, &occupancy_head_, &heatmap_head_}) up(*c);
+  g_fc1_w_.upload_f32(fc1_w_.data(), fc1_w_.shape());
+  g_fc2_w_.upload_f32(fc2_w_.data(), fc2_w_.shape());
+  g_fc1_b_.assign(fc1_b_.data(), fc1_b_.size() * 4);
+  g_fc2_b_.assign(fc2_b_.data(), fc2_b_.size() * 4);
 }
 
 Network Network::from_file(const NetworkConfig& config, const std::string& path, ops::ComputeDevice device) {
@@ -216,16 +241,28 @@ Network Network::from_file(const NetworkConfig& config, const std::string& path,
   }
 }
 
-template <typename F>
-void Network::step(const char* name, const Tensor& out, double macs_per_output, F&& run) {
+namespace {
+const Shape& shape_of(const Tensor& t) { return t.shape(); }
+const Shape& shape_of(const gl::GpuTensor& t) { return t.shape; }
+}  // namespace
+
+template <typename T, typename F>
+void Network::step(const char* name, const T& out, double macs_per_output, F&& run) {
   const auto t0 = std::chrono::steady_clock::now();
   run();
-  const double flops = 2.0 * static_cast<double>(out.size()) * macs_per_output;
+  const double flops = 2.0 * static_cast<double>(shape_count(shape_of(out))) * macs_per_output;
   flops_ += flops;
   if (!profiling_) return;
   if (device_.uses_gl()) device_.runtime().finish();
-  timings_.push_back({name, shape_string(out.shape()), flops,
+  timings_.push_back({name, shape_string(shape_of(out)), flops,
                       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()});
+}
+
+void Network::conv(const Conv& c, const gl::GpuTensor& in, gl::GpuTensor& out, const gl::GpuTensor* residual) {
+  const Shape& w = c.weight.shape();
+  step(c.name.c_str(), out, static_cast<double>(w[1]) * w[2] * w[3], [&] {
+    conv_op_.run_gpu(in, c.gpu_weight, c.bias.empty() ? nullptr : &c.gpu_bias, residual, c.params, out);
+  });
 }
 
 void Network::conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual) {
@@ -248,6 +285,10 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
   }
   timings_.clear();
   flops_ = 0;
+  return device_.uses_gl() ? forward_gpu(input) : forward_cpu(input);
+}
+
+const NetworkOutputs& Network::forward_cpu(const Tensor& input) {
   // Encoder.
   conv(stem_, input, out_.features[0]);  // C1, stride 2
   step("maxpool", pooled_stem_, 0, [&] { nn_.max_pool2d(out_.features[0], {3, 2, 1}, pooled_stem_); });  // stride 4
@@ -289,6 +330,64 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
   step("head.trajectory.fc1", hidden_, fc1_w_.shape()[1], [&] { nn_.linear(gap_, fc1_w_, fc1_b_, true, hidden_); });
   step("head.trajectory.fc2", out_.trajectory, fc2_w_.shape()[1],
        [&] { nn_.linear(hidden_, fc2_w_, fc2_b_, false, out_.trajectory); });
+  return out_;
+}
+
+
+const NetworkOutputs& Network::forward_gpu(const Tensor& input) {
+  g_input_.upload_f32(input.data(), input.shape());
+  // Encoder.
+  conv(stem_, g_input_, g_features_[0]);
+  step("maxpool", g_pooled_, 0, [&] { nn_.max_pool2d_gpu(g_features_[0], {3, 2, 1}, g_pooled_); });
+  const gl::GpuTensor* x = &g_pooled_;
+  for (std::size_t st = 0; st < 4; ++st) {
+    for (Block& b : stages_[st]) {
+      gl::GpuTensor& result = &b == &stages_[st].back() ? g_features_[st + 1] : b.g_out;
+      const gl::GpuTensor* identity = x;
+      if (b.has_down) {
+        conv(b.down, *x, b.g_tdown);
+        identity = &b.g_tdown;
+      }
+      conv(b.a, *x, b.g_ta);
+      if (bottleneck_) {
+        conv(b.b, b.g_ta, b.g_tb);
+        conv(b.c, b.g_tb, result, identity);
+      } else {
+        conv(b.b, b.g_ta, result, identity);
+      }
+      x = &result;
+    }
+  }
+  // Neck.
+  for (int i = 0; i < 5; ++i) conv(lateral_conv_[i], g_features_[i], g_lat_[i]);
+  for (int i = 3; i >= 0; --i) {
+    step("upsample", g_up_[i], 0,
+         [&] { nn_.upsample2x_gpu(i == 3 ? g_lat_[4] : g_level_[i + 1], kernels::UpsampleMode::Bilinear, g_up_[i]); });
+    step("concat", g_cat_[i], 0, [&] { nn_.concat_channels_gpu(g_up_[i], g_lat_[i], g_cat_[i]); });
+    conv(fuse_conv_[i], g_cat_[i], g_level_[i]);
+  }
+  step("upsample", g_up_[4], 0, [&] { nn_.upsample2x_gpu(g_level_[0], kernels::UpsampleMode::Bilinear, g_up_[4]); });
+  conv(full_conv_, g_up_[4], g_full_);
+  step("upsample", g_up_[5], 0, [&] { nn_.upsample2x_gpu(g_full_, kernels::UpsampleMode::Bilinear, g_up_[5]); });
+  conv(heat_conv_, g_up_[5], g_heat_);
+  // Heads (sigmoid fused).
+  conv(occupancy_head_, g_full_, g_occupancy_);
+  conv(heatmap_head_, g_heat_, g_heatmap_);
+  step("avgpool", g_gap_, 0, [&] { nn_.global_avg_pool_gpu(g_features_[4], g_gap_); });
+  step("head.trajectory.fc1", g_hidden_, fc1_w_.shape()[1],
+       [&] { nn_.linear_gpu(g_gap_, g_fc1_w_, &g_fc1_b_, true, g_hidden_); });
+  step("head.trajectory.fc2", g_trajectory_, fc2_w_.shape()[1],
+       [&] { nn_.linear_gpu(g_hidden_, g_fc2_w_, &g_fc2_b_, false, g_trajectory_); });
+  auto down = [](const gl::GpuTensor& g, Tensor& t) {
+    t.resize(g.shape);
+    g.download_f32(t.data());
+  };
+  down(g_trajectory_, out_.trajectory);
+  down(g_heatmap_, out_.heatmap);
+  down(g_occupancy_, out_.occupancy);
+  if (download_features_) {
+    for (std::size_t i = 0; i < 5; ++i) down(g_features_[i], out_.features[i]);
+  }
   return out_;
 }
 

@@ -60,6 +60,8 @@ class Network {
   const NetworkOutputs& forward(const Tensor& input);
   const NetworkConfig& config() const { return config_; }
 
+  // GL: whether forward also reads C1..C5 back (on by default; the three outputs always are).
+  void set_download_features(bool on) { download_features_ = on; }
   // When on, each forward records every step's wall time (after a device sync on GL).
   void set_profiling(bool on) { profiling_ = on; }
   const std::vector<LayerTiming>& layer_timings() const { return timings_; }
@@ -73,18 +75,26 @@ class Network {
     std::vector<float> bias;
     kernels::Conv2dParams params;
     kernels::Conv2dPackedWeights packed;  // for the CPU kernel (empty on GL)
+    gl::GpuTensor gpu_weight;             // on GL: uploaded once at load
+    gl::Buffer gpu_bias;
   };
   struct Block {
     Conv a, b, c;  // c unused for basic blocks
     bool has_down = false;
     Conv down;
     Tensor ta, tb, tdown, out;  // this block's activations, allocated once per input size
+    gl::GpuTensor g_ta, g_tb, g_tdown, g_out;  // the same on GL, resident on the device
   };
   void conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual = nullptr);
+  void conv(const Conv& c, const gl::GpuTensor& in, gl::GpuTensor& out, const gl::GpuTensor* residual = nullptr);
+  void upload_weights();
+  const NetworkOutputs& forward_cpu(const Tensor& input);
+  // Every activation stays on the device; the input goes up and the outputs come down once.
+  const NetworkOutputs& forward_gpu(const Tensor& input);
   // Runs one step; counts its FLOPs (2 x out.size() x macs_per_output) and, when
   // profiling, records its time.
-  template <typename F>
-  void step(const char* name, const Tensor& out, double macs_per_output, F&& run);
+  template <typename T, typename F>
+  void step(const char* name, const T& out, double macs_per_output, F&& run);
 
   NetworkConfig config_;
   ops::ComputeDevice device_;
@@ -95,6 +105,11 @@ class Network {
   Conv lateral_conv_[5], fuse_conv_[4], full_conv_, heat_conv_, occupancy_head_, heatmap_head_;
   Tensor fc1_w_, fc2_w_;
   std::vector<float> fc1_b_, fc2_b_;
+  gl::GpuTensor g_fc1_w_, g_fc2_w_;
+  gl::Buffer g_fc1_b_, g_fc2_b_;
+  bool download_features_ = true;
+  gl::GpuTensor g_input_, g_features_[5], g_pooled_, g_lat_[5], g_level_[5], g_up_[6], g_cat_[4], g_full_, g_heat_,
+      g_occupancy_, g_heatmap_, g_gap_, g_hidden_, g_trajectory_;
   bool bottleneck_ = true;
   bool profiling_ = false;
   double flops_ = 0;

@@ -18,10 +18,18 @@ class Conv2dOp {
            const kernels::Conv2dParams& p, Tensor& out, int cpu_threads = 0,
            const kernels::Conv2dPackedWeights* packed = nullptr);
 
+  // GL only, everything resident on the device (no transfers): out is allocated to the
+  // output shape. bias may be null, residual null.
+  void run_gpu(const gl::GpuTensor& in, const gl::GpuTensor& weight, const gl::Buffer* bias,
+               const gl::GpuTensor* residual, const kernels::Conv2dParams& p, gl::GpuTensor& out);
+
  private:
+  void dispatch(const gl::Buffer& in, const Shape& in_shape, const gl::Buffer& weight, const Shape& w_shape,
+                const gl::Buffer* bias, const gl::Buffer* residual, const kernels::Conv2dParams& p, gl::Buffer& out,
+                const Shape& out_shape);
   ComputeDevice device_;
   kernels::Conv2dScratch scratch_;
-  gl::Buffer in_, weight_, bias_, residual_, out_;
+  gl::Buffer in_, weight_, bias_, residual_, out_, none_;
 };
 
 }  // namespace hoplan::ops

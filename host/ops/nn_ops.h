@@ -21,9 +21,25 @@ class NnOps {
   void sigmoid(Tensor& t);  // in place
   void concat_channels(const Tensor& a, const Tensor& b, Tensor& out);
 
+  // GL only, resident on the device (no transfers); outputs are allocated.
+  void max_pool2d_gpu(const gl::GpuTensor& in, const kernels::Pool2dParams& p, gl::GpuTensor& out);
+  void global_avg_pool_gpu(const gl::GpuTensor& in, gl::GpuTensor& out);
+  void upsample2x_gpu(const gl::GpuTensor& in, kernels::UpsampleMode mode, gl::GpuTensor& out);
+  // weight [outputs, features, 1, 1]; bias (outputs floats) may be null.
+  void linear_gpu(const gl::GpuTensor& in, const gl::GpuTensor& weight, const gl::Buffer* bias, bool relu,
+                  gl::GpuTensor& out);
+  void concat_channels_gpu(const gl::GpuTensor& a, const gl::GpuTensor& b, gl::GpuTensor& out);
+
  private:
+  void dispatch_max_pool(const gl::Buffer& in, const Shape& s, const kernels::Pool2dParams& p, gl::Buffer& out,
+                         const Shape& o);
+  void dispatch_avg_pool(const gl::Buffer& in, const Shape& s, gl::Buffer& out);
+  void dispatch_upsample(const gl::Buffer& in, const Shape& s, kernels::UpsampleMode mode, gl::Buffer& out);
+  void dispatch_linear(const gl::Buffer& in, int n, int features, const gl::Buffer& weight, int outputs,
+                       const gl::Buffer* bias, bool relu, gl::Buffer& out);
+  void dispatch_concat(const gl::Buffer& a, const Shape& sa, const gl::Buffer& b, int cb, gl::Buffer& out);
   ComputeDevice device_;
-  gl::Buffer a_, b_, c_, d_;
+  gl::Buffer a_, b_, c_, d_, none_;
 };
 
 }  // namespace hoplan::ops

@@ -1,4 +1,5 @@
-// conv2d: CPU (kernels/conv2d.cpp) vs GLSL (shaders/conv2d.comp).
+// conv2d: CPU (kernels/conv2d.cpp) vs GLSL (shaders/conv2d.comp, and conv2d_tiled.comp
+// where the output channels are a multiple of 4 without groups).
 //
 // Tolerance: abs-or-rel 1e-4 (ncnn's fp32 rule is 1e-3). Both sides sum the same
 // products in float but in different orders (GEMM blocks vs a sequential loop), and
@@ -22,10 +23,11 @@ Tensor random_tensor(testing::Random& r, Shape s) {
 TEST(Conv2dEquivalence, RandomShapesAndParameters) {
   HOPLAN_REQUIRE_GL(rt);
   ops::Conv2dOp cpu{ops::ComputeDevice()}, gpu{testing::shared_gl_device()};
-  testing::sweep(77, 40, [&](testing::Random& r, int) {
+  testing::sweep(77, 60, [&](testing::Random& r, int) {
     kernels::Conv2dParams p;
     p.groups = r.chance(0.3) ? r.integer(2, 3) : 1;
-    const int cin = p.groups * r.integer(1, 4), cout = p.groups * r.integer(1, 4);
+    // Output channels a multiple of 4 (groups 1) take the register-tiled shader.
+    const int cin = p.groups * r.integer(1, 4), cout = p.groups * (r.chance(0.5) ? 4 * r.integer(1, 3) : r.integer(1, 4));
     const int k = r.integer(1, 5);
     p.stride_h = p.stride_w = r.integer(1, 2);
     p.pad_h = p.pad_w = r.integer(0, 2);
