@@ -91,20 +91,33 @@ void BM_conv2d_libtorch(benchmark::State& state, Layer l, int threads) {
 }
 #endif
 
+// The GLSL kernel with everything resident on the device (as the network runs it): GPU
+// time from timestamp queries, wall time where the GL has none.
 void BM_conv2d_gl(benchmark::State& state, Layer l) {
   auto rt = gl_runtime(state);
   if (!rt) return;
   Case c = make(l);
   ops::Conv2dOp op(ops::ComputeDevice::on(rt));
-  Tensor out;
-  op.run(c.in, c.w, c.bias, nullptr, c.p, out);  // compile, allocate
+  gl::GpuTensor in, w, out;
+  in.upload_f32(c.in.data(), c.in.shape());
+  w.upload_f32(c.w.data(), c.w.shape());
+  gl::Buffer bias;
+  bias.assign(c.bias.data(), c.bias.size() * 4);
+  op.run_gpu(in, w, &bias, nullptr, c.p, out);  // compile, allocate
+  rt->finish();
+  const bool timed = gl::GpuTimer::available();
   for (auto _ : state) {
+    gl::GpuTimer timer;
     const auto t0 = std::chrono::steady_clock::now();
-    op.run(c.in, c.w, c.bias, nullptr, c.p, out);
-    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    timer.start();
+    op.run_gpu(in, w, &bias, nullptr, c.p, out);
+    timer.stop();
+    rt->finish();
+    state.SetIterationTime(timed ? timer.elapsed_ns() * 1e-9
+                                 : std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   gflops(state, c.macs);
-  state.SetLabel(rt->info().renderer + " (wall, with transfers)");
+  state.SetLabel(rt->info().renderer + (timed ? " (GPU time, resident)" : " (wall, resident)"));
 }
 
 const bool registered = [] {
@@ -118,8 +131,10 @@ const bool registered = [] {
 #endif
     }
   }
-  benchmark::RegisterBenchmark("BM_conv2d_gl/l3_3x3_256-256@14", BM_conv2d_gl, kLayers[4])
-      ->UseManualTime()->Iterations(2)->Unit(benchmark::kMillisecond);
+  for (const Layer& l : kLayers) {
+    benchmark::RegisterBenchmark((std::string("BM_conv2d_gl/") + l.name).c_str(), BM_conv2d_gl, l)
+        ->UseManualTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+  }
   return true;
 }();
 

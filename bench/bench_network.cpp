@@ -51,10 +51,13 @@ void BM_network_hoplan_gl(benchmark::State& state, std::string preset) {
   if (!rt) return;
   const nn::NetworkConfig c = nn::network_preset(preset);
   nn::Network net(c, nn::random_weights(c, 1), ops::ComputeDevice::on(rt));
+  net.set_download_features(false);  // the three outputs come back, C1..C5 stay on the device
   const Tensor in = input_for(c, 224);
   net.forward(in);
   for (auto _ : state) benchmark::DoNotOptimize(net.forward(in).heatmap.data());
-  state.SetLabel(rt->info().renderer + " (wall)");
+  state.counters["GFLOP/s"] = benchmark::Counter(net.last_forward_flops() * 1e-9 * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
+  state.SetLabel(rt->info().renderer + " (wall: input up, three outputs down)");
 }
 
 const bool registered = [] {
@@ -69,8 +72,11 @@ const bool registered = [] {
           ->UseRealTime()->Unit(benchmark::kMillisecond);
     }
   }
-  benchmark::RegisterBenchmark("BM_network_hoplan_gl/hoplan-r18-small", BM_network_hoplan_gl, std::string("hoplan-r18-small"))
-      ->UseRealTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+  for (const char* preset : {"hoplan-r18-small", "hoplan-r50"}) {
+    benchmark::RegisterBenchmark((std::string("BM_network_hoplan_gl/") + preset).c_str(), BM_network_hoplan_gl,
+                                 std::string(preset))
+        ->UseRealTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+  }
   return true;
 }();
 
