@@ -216,6 +216,10 @@ void pack_pointwise(const float* planes, std::size_t plane, int k0, int kc, int 
   }
 }
 
+// Pixel ranges per thread: the pool hands chunks out as threads free up, so a core slowed
+// by a neighbour (or a costlier edge) does not hold the others back.
+constexpr int kChunksPerThread = 4;
+
 constexpr int kBlockPanels = 8;  // B panels packed per block: 8 x 32 pixels x kc (256 KiB, L2)
 
 // 1x1 stride-1 convolutions: the packed GEMM, each packed input block serving every
@@ -232,7 +236,7 @@ void conv2d_pointwise(ConstTensorViewF in, const Conv2dPackedWeights& packed, st
   const int m_panels = (cg_out + kMr - 1) / kMr;
   // Output pixels when there are plenty, else output channels (small late layers).
   const bool by_pixels = n_panels >= 4 * threads || m_panels < threads;
-  const int chunks = std::max(1, std::min(threads, by_pixels ? n_panels : m_panels));
+  const int chunks = std::max(1, std::min(by_pixels ? kChunksPerThread * threads : threads, by_pixels ? n_panels : m_panels));
   const std::size_t block_floats = static_cast<std::size_t>(detail::kKc) * kBlockPanels * kNr;
   if (scratch.panels.size() < block_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(block_floats * chunks);
   for (int n = 0; n < in.n(); ++n) {
@@ -328,7 +332,7 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
   const int n_tiles = (grid + kNr - 1) / kNr;
   const int m_panels = (cg_out + kMr - 1) / kMr;
   const bool by_pixels = n_tiles >= 4 * threads || m_panels < threads;
-  const int chunks = std::max(1, std::min(threads, by_pixels ? n_tiles : m_panels));
+  const int chunks = std::max(1, std::min(by_pixels ? kChunksPerThread * threads : threads, by_pixels ? n_tiles : m_panels));
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
       const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
@@ -437,7 +441,7 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
   const int span = kDirectNr + (kw - 1) * p.dilation_w;  // input columns one item reads per tap row
   const int segments = (wo + kDirectNr - 1) / kDirectNr;
   const int items = ho * segments;
-  const int chunks = std::max(1, std::min(threads, items));
+  const int chunks = std::max(1, std::min(kChunksPerThread * threads, items));
   const std::size_t edge_floats = static_cast<std::size_t>(cg_in) * kh * span;
   if (scratch.panels.size() < edge_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(edge_floats * chunks);
   // Tap offsets: in the image (plane ci, row i dh, column j dw) and in the edge rows.
