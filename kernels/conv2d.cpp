@@ -429,9 +429,18 @@ void pack_weights_into(ConstTensorViewF weight, const Conv2dParams& p, Conv2dPac
 // The direct kernel over one group: threads over (output row, 48-pixel segment) items.
 // Interior items read the image in place; items whose taps leave it first copy their
 // input rows, zero-padded, into a per-thread edge buffer.
+// With `tail`, each item's tile goes to a per-chunk buffer instead of `out`, and the
+// tail's 1x1 convolution of it is what is stored (into out, then [N, C2, Ho, Wo]).
+struct DirectTail {
+  const detail::DirectA* a;
+  std::span<const float> bias;
+  bool relu, sigmoid;
+  int channels;
+};
+
 void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
                    const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
-                   int threads) {
+                   int threads, const DirectTail* tail = nullptr) {
   using detail::kDirectMr;
   using detail::kDirectNr;
   const int kh = packed.shape[2], kw = packed.shape[3];
@@ -443,11 +452,16 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
   const int items = ho * segments;
   const int chunks = std::max(1, std::min(kChunksPerThread * threads, items));
   const std::size_t edge_floats = static_cast<std::size_t>(cg_in) * kh * span;
-  if (scratch.panels.size() < edge_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(edge_floats * chunks);
-  // Tap offsets: in the image (plane ci, row i dh, column j dw) and in the edge rows.
-  scratch.offsets.resize(2 * static_cast<std::size_t>(k));
+  const std::size_t tile_floats = tail ? static_cast<std::size_t>(cg_out) * kDirectNr : 0;
+  const std::size_t chunk_floats = edge_floats + tile_floats;
+  if (scratch.panels.size() < chunk_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(chunk_floats * chunks);
+  // Tap offsets: in the image (plane ci, row i dh, column j dw), in the edge rows, and
+  // the tail's (channel c of the tile buffer).
+  scratch.offsets.resize(2 * static_cast<std::size_t>(k) + static_cast<std::size_t>(cg_out));
   int* in_image = scratch.offsets.data();
   int* in_edge = in_image + k;
+  int* in_tile = in_edge + k;
+  for (int c = 0; c < cg_out; ++c) in_tile[c] = c * kDirectNr;
   for (int ci = 0, t = 0; ci < cg_in; ++ci) {
     for (int i = 0; i < kh; ++i) {
       for (int j = 0; j < kw; ++j, ++t) {
@@ -466,7 +480,8 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
       const float* res = residual ? residual->data + plane0 * cols : nullptr;
       const float* b = bias.empty() ? nullptr : bias.data() + static_cast<std::size_t>(g) * cg_out;
       parallel_for(chunks, chunks, [&](int t) {
-        float* edge = scratch.panels.data() + edge_floats * static_cast<std::size_t>(t);
+        float* edge = scratch.panels.data() + chunk_floats * static_cast<std::size_t>(t);
+        float* tile = edge + edge_floats;
         const int i0 = static_cast<int>(static_cast<long>(items) * t / chunks);
         const int i1 = static_cast<int>(static_cast<long>(items) * (t + 1) / chunks);
         for (int item = i0; item < i1; ++item) {
@@ -512,8 +527,19 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
             const int row0 = mp * kDirectMr, mr = std::min(kDirectMr, cg_out - row0);
             const std::size_t at = static_cast<std::size_t>(row0) * cols + static_cast<std::size_t>(y) * wo + x0;
             const detail::Epilogue e{b, res ? res + at : nullptr, p.relu};
-            detail::direct_tile(k, a.panel(mp), base, offsets, c + at, cols, mr, nr, e, row0);
-            if (p.sigmoid) sigmoid_rows(c + at, static_cast<std::size_t>(cols), mr, nr);
+            float* dst = tail ? tile + static_cast<std::size_t>(row0) * kDirectNr : c + at;
+            const std::ptrdiff_t ld = tail ? kDirectNr : cols;
+            detail::direct_tile(k, a.panel(mp), base, offsets, dst, ld, mr, nr, e, row0);
+            if (p.sigmoid) sigmoid_rows(dst, static_cast<std::size_t>(ld), mr, nr);
+          }
+          if (!tail) continue;
+          for (int mp = 0; mp < tail->a->panels(); ++mp) {
+            const int row0 = mp * kDirectMr, mr = std::min(kDirectMr, tail->channels - row0);
+            const std::size_t at = (static_cast<std::size_t>(n) * tail->channels + row0) * cols +
+                                   static_cast<std::size_t>(y) * wo + x0;
+            const detail::Epilogue e{tail->bias.empty() ? nullptr : tail->bias.data(), nullptr, tail->relu};
+            detail::direct_tile(cg_out, tail->a->panel(mp), tile, in_tile, out.data + at, cols, mr, nr, e, row0);
+            if (tail->sigmoid) sigmoid_rows(out.data + at, static_cast<std::size_t>(cols), mr, nr);
           }
         }
       });
@@ -558,6 +584,43 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
   if (direct) conv2d_direct(in, *packed, bias, residual, p, out, scratch, threads);
   else if (pointwise) conv2d_pointwise(in, *packed, bias, residual, p, out, scratch, threads);
   else conv2d_phase_grid(in, *packed, bias, residual, p, out, scratch, threads);
+}
+
+void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
+                          const Conv2dParams& p, const Conv2dTail& tail, TensorViewF out, Conv2dTailScratch& scratch,
+                          int threads, const Conv2dPackedWeights* packed) {
+  const std::array<int, 4> mid = conv2d_output_shape(in.shape, weight.shape, p);
+  const Conv2dParams tp{1, 1, 0, 0, 1, 1, 1, tail.params.relu, tail.params.sigmoid};
+  const std::array<int, 4> want = conv2d_output_shape(mid, tail.weight.shape, tp);
+  if (tail.weight.h() != 1 || tail.weight.w() != 1 || out.shape != want) {
+    throw std::invalid_argument("conv2d_with_tail: the tail must be 1x1 over " + std::to_string(mid[1]) +
+                                " channels and out " + dims(want) + ", got weight " + dims(tail.weight.shape) +
+                                " and out " + dims(out.shape));
+  }
+  if (threads <= 0) threads = default_threads();
+  const bool fused = p.groups == 1 && has_direct_form(weight.shape, p) && has_direct_form(tail.weight.shape, tp) &&
+                     mid[3] >= detail::kDirectNr;
+  if (!fused) {
+    scratch.intermediate.resize(static_cast<std::size_t>(mid[0]) * mid[1] * mid[2] * mid[3]);
+    const TensorViewF first{scratch.intermediate.data(), mid};
+    conv2d_cpu(in, weight, bias, nullptr, p, first, scratch.first, threads, packed);
+    conv2d_cpu(first, tail.weight, tail.bias, nullptr, tp, out, scratch.second, threads, tail.packed);
+    return;
+  }
+  check_all(in, weight, bias, nullptr, p, TensorViewF{nullptr, mid});
+  check_all(TensorViewF{nullptr, mid}, tail.weight, tail.bias, nullptr, tp, out);
+  if (!packed) {
+    pack_weights_into(weight, p, scratch.first.packed);
+    packed = &scratch.first.packed;
+  }
+  if ((packed != &scratch.first.packed && (packed->shape != weight.shape || packed->direct_per_group.empty())) ||
+      (tail.packed && (tail.packed->shape != tail.weight.shape || tail.packed->direct_per_group.empty()))) {
+    throw std::invalid_argument("conv2d_with_tail: packed weights for other shapes or parameters");
+  }
+  if (!tail.packed) pack_weights_into(tail.weight, tp, scratch.second.packed);
+  const Conv2dPackedWeights& tail_packed = tail.packed ? *tail.packed : scratch.second.packed;
+  const DirectTail dt{&tail_packed.direct_per_group[0], tail.bias, tp.relu, tp.sigmoid, want[1]};
+  conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, &dt);
 }
 
 }  // namespace hoplan::kernels

@@ -75,4 +75,24 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
                 const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
                 int threads = 0, const Conv2dPackedWeights* packed = nullptr);
 
+// A 1x1 convolution applied to conv2d's output tile by tile while it is in cache (the
+// heads' pattern: conv -> ReLU -> 1x1 -> sigmoid), the first output never written:
+//   out = act_tail( tail.bias + tail.weight * act( bias + weight (*) in ) )
+// tail.weight is [C2, Cout, 1, 1]; out is [N, C2, Ho, Wo]. Fused for the direct kernel's
+// shapes (groups 1, 8..32 output channels, rows of >= 48 pixels, stride 1 along rows);
+// elsewhere the two convolutions run one after the other through scratch.
+struct Conv2dTail {
+  ConstTensorViewF weight;
+  std::span<const float> bias;
+  Conv2dParams params;  // 1x1: only relu / sigmoid are read
+  const Conv2dPackedWeights* packed = nullptr;  // of weight, with params
+};
+struct Conv2dTailScratch {
+  Conv2dScratch first, second;
+  std::vector<float> intermediate;  // the unfused fallback's first output
+};
+void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
+                          const Conv2dParams& p, const Conv2dTail& tail, TensorViewF out, Conv2dTailScratch& scratch,
+                          int threads = 0, const Conv2dPackedWeights* packed = nullptr);
+
 }  // namespace hoplan::kernels

@@ -322,10 +322,20 @@ const NetworkOutputs& Network::forward_cpu(const Tensor& input) {
   step("upsample", up_[4], 0, [&] { nn_.upsample2x(level_[0], kernels::UpsampleMode::Bilinear, up_[4]); });  // input resolution
   conv(full_conv_, up_[4], full_out_);
   step("upsample", up_[5], 0, [&] { nn_.upsample2x(full_out_, kernels::UpsampleMode::Bilinear, up_[5]); });  // twice the input
-  conv(heat_conv_, up_[5], heat_out_);
+  // neck.heat and the heatmap head in one pass: the heat tile goes through the head's
+  // 1x1 convolution and sigmoid while in cache (kernels::conv2d_with_tail_cpu).
+  {
+    const Shape& wh = heat_conv_.weight.shape();
+    const Shape& wt = heatmap_head_.weight.shape();
+    step("neck.heat+head.heatmap", out_.heatmap, static_cast<double>(wh[1]) * wh[2] * wh[3] * wh[0] / wt[0] + wt[1],
+         [&] {
+           conv_op_.run_with_tail(up_[5], heat_conv_.weight, heat_conv_.bias, heat_conv_.params, heatmap_head_.weight,
+                                  heatmap_head_.bias, heatmap_head_.params, out_.heatmap, &heat_conv_.packed,
+                                  &heatmap_head_.packed);
+         });
+  }
   // Heads.
   conv(occupancy_head_, full_out_, out_.occupancy);  // sigmoid fused
-  conv(heatmap_head_, heat_out_, out_.heatmap);
   step("avgpool", gap_, 0, [&] { nn_.global_avg_pool(out_.features[4], gap_); });
   step("head.trajectory.fc1", hidden_, fc1_w_.shape()[1], [&] { nn_.linear(gap_, fc1_w_, fc1_b_, true, hidden_); });
   step("head.trajectory.fc2", out_.trajectory, fc2_w_.shape()[1],

@@ -115,7 +115,7 @@ class Network {
   double flops_ = 0;
   std::vector<LayerTiming> timings_;
   NetworkOutputs out_;
-  Tensor pooled_stem_, lat_[5], level_[5], up_[6], cat_[4], full_out_, heat_out_, gap_, hidden_;
+  Tensor pooled_stem_, lat_[5], level_[5], up_[6], cat_[4], full_out_, gap_, hidden_;
 };
 
 }  // namespace hoplan::nn

@@ -26,6 +26,21 @@ void Conv2dOp::run(const Tensor& in, const Tensor& weight, std::span<const float
   out_.download(out.data(), out.size() * 4);
 }
 
+void Conv2dOp::run_with_tail(const Tensor& in, const Tensor& weight, std::span<const float> bias,
+                             const kernels::Conv2dParams& p, const Tensor& tail_weight, std::span<const float> tail_bias,
+                             const kernels::Conv2dParams& tail_p, Tensor& out, const kernels::Conv2dPackedWeights* packed,
+                             const kernels::Conv2dPackedWeights* tail_packed) {
+  if (device_.uses_gl()) {
+    run(in, weight, bias, nullptr, p, intermediate_);
+    run(intermediate_, tail_weight, tail_bias, nullptr, tail_p, out);
+    return;
+  }
+  const Shape mid = kernels::conv2d_output_shape(in.shape(), weight.shape(), p);
+  out.resize(kernels::conv2d_output_shape(mid, tail_weight.shape(), tail_p));
+  kernels::conv2d_with_tail_cpu(in.view(), weight.view(), bias, p, {tail_weight.view(), tail_bias, tail_p, tail_packed},
+                                out.view(), tail_scratch_, 0, packed);
+}
+
 void Conv2dOp::run_gpu(const gl::GpuTensor& in, const gl::GpuTensor& weight, const gl::Buffer* bias,
                        const gl::GpuTensor* residual, const kernels::Conv2dParams& p, gl::GpuTensor& out) {
   const Shape out_shape = kernels::conv2d_output_shape(in.shape, weight.shape, p);

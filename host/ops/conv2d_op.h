@@ -18,6 +18,13 @@ class Conv2dOp {
            const kernels::Conv2dParams& p, Tensor& out, int cpu_threads = 0,
            const kernels::Conv2dPackedWeights* packed = nullptr);
 
+  // conv -> 1x1 tail (kernels::conv2d_with_tail_cpu): fused on the CPU; on GL the two
+  // convolutions one after the other.
+  void run_with_tail(const Tensor& in, const Tensor& weight, std::span<const float> bias, const kernels::Conv2dParams& p,
+                     const Tensor& tail_weight, std::span<const float> tail_bias, const kernels::Conv2dParams& tail_p,
+                     Tensor& out, const kernels::Conv2dPackedWeights* packed = nullptr,
+                     const kernels::Conv2dPackedWeights* tail_packed = nullptr);
+
   // GL only, everything resident on the device (no transfers): out is allocated to the
   // output shape. bias may be null, residual null.
   void run_gpu(const gl::GpuTensor& in, const gl::GpuTensor& weight, const gl::Buffer* bias,
@@ -29,6 +36,8 @@ class Conv2dOp {
                 const Shape& out_shape);
   ComputeDevice device_;
   kernels::Conv2dScratch scratch_;
+  kernels::Conv2dTailScratch tail_scratch_;
+  Tensor intermediate_;
   gl::Buffer in_, weight_, bias_, residual_, out_, none_;
 };
 

@@ -147,5 +147,43 @@ TEST(Conv2d, PackedWeightsOfAnotherShapeAreRefused) {
                std::invalid_argument);
 }
 
+// conv -> 1x1 tail against the two reference convolutions: wide rows (fused in the
+// direct kernel) and others (unfused fallback), with and without pre-packed weights.
+TEST(Conv2d, TailMatchesTwoReferenceConvolutions) {
+  testing::sweep(59, 40, [](testing::Random& r, int) {
+    Conv2dParams p;
+    p.pad_h = p.pad_w = 1;
+    p.relu = true;
+    const bool wide = r.chance(0.6);
+    const int cin = r.integer(1, 12), mid = r.integer(wide ? 8 : 2, 32), c2 = r.integer(wide ? 8 : 1, 20);
+    const Shape in_shape{r.integer(1, 2), cin, r.integer(3, 6), wide ? r.integer(48, 100) : r.integer(3, 40)};
+    const Tensor in = random_tensor(r, in_shape), w = random_tensor(r, {mid, cin, 3, 3}, -0.3, 0.3);
+    const Tensor w2 = random_tensor(r, {c2, mid, 1, 1}, -0.3, 0.3);
+    const std::vector<float> b = random_tensor(r, {1, 1, 1, mid}).storage(), b2 = random_tensor(r, {1, 1, 1, c2}).storage();
+    kernels::Conv2dParams tp;
+    tp.sigmoid = r.chance(0.7);
+    const auto mid_shape = kernels::conv2d_output_shape(in_shape, w.shape(), p);
+    Tensor ref_mid(mid_shape), ref({mid_shape[0], c2, mid_shape[2], mid_shape[3]});
+    kernels::conv2d_reference_cpu(in.view(), w.view(), b, nullptr, p, ref_mid.view());
+    kernels::conv2d_reference_cpu(ref_mid.view(), w2.view(), b2, nullptr, tp, ref.view());
+    const auto packed = kernels::conv2d_pack_weights(w.view(), p);
+    const auto packed2 = kernels::conv2d_pack_weights(w2.view(), tp);
+    for (bool prepacked : {false, true}) {
+      Tensor got(ref.shape(), 9.0f);
+      kernels::Conv2dTailScratch scratch;
+      const kernels::Conv2dTail tail{w2.view(), b2, tp, prepacked ? &packed2 : nullptr};
+      kernels::conv2d_with_tail_cpu(in.view(), w.view(), b, p, tail, got.view(), scratch, r.integer(1, 3),
+                                    prepacked ? &packed : nullptr);
+      ASSERT_TRUE(testing::equivalent(ref, got, {2e-5, 2e-5})) << (wide ? "fused" : "unfused");
+    }
+  });
+  Tensor in({1, 2, 4, 50}, 1.0f), w({8, 2, 3, 3}, 1.0f), w2({4, 16, 1, 1}, 1.0f), out({1, 4, 4, 50});
+  kernels::Conv2dTailScratch scratch;
+  Conv2dParams p;
+  p.pad_h = p.pad_w = 1;
+  EXPECT_THROW(kernels::conv2d_with_tail_cpu(in.view(), w.view(), {}, p, {w2.view(), {}, {}, nullptr}, out.view(), scratch),
+               std::invalid_argument);  // the tail takes 16 channels, the convolution gives 8
+}
+
 }  // namespace
 }  // namespace hoplan
