@@ -220,7 +220,23 @@ void pack_pointwise(const float* planes, std::size_t plane, int k0, int kc, int 
 // by a neighbour (or a costlier edge) does not hold the others back.
 constexpr int kChunksPerThread = 4;
 
-constexpr int kBlockPanels = 8;  // B panels packed per block: 8 x 32 pixels x kc (256 KiB, L2)
+constexpr int kBlockPanels = 8;
+
+// Image n, group g: where its input planes, output planes, residual and bias start.
+struct GroupSlice {
+  const float* src;
+  float* out;
+  const float* residual;
+  const float* bias;
+};
+GroupSlice group_slice(ConstTensorViewF in, TensorViewF out, const ConstTensorViewF* residual,
+                       std::span<const float> bias, int n, int g, int cg_in, int cg_out) {
+  const std::size_t in_plane = static_cast<std::size_t>(in.h()) * in.w(), out_plane = static_cast<std::size_t>(out.h()) * out.w();
+  const std::size_t first = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
+  return {in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * in_plane,
+          out.data + first * out_plane, residual ? residual->data + first * out_plane : nullptr,
+          bias.empty() ? nullptr : bias.data() + static_cast<std::size_t>(g) * cg_out};
+}  // B panels packed per block: 8 x 32 pixels x kc (256 KiB, L2)
 
 // 1x1 stride-1 convolutions: the packed GEMM, each packed input block serving every
 // output channel's tiles.
@@ -241,12 +257,8 @@ void conv2d_pointwise(ConstTensorViewF in, const Conv2dPackedWeights& packed, st
   if (scratch.panels.size() < block_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(block_floats * chunks);
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
-      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * plane;
+      const auto [src, c, res, b] = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
-      const std::size_t plane0 = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
-      float* c = out.data + plane0 * cols;
-      const float* res = residual ? residual->data + plane0 * cols : nullptr;
-      const float* b = bias.empty() ? nullptr : bias.data() + static_cast<std::size_t>(g) * cg_out;
       parallel_for(chunks, chunks, [&](int t) {
         float* panels = scratch.panels.data() + block_floats * static_cast<std::size_t>(t);
         const int np0 = by_pixels ? static_cast<int>(static_cast<long>(n_panels) * t / chunks) : 0;
@@ -335,7 +347,8 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
   const int chunks = std::max(1, std::min(by_pixels ? kChunksPerThread * threads : threads, by_pixels ? n_tiles : m_panels));
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
-      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
+      const GroupSlice slice = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
+      const float* src = slice.src;
       float* padded = scratch.phases.data();
       parallel_for(cg_in, threads, [&](int c) {
         const float* plane = src + static_cast<std::size_t>(c) * h * w;
@@ -395,13 +408,13 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
           }
         }
       });
-      const std::size_t plane0 = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
       parallel_for(cg_out, threads, [&](int co) {
-        const float b = bias.empty() ? 0.0f : bias[static_cast<std::size_t>(g) * cg_out + co];
+        const float b = slice.bias ? slice.bias[co] : 0.0f;
         for (int y = 0; y < ho; ++y) {
+          const std::size_t at = static_cast<std::size_t>(co) * cols + static_cast<std::size_t>(y) * wo;
           const float* s = sums + static_cast<std::size_t>(co) * grid + static_cast<std::size_t>(y) * wq;
-          float* d = out.data + (plane0 + co) * cols + static_cast<std::size_t>(y) * wo;
-          const float* r = residual ? residual->data + (plane0 + co) * cols + static_cast<std::size_t>(y) * wo : nullptr;
+          float* d = slice.out + at;
+          const float* r = slice.residual ? slice.residual + at : nullptr;
           for (int x = 0; x < wo; ++x) {
             const float v = s[x] + b + (r ? r[x] : 0.0f);
             d[x] = p.relu ? std::max(v, 0.0f) : v;
@@ -473,12 +486,8 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
   const int m_panels = (cg_out + kDirectMr - 1) / kDirectMr;
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
-      const float* src = in.data + (static_cast<std::size_t>(n) * in.c() + static_cast<std::size_t>(g) * cg_in) * h * w;
+      const auto [src, c, res, b] = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
       const detail::DirectA& a = packed.direct_per_group[static_cast<std::size_t>(g)];
-      const std::size_t plane0 = static_cast<std::size_t>(n) * out.c() + static_cast<std::size_t>(g) * cg_out;
-      float* c = out.data + plane0 * cols;
-      const float* res = residual ? residual->data + plane0 * cols : nullptr;
-      const float* b = bias.empty() ? nullptr : bias.data() + static_cast<std::size_t>(g) * cg_out;
       parallel_for(chunks, chunks, [&](int t) {
         float* edge = scratch.panels.data() + chunk_floats * static_cast<std::size_t>(t);
         float* tile = edge + edge_floats;

@@ -185,42 +185,34 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   fc2_w_ = to_tensor(weights.at("head.trajectory.fc2.weight"));
   fc2_b_ = weights.at("head.trajectory.fc2.bias").data;
   out_.features.resize(5);
-  if (!device_.uses_gl()) {  // the CPU kernel's GEMM layout, once
-    auto pack = [](Conv& c) { c.packed = kernels::conv2d_pack_weights(c.weight.view(), c.params); };
-    pack(stem_);
-    for (auto& stage : stages_) {
-      for (Block& b : stage) {
-        pack(b.a);
-        pack(b.b);
-        if (bottleneck_) pack(b.c);
-        if (b.has_down) pack(b.down);
-      }
-    }
-    for (Conv& c : lateral_conv_) pack(c);
-    for (Conv& c : fuse_conv_) pack(c);
-    for (Conv* c : {&full_conv_, &heat_conv_, &occupancy_head_, &heatmap_head_}) pack(*c);
+  if (!device_.uses_gl()) {  // the CPU kernel's layout, once
+    for_each_conv([](Conv& c) { c.packed = kernels::conv2d_pack_weights(c.weight.view(), c.params); });
   } else {
     upload_weights();
   }
 }
 
-void Network::upload_weights() {
-  auto up = [](Conv& c) {
-    c.gpu_weight.upload_f32(c.weight.data(), c.weight.shape());
-    if (!c.bias.empty()) c.gpu_bias.assign(c.bias.data(), c.bias.size() * 4);
-  };
-  up(stem_);
+template <typename F>
+void Network::for_each_conv(F&& f) {
+  f(stem_);
   for (auto& stage : stages_) {
     for (Block& b : stage) {
-      up(b.a);
-      up(b.b);
-      if (bottleneck_) up(b.c);
-      if (b.has_down) up(b.down);
+      f(b.a);
+      f(b.b);
+      if (bottleneck_) f(b.c);
+      if (b.has_down) f(b.down);
     }
   }
-  for (Conv& c : lateral_conv_) up(c);
-  for (Conv& c : fuse_conv_) up(c);
-  for (Conv* c : {&full_conv_, &heat_conv_, &occupancy_head_, &heatmap_head_}) up(*c);
+  for (Conv& c : lateral_conv_) f(c);
+  for (Conv& c : fuse_conv_) f(c);
+  for (Conv* c : {&full_conv_, &heat_conv_, &occupancy_head_, &heatmap_head_}) f(*c);
+}
+
+void Network::upload_weights() {
+  for_each_conv([](Conv& c) {
+    c.gpu_weight.upload_f32(c.weight.data(), c.weight.shape());
+    if (!c.bias.empty()) c.gpu_bias.assign(c.bias.data(), c.bias.size() * 4);
+  });
   g_fc1_w_.upload_f32(fc1_w_.data(), fc1_w_.shape());
   g_fc2_w_.upload_f32(fc2_w_.data(), fc2_w_.shape());
   g_fc1_b_.assign(fc1_b_.data(), fc1_b_.size() * 4);

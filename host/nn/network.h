@@ -87,6 +87,8 @@ class Network {
   };
   void conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual = nullptr);
   void conv(const Conv& c, const gl::GpuTensor& in, gl::GpuTensor& out, const gl::GpuTensor* residual = nullptr);
+  template <typename F>
+  void for_each_conv(F&& f);
   void upload_weights();
   const NetworkOutputs& forward_cpu(const Tensor& input);
   // Every activation stays on the device; the input goes up and the outputs come down once.
