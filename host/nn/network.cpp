@@ -184,7 +184,6 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   fc1_b_ = weights.at("head.trajectory.fc1.bias").data;
   fc2_w_ = to_tensor(weights.at("head.trajectory.fc2.weight"));
   fc2_b_ = weights.at("head.trajectory.fc2.bias").data;
-  out_.features.resize(5);
   if (!device_.uses_gl()) {  // the CPU kernel's layout, once
     for_each_conv([](Conv& c) { c.packed = kernels::conv2d_pack_weights(c.weight.view(), c.params); });
   } else {
@@ -277,120 +276,96 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
   }
   timings_.clear();
   flops_ = 0;
-  return device_.uses_gl() ? forward_gpu(input) : forward_cpu(input);
-}
-
-const NetworkOutputs& Network::forward_cpu(const Tensor& input) {
-  // Encoder.
-  conv(stem_, input, out_.features[0]);  // C1, stride 2
-  step("maxpool", pooled_stem_, 0, [&] { nn_.max_pool2d(out_.features[0], {3, 2, 1}, pooled_stem_); });  // stride 4
-  const Tensor* x = &pooled_stem_;
-  for (std::size_t st = 0; st < 4; ++st) {
-    for (Block& b : stages_[st]) {
-      // The stage's last block writes C2..C5 straight into the outputs.
-      Tensor& result = &b == &stages_[st].back() ? out_.features[st + 1] : b.out;
-      const Tensor* identity = x;
-      if (b.has_down) {
-        conv(b.down, *x, b.tdown);
-        identity = &b.tdown;
-      }
-      conv(b.a, *x, b.ta);
-      if (bottleneck_) {
-        conv(b.b, b.ta, b.tb);
-        conv(b.c, b.tb, result, identity);  // bias + residual + ReLU fused
-      } else {
-        conv(b.b, b.ta, result, identity);
-      }
-      x = &result;
-    }
+  if (!device_.uses_gl()) {
+    run_graph(input, cpu_);
+    return cpu_;
   }
-  // Neck: top-down with skips.
-  for (int i = 0; i < 5; ++i) conv(lateral_conv_[i], out_.features[static_cast<std::size_t>(i)], lat_[i]);
-  for (int i = 3; i >= 0; --i) {
-    step("upsample", up_[i], 0, [&] { nn_.upsample2x(i == 3 ? lat_[4] : level_[i + 1], kernels::UpsampleMode::Bilinear, up_[i]); });
-    step("concat", cat_[i], 0, [&] { nn_.concat_channels(up_[i], lat_[i], cat_[i]); });
-    conv(fuse_conv_[i], cat_[i], level_[i]);
-  }
-  step("upsample", up_[4], 0, [&] { nn_.upsample2x(level_[0], kernels::UpsampleMode::Bilinear, up_[4]); });  // input resolution
-  conv(full_conv_, up_[4], full_out_);
-  step("upsample", up_[5], 0, [&] { nn_.upsample2x(full_out_, kernels::UpsampleMode::Bilinear, up_[5]); });  // twice the input
-  // neck.heat and the heatmap head in one pass: the heat tile goes through the head's
-  // 1x1 convolution and sigmoid while in cache (kernels::conv2d_with_tail_cpu).
-  {
-    const Shape& wh = heat_conv_.weight.shape();
-    const Shape& wt = heatmap_head_.weight.shape();
-    step("neck.heat+head.heatmap", out_.heatmap, static_cast<double>(wh[1]) * wh[2] * wh[3] * wh[0] / wt[0] + wt[1],
-         [&] {
-           conv_op_.run_with_tail(up_[5], heat_conv_.weight, heat_conv_.bias, heat_conv_.params, heatmap_head_.weight,
-                                  heatmap_head_.bias, heatmap_head_.params, out_.heatmap, &heat_conv_.packed,
-                                  &heatmap_head_.packed);
-         });
-  }
-  // Heads.
-  conv(occupancy_head_, full_out_, out_.occupancy);  // sigmoid fused
-  step("avgpool", gap_, 0, [&] { nn_.global_avg_pool(out_.features[4], gap_); });
-  step("head.trajectory.fc1", hidden_, fc1_w_.shape()[1], [&] { nn_.linear(gap_, fc1_w_, fc1_b_, true, hidden_); });
-  step("head.trajectory.fc2", out_.trajectory, fc2_w_.shape()[1],
-       [&] { nn_.linear(hidden_, fc2_w_, fc2_b_, false, out_.trajectory); });
-  return out_;
-}
-
-
-const NetworkOutputs& Network::forward_gpu(const Tensor& input) {
-  g_input_.upload_f32(input.data(), input.shape());
-  // Encoder.
-  conv(stem_, g_input_, g_features_[0]);
-  step("maxpool", g_pooled_, 0, [&] { nn_.max_pool2d_gpu(g_features_[0], {3, 2, 1}, g_pooled_); });
-  const gl::GpuTensor* x = &g_pooled_;
-  for (std::size_t st = 0; st < 4; ++st) {
-    for (Block& b : stages_[st]) {
-      gl::GpuTensor& result = &b == &stages_[st].back() ? g_features_[st + 1] : b.g_out;
-      const gl::GpuTensor* identity = x;
-      if (b.has_down) {
-        conv(b.down, *x, b.g_tdown);
-        identity = &b.g_tdown;
-      }
-      conv(b.a, *x, b.g_ta);
-      if (bottleneck_) {
-        conv(b.b, b.g_ta, b.g_tb);
-        conv(b.c, b.g_tb, result, identity);
-      } else {
-        conv(b.b, b.g_ta, result, identity);
-      }
-      x = &result;
-    }
-  }
-  // Neck.
-  for (int i = 0; i < 5; ++i) conv(lateral_conv_[i], g_features_[i], g_lat_[i]);
-  for (int i = 3; i >= 0; --i) {
-    step("upsample", g_up_[i], 0,
-         [&] { nn_.upsample2x_gpu(i == 3 ? g_lat_[4] : g_level_[i + 1], kernels::UpsampleMode::Bilinear, g_up_[i]); });
-    step("concat", g_cat_[i], 0, [&] { nn_.concat_channels_gpu(g_up_[i], g_lat_[i], g_cat_[i]); });
-    conv(fuse_conv_[i], g_cat_[i], g_level_[i]);
-  }
-  step("upsample", g_up_[4], 0, [&] { nn_.upsample2x_gpu(g_level_[0], kernels::UpsampleMode::Bilinear, g_up_[4]); });
-  conv(full_conv_, g_up_[4], g_full_);
-  step("upsample", g_up_[5], 0, [&] { nn_.upsample2x_gpu(g_full_, kernels::UpsampleMode::Bilinear, g_up_[5]); });
-  conv(heat_conv_, g_up_[5], g_heat_);
-  // Heads (sigmoid fused).
-  conv(occupancy_head_, g_full_, g_occupancy_);
-  conv(heatmap_head_, g_heat_, g_heatmap_);
-  step("avgpool", g_gap_, 0, [&] { nn_.global_avg_pool_gpu(g_features_[4], g_gap_); });
-  step("head.trajectory.fc1", g_hidden_, fc1_w_.shape()[1],
-       [&] { nn_.linear_gpu(g_gap_, g_fc1_w_, &g_fc1_b_, true, g_hidden_); });
-  step("head.trajectory.fc2", g_trajectory_, fc2_w_.shape()[1],
-       [&] { nn_.linear_gpu(g_hidden_, g_fc2_w_, &g_fc2_b_, false, g_trajectory_); });
+  // GL: the input goes up, every step stays on the device, the outputs come down once.
+  gpu_.input.upload_f32(input.data(), input.shape());
+  run_graph(gpu_.input, gpu_);
   auto down = [](const gl::GpuTensor& g, Tensor& t) {
     t.resize(g.shape);
     g.download_f32(t.data());
   };
-  down(g_trajectory_, out_.trajectory);
-  down(g_heatmap_, out_.heatmap);
-  down(g_occupancy_, out_.occupancy);
+  down(gpu_.trajectory, cpu_.trajectory);
+  down(gpu_.heatmap, cpu_.heatmap);
+  down(gpu_.occupancy, cpu_.occupancy);
   if (download_features_) {
-    for (std::size_t i = 0; i < 5; ++i) down(g_features_[i], out_.features[i]);
+    for (std::size_t i = 0; i < 5; ++i) down(gpu_.features[i], cpu_.features[i]);
   }
-  return out_;
+  return cpu_;
+}
+
+void Network::fc(int layer, const Tensor& in, Tensor& out) {
+  if (layer == 1) nn_.linear(in, fc1_w_, fc1_b_, true, out);
+  else nn_.linear(in, fc2_w_, fc2_b_, false, out);
+}
+
+void Network::fc(int layer, const gl::GpuTensor& in, gl::GpuTensor& out) {
+  if (layer == 1) nn_.linear_gpu(in, g_fc1_w_, &g_fc1_b_, true, out);
+  else nn_.linear_gpu(in, g_fc2_w_, &g_fc2_b_, false, out);
+}
+
+void Network::heat_and_heatmap(const Tensor& up, Tensor&, Tensor& heatmap) {
+  // The heat tile goes through the head's 1x1 convolution and sigmoid while in cache
+  // (kernels::conv2d_with_tail_cpu).
+  const Shape& wh = heat_conv_.weight.shape();
+  const Shape& wt = heatmap_head_.weight.shape();
+  step("neck.heat+head.heatmap", heatmap, static_cast<double>(wh[1]) * wh[2] * wh[3] * wh[0] / wt[0] + wt[1], [&] {
+    conv_op_.run_with_tail(up, heat_conv_.weight, heat_conv_.bias, heat_conv_.params, heatmap_head_.weight,
+                           heatmap_head_.bias, heatmap_head_.params, heatmap, &heat_conv_.packed, &heatmap_head_.packed);
+  });
+}
+
+void Network::heat_and_heatmap(const gl::GpuTensor& up, gl::GpuTensor& heat, gl::GpuTensor& heatmap) {
+  conv(heat_conv_, up, heat);
+  conv(heatmap_head_, heat, heatmap);
+}
+
+template <typename T>
+void Network::run_graph(const T& input, Activations<T>& x) {
+  // Encoder: C1 at stride 2, then the four stages; each stage's last block writes C2..C5.
+  conv(stem_, input, x.features[0]);
+  step("maxpool", x.pooled, 0, [&] { max_pool(x.features[0], x.pooled); });
+  x.blocks.resize(4);
+  const T* cur = &x.pooled;
+  for (std::size_t st = 0; st < 4; ++st) {
+    x.blocks[st].resize(stages_[st].size());
+    for (std::size_t i = 0; i < stages_[st].size(); ++i) {
+      const Block& b = stages_[st][i];
+      auto& [ta, tb, tdown, tout] = x.blocks[st][i];
+      T& result = i + 1 == stages_[st].size() ? x.features[st + 1] : tout;
+      const T* identity = cur;
+      if (b.has_down) {
+        conv(b.down, *cur, tdown);
+        identity = &tdown;
+      }
+      conv(b.a, *cur, ta);
+      if (bottleneck_) {
+        conv(b.b, ta, tb);
+        conv(b.c, tb, result, identity);  // bias + residual + ReLU fused
+      } else {
+        conv(b.b, ta, result, identity);
+      }
+      cur = &result;
+    }
+  }
+  // Neck: top-down with skips, then the input resolution and twice it.
+  for (int i = 0; i < 5; ++i) conv(lateral_conv_[i], x.features[static_cast<std::size_t>(i)], x.lat[i]);
+  for (int i = 3; i >= 0; --i) {
+    step("upsample", x.up[i], 0, [&] { upsample(i == 3 ? x.lat[4] : x.level[i + 1], x.up[i]); });
+    step("concat", x.cat[i], 0, [&] { concat(x.up[i], x.lat[i], x.cat[i]); });
+    conv(fuse_conv_[i], x.cat[i], x.level[i]);
+  }
+  step("upsample", x.up[4], 0, [&] { upsample(x.level[0], x.up[4]); });
+  conv(full_conv_, x.up[4], x.full);
+  step("upsample", x.up[5], 0, [&] { upsample(x.full, x.up[5]); });
+  // Heads (sigmoid fused into their convolutions).
+  heat_and_heatmap(x.up[5], x.heat, x.heatmap);
+  conv(occupancy_head_, x.full, x.occupancy);
+  step("avgpool", x.gap, 0, [&] { avg_pool(x.features[4], x.gap); });
+  step("head.trajectory.fc1", x.hidden, fc1_w_.shape()[1], [&] { fc(1, x.gap, x.hidden); });
+  step("head.trajectory.fc2", x.trajectory, fc2_w_.shape()[1], [&] { fc(2, x.hidden, x.trajectory); });
 }
 
 }  // namespace hoplan::nn

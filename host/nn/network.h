@@ -5,6 +5,7 @@
 // heatmap, and three heads: trajectory (global average of C5, two fully connected
 // layers to T x 3), heatmap [T, 2H, 2W] and occupancy [T, H, W], both after sigmoid.
 // BatchNorm is folded at load; buffers are allocated once per input size and reused.
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -42,12 +43,15 @@ struct LayerTiming {
   double ms = 0;
 };
 
-struct NetworkOutputs {
-  Tensor trajectory;  // [1, T * 3, 1, 1]: (x, y, heading) per step
-  Tensor heatmap;     // [1, T, 2H, 2W]
-  Tensor occupancy;   // [1, T, H, W]
-  std::vector<Tensor> features;  // C1..C5
+// The outputs as host tensors (T = Tensor) or, inside a GL forward, device buffers.
+template <typename T>
+struct OutputsOf {
+  T trajectory;  // [1, T * 3, 1, 1]: (x, y, heading) per step
+  T heatmap;     // [1, T, 2H, 2W]
+  T occupancy;   // [1, T, H, W]
+  std::vector<T> features = std::vector<T>(5);  // C1..C5
 };
+using NetworkOutputs = OutputsOf<Tensor>;
 
 class Network {
  public:
@@ -82,17 +86,37 @@ class Network {
     Conv a, b, c;  // c unused for basic blocks
     bool has_down = false;
     Conv down;
-    Tensor ta, tb, tdown, out;  // this block's activations, allocated once per input size
-    gl::GpuTensor g_ta, g_tb, g_tdown, g_out;  // the same on GL, resident on the device
+  };
+  // Every activation of a forward pass, allocated once per input size: host tensors on
+  // the CPU, device buffers on GL (where nothing leaves the device between steps).
+  template <typename T>
+  struct Activations : OutputsOf<T> {
+    T input, pooled, lat[5], level[5], up[6], cat[4], full, heat, gap, hidden;
+    std::vector<std::vector<std::array<T, 4>>> blocks;  // per stage, per block: a, b, downsample, output
   };
   void conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual = nullptr);
   void conv(const Conv& c, const gl::GpuTensor& in, gl::GpuTensor& out, const gl::GpuTensor* residual = nullptr);
   template <typename F>
   void for_each_conv(F&& f);
   void upload_weights();
-  const NetworkOutputs& forward_cpu(const Tensor& input);
-  // Every activation stays on the device; the input goes up and the outputs come down once.
-  const NetworkOutputs& forward_gpu(const Tensor& input);
+  // The graph, once for both devices (the steps below pick the device by argument type).
+  template <typename T>
+  void run_graph(const T& input, Activations<T>& x);
+  void max_pool(const Tensor& in, Tensor& out) { nn_.max_pool2d(in, {3, 2, 1}, out); }
+  void max_pool(const gl::GpuTensor& in, gl::GpuTensor& out) { nn_.max_pool2d_gpu(in, {3, 2, 1}, out); }
+  void upsample(const Tensor& in, Tensor& out) { nn_.upsample2x(in, kernels::UpsampleMode::Bilinear, out); }
+  void upsample(const gl::GpuTensor& in, gl::GpuTensor& out) {
+    nn_.upsample2x_gpu(in, kernels::UpsampleMode::Bilinear, out);
+  }
+  void concat(const Tensor& a, const Tensor& b, Tensor& out) { nn_.concat_channels(a, b, out); }
+  void concat(const gl::GpuTensor& a, const gl::GpuTensor& b, gl::GpuTensor& out) { nn_.concat_channels_gpu(a, b, out); }
+  void avg_pool(const Tensor& in, Tensor& out) { nn_.global_avg_pool(in, out); }
+  void avg_pool(const gl::GpuTensor& in, gl::GpuTensor& out) { nn_.global_avg_pool_gpu(in, out); }
+  void fc(int layer, const Tensor& in, Tensor& out);  // layer 1 (with ReLU) or 2
+  void fc(int layer, const gl::GpuTensor& in, gl::GpuTensor& out);
+  // neck.heat then the heatmap head: fused on the CPU (the heat map is never written).
+  void heat_and_heatmap(const Tensor& up, Tensor& heat, Tensor& heatmap);
+  void heat_and_heatmap(const gl::GpuTensor& up, gl::GpuTensor& heat, gl::GpuTensor& heatmap);
   // Runs one step; counts its FLOPs (2 x out.size() x macs_per_output) and, when
   // profiling, records its time.
   template <typename T, typename F>
@@ -110,14 +134,12 @@ class Network {
   gl::GpuTensor g_fc1_w_, g_fc2_w_;
   gl::Buffer g_fc1_b_, g_fc2_b_;
   bool download_features_ = true;
-  gl::GpuTensor g_input_, g_features_[5], g_pooled_, g_lat_[5], g_level_[5], g_up_[6], g_cat_[4], g_full_, g_heat_,
-      g_occupancy_, g_heatmap_, g_gap_, g_hidden_, g_trajectory_;
   bool bottleneck_ = true;
   bool profiling_ = false;
   double flops_ = 0;
   std::vector<LayerTiming> timings_;
-  NetworkOutputs out_;
-  Tensor pooled_stem_, lat_[5], level_[5], up_[6], cat_[4], full_out_, gap_, hidden_;
+  Activations<Tensor> cpu_;  // on GL, only its outputs are used (read back into)
+  Activations<gl::GpuTensor> gpu_;
 };
 
 }  // namespace hoplan::nn
