@@ -4,10 +4,25 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
+#include "kernels/detail/simd.h"
 #include "kernels/parallel.h"
 
 namespace hoplan::kernels {
+namespace {
+
+// out[x] = max over rows [y0, y1) of plane[row][x] (max is exact: any order gives the same).
+HOPLAN_SIMD_CLONES
+void column_max(const float* plane, int w, int y0, int y1, float* out) {
+  for (int x = 0; x < w; ++x) out[x] = -std::numeric_limits<float>::infinity();
+  for (int yy = y0; yy < y1; ++yy) {
+    const float* row = plane + static_cast<std::size_t>(yy) * w;
+    for (int x = 0; x < w; ++x) out[x] = std::max(out[x], row[x]);
+  }
+}
+
+}  // namespace
 
 std::array<int, 4> max_pool2d_output_shape(const std::array<int, 4>& in, const Pool2dParams& p) {
   if (p.kernel < 1 || p.stride < 1 || p.pad < 0 || 2 * p.pad > p.kernel) {
@@ -24,13 +39,17 @@ void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out,
   parallel_for(planes, threads, [&](int plane) {
     const float* src = in.data + static_cast<std::size_t>(plane) * in.h() * in.w();
     float* dst = out.data + static_cast<std::size_t>(plane) * out.h() * out.w();
+    // Separable: the window's rows reduced column by column (contiguous, vectorised),
+    // then the window's columns of that one row.
+    thread_local std::vector<float> rows;
+    rows.resize(static_cast<std::size_t>(in.w()));
     for (int y = 0; y < out.h(); ++y) {
       const int y0 = std::max(0, y * p.stride - p.pad), y1 = std::min(in.h(), y * p.stride - p.pad + p.kernel);
+      column_max(src, in.w(), y0, y1, rows.data());
       for (int x = 0; x < out.w(); ++x) {
         const int x0 = std::max(0, x * p.stride - p.pad), x1 = std::min(in.w(), x * p.stride - p.pad + p.kernel);
         float m = -std::numeric_limits<float>::infinity();
-        for (int yy = y0; yy < y1; ++yy)
-          for (int xx = x0; xx < x1; ++xx) m = std::max(m, src[static_cast<std::size_t>(yy) * in.w() + xx]);
+        for (int xx = x0; xx < x1; ++xx) m = std::max(m, rows[static_cast<std::size_t>(xx)]);
         dst[static_cast<std::size_t>(y) * out.w() + x] = m;
       }
     }
