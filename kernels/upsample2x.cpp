@@ -33,19 +33,19 @@ void blend_rows(const float* top, const float* bottom, float fy, int n, float* o
 
 }  // namespace
 
+void upsample2x_taps(int d, int size, int& i0, int& i1, float& f) {
+  const float s = std::max(0.0f, (static_cast<float>(d) + 0.5f) * 0.5f - 0.5f);
+  i0 = static_cast<int>(s);
+  i1 = std::min(i0 + 1, size - 1);
+  f = s - static_cast<float>(i0);
+}
+
 void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads) {
   if (out.shape != std::array<int, 4>{in.n(), in.c(), 2 * in.h(), 2 * in.w()}) {
     throw std::invalid_argument("upsample2x: out must be [N, C, 2H, 2W]");
   }
   const int h = in.h(), w = in.w();
-  // Per output coordinate: the two source indices and the weight of the second. With
-  // scale 2 the weights are 0.25 / 0.75 (0 at the clamped borders), exact in float.
-  auto taps = [](int d, int size, int& i0, int& i1, float& f) {
-    const float s = std::max(0.0f, (static_cast<float>(d) + 0.5f) * 0.5f - 0.5f);
-    i0 = static_cast<int>(s);
-    i1 = std::min(i0 + 1, size - 1);
-    f = s - static_cast<float>(i0);
-  };
+  const auto taps = upsample2x_taps;
   // Column taps are the same for every row and plane: computed once.
   std::vector<int> cx0(static_cast<std::size_t>(2 * w)), cx1(cx0.size());
   std::vector<float> cfx(cx0.size());

@@ -9,6 +9,11 @@ namespace hoplan::kernels {
 
 enum class UpsampleMode { Nearest = 0, Bilinear = 1 };
 
+// The bilinear taps of output coordinate d along an axis of `size` source samples: i0,
+// i1 and the weight f of i1 (at scale 2: 0.25 / 0.75, 0 at the clamped borders, exact).
+// Output = a + f (b - a) per axis, rows first then columns.
+void upsample2x_taps(int d, int size, int& i0, int& i1, float& f);
+
 void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads = 0);  // out [N, C, 2H, 2W]
 
 }  // namespace hoplan::kernels
