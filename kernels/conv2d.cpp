@@ -8,6 +8,7 @@
 #include "kernels/activation.h"
 #include "kernels/detail/gemm.h"
 #include "kernels/detail/packed_gemm.h"
+#include "kernels/detail/simd.h"
 #include "kernels/parallel.h"
 
 namespace hoplan::kernels {
@@ -19,6 +20,19 @@ std::string dims(const std::array<int, 4>& s) {
 }
 
 constexpr int kMinRowsPerThread = 16;  // output channels worth a thread of their own
+
+// d = s + b (+ r), then ReLU: the phase grid's rows copied out.
+HOPLAN_SIMD_CLONES
+void row_epilogue(const float* s, float b, const float* r, bool relu, int n, float* d) {
+  if (r) {
+    for (int x = 0; x < n; ++x) d[x] = s[x] + b + r[x];
+  } else {
+    for (int x = 0; x < n; ++x) d[x] = s[x] + b;
+  }
+  if (relu) {
+    for (int x = 0; x < n; ++x) d[x] = std::max(d[x], 0.0f);
+  }
+}
 
 // The sigmoid of the heads, on rows just stored (still in cache): rows x n floats, ld apart.
 void sigmoid_rows(float* c, std::size_t ld, int rows, int n) {
@@ -415,10 +429,7 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
           const float* s = sums + static_cast<std::size_t>(co) * grid + static_cast<std::size_t>(y) * wq;
           float* d = slice.out + at;
           const float* r = slice.residual ? slice.residual + at : nullptr;
-          for (int x = 0; x < wo; ++x) {
-            const float v = s[x] + b + (r ? r[x] : 0.0f);
-            d[x] = p.relu ? std::max(v, 0.0f) : v;
-          }
+          row_epilogue(s, b, r, p.relu, wo, d);
           if (p.sigmoid) sigmoid_rows(d, 0, 1, wo);
         }
       });
