@@ -96,8 +96,15 @@ if(Torch_FOUND)
 else()
   message(WARNING "libtorch (libtorch-dev) not found: the network's libtorch reference test is not built")
 endif()
-add_test(NAME cli_infer_small_cpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --backend cpu
-         --out ${CMAKE_CURRENT_BINARY_DIR}/infer_cpu --repeat 1)
+add_test(NAME cli_infer_small_cpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --device cpu
+         --out ${CMAKE_CURRENT_BINARY_DIR}/infer_cpu --repeat 1 --dump --profile)
+set_tests_properties(cli_infer_small_cpu PROPERTIES
+                     PASS_REGULAR_EXPRESSION "upsample .*neck.full.npy \\[1, 16, 224, 224\\]")
+# The GLSL network through the CLI (llvmpipe here): fails, never skips, without GL.
+add_test(NAME cli_infer_small_gpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --device gpu
+         --out ${CMAKE_CURRENT_BINARY_DIR}/infer_gpu --repeat 1)
+set_tests_properties(cli_infer_small_gpu PROPERTIES PASS_REGULAR_EXPRESSION "heatmap.npy \\[1, 16, 448, 448\\]"
+                     ENVIRONMENT "${HOPLAN_TEST_ENV}" LABELS cli)
 add_test(NAME cli_infer_bad_weights COMMAND hoplan infer --model hoplan-r18-small
          --weights ${CMAKE_SOURCE_DIR}/tests/data/bad_problem.json)
 set_tests_properties(cli_infer_bad_weights PROPERTIES PASS_REGULAR_EXPRESSION "bad_problem.json: ")

@@ -93,6 +93,7 @@ void run_infer(const InferArgs& a) {
   save("occupancy", o.occupancy);
   if (a.dump) {
     for (int i = 0; i < 5; ++i) save("C" + std::to_string(i + 1), o.features[static_cast<std::size_t>(i)]);
+    for (const auto& [name, level] : net.neck_levels()) save(name, level);
   }
 }
 
@@ -112,7 +113,7 @@ void add_infer(CLI::App& app) {
   cmd->add_option("--input", args->input, "Input raster .npy [1, 6, H, W] (default: the demo scene's raster)");
   cmd->add_option("--out", args->out, "Output folder")->capture_default_str();
   cmd->add_option("--repeat", args->repeat, "Timed runs (the best is printed)")->capture_default_str();
-  cmd->add_flag("--dump", args->dump, "Also write C1..C5");
+  cmd->add_flag("--dump", args->dump, "Also write C1..C5 and the neck's levels");
   cmd->add_flag("--profile", args->profile, "Print each step's time and GFLOP/s (one more forward)");
   cmd->callback([args] { run_infer(*args); });
 }

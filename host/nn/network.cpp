@@ -296,6 +296,22 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
   return cpu_;
 }
 
+std::vector<std::pair<std::string, Tensor>> Network::neck_levels() const {
+  std::vector<std::pair<std::string, Tensor>> levels;
+  auto add = [&](const std::string& name, const Tensor& cpu, const gl::GpuTensor& gpu) {
+    Tensor t = cpu;
+    if (device_.uses_gl()) {
+      t.resize(gpu.shape);
+      gpu.download_f32(t.data());
+    }
+    levels.emplace_back(name, std::move(t));
+  };
+  add("neck.level5", cpu_.lat[4], gpu_.lat[4]);
+  for (int i = 3; i >= 0; --i) add("neck.level" + std::to_string(i + 1), cpu_.level[i], gpu_.level[i]);
+  add("neck.full", cpu_.full, gpu_.full);
+  return levels;
+}
+
 void Network::fc(int layer, const Tensor& in, Tensor& out) {
   if (layer == 1) nn_.linear(in, fc1_w_, fc1_b_, true, out);
   else nn_.linear(in, fc2_w_, fc2_b_, false, out);

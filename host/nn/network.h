@@ -64,6 +64,11 @@ class Network {
   const NetworkOutputs& forward(const Tensor& input);
   const NetworkConfig& config() const { return config_; }
 
+  // The neck's levels of the last forward, coarse to fine: "neck.level5" (C5's lateral),
+  // "neck.level4".."neck.level1" (after each fuse), "neck.full" (input resolution); copies
+  // (read back from the device on GL).
+  std::vector<std::pair<std::string, Tensor>> neck_levels() const;
+
   // GL: whether forward also reads C1..C5 back (on by default; the three outputs always are).
   void set_download_features(bool on) { download_features_ = on; }
   // When on, each forward records every step's wall time (after a device sync on GL).

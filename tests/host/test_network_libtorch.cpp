@@ -78,6 +78,35 @@ TEST(NetworkLibtorch, SmallPresetGlslWithin1e3) {
   compare(network_preset("hoplan-r18-small"), testing::shared_gl_device(), 64, 1e-3);
 }
 
+// The neck's levels (hoplan infer --dump): named coarse to fine, GLSL = CPU within 1e-3.
+TEST(Network, NeckLevelsOnBothDevices) {
+  HOPLAN_REQUIRE_GL(rt);
+  const NetworkConfig c = network_preset("hoplan-r18-small");
+  const Weights w = random_weights(c, 2);
+  Tensor input({1, c.encoder.in_channels, 64, 64});
+  testing::Random r(3);
+  for (float& v : input.storage()) v = static_cast<float>(r.uniform(0, 1));
+  Network cpu(c, w, ops::ComputeDevice()), gpu(c, w, testing::shared_gl_device());
+  cpu.forward(input);
+  gpu.forward(input);
+  const auto a = cpu.neck_levels(), b = gpu.neck_levels();
+  ASSERT_EQ(a.size(), 6u);
+  ASSERT_EQ(b.size(), 6u);
+  EXPECT_EQ(a.front().first, "neck.level5");
+  EXPECT_EQ(a.back().first, "neck.full");
+  EXPECT_EQ(a.back().second.shape(), (Shape{1, c.neck_full, 64, 64}));
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].second.shape(), b[i].second.shape()) << a[i].first;
+    double num = 0, den = 0;
+    for (std::size_t j = 0; j < a[i].second.size(); ++j) {
+      const double d = static_cast<double>(a[i].second.data()[j]) - b[i].second.data()[j];
+      num += d * d;
+      den += static_cast<double>(a[i].second.data()[j]) * a[i].second.data()[j];
+    }
+    EXPECT_LT(std::sqrt(num / std::max(den, 1e-30)), 1e-3) << a[i].first;
+  }
+}
+
 TEST(Network, BadWeightsAndInputAreClearErrors) {
   const NetworkConfig c = network_preset("hoplan-r18-small");
   Weights w = random_weights(c, 1);
