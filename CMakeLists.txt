@@ -56,7 +56,7 @@ add_library(hoplan_kernels STATIC
   kernels/group_conv.cpp
   kernels/select_points.cpp
   kernels/conv2d.cpp
-  kernels/parallel.cpp
+  kernels/detail/parallel.cpp
   kernels/detail/packed_gemm.cpp
   kernels/detail/gemm.cpp
   kernels/pool2d.cpp

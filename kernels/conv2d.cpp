@@ -9,7 +9,7 @@
 #include "kernels/detail/gemm.h"
 #include "kernels/detail/packed_gemm.h"
 #include "kernels/detail/simd.h"
-#include "kernels/parallel.h"
+#include "kernels/detail/parallel.h"
 
 namespace hoplan::kernels {
 namespace {

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "kernels/parallel.h"
+#include "kernels/detail/parallel.h"
 
 #include "kernels/detail/simd.h"
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "kernels/detail/simd.h"
-#include "kernels/parallel.h"
+#include "kernels/detail/parallel.h"
 
 namespace hoplan::kernels {
 namespace {

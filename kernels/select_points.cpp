@@ -1,6 +1,6 @@
 #include "kernels/select_points.h"
 
-#include "kernels/parallel.h"
+#include "kernels/detail/parallel.h"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "kernels/detail/simd.h"
-#include "kernels/parallel.h"
+#include "kernels/detail/parallel.h"
 
 namespace hoplan::kernels {
 namespace {
@@ -13,17 +13,23 @@ namespace {
 // One source row to 2w columns. Inside, column 2i is r[i-1] + 0.75 (r[i] - r[i-1]) and
 // column 2i+1 is r[i] + 0.25 (r[i+1] - r[i]) (the general taps give exactly these weights
 // at scale 2); the two border columns, and rows narrower than 2, go through the taps.
+float tap_column(const float* r, int x, int w) {
+  int x0, x1;
+  float f;
+  upsample2x_taps(x, w, x0, x1, f);
+  return r[x0] + f * (r[x1] - r[x0]);
+}
+
 HOPLAN_SIMD_CLONES
-void upsample_row(const float* r, int w, const int* cx0, const int* cx1, const float* cfx, float* out) {
+void upsample_row(const float* r, int w, float* out) {
   if (w < 2) {
-    for (int x = 0; x < 2 * w; ++x) out[x] = r[cx0[x]] + cfx[x] * (r[cx1[x]] - r[cx0[x]]);
+    for (int x = 0; x < 2 * w; ++x) out[x] = tap_column(r, x, w);
     return;
   }
-  out[0] = r[0] + cfx[0] * (r[cx1[0]] - r[0]);
+  out[0] = tap_column(r, 0, w);
   for (int i = 1; i < w; ++i) out[2 * i] = r[i - 1] + 0.75f * (r[i] - r[i - 1]);
   for (int i = 0; i + 1 < w; ++i) out[2 * i + 1] = r[i] + 0.25f * (r[i + 1] - r[i]);
-  const int last = 2 * w - 1;
-  out[last] = r[cx0[last]] + cfx[last] * (r[cx1[last]] - r[cx0[last]]);
+  out[2 * w - 1] = tap_column(r, 2 * w - 1, w);
 }
 
 HOPLAN_SIMD_CLONES
@@ -45,11 +51,6 @@ void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int
     throw std::invalid_argument("upsample2x: out must be [N, C, 2H, 2W]");
   }
   const int h = in.h(), w = in.w();
-  const auto taps = upsample2x_taps;
-  // Column taps are the same for every row and plane: computed once.
-  std::vector<int> cx0(static_cast<std::size_t>(2 * w)), cx1(cx0.size());
-  std::vector<float> cfx(cx0.size());
-  for (int x = 0; x < 2 * w; ++x) taps(x, w, cx0[static_cast<std::size_t>(x)], cx1[static_cast<std::size_t>(x)], cfx[static_cast<std::size_t>(x)]);
   parallel_for(in.n() * in.c(), threads, [&](int plane) {
     const float* src = in.data + static_cast<std::size_t>(plane) * h * w;
     float* dst = out.data + static_cast<std::size_t>(plane) * 4 * h * w;
@@ -66,13 +67,12 @@ void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int
     thread_local std::vector<float> across;
     across.resize(static_cast<std::size_t>(h) * 2 * w);
     for (int y = 0; y < h; ++y) {
-      upsample_row(src + static_cast<std::size_t>(y) * w, w, cx0.data(), cx1.data(), cfx.data(),
-                   across.data() + static_cast<std::size_t>(y) * 2 * w);
+      upsample_row(src + static_cast<std::size_t>(y) * w, w, across.data() + static_cast<std::size_t>(y) * 2 * w);
     }
     for (int y = 0; y < 2 * h; ++y) {
       int y0, y1;
       float fy;
-      taps(y, h, y0, y1, fy);
+      upsample2x_taps(y, h, y0, y1, fy);
       blend_rows(across.data() + static_cast<std::size_t>(y0) * 2 * w, across.data() + static_cast<std::size_t>(y1) * 2 * w,
                  fy, 2 * w, dst + static_cast<std::size_t>(y) * 2 * w);
     }

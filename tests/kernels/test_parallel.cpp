@@ -1,5 +1,6 @@
-// kernels/parallel.h: every index runs exactly once on the pool, nested and concurrent
-// callers (run inline) too, and a chunk's exception reaches the caller.
+// kernels/detail/parallel.h (a CPU building block of the kernels, not an op): every
+// index runs exactly once on the pool, nested and concurrent callers (run inline) too,
+// and a chunk's exception reaches the caller.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -7,7 +8,7 @@
 #include <thread>
 #include <vector>
 
-#include "kernels/parallel.h"
+#include "kernels/detail/parallel.h"
 
 namespace hoplan {
 namespace {

@@ -1,4 +1,5 @@
 #pragma once
+// (A CPU building block of the kernels, like detail/gemm.h: not an op of its own.)
 // parallel_for over [0, n) on up to `threads` threads (0 = hardware concurrency).
 // Chunks are contiguous and fixed by (n, threads), so results never depend on timing or
 // on which thread ran a chunk. The work goes to a persistent pool (starting threads per
