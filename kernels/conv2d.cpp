@@ -567,6 +567,23 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
   }
 }
 
+// The caller's packed weights, checked against the weight and parameters, or the
+// weight packed into `scratch`.
+const Conv2dPackedWeights& given_or_packed(const Conv2dPackedWeights* given, ConstTensorViewF weight,
+                                           const Conv2dParams& p, Conv2dPackedWeights& scratch) {
+  if (!given) {
+    pack_weights_into(weight, p, scratch);
+    return scratch;
+  }
+  if (given->shape != weight.shape || given->groups != p.groups ||
+      given->direct_per_group.empty() == has_direct_form(weight.shape, p)) {
+    throw std::invalid_argument("conv2d: packed weights are " + dims(given->shape) + " in " +
+                                std::to_string(given->groups) + " groups for other parameters, the weight is " +
+                                dims(weight.shape) + " in " + std::to_string(p.groups));
+  }
+  return *given;
+}
+
 }  // namespace
 
 Conv2dPackedWeights conv2d_pack_weights(ConstTensorViewF weight, const Conv2dParams& p) {
@@ -589,16 +606,7 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
     return;
   }
   const bool direct = has_direct_form(weight.shape, p) && out.w() >= detail::kDirectNr;
-  if (packed && (packed->shape != weight.shape || packed->groups != p.groups ||
-                 packed->direct_per_group.empty() == has_direct_form(weight.shape, p))) {
-    throw std::invalid_argument("conv2d: packed weights are " + dims(packed->shape) + " in " +
-                                std::to_string(packed->groups) + " groups for other parameters, the weight is " +
-                                dims(weight.shape) + " in " + std::to_string(p.groups));
-  }
-  if (!packed) {
-    pack_weights_into(weight, p, scratch.packed);
-    packed = &scratch.packed;
-  }
+  packed = &given_or_packed(packed, weight, p, scratch.packed);
   const bool pointwise = weight.h() == 1 && weight.w() == 1 && p.stride_h == 1 && p.stride_w == 1 && p.pad_h == 0 &&
                          p.pad_w == 0;
   if (direct) conv2d_direct(in, *packed, bias, residual, p, out, scratch, threads);
@@ -629,16 +637,8 @@ void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
   }
   check_all(in, weight, bias, nullptr, p, TensorViewF{nullptr, mid});
   check_all(TensorViewF{nullptr, mid}, tail.weight, tail.bias, nullptr, tp, out);
-  if (!packed) {
-    pack_weights_into(weight, p, scratch.first.packed);
-    packed = &scratch.first.packed;
-  }
-  if ((packed != &scratch.first.packed && (packed->shape != weight.shape || packed->direct_per_group.empty())) ||
-      (tail.packed && (tail.packed->shape != tail.weight.shape || tail.packed->direct_per_group.empty()))) {
-    throw std::invalid_argument("conv2d_with_tail: packed weights for other shapes or parameters");
-  }
-  if (!tail.packed) pack_weights_into(tail.weight, tp, scratch.second.packed);
-  const Conv2dPackedWeights& tail_packed = tail.packed ? *tail.packed : scratch.second.packed;
+  packed = &given_or_packed(packed, weight, p, scratch.first.packed);
+  const Conv2dPackedWeights& tail_packed = given_or_packed(tail.packed, tail.weight, tp, scratch.second.packed);
   const DirectTail dt{&tail_packed.direct_per_group[0], tail.bias, tp.relu, tp.sigmoid, want[1]};
   conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, &dt);
 }
