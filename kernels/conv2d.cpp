@@ -236,6 +236,24 @@ constexpr int kChunksPerThread = 4;
 
 constexpr int kBlockPanels = 8;
 
+// How a layer's register tiles are shared out: ranges of pixel tiles (several per thread)
+// when there are plenty, else ranges of output-channel panels (the small late layers).
+struct TileSplit {
+  bool by_pixels;
+  int chunks, tiles, panels;
+  TileSplit(int n_tiles, int m_panels, int threads)
+      : by_pixels(n_tiles >= 4 * threads || m_panels < threads),
+        chunks(std::max(1, std::min(by_pixels ? kChunksPerThread * threads : threads, by_pixels ? n_tiles : m_panels))),
+        tiles(n_tiles),
+        panels(m_panels) {}
+  // Chunk t's tiles [t0, t1) and panels [m0, m1).
+  std::array<int, 4> range(int t) const {
+    auto part = [&](int n, int k) { return static_cast<int>(static_cast<long>(n) * k / chunks); };
+    return by_pixels ? std::array<int, 4>{part(tiles, t), part(tiles, t + 1), 0, panels}
+                     : std::array<int, 4>{0, tiles, part(panels, t), part(panels, t + 1)};
+  }
+};
+
 // Image n, group g: where its input planes, output planes, residual and bias start.
 struct GroupSlice {
   const float* src;
@@ -265,8 +283,8 @@ void conv2d_pointwise(ConstTensorViewF in, const Conv2dPackedWeights& packed, st
   const int n_panels = (cols + kNr - 1) / kNr;
   const int m_panels = (cg_out + kMr - 1) / kMr;
   // Output pixels when there are plenty, else output channels (small late layers).
-  const bool by_pixels = n_panels >= 4 * threads || m_panels < threads;
-  const int chunks = std::max(1, std::min(by_pixels ? kChunksPerThread * threads : threads, by_pixels ? n_panels : m_panels));
+  const TileSplit split(n_panels, m_panels, threads);
+  const int chunks = split.chunks;
   const std::size_t block_floats = static_cast<std::size_t>(detail::kKc) * kBlockPanels * kNr;
   if (scratch.panels.size() < block_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(block_floats * chunks);
   for (int n = 0; n < in.n(); ++n) {
@@ -275,10 +293,7 @@ void conv2d_pointwise(ConstTensorViewF in, const Conv2dPackedWeights& packed, st
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
       parallel_for(chunks, chunks, [&](int t) {
         float* panels = scratch.panels.data() + block_floats * static_cast<std::size_t>(t);
-        const int np0 = by_pixels ? static_cast<int>(static_cast<long>(n_panels) * t / chunks) : 0;
-        const int np1 = by_pixels ? static_cast<int>(static_cast<long>(n_panels) * (t + 1) / chunks) : n_panels;
-        const int mp0 = by_pixels ? 0 : static_cast<int>(static_cast<long>(m_panels) * t / chunks);
-        const int mp1 = by_pixels ? m_panels : static_cast<int>(static_cast<long>(m_panels) * (t + 1) / chunks);
+        const auto [np0, np1, mp0, mp1] = split.range(t);
         for (int nb0 = np0; nb0 < np1; nb0 += kBlockPanels) {
           const int nb1 = std::min(np1, nb0 + kBlockPanels);
           for (int blk = 0; blk < a.blocks(); ++blk) {
@@ -357,8 +372,8 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
   }
   const int n_tiles = (grid + kNr - 1) / kNr;
   const int m_panels = (cg_out + kMr - 1) / kMr;
-  const bool by_pixels = n_tiles >= 4 * threads || m_panels < threads;
-  const int chunks = std::max(1, std::min(by_pixels ? kChunksPerThread * threads : threads, by_pixels ? n_tiles : m_panels));
+  const TileSplit split(n_tiles, m_panels, threads);
+  const int chunks = split.chunks;
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
       const GroupSlice slice = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
@@ -395,10 +410,7 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
       float* sums = scratch.grid.data();
       parallel_for(chunks, chunks, [&](int t) {
-        const int tp0 = by_pixels ? static_cast<int>(static_cast<long>(n_tiles) * t / chunks) : 0;
-        const int tp1 = by_pixels ? static_cast<int>(static_cast<long>(n_tiles) * (t + 1) / chunks) : n_tiles;
-        const int mp0 = by_pixels ? 0 : static_cast<int>(static_cast<long>(m_panels) * t / chunks);
-        const int mp1 = by_pixels ? m_panels : static_cast<int>(static_cast<long>(m_panels) * (t + 1) / chunks);
+        const auto [tp0, tp1, mp0, mp1] = split.range(t);
         for (int tb0 = tp0; tb0 < tp1; tb0 += kBlockPanels) {
           const int tb1 = std::min(tp1, tb0 + kBlockPanels);
           // The next block's leading tap row of every channel (see conv2d_direct).

@@ -33,24 +33,35 @@ std::array<int, 4> max_pool2d_output_shape(const std::array<int, 4>& in, const P
   return {in[0], in[1], ho, wo};
 }
 
-void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out, int threads) {
+void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out, int threads,
+                    std::vector<float>* scratch) {
   if (out.shape != max_pool2d_output_shape(in.shape, p)) throw std::invalid_argument("max_pool2d: wrong output shape");
+  // Planes in one contiguous range per thread, each range with its own row buffer.
   const int planes = in.n() * in.c();
-  parallel_for(planes, threads, [&](int plane) {
-    const float* src = in.data + static_cast<std::size_t>(plane) * in.h() * in.w();
-    float* dst = out.data + static_cast<std::size_t>(plane) * out.h() * out.w();
-    // Separable: the window's rows reduced column by column (contiguous, vectorised),
-    // then the window's columns of that one row.
-    thread_local std::vector<float> rows;
-    rows.resize(static_cast<std::size_t>(in.w()));
-    for (int y = 0; y < out.h(); ++y) {
-      const int y0 = std::max(0, y * p.stride - p.pad), y1 = std::min(in.h(), y * p.stride - p.pad + p.kernel);
-      column_max(src, in.w(), y0, y1, rows.data());
-      for (int x = 0; x < out.w(); ++x) {
-        const int x0 = std::max(0, x * p.stride - p.pad), x1 = std::min(in.w(), x * p.stride - p.pad + p.kernel);
-        float m = -std::numeric_limits<float>::infinity();
-        for (int xx = x0; xx < x1; ++xx) m = std::max(m, rows[static_cast<std::size_t>(xx)]);
-        dst[static_cast<std::size_t>(y) * out.w() + x] = m;
+  if (threads <= 0) threads = default_threads();
+  const int chunks = std::max(1, std::min(threads, planes));
+  const std::size_t per_chunk = static_cast<std::size_t>(in.w());
+  std::vector<float> local;
+  std::vector<float>& buffer = scratch ? *scratch : local;
+  if (buffer.size() < per_chunk * static_cast<std::size_t>(chunks)) buffer.resize(per_chunk * static_cast<std::size_t>(chunks));
+  parallel_for(chunks, chunks, [&](int t) {
+    float* rows = buffer.data() + per_chunk * static_cast<std::size_t>(t);
+    const int first = static_cast<int>(static_cast<long>(planes) * t / chunks);
+    const int last = static_cast<int>(static_cast<long>(planes) * (t + 1) / chunks);
+    for (int plane = first; plane < last; ++plane) {
+      const float* src = in.data + static_cast<std::size_t>(plane) * in.h() * in.w();
+      float* dst = out.data + static_cast<std::size_t>(plane) * out.h() * out.w();
+      // Separable: the window's rows reduced column by column (contiguous, vectorised),
+      // then the window's columns of that one row.
+      for (int y = 0; y < out.h(); ++y) {
+        const int y0 = std::max(0, y * p.stride - p.pad), y1 = std::min(in.h(), y * p.stride - p.pad + p.kernel);
+        column_max(src, in.w(), y0, y1, rows);
+        for (int x = 0; x < out.w(); ++x) {
+          const int x0 = std::max(0, x * p.stride - p.pad), x1 = std::min(in.w(), x * p.stride - p.pad + p.kernel);
+          float m = -std::numeric_limits<float>::infinity();
+          for (int xx = x0; xx < x1; ++xx) m = std::max(m, rows[xx]);
+          dst[static_cast<std::size_t>(y) * out.w() + x] = m;
+        }
       }
     }
   });

@@ -5,6 +5,8 @@
 //   global_avg_pool: out[n, c, 0, 0] = mean over H x W (double accumulation).
 #include <array>
 
+#include <vector>
+
 #include "kernels/tensor_view.h"
 
 namespace hoplan::kernels {
@@ -14,7 +16,9 @@ struct Pool2dParams {
 };
 
 std::array<int, 4> max_pool2d_output_shape(const std::array<int, 4>& in, const Pool2dParams& p);  // throws
-void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out, int threads = 0);
+// `scratch` (optional) is reused between calls: none allocated once warm.
+void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out, int threads = 0,
+                    std::vector<float>* scratch = nullptr);
 void global_avg_pool_cpu(ConstTensorViewF in, TensorViewF out);  // out [N, C, 1, 1]
 
 }  // namespace hoplan::kernels

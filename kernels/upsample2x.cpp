@@ -46,35 +46,47 @@ void upsample2x_taps(int d, int size, int& i0, int& i1, float& f) {
   f = s - static_cast<float>(i0);
 }
 
-void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads) {
+void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads,
+                    std::vector<float>* scratch) {
   if (out.shape != std::array<int, 4>{in.n(), in.c(), 2 * in.h(), 2 * in.w()}) {
     throw std::invalid_argument("upsample2x: out must be [N, C, 2H, 2W]");
   }
   const int h = in.h(), w = in.w();
-  parallel_for(in.n() * in.c(), threads, [&](int plane) {
-    const float* src = in.data + static_cast<std::size_t>(plane) * h * w;
-    float* dst = out.data + static_cast<std::size_t>(plane) * 4 * h * w;
-    if (mode == UpsampleMode::Nearest) {
-      for (int y = 0; y < 2 * h; ++y) {
-        float* row = dst + static_cast<std::size_t>(y) * 2 * w;
-        const float* s = src + static_cast<std::size_t>(y / 2) * w;
-        for (int x = 0; x < 2 * w; ++x) row[x] = s[x / 2];
+  // Planes in one contiguous range per thread, each range with its own row buffer.
+  const int planes = in.n() * in.c();
+  if (threads <= 0) threads = default_threads();
+  const int chunks = std::max(1, std::min(threads, planes));
+  const std::size_t per_chunk = mode == UpsampleMode::Bilinear ? static_cast<std::size_t>(h) * 2 * w : 0;
+  std::vector<float> local;
+  std::vector<float>& buffer = scratch ? *scratch : local;
+  if (buffer.size() < per_chunk * static_cast<std::size_t>(chunks)) buffer.resize(per_chunk * static_cast<std::size_t>(chunks));
+  parallel_for(chunks, chunks, [&](int t) {
+    float* across = buffer.data() + per_chunk * static_cast<std::size_t>(t);
+    const int first = static_cast<int>(static_cast<long>(planes) * t / chunks);
+    const int last = static_cast<int>(static_cast<long>(planes) * (t + 1) / chunks);
+    for (int plane = first; plane < last; ++plane) {
+      const float* src = in.data + static_cast<std::size_t>(plane) * h * w;
+      float* dst = out.data + static_cast<std::size_t>(plane) * 4 * h * w;
+      if (mode == UpsampleMode::Nearest) {
+        for (int y = 0; y < 2 * h; ++y) {
+          float* row = dst + static_cast<std::size_t>(y) * 2 * w;
+          const float* s = src + static_cast<std::size_t>(y / 2) * w;
+          for (int x = 0; x < 2 * w; ++x) row[x] = s[x / 2];
+        }
+        continue;
       }
-      return;
-    }
-    // Rows first, then columns: the same arithmetic as lerp(lerp(r0), lerp(r1), fy) per
-    // output pixel, as contiguous loops.
-    thread_local std::vector<float> across;
-    across.resize(static_cast<std::size_t>(h) * 2 * w);
-    for (int y = 0; y < h; ++y) {
-      upsample_row(src + static_cast<std::size_t>(y) * w, w, across.data() + static_cast<std::size_t>(y) * 2 * w);
-    }
-    for (int y = 0; y < 2 * h; ++y) {
-      int y0, y1;
-      float fy;
-      upsample2x_taps(y, h, y0, y1, fy);
-      blend_rows(across.data() + static_cast<std::size_t>(y0) * 2 * w, across.data() + static_cast<std::size_t>(y1) * 2 * w,
-                 fy, 2 * w, dst + static_cast<std::size_t>(y) * 2 * w);
+      // Rows first, then columns: the same arithmetic as lerp(lerp(r0), lerp(r1), fy) per
+      // output pixel, as contiguous loops.
+      for (int y = 0; y < h; ++y) {
+        upsample_row(src + static_cast<std::size_t>(y) * w, w, across + static_cast<std::size_t>(y) * 2 * w);
+      }
+      for (int y = 0; y < 2 * h; ++y) {
+        int y0, y1;
+        float fy;
+        upsample2x_taps(y, h, y0, y1, fy);
+        blend_rows(across + static_cast<std::size_t>(y0) * 2 * w, across + static_cast<std::size_t>(y1) * 2 * w, fy,
+                   2 * w, dst + static_cast<std::size_t>(y) * 2 * w);
+      }
     }
   });
 }

@@ -3,6 +3,8 @@
 //   nearest:  out[y, x] = in[y / 2, x / 2]
 //   bilinear (align_corners=False): source coordinate s = (d + 0.5) / 2 - 0.5, clamped
 //            below at 0; i0 = floor(s), i1 = min(i0 + 1, size - 1), weight s - i0.
+#include <vector>
+
 #include "kernels/tensor_view.h"
 
 namespace hoplan::kernels {
@@ -14,6 +16,8 @@ enum class UpsampleMode { Nearest = 0, Bilinear = 1 };
 // Output = a + f (b - a) per axis, rows first then columns.
 void upsample2x_taps(int d, int size, int& i0, int& i1, float& f);
 
-void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads = 0);  // out [N, C, 2H, 2W]
+// out [N, C, 2H, 2W]. `scratch` (optional) is reused between calls: none allocated once warm.
+void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads = 0,
+                    std::vector<float>* scratch = nullptr);
 
 }  // namespace hoplan::kernels

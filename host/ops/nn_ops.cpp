@@ -10,7 +10,7 @@ namespace hoplan::ops {
 
 void NnOps::max_pool2d(const Tensor& in, const kernels::Pool2dParams& p, Tensor& out) {
   out.resize(kernels::max_pool2d_output_shape(in.shape(), p));
-  if (!device_.uses_gl()) return kernels::max_pool2d_cpu(in.view(), p, out.view());
+  if (!device_.uses_gl()) return kernels::max_pool2d_cpu(in.view(), p, out.view(), 0, &cpu_scratch_);
   a_.assign(in.data(), in.size() * 4);
   b_.reserve(out.size() * 4);
   dispatch_max_pool(a_, in.shape(), p, b_, out.shape());
@@ -61,7 +61,7 @@ void NnOps::dispatch_avg_pool(const gl::Buffer& in, const Shape& s, gl::Buffer& 
 void NnOps::upsample2x(const Tensor& in, kernels::UpsampleMode mode, Tensor& out) {
   const Shape& s = in.shape();
   out.resize({s[0], s[1], 2 * s[2], 2 * s[3]});
-  if (!device_.uses_gl()) return kernels::upsample2x_cpu(in.view(), mode, out.view());
+  if (!device_.uses_gl()) return kernels::upsample2x_cpu(in.view(), mode, out.view(), 0, &cpu_scratch_);
   a_.assign(in.data(), in.size() * 4);
   b_.reserve(out.size() * 4);
   dispatch_upsample(a_, s, mode, b_);

@@ -2,6 +2,7 @@
 // The network's small ops on a ComputeDevice: max pool, global average pool, x2
 // upsampling, fully connected, sigmoid, channel concatenation (kernels/ for semantics).
 #include <span>
+#include <vector>
 
 #include "host/gl/buffer.h"
 #include "host/ops/device.h"
@@ -40,6 +41,7 @@ class NnOps {
   void dispatch_concat(const gl::Buffer& a, const Shape& sa, const gl::Buffer& b, int cb, gl::Buffer& out);
   ComputeDevice device_;
   gl::Buffer a_, b_, c_, d_, none_;
+  std::vector<float> cpu_scratch_;  // the CPU pooling's and upsampling's row buffers
 };
 
 }  // namespace hoplan::ops
