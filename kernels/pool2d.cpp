@@ -36,10 +36,10 @@ std::array<int, 4> max_pool2d_output_shape(const std::array<int, 4>& in, const P
 void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out, int threads,
                     std::vector<float>* scratch) {
   if (out.shape != max_pool2d_output_shape(in.shape, p)) throw std::invalid_argument("max_pool2d: wrong output shape");
-  // Planes in one contiguous range per thread, each range with its own row buffer.
+  // Planes in contiguous ranges (4 per thread), each range with its own row buffer.
   const int planes = in.n() * in.c();
   if (threads <= 0) threads = default_threads();
-  const int chunks = std::max(1, std::min(threads, planes));
+  const int chunks = std::max(1, std::min(4 * threads, planes));  // handed out as threads free up
   const std::size_t per_chunk = static_cast<std::size_t>(in.w());
   std::vector<float> local;
   std::vector<float>& buffer = scratch ? *scratch : local;

@@ -52,10 +52,10 @@ void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int
     throw std::invalid_argument("upsample2x: out must be [N, C, 2H, 2W]");
   }
   const int h = in.h(), w = in.w();
-  // Planes in one contiguous range per thread, each range with its own row buffer.
+  // Planes in contiguous ranges (4 per thread), each range with its own row buffer.
   const int planes = in.n() * in.c();
   if (threads <= 0) threads = default_threads();
-  const int chunks = std::max(1, std::min(threads, planes));
+  const int chunks = std::max(1, std::min(4 * threads, planes));  // handed out as threads free up
   const std::size_t per_chunk = mode == UpsampleMode::Bilinear ? static_cast<std::size_t>(h) * 2 * w : 0;
   std::vector<float> local;
   std::vector<float>& buffer = scratch ? *scratch : local;
