@@ -18,6 +18,9 @@ struct SynthArgs {
   std::vector<std::string> types{"all"};
   int per_type = 1;
   std::uint64_t seed = 0;
+  std::uint64_t town_seed = 1;
+  int towns = 1;
+  double density = 1.0;
   std::string out;
   int threads = 0;
   bool overwrite = false;
@@ -28,6 +31,9 @@ void run_synth(const SynthArgs& a) {
   if (!(a.types.size() == 1 && a.types[0] == "all")) o.types = a.types;
   o.per_type = a.per_type;
   o.seed = a.seed;
+  o.town_seed = a.town_seed;
+  o.towns = a.towns;
+  o.traffic.density = a.density;
   o.out_dir = a.out;
   o.threads = a.threads;
   o.overwrite = a.overwrite;
@@ -36,7 +42,7 @@ void run_synth(const SynthArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const synth::SuiteSummary s = synth::generate_suite(o);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "wrote " << s.logs << " logs under " << a.out << "/data and the map " << s.map_path << "\n"
+  std::cout << "wrote " << s.logs << " logs under " << a.out << "/data and " << s.map_paths.size() << " town map(s) under " << a.out << "/maps\n"
             << "  " << secs << " s (" << 60.0 * s.logs / secs << " scenarios per minute)\n";
 }
 
@@ -77,7 +83,10 @@ void add_synth(CLI::App& app) {
   auto a = std::make_shared<SynthArgs>();
   cmd->add_option("--types", a->types, "Scenario types, or 'all' for the 14 Val14 types")->delimiter(',');
   cmd->add_option("--per-type", a->per_type, "Scenarios per type")->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", a->seed, "Seed: the same seed gives byte-identical files");
+  cmd->add_option("--seed", a->seed, "Scenario seed: the same seeds give byte-identical files");
+  cmd->add_option("--town-seed", a->town_seed, "First town: towns are town-seed, town-seed + 1, ... (hold out towns by seed)");
+  cmd->add_option("--towns", a->towns, "Number of procedural towns the scenarios are dealt over")->check(CLI::PositiveNumber);
+  cmd->add_option("--density", a->density, "Traffic density (1: about one vehicle per 24 m of lane)")->check(CLI::Range(0.05, 4.0));
   cmd->add_option("--out", a->out, "Output directory (data/ and maps/ in nuPlan's layout)")->required();
   cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)");
   cmd->add_flag("--overwrite", a->overwrite, "Replace an existing output directory");

@@ -527,6 +527,7 @@ void write_map_gpkg(const std::string& path, const scene::MapData& m) {
 
   // Boundaries are looked up by exact line: give each lane/connector side its own fid.
   MapId next_boundary = 1'000'000;
+  for (const auto& b : m.boundaries) next_boundary = std::max(next_boundary, b.id + 1);
   for (const auto& b : m.boundaries) insert("boundaries", b.id, 2, b.line, "");
   auto boundary_fid = [&](const scene::Polyline& line) -> std::string {
     if (line.empty()) return "NULL";

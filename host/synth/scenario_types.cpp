@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <numbers>
+#include <set>
 #include <stdexcept>
 
 #include "host/scene/vehicle.h"
@@ -10,6 +13,7 @@ namespace hoplan::synth {
 
 using scene::MapId;
 using scene::Point;
+using scene::Pose;
 
 std::string TokenSource::next() {
   std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
@@ -24,153 +28,10 @@ std::string TokenSource::next() {
 
 namespace {
 
-constexpr int W = static_cast<int>(Arm::West), E = static_cast<int>(Arm::East), S = static_cast<int>(Arm::South),
-              N = static_cast<int>(Arm::North);
-
-struct Builder {
-  const Town& town;
-  const scene::Map& map;
-  std::mt19937_64& rng;
-  TokenSource& tokens;
-  ScenarioPlan plan;
-
-  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
-  int integer(int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); }
-
-  MapId in_lane(int arm, int i) const { return town.arms[static_cast<size_t>(arm)].inbound_lanes.at(static_cast<size_t>(i)); }
-  MapId out_lane(int arm, int i) const { return town.arms[static_cast<size_t>(arm)].outbound_lanes.at(static_cast<size_t>(i)); }
-  std::vector<MapId> route(int from_arm, int in_i, int to_arm, int out_i) const {
-    const MapId a = in_lane(from_arm, in_i), b = out_lane(to_arm, out_i);
-    return extend_straight({a, connector(a, b), b});
-  }
-  MapId connector(MapId from, MapId to) const {
-    const auto it = town.lane_connector.find({from, to});
-    if (it == town.lane_connector.end()) throw std::logic_error("synth: no connector between the lanes");
-    return it->second;
-  }
-  // On through further junctions straight ahead, as long as the road goes on.
-  std::vector<MapId> extend_straight(std::vector<MapId> r) const {
-    for (int guard = 0; guard < 8; ++guard) {
-      const scene::Lane* last = map.lane(r.back());
-      MapId next = 0;
-      for (MapId c : last->outgoing)
-        if (town.connector_turn.at(c) == Turn::Straight) next = c;
-      if (!next) break;
-      r.push_back(next);
-      r.push_back(map.lane_connector(next)->to_lane);
-    }
-    return r;
-  }
-  double lane_length(MapId lane) const { return scene::polyline_length(map.lane(lane)->baseline); }
-  // Arc on a west-arm inbound lane of the local x coordinate.
-  double west_arc(double x) const { return x + town.half_x + town.west_length; }
-  Point utm(Point local) const { return local + town.origin_utm; }
-
-  VehicleSpec& ego(std::vector<MapId> r, double s_rear, double v, double desired) {
-    VehicleSpec e;
-    e.token = tokens.next();
-    e.is_ego = true;
-    e.route = std::move(r);
-    e.s0 = s_rear, e.v0 = v, e.desired_speed = desired;
-    plan.world.vehicles.push_back(e);
-    return plan.world.vehicles.back();
-  }
-  VehicleSpec& car(std::vector<MapId> r, double s_center, double v, double desired, double length = 0.0) {
-    VehicleSpec c;
-    c.token = tokens.next();
-    c.route = std::move(r);
-    c.length = length > 0.0 ? length : uniform(4.3, 5.2);
-    c.width = c.length > 7.0 ? 2.55 : uniform(1.8, 2.05);
-    c.height = c.length > 7.0 ? 3.2 : uniform(1.4, 1.9);
-    c.s0 = s_center, c.v0 = v, c.desired_speed = desired;
-    plan.world.vehicles.push_back(c);
-    return plan.world.vehicles.back();
-  }
-  void pedestrian(std::vector<double> times, std::vector<Point> local_points) {
-    PedestrianSpec p;
-    p.token = tokens.next();
-    p.times = std::move(times);
-    for (const Point& q : local_points) p.points.push_back(utm(q));
-    plan.world.pedestrians.push_back(std::move(p));
-  }
-  void parked(Point local, double heading, scene::ObjectType type = scene::ObjectType::Vehicle) {
-    StaticSpec s;
-    s.token = tokens.next();
-    s.type = type;
-    const Point p = utm(local);
-    s.pose = {p.x, p.y, heading};
-    if (type == scene::ObjectType::TrafficCone) s.length = s.width = 0.4, s.height = 0.7;
-    if (type == scene::ObjectType::GenericObject) s.length = 1.0, s.width = 0.8, s.height = 1.0;
-    if (type == scene::ObjectType::Barrier) s.length = 2.0, s.width = 0.5, s.height = 1.0;
-    plan.world.statics.push_back(s);
-  }
-  std::vector<MapId> from_arm(int arm) const {
-    std::vector<MapId> out;
-    for (const auto& [id, a] : town.connector_from_arm)
-      if (static_cast<int>(a) == arm) out.push_back(id);
-    return out;
-  }
-  void green(double t0, double t1, std::initializer_list<int> arms) {
-    LightPhase p{t0, t1, {}};
-    for (int a : arms)
-      for (MapId id : from_arm(a)) p.green.push_back(id);
-    plan.world.phases.push_back(std::move(p));
-  }
-
-  // Life around the scenario: opposite-direction traffic (one long vehicle, one lane
-  // change), a cyclist, parked cars in the car park, pedestrians on the sidewalks.
-  void background(bool opposite_traffic = true) {
-    const double w = town.lane_width;
-    if (opposite_traffic) {
-      const int n = integer(2, 4);
-      for (int i = 0; i < n; ++i) {
-        const int lane = integer(0, 2);
-        auto& c = car(route(E, lane, W, lane), uniform(20.0, 260.0), uniform(7.0, 10.0), uniform(8.0, 11.0), i == 0 ? 11.0 : 0.0);
-        if (i == 1 && lane < 2) {  // changes into the lane to its right
-          c.route = route(E, lane + 1, W, lane + 1);
-          c.initial_lateral = w;
-          c.lane_change_start = uniform(3.0, 12.0);
-        }
-      }
-    }
-    // The unsignalised junction up the north arm: minor-road cars stopping at their
-    // stop signs, a southbound car on the priority road through it.
-    {
-      const auto& mw = town.minor_west;
-      const auto& me = town.minor_east;
-      const double len_w = lane_length(mw.inbound_lanes[0]);
-      car(extend_straight({mw.inbound_lanes[0], connector(mw.inbound_lanes[0], me.outbound_lanes[0]), me.outbound_lanes[0]}),
-          len_w - uniform(40.0, 90.0), 8.0, 10.0);
-      const double len_e = lane_length(me.inbound_lanes[0]);
-      car(extend_straight({me.inbound_lanes[0], connector(me.inbound_lanes[0], mw.outbound_lanes[0]), mw.outbound_lanes[0]}),
-          len_e - uniform(60.0, 120.0), 8.0, 10.0);
-      const auto& nb = town.north_beyond;
-      const int lane = integer(0, 1);
-      const MapId into_a = town.arms[static_cast<size_t>(N)].inbound_lanes[static_cast<size_t>(lane)];
-      std::vector<MapId> r{nb.inbound_lanes[static_cast<size_t>(lane)], connector(nb.inbound_lanes[static_cast<size_t>(lane)], into_a), into_a};
-      r.push_back(connector(into_a, out_lane(S, lane)));
-      r.push_back(out_lane(S, lane));
-      car(std::move(r), uniform(150.0, 300.0), 9.0, 10.0);
-    }
-    // A cyclist westbound near the kerb.
-    {
-      auto& b = car(route(E, 2, W, 2), uniform(120.0, 200.0), 4.5, 4.5);
-      b.type = scene::ObjectType::Bicycle;
-      b.length = 1.8, b.width = 0.7, b.height = 1.7;
-    }
-    for (int i = 0; i < integer(2, 5); ++i)
-      parked({-240.0 + 6.0 * i, -3 * w - 10.0 - 10.0 * (i % 2)}, 0.5 * 3.14159265358979 + 0.02 * i);
-    // Cones and a barrier closing off part of the car park.
-    for (int i = 0; i < 3; ++i) parked({-200.0 - 1.5 * i, -3 * w - 6.0}, 0.0, scene::ObjectType::TrafficCone);
-    parked({-205.0, -3 * w - 8.0}, 0.0, scene::ObjectType::Barrier);
-    // Pedestrians strolling along the north sidewalk of the west arm.
-    for (int i = 0; i < integer(1, 3); ++i) {
-      const double x0 = uniform(-250.0, -120.0), y = 3 * w + 2.5 + uniform(0.0, 1.5), speed = uniform(1.0, 1.5);
-      const double dir = i % 2 ? 1.0 : -1.0;
-      pedestrian({0.0, 40.0}, {{x0, y}, {x0 + dir * speed * 40.0, y}});
-    }
-  }
-};
+double lane_length(const scene::Map& map, MapId id) {
+  const scene::Polyline* b = map.baseline(id);
+  return b ? scene::polyline_length(*b) : 0.0;
+}
 
 std::vector<MapId> roadblocks_of(const scene::Map& map, const std::vector<MapId>& route) {
   std::vector<MapId> out;
@@ -183,158 +44,585 @@ std::vector<MapId> roadblocks_of(const scene::Map& map, const std::vector<MapId>
   return out;
 }
 
+struct Builder {
+  const Town& town;
+  const scene::Map& map;
+  std::mt19937_64& rng;
+  TokenSource& tokens;
+  const TrafficParams& traffic;
+  ScenarioPlan plan;
+  std::vector<std::array<Point, 4>> occupied;  // boxes placed so far (t = 0)
+
+  double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
+  int integer(int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); }
+  bool chance(double p) { return uniform(0.0, 1.0) < p; }
+  template <class T>
+  const T& pick(const std::vector<T>& v) { return v[static_cast<size_t>(integer(0, static_cast<int>(v.size()) - 1))]; }
+
+  const ConnectorInfo* info(MapId c) const {
+    const auto it = town.connectors.find(c);
+    return it == town.connectors.end() ? nullptr : &it->second;
+  }
+  // Random walk on from the end of `route` until it is `length` metres long (or the town ends).
+  void extend(std::vector<MapId>& route, double length) {
+    double total = 0.0;
+    for (MapId id : route) total += lane_length(map, id);
+    for (int guard = 0; guard < 60 && total < length; ++guard) {
+      const scene::Lane* last = map.lane(route.back());
+      if (!last || last->outgoing.empty()) break;
+      std::vector<double> wts;
+      for (MapId c : last->outgoing) {
+        const ConnectorInfo* ci = info(c);
+        wts.push_back(ci && ci->turn == Turn::Straight ? 2.0 : 1.0);
+      }
+      std::discrete_distribution<size_t> pickc(wts.begin(), wts.end());
+      const MapId c = last->outgoing[pickc(rng)];
+      route.push_back(c);
+      route.push_back(map.lane_connector(c)->to_lane);
+      total += lane_length(map, c) + lane_length(map, route.back());
+    }
+  }
+  // A route that reaches `element` (a lane or connector) `before` metres after its start:
+  // walked back through incoming connectors, then on at random. Returns the route and the
+  // start arc.
+  std::pair<std::vector<MapId>, double> route_to(MapId element, double before, double after = 700.0) {
+    std::vector<MapId> back{element};
+    double have = 0.0;
+    if (const auto* c = map.lane_connector(element)) back.insert(back.begin(), c->from_lane), have = lane_length(map, c->from_lane);
+    for (int guard = 0; guard < 30 && have < before + 5.0; ++guard) {
+      const scene::Lane* first = map.lane(back.front());
+      if (!first || first->incoming.empty()) break;
+      const MapId c = pick(first->incoming);
+      back.insert(back.begin(), c);
+      back.insert(back.begin(), map.lane_connector(c)->from_lane);
+      have += lane_length(map, c) + lane_length(map, back.front());
+    }
+    const double start = have - before;
+    if (start < 0.0) throw std::invalid_argument("no room behind the focus");
+    if (map.lane_connector(back.back())) back.push_back(map.lane_connector(back.back())->to_lane);
+    extend(back, after + before);
+    return {back, start};
+  }
+  // The route from the lane where arc s (from the route's start) falls, and the arc on it.
+  std::pair<std::vector<MapId>, double> from_arc(const std::vector<MapId>& r, double s) const {
+    double start = 0.0;
+    for (size_t k = 0; k < r.size(); ++k) {
+      const double len = lane_length(map, r[k]);
+      if (s < start + len || k + 1 == r.size()) {
+        if (map.lane(r[k])) return {std::vector<MapId>(r.begin() + static_cast<long>(k), r.end()), s - start};
+        if (k + 1 < r.size()) return {std::vector<MapId>(r.begin() + static_cast<long>(k) + 1, r.end()), 1.0};
+      }
+      start += len;
+    }
+    return {r, s};
+  }
+  VehicleSpec* car_ahead(const std::vector<MapId>& r, double s_center, double v, double length = 0.0) {
+    auto [sub, arc] = from_arc(r, s_center);
+    return car(sub, arc, v, length);
+  }
+  double route_length(const std::vector<MapId>& r) const {
+    double total = 0.0;
+    for (MapId id : r) total += lane_length(map, id);
+    return total;
+  }
+
+  DrivingStyle style(bool ego) {
+    DrivingStyle s;
+    s.headway = ego ? uniform(1.0, 1.8) : uniform(0.9, 1.8);
+    s.min_gap = uniform(1.8, 2.8);
+    s.accel = ego ? uniform(0.9, 1.4) : uniform(1.0, 2.0);
+    s.decel = ego ? uniform(1.4, 2.0) : uniform(1.6, 2.6);
+    s.critical_gap = ego ? uniform(4.0, 5.5) : uniform(3.5, 5.0);
+    s.speed_factor = ego ? uniform(0.85, 1.0) : uniform(0.8, 1.05);
+    return s;
+  }
+  double limit_at(MapId lane) const {
+    const auto* l = map.lane(lane);
+    return l && l->speed_limit ? *l->speed_limit : 11.0;
+  }
+  std::array<Point, 4> box_at(const std::vector<MapId>& route, double s_center, double length, double width) {
+    const scene::Path p(map, {route.front()});
+    const Pose q = p.pose(std::min(s_center, p.length()));
+    return scene::box_corners({q.x, q.y, q.heading}, length, width);
+  }
+  bool free_at(const std::array<Point, 4>& b, double margin = 1.0) const {
+    for (const auto& o : occupied)
+      if (scene::convex_distance(b, o) < margin) return false;
+    return true;
+  }
+
+  VehicleSpec& ego(std::vector<MapId> r, double s_rear, double v) {
+    VehicleSpec e;
+    e.token = tokens.next();
+    e.is_ego = true;
+    e.style = style(true);
+    e.route = std::move(r);
+    e.s0 = s_rear, e.v0 = safe_start_speed(map, e.route, s_rear, v, true);
+    // The fastest limit on the route scaled by the style; the limits along it cap the rest.
+    e.desired_speed = limit_at(e.route.front()) * e.style.speed_factor;
+    for (MapId id : e.route)
+      if (map.lane(id)) e.desired_speed = std::max(e.desired_speed, limit_at(id) * e.style.speed_factor);
+    occupied.push_back(box_at(e.route, s_rear + scene::kPacifica.center_offset(), scene::kPacifica.length(), scene::kPacifica.width));
+    plan.world.vehicles.push_back(std::move(e));
+    return plan.world.vehicles.back();
+  }
+  VehicleSpec* car(std::vector<MapId> r, double s_center, double v, double length = 0.0, bool force = false) {
+    VehicleSpec c;
+    c.token = tokens.next();
+    c.route = std::move(r);
+    c.length = length > 0.0 ? length : uniform(4.3, 5.2);
+    c.width = c.length > 7.0 ? 2.55 : uniform(1.8, 2.05);
+    c.height = c.length > 7.0 ? 3.2 : uniform(1.4, 1.9);
+    c.style = style(false);
+    c.desired_speed = limit_at(c.route.front()) * c.style.speed_factor;
+    if (s_center < 0.5 * c.length + 1.0 || s_center > lane_length(map, c.route.front()) - 0.5 * c.length) return nullptr;
+    c.s0 = s_center, c.v0 = safe_start_speed(map, c.route, s_center, v, false);
+    const auto b = box_at(c.route, s_center, c.length, c.width);
+    if (!force && !free_at(b)) return nullptr;
+    occupied.push_back(b);
+    plan.world.vehicles.push_back(std::move(c));
+    return &plan.world.vehicles.back();
+  }
+  void pedestrian(std::vector<double> times, std::vector<Point> points) {
+    PedestrianSpec p;
+    p.token = tokens.next();
+    p.times = std::move(times);
+    p.points = std::move(points);
+    plan.world.pedestrians.push_back(std::move(p));
+  }
+  void fixed(Pose centre, scene::ObjectType type, double length, double width, double height) {
+    StaticSpec s;
+    s.token = tokens.next();
+    s.type = type, s.pose = centre, s.length = length, s.width = width, s.height = height;
+    occupied.push_back(scene::box_corners(centre, length, width));
+    plan.world.statics.push_back(s);
+  }
+
+  // ---- the town around the ego
+  // Signal plans for every signalised junction near the ego, random offsets.
+  void signals(Point around, double radius) {
+    for (const auto& j : town.junctions)
+      if (j.control == Control::Signal && scene::distance(j.center, around) < radius && !signalled.count(j.intersection)) {
+        std::vector<double> g;
+        for (size_t i = 0; i < j.signal_groups.size(); ++i) g.push_back(uniform(10.0, 20.0));
+        add_signal_plan(plan.world, j, uniform(0.0, 100.0), g, plan.world.duration_s + 5.0);
+        signalled.insert(j.intersection);
+      }
+  }
+  std::set<MapId> signalled;
+  // A plan for one junction that ends the green of `connector`'s group at t_end (or starts it at t_start).
+  void signal_timed(MapId connector, double t_switch, bool to_green) {
+    const ConnectorInfo* ci = info(connector);
+    if (!ci) return;
+    const JunctionInfo& j = town.junctions[static_cast<size_t>(ci->junction)];
+    if (j.control != Control::Signal || signalled.count(j.intersection)) return;
+    size_t g = 0;
+    for (size_t i = 0; i < j.signal_groups.size(); ++i)
+      if (std::find(j.signal_groups[i].begin(), j.signal_groups[i].end(), connector) != j.signal_groups[i].end()) g = i;
+    std::vector<double> greens;
+    for (size_t i = 0; i < j.signal_groups.size(); ++i) greens.push_back(uniform(12.0, 20.0));
+    double before = 0.0;  // cycle time before group g's green starts
+    for (size_t i = 0; i < g; ++i) before += greens[i] + 4.5;
+    const double green_start = to_green ? t_switch : t_switch - greens[g];
+    add_signal_plan(plan.world, j, green_start - before, greens, plan.world.duration_s + 5.0);
+    signalled.insert(j.intersection);
+  }
+
+  // Vehicles on every lane within `radius` of the centre; density scales the spacing.
+  void traffic_around(Point c, double radius, double density) {
+    const double mean_gap = 24.0 / std::max(0.1, density * traffic.density);
+    for (const auto& ref : map.objects_near(c, radius, scene::Layer::Lane)) {
+      const scene::Lane& lane = map.data().lanes[static_cast<size_t>(ref.index)];
+      const double len = scene::polyline_length(lane.baseline);
+      const double lim = lane.speed_limit.value_or(11.0);
+      const bool kerb = lane.lane_index == static_cast<int>(map.roadblock(lane.roadblock_id)->lanes.size()) - 1;
+      for (double s = uniform(3.0, mean_gap); s < len - 8.0; s += 6.0 + std::exponential_distribution<double>(1.0 / mean_gap)(rng)) {
+        const Point q = scene::pose_at(lane.baseline, s).point();
+        if (scene::distance(q, c) > radius) continue;
+        std::vector<MapId> r{lane.id};
+        extend(r, 450.0);
+        const double u = uniform(0.0, 1.0);
+        VehicleSpec* v = nullptr;
+        if (kerb && u < traffic.cyclists) {
+          v = car(r, s, uniform(3.5, 5.5), 1.8);
+          if (v) {
+            v->type = scene::ObjectType::Bicycle;
+            v->width = 0.7, v->height = 1.7;
+            v->desired_speed = uniform(4.0, 6.0);
+          }
+          continue;
+        }
+        v = car(r, s, lim * uniform(0.5, 0.9), u < traffic.cyclists + traffic.long_vehicles ? uniform(10.0, 13.0) : 0.0);
+      }
+    }
+  }
+  void parked_cars(Point c, double radius) {
+    for (const auto& slot : town.parking) {
+      if (scene::distance(slot.pose.point(), c) > radius || !chance(traffic.parking_occupancy)) continue;
+      const double len = uniform(4.2, 5.0);
+      const auto b = scene::box_corners(slot.pose, len, 1.9);
+      if (!free_at(b, 0.3)) continue;
+      fixed(slot.pose, scene::ObjectType::Vehicle, len, uniform(1.8, 2.0), uniform(1.4, 1.8));
+    }
+    for (const auto& cp : map.data().carparks) {
+      if (scene::distance(cp.polygon.front(), c) > radius) continue;
+      const Point a = cp.polygon[0], b = cp.polygon[1], d = cp.polygon[3];
+      for (double u = 0.08; u < 0.95; u += 0.12)
+        if (chance(0.6)) {
+          const Point q = a + u * (b - a) + 0.3 * (d - a);
+          fixed({q.x, q.y, std::atan2(d.y - a.y, d.x - a.x)}, scene::ObjectType::Vehicle, 4.6, 1.9, 1.5);
+        }
+    }
+  }
+  // Pedestrians: walking the sidewalks, waiting at kerbs and crossing, a few jaywalking.
+  void people(Point c, double radius) {
+    const double T = plan.world.duration_s;
+    std::vector<const RoadInfo*> roads;
+    for (const auto& r : town.roads)
+      if (scene::distance_to_polyline(r.ref, c) < radius) roads.push_back(&r);
+    if (roads.empty()) return;
+    const int walkers = static_cast<int>(std::lround(traffic.pedestrians * uniform(0.6, 1.4)));
+    for (int i = 0; i < walkers; ++i) {
+      const RoadInfo& r = *pick(roads);
+      const double len = scene::polyline_length(r.ref);
+      const bool left = chance(0.5);
+      const double side = left ? (r.lanes_bwd ? r.lanes_bwd * town.lane_width : 0.5 * r.lanes_fwd * town.lane_width) + (r.parking_bwd ? 2.6 : 1.0) + 2.0
+                               : -((r.lanes_bwd ? r.lanes_fwd : 0.5 * r.lanes_fwd) * town.lane_width + (r.parking_fwd ? 2.6 : 1.0) + 2.0);
+      const scene::Polyline walk = scene::offset_polyline(r.ref, side + uniform(-0.8, 0.8));
+      const double speed = uniform(0.9, 1.6), s0 = uniform(0.0, len);
+      const double dir = chance(0.5) ? 1.0 : -1.0;
+      std::vector<double> times;
+      std::vector<Point> pts;
+      const double pause_at = uniform(0.0, T), pause = chance(0.3) ? uniform(3.0, 15.0) : 0.0;
+      double s = s0, tt = 0.0;
+      while (tt <= T + 1.0) {
+        times.push_back(tt);
+        pts.push_back(scene::pose_at(walk, std::clamp(s, 0.0, len)).point());
+        if (pause > 0.0 && tt <= pause_at && tt + 2.0 > pause_at) {
+          tt += pause;
+          times.push_back(tt);
+          pts.push_back(pts.back());
+        }
+        tt += 2.0;
+        s += dir * speed * 2.0;
+      }
+      pedestrian(times, pts);
+    }
+    // Crossers: wait at the kerb of a crosswalk, then cross (at signals, while its road's
+    // traffic is held at red).
+    const int crossers = static_cast<int>(std::lround(traffic.pedestrians * 0.5 * uniform(0.5, 1.5)));
+    std::vector<MapId> cws;
+    for (const auto& ref : map.objects_near(c, radius, scene::Layer::Crosswalk)) cws.push_back(map.id_of(ref));
+    for (int i = 0; i < crossers && !cws.empty(); ++i) crossing(pick(cws), uniform(0.0, T - 10.0), uniform(1.1, 1.6));
+    // Jaywalkers: straight across a road away from any crosswalk.
+    for (int i = 0; i < traffic.jaywalkers; ++i) {
+      const RoadInfo& r = *pick(roads);
+      const double len = scene::polyline_length(r.ref);
+      if (len < 60.0) continue;
+      const Pose p = scene::pose_at(r.ref, uniform(25.0, len - 25.0));
+      if (!map.objects_near(p.point(), 12.0, scene::Layer::Crosswalk).empty()) continue;
+      const double half = (r.lanes_fwd + r.lanes_bwd) * town.lane_width * 0.5 + 5.0;
+      const Point a = scene::to_global(p, {0.0, half}), b = scene::to_global(p, {0.0, -half});
+      const double t0 = uniform(0.0, T - 15.0), speed = uniform(1.3, 1.9);
+      pedestrian({t0, t0 + 2.0 * half / speed}, chance(0.5) ? std::vector<Point>{a, b} : std::vector<Point>{b, a});
+    }
+  }
+  // One crossing of crosswalk `id`: kerb to kerb across its short side, starting at t_step
+  // (held back at a signal until the crossed road's approaches are red long enough).
+  void crossing(MapId id, double t_step, double speed) {
+    const scene::Polygon* poly = nullptr;
+    for (const auto& cw : map.data().crosswalks)
+      if (cw.id == id) poly = &cw.polygon;
+    if (!poly || poly->size() != 4) return;
+    const scene::Polygon& q = *poly;
+    // The long sides are the kerb-to-kerb direction.
+    const bool first_long = scene::distance(q[0], q[1]) > scene::distance(q[1], q[2]);
+    const Point a = first_long ? 0.5 * (q[0] + q[3]) : 0.5 * (q[0] + q[1]);
+    const Point b = first_long ? 0.5 * (q[1] + q[2]) : 0.5 * (q[2] + q[3]);
+    const Point u = (1.0 / std::max(scene::distance(a, b), 1e-6)) * (b - a);
+    const bool from_a = chance(0.5);
+    const Point from = from_a ? a - 1.5 * u : b + 1.5 * u, to = from_a ? b + 1.5 * u : a - 1.5 * u;
+    const double dur = scene::distance(from, to) / speed;
+    // Held at a signal: no connector whose path crosses it may be green or yellow meanwhile.
+    std::vector<MapId> crossing_conns;
+    for (const auto& [cid, ivs] : plan.world.lights) {
+      const auto* c = map.lane_connector(cid);
+      if (c && scene::distance_to_polygon(q, c->baseline.front()) < 6.0) crossing_conns.push_back(cid);
+    }
+    double t = t_step;
+    for (int guard = 0; guard < 200 && !crossing_conns.empty(); ++guard, t += 0.5) {
+      bool red = true;
+      for (double tt = t; tt < t + dur + 1.0 && red; tt += 0.5)
+        for (MapId cid : crossing_conns) red &= light_at(plan.world, cid, tt) == scene::LightStatus::Red;
+      if (red) break;
+    }
+    const Point wait = from + uniform(-0.6, 0.6) * Point{-u.y, u.x};
+    pedestrian({0.0, t, t + dur}, {wait, from, to});
+  }
+  // Obstacles on the road: double-parked cars and cone-lined work zones on kerb lanes.
+  void obstacles(Point c, double radius, const std::vector<MapId>& avoid_route) {
+    for (int i = 0; i < traffic.obstacles; ++i) {
+      const auto near = map.objects_near(c, radius, scene::Layer::Lane);
+      if (near.empty()) return;
+      const scene::Lane& lane = map.data().lanes[static_cast<size_t>(pick(near).index)];
+      const auto* rb = map.roadblock(lane.roadblock_id);
+      if (lane.lane_index + 1 != static_cast<int>(rb->lanes.size())) continue;  // kerb lanes only
+      if (std::find(avoid_route.begin(), avoid_route.end(), lane.id) != avoid_route.end() && !chance(0.5)) continue;
+      const double len = scene::polyline_length(lane.baseline);
+      if (len < 60.0) continue;
+      const double s = uniform(25.0, len - 25.0);
+      const Pose p = scene::pose_at(lane.baseline, s);
+      if (chance(0.6)) {  // double-parked: half a car into the lane from the kerb
+        const Point q = scene::to_global(p, {0.0, -uniform(0.6, 1.2)});
+        const Pose at{q.x, q.y, p.heading};
+        if (free_at(scene::box_corners(at, 4.8, 1.95), 1.5)) fixed(at, scene::ObjectType::Vehicle, 4.8, 1.95, 1.6);
+      } else {
+        for (int k = 0; k < 5; ++k) {
+          const Pose pk = scene::pose_at(lane.baseline, s + 3.0 * k);
+          const Point q = scene::to_global(pk, {0.0, -0.5 * town.lane_width + 0.9});
+          if (free_at(scene::box_corners({q.x, q.y, pk.heading}, 0.4, 0.4), 1.0)) fixed({q.x, q.y, pk.heading}, scene::ObjectType::TrafficCone, 0.4, 0.4, 0.7);
+        }
+        const Pose pb = scene::pose_at(lane.baseline, s - 2.0);
+        const Point q = scene::to_global(pb, {0.0, -0.5 * town.lane_width + 0.6});
+        if (free_at(scene::box_corners({q.x, q.y, pb.heading + 0.5 * std::numbers::pi}, 2.0, 0.5), 1.0))
+          fixed({q.x, q.y, scene::wrap_angle(pb.heading + 0.5 * std::numbers::pi)}, scene::ObjectType::Barrier, 2.0, 0.5, 1.0);
+      }
+    }
+  }
+  // Everything around the ego's first few hundred metres.
+  void city(double density = 1.0, bool obstacles_on = true) {
+    const VehicleSpec& e = plan.world.vehicles.front();
+    const scene::Path p(map, {e.route.front()});
+    const Point c = p.pose(std::min(e.s0, p.length())).point();
+    signals(c, 450.0);
+    parked_cars(c, 130.0);
+    if (obstacles_on) obstacles(c, 130.0, e.route);
+    traffic_around(c, 130.0, density);
+    people(c, 90.0);
+  }
+};
+
+// Connectors of a kind anywhere in the town.
+std::vector<MapId> connectors_where(const Town& town, const scene::Map& map, const std::function<bool(const scene::LaneConnector&, const ConnectorInfo&)>& f) {
+  std::vector<MapId> out;
+  for (const auto& c : map.data().lane_connectors) {
+    const auto it = town.connectors.find(c.id);
+    if (it != town.connectors.end() && f(c, it->second)) out.push_back(c.id);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 }  // namespace
 
 ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::string& type, std::mt19937_64& rng,
-                           TokenSource& tokens) {
-  Builder b{town, map, rng, tokens, {}};
+                           TokenSource& tokens, const TrafficParams& traffic) {
+  Builder b{town, map, rng, tokens, traffic, {}, {}, {}};
   b.plan.type = type;
-  const double w = town.lane_width;
-  const double stop_x = -town.half_x - 4.5;  // where a front bumper waits at the west stop line
-  const double limit = town.main_speed_limit;
+  b.plan.world.duration_s = 40.0;
   const double front = scene::kPacifica.front_length;
+  auto lane_with = [&](const std::function<bool(const scene::Lane&)>& f) {
+    std::vector<MapId> out;
+    for (const auto& l : map.data().lanes)
+      if (f(l)) out.push_back(l.id);
+    if (out.empty()) throw std::invalid_argument("synth: the town has no lane for '" + type + "'");
+    return b.pick(out);
+  };
+  auto focus = [&](const std::function<bool(const scene::LaneConnector&, const ConnectorInfo&)>& f) {
+    const auto v = connectors_where(town, map, f);
+    if (v.empty()) throw std::invalid_argument("synth: the town has no junction for '" + type + "'");
+    return b.pick(v);
+  };
+  auto lanes_in_rb = [&](MapId lane) { return map.roadblock(map.lane(lane)->roadblock_id)->lanes.size(); };
+  // The ego `t_arrive` seconds (at speed v) before the focus; the city around it.
+  auto ego_to = [&](MapId element, double v, double t_arrive) -> VehicleSpec& {
+    const auto [route, s0] = b.route_to(element, std::max(15.0, v * t_arrive));
+    return b.ego(route, s0, v);
+  };
 
-  if (type == "starting_left_turn") {
-    b.green(0.0, 60.0, {W});  // protected left: the west approach alone
-    b.ego(b.route(W, 0, N, 0), b.west_arc(stop_x - b.uniform(70.0, 95.0)), 8.0, limit);
-    b.car(b.route(W, 1, E, 1), b.west_arc(stop_x - b.uniform(20.0, 40.0)), 9.0, 10.0);
-    b.background(false);
-  } else if (type == "starting_right_turn") {
-    b.green(0.0, 60.0, {W, E});
-    b.ego(b.route(W, 2, S, 1), b.west_arc(stop_x - b.uniform(60.0, 85.0)), 7.0, limit);
-    b.car(b.route(W, 1, E, 1), b.west_arc(stop_x - b.uniform(30.0, 60.0)), 9.0, 10.0);
-    b.background();
+  if (type == "starting_left_turn" || type == "starting_right_turn") {
+    const Turn want = type == "starting_left_turn" ? Turn::Left : Turn::Right;
+    const MapId c = focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn == want; });
+    ego_to(c, b.uniform(6.0, 10.0), b.uniform(7.0, 13.0));
+    b.city();
   } else if (type == "starting_straight_traffic_light_intersection_traversal") {
-    b.green(0.0, 60.0, {W, E});
-    const int lane = b.integer(0, 2);
-    b.ego(b.route(W, lane, E, lane), b.west_arc(stop_x - b.uniform(80.0, 110.0)), 9.0, limit);
-    // Cross traffic waiting at its red light.
-    b.car(b.route(N, 0, S, 0), b.uniform(100.0, 130.0), 8.0, 10.0);
-    b.car(b.route(S, 1, N, 1), b.uniform(100.0, 130.0), 8.0, 10.0);
-    b.background();
+    const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
+    ego_to(c, b.uniform(7.0, 11.0), b.uniform(7.0, 13.0));
+    b.city();
   } else if (type == "stopping_with_lead") {
-    const double t_green = b.uniform(24.0, 28.0);
-    b.green(0.0, t_green - 3.0, {N, S});
-    b.green(t_green, 60.0, {W, E});
-    const int lane = b.integer(0, 2);
-    const double lead_x = stop_x - b.uniform(70.0, 100.0);
-    b.car(b.route(W, lane, E, lane), b.west_arc(lead_x), 9.0, 10.0);
-    b.ego(b.route(W, lane, E, lane), b.west_arc(lead_x - 2.5 - front - 2.0 - 9.0 * 1.2), 9.0, limit);
-    b.car(b.route(N, 0, S, 0), b.uniform(60.0, 120.0), 9.0, 10.0);
-    b.background();
+    const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
+    const double v = b.uniform(7.0, 10.0), t_arrive = b.uniform(8.0, 13.0);
+    auto& e = ego_to(c, v, t_arrive);
+    // The light goes yellow a few seconds before the lead reaches it: both stop.
+    b.signal_timed(c, t_arrive - b.uniform(4.5, 6.5), false);
+    const double lead_s = e.s0 + front + b.uniform(12.0, 22.0);
+    auto* lead = b.car_ahead(e.route, lead_s + 2.5, v);
+    if (lead) lead->style.speed_factor = 1.0;
+    b.city();
   } else if (type == "high_lateral_acceleration") {
-    b.green(0.0, 60.0, {W, E});
-    const int lane = b.integer(0, 2);
-    // Reach the bend after about 10 s at ~12 m/s.
-    const double bend_x = town.half_x + town.east_straight;
-    b.ego(b.route(W, lane, E, lane), b.west_arc(bend_x - b.uniform(105.0, 125.0)), 11.5, limit);
-    b.background();
+    // A bend taken near the comfortable lateral limit: curvature k with v_lim^2 k in [1.7, 3].
+    auto sharpest = [](const scene::Lane& l) {  // (curvature, arc) of the sharpest point
+      const auto pts = scene::resample(l.baseline, 2.0);
+      std::pair<double, double> best{0.0, 0.0};
+      for (size_t i = 1; i + 1 < pts.size(); ++i) {
+        const Point a = pts[i] - pts[i - 1], c = pts[i + 1] - pts[i];
+        const double k = std::abs(std::atan2(scene::cross(a, c), scene::dot(a, c))) / 2.0;
+        if (k > best.first) best = {k, 2.0 * static_cast<double>(i)};
+      }
+      return best;
+    };
+    const MapId lane = lane_with([&](const scene::Lane& l) {
+      if (!l.speed_limit || scene::polyline_length(l.baseline) < 60.0) return false;
+      const double v = *l.speed_limit;
+      return v * v * sharpest(l).first > 1.8;  // the expert takes it at min(limit, sqrt(2.3 / k))
+    });
+    auto [route, s0] = b.route_to(lane, b.uniform(70.0, 110.0) - sharpest(*map.lane(lane)).second);
+    b.ego(route, s0, b.uniform(8.0, 11.0)).style.speed_factor = 1.0;
+    b.plan.world.vehicles.front().desired_speed = 40.0;
+    b.city(0.7);
   } else if (type == "high_magnitude_speed") {
-    b.green(0.0, 60.0, {W, E});
-    const int lane = b.integer(0, 2);
-    b.ego(b.route(W, lane, E, lane), b.west_arc(-town.half_x - town.west_length + b.uniform(5.0, 30.0)), b.uniform(10.0, limit - 0.5), limit);
-    b.background();
+    const MapId lane = lane_with([&](const scene::Lane& l) { return l.speed_limit && *l.speed_limit > 13.0 && scene::polyline_length(l.baseline) > 120.0; });
+    auto [route, s0] = b.route_to(lane, b.uniform(-20.0, 10.0) + 30.0);
+    const double v = b.limit_at(lane) * b.uniform(0.85, 0.95);
+    b.ego(route, s0, v);
+    b.city(0.7);
   } else if (type == "low_magnitude_speed") {
-    b.green(0.0, 60.0, {W, E});
-    // A slow vehicle (a road sweeper) in the right lane ahead; the ego crawls behind it.
-    const double lead_x = -town.half_x - town.west_length + b.uniform(60.0, 80.0);
-    auto& sweeper = b.car(b.route(W, 2, E, 2), b.west_arc(lead_x), 0.8, 0.8, 6.5);
-    sweeper.width = 2.3;
-    b.ego(b.route(W, 2, E, 2), b.west_arc(lead_x - 3.25 - front - b.uniform(6.0, 10.0)), 2.0, limit);
-    b.background();
+    // A crawling vehicle ahead (a road sweeper, a car looking for parking).
+    const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 130.0; });
+    auto [route, s0] = b.route_to(lane, b.uniform(10.0, 40.0));
+    auto& e = b.ego(route, s0, b.uniform(3.0, 6.0));
+    auto* slow = b.car_ahead(route, s0 + front + b.uniform(25.0, 40.0), 0.8, 6.5);
+    if (slow) slow->desired_speed = b.uniform(0.7, 1.0), slow->width = 2.3;
+    (void)e;
+    b.city(0.7);
   } else if (type == "traversing_pickup_dropoff") {
-    b.green(0.0, 60.0, {W, E});
-    b.ego(b.route(W, 2, E, 2), b.west_arc(town.pudo_x0 - b.uniform(40.0, 55.0)), 6.0, 7.0);
-    b.background();
+    if (map.data().pudo.empty()) throw std::invalid_argument("synth: the town has no pick-up/drop-off area");
+    const auto& pu = b.pick(map.data().pudo);
+    Point centre{0, 0};
+    for (const Point& q : pu.polygon) centre = centre + (1.0 / static_cast<double>(pu.polygon.size())) * q;
+    // The lane whose centreline runs through the area.
+    const scene::Lane* l = nullptr;
+    double arc = 0.0;
+    for (const auto& ref : map.objects_near(centre, 12.0, scene::Layer::Lane)) {
+      const scene::Lane& cand = map.data().lanes[static_cast<size_t>(ref.index)];
+      const auto pr = scene::project(cand.baseline, centre);
+      if (scene::contains(pu.polygon, scene::pose_at(cand.baseline, pr.arc).point())) l = &cand, arc = pr.arc;
+    }
+    if (!l) throw std::invalid_argument("synth: pick-up area off the lanes");
+    auto [route, s0] = b.route_to(l->id, b.uniform(65.0, 110.0) - arc);
+    b.ego(route, s0, b.uniform(5.0, 8.0));
+    b.city(0.8);
   } else if (type == "waiting_for_pedestrian_to_cross") {
-    b.green(0.0, 60.0, {W, E});
-    const int lane = b.integer(1, 2);
-    const double cx = town.midblock_crosswalk_x;
-    const double ego_x = cx - b.uniform(85.0, 100.0);
-    b.ego(b.route(W, lane, E, lane), b.west_arc(ego_x), 8.0, 9.0);
-    // Steps off the south kerb when the ego is ~30 m away, crosses at 1.2-1.4 m/s.
-    const double t_step = std::max(2.0, (cx - ego_x - 35.0) / 8.0);
-    const double speed = b.uniform(1.2, 1.4);
-    const double y0 = -3 * w - 2.5, y1 = 3 * w + 2.5;  // sidewalk to sidewalk
-    b.pedestrian({0.0, t_step, t_step + (y1 - y0) / speed}, {{cx + b.uniform(-1.0, 1.0), y0}, {cx, y0}, {cx, y1}});
-    b.background();
+    // A crosswalk on the route; someone steps off the kerb as the ego comes up to it.
+    const MapId c = focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn != Turn::Left; });
+    const double v = b.uniform(6.0, 9.0), t_arrive = b.uniform(8.0, 12.0);
+    auto& e = ego_to(c, v, t_arrive);
+    (void)e;
+    b.city(0.8);
+    const Point entry = map.lane_connector(c)->baseline.front();
+    MapId best = 0;
+    double dmin = 12.0;
+    for (const auto& cw : map.data().crosswalks) {
+      const double d = scene::distance_to_polygon(cw.polygon, entry);
+      if (d < dmin) dmin = d, best = cw.id;
+    }
+    if (!best) throw std::invalid_argument("synth: no crosswalk at that approach");
+    b.crossing(best, std::max(0.5, t_arrive - b.uniform(3.0, 6.0)), b.uniform(1.0, 1.3));
   } else if (type == "behind_long_vehicle") {
-    b.green(0.0, 60.0, {W, E});
-    const int lane = b.integer(1, 2);
-    const double v = b.uniform(5.0, 6.0);
-    const double bus_x = -town.half_x - town.west_length + b.uniform(60.0, 90.0);
-    auto& bus = b.car(b.route(W, lane, E, lane), b.west_arc(bus_x), v, v, b.uniform(11.0, 13.0));
-    const double gap = 2.0 + 1.0 * v;
-    auto& e = b.ego(b.route(W, lane, E, lane), b.west_arc(bus_x - 0.5 * bus.length - gap - front), v, limit);
-    e.headway = 1.0;
-    b.background();
+    const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 110.0; });
+    auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));
+    const double v = b.uniform(5.0, 8.0);
+    auto& e = b.ego(route, s0, v + b.uniform(0.0, 2.0));
+    e.style.headway = b.uniform(0.8, 1.1);
+    const double bus_len = b.uniform(11.0, 13.5);
+    auto* bus = b.car_ahead(route, s0 + front + b.uniform(14.0, 28.0) + 0.5 * bus_len, v, bus_len);
+    if (bus) bus->desired_speed = v, bus->width = 2.55, bus->height = 3.2;
+    b.city(0.8);
   } else if (type == "stationary_in_traffic") {
-    const double t_green = b.uniform(17.0, 20.0);  // the queue moves off near the window's end
-    b.green(0.0, t_green - 3.0, {N, S});
-    b.green(t_green, 60.0, {W, E});
-    // A stopped queue in all three lanes; the ego second in the middle lane.
-    const double gap = 2.0 + 0.35;
-    for (int lane = 0; lane < 3; ++lane) {
-      double x_front = stop_x - 0.35;  // front bumper of the queue's first car
-      for (int k = 0; k < 4; ++k) {
-        if (lane == 1 && k == 1) {
-          b.ego(b.route(W, 1, E, 1), b.west_arc(x_front - front), 0.0, limit);
-          x_front -= scene::kPacifica.length() + gap;
-          continue;
-        }
-        const double len = b.uniform(4.4, 5.0);
-        b.car(b.route(W, lane, E, lane), b.west_arc(x_front - 0.5 * len), 0.0, 10.0, len);
-        x_front -= len + gap;
+    // A queue at a red light on a wide approach; the ego joins it.
+    const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) {
+      return i.turn == Turn::Straight && lc.has_traffic_light() && lanes_in_rb(lc.from_lane) >= 2 && lane_length(map, lc.from_lane) > 90.0;
+    });
+    const double t_green = b.uniform(16.0, 24.0);
+    b.signal_timed(c, t_green, true);
+    const scene::LaneConnector& lc = *map.lane_connector(c);
+    const auto& lanes = map.roadblock(map.lane(lc.from_lane)->roadblock_id)->lanes;
+    const double v = b.uniform(5.0, 8.0);
+    const double queue_len = b.uniform(25.0, 45.0);
+    auto [route, s0] = b.route_to(c, queue_len + v * b.uniform(4.0, 7.0) + 12.0);
+    b.ego(route, s0, v);
+    for (MapId l : lanes) {
+      const double len = lane_length(map, l);
+      std::vector<MapId> r{l};
+      b.extend(r, 600.0);
+      for (double x = len - 4.5 - 0.3 - 2.6; x > len - 4.5 - queue_len - (l == lc.from_lane ? 0.0 : 12.0); x -= b.uniform(6.8, 7.6))
+        b.car(r, x, 0.0, 4.6);
+    }
+    b.city(1.3, false);
+  } else if (type == "near_multiple_vehicles") {
+    // Dense moving traffic on a wide road, all lanes both ways.
+    const bool three = std::any_of(map.data().lanes.begin(), map.data().lanes.end(), [&](const scene::Lane& l) {
+      return scene::polyline_length(l.baseline) > 140.0 && map.roadblock(l.roadblock_id)->lanes.size() >= 3;
+    });
+    const MapId lane = lane_with([&](const scene::Lane& l) {
+      return scene::polyline_length(l.baseline) > 140.0 && map.roadblock(l.roadblock_id)->lanes.size() >= (three ? 3u : 2u) && l.lane_index == 1;
+    });
+    auto [route, s0] = b.route_to(lane, -b.uniform(5.0, 25.0));  // on the wide road already
+    const double v = std::min(b.uniform(8.0, 10.0), b.limit_at(lane));
+    auto& e = b.ego(route, s0, v);
+    e.style.headway = 0.6, e.style.min_gap = 1.8;
+    for (MapId id : e.route)  // the platoon keeps moving: green ahead
+      if (map.lane_connector(id)) {
+        b.signal_timed(id, 0.0, true);
+        break;
+      }
+    const Point at = scene::pose_at(*map.baseline(route.front()), s0).point();
+    for (const auto& ref : map.objects_near(at, 60.0, scene::Layer::Lane)) {
+      const scene::Lane& l = map.data().lanes[static_cast<size_t>(ref.index)];
+      const double len = scene::polyline_length(l.baseline);
+      std::vector<MapId> r{l.id};
+      b.extend(r, 600.0);
+      for (double x = b.uniform(3.0, 8.0); x < len - 10.0; x += b.uniform(8.8, 10.5)) {
+        auto* c = b.car(r, x, v, 4.7);
+        if (c) c->style.headway = 0.5, c->style.min_gap = 1.5, c->desired_speed = v * 1.15;
       }
     }
-    b.car(b.route(N, 1, S, 1), b.uniform(60.0, 120.0), 9.0, 10.0);
-    b.car(b.route(S, 0, N, 0), b.uniform(60.0, 120.0), 9.0, 10.0);
-    b.background();
-  } else if (type == "near_multiple_vehicles") {
-    b.green(0.0, 60.0, {W, E});
-    // A dense platoon in all three lanes at 0.5 s headway; the ego in the middle of it.
-    // Followers want 30 % more than the platoon speed, so IDM holds them at
-    // gap = s* / sqrt(1 - 1.3^-4) behind their leaders.
-    const double v = b.uniform(6.5, 7.5);
-    const double s_star = 1.5 + 0.5 * v;
-    const double gap = s_star / std::sqrt(1.0 - std::pow(1.0 / 1.3, 4));
-    const double x0 = -town.half_x - town.west_length + b.uniform(70.0, 90.0);
-    for (int lane = 0; lane < 3; ++lane)
-      for (int k = -1; k <= 1; ++k) {
-        const double spacing = 4.8 + gap;
-        const double xc = x0 + k * spacing + (lane == 1 ? 0.0 : b.uniform(-0.5, 0.5));
-        const double desired = k == 1 ? v : 1.3 * v;
-        VehicleSpec& c = lane == 1 && k == 0 ? b.ego(b.route(W, 1, E, 1), b.west_arc(xc - scene::kPacifica.center_offset()), v, desired)
-                                             : b.car(b.route(W, lane, E, lane), b.west_arc(xc), v, desired, 4.8);
-        c.headway = 0.5;
-        c.min_gap = 1.5;
-      }
-    b.background();
+    b.city(0.8, false);
   } else if (type == "changing_lane") {
-    b.green(0.0, 60.0, {W, E});
-    const bool to_left = b.integer(0, 1) == 0;
-    const int target = to_left ? 0 : 2;
-    auto& e = b.ego(b.route(W, target, E, target), b.west_arc(-town.half_x - town.west_length + b.uniform(20.0, 40.0)), 9.0, 10.0);
-    e.initial_lateral = to_left ? -w : w;  // starts in the middle lane
-    e.lane_change_start = b.uniform(7.0, 10.0);
-    e.lane_change_duration = b.uniform(4.5, 5.5);
-    b.car(b.route(W, 1, E, 1), b.west_arc(-town.half_x - town.west_length + 5.0), 8.5, 9.0);
-    b.car(b.route(W, target, E, target), b.west_arc(-town.half_x - town.west_length + 170.0), 10.0, 10.0);
-    b.background();
+    // A lane change onto a lane with traffic: the ego waits for a gap.
+    const MapId lane = lane_with([&](const scene::Lane& l) {
+      return scene::polyline_length(l.baseline) > 150.0 && map.roadblock(l.roadblock_id)->lanes.size() >= 2;
+    });
+    const auto& rb = map.roadblock(map.lane(lane)->roadblock_id)->lanes;
+    const int idx = map.lane(lane)->lane_index;
+    const int target = idx + 1 < static_cast<int>(rb.size()) && (idx == 0 || b.chance(0.5)) ? idx + 1 : idx - 1;
+    const MapId to = rb[static_cast<size_t>(target)];
+    auto [route, s0] = b.route_to(lane, b.uniform(5.0, 25.0), 0.0);
+    // Cut at the lane, change to the neighbour, go on from there.
+    while (route.back() != lane) route.pop_back();
+    route.push_back(to);
+    b.extend(route, 700.0);
+    auto& e = b.ego(route, s0, b.uniform(7.0, 10.0));
+    e.lane_change_after = b.uniform(3.0, 8.0);
+    b.city(1.0, false);
   } else if (type == "following_lane_with_lead") {
-    b.green(0.0, 60.0, {W, E});
-    const int lane = b.integer(0, 2);
-    const double v = b.uniform(5.0, 7.0);
-    const double lead_x = -town.half_x - town.west_length + b.uniform(60.0, 90.0);
-    auto& lead = b.car(b.route(W, lane, E, lane), b.west_arc(lead_x), v, v);
-    auto& e = b.ego(b.route(W, lane, E, lane), b.west_arc(lead_x - 0.5 * lead.length - (2.0 + 0.7 * v) - front), v, limit);
-    e.headway = 0.7;
-    b.background();
+    const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 120.0; });
+    auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));
+    const double v = b.uniform(5.0, 7.5);
+    auto& e = b.ego(route, s0, v + b.uniform(0.5, 2.0));
+    e.style.headway = b.uniform(0.55, 0.7), e.style.min_gap = 1.5;
+    auto* lead = b.car_ahead(route, s0 + front + b.uniform(12.0, 20.0) + 2.4, v);
+    if (lead) lead->desired_speed = v;
+    b.city(0.9);
   } else {
     throw std::invalid_argument("synth: unknown scenario type '" + type + "' (the 14 Val14 types are generated)");
   }
   for (const auto& v : b.plan.world.vehicles)
-    if (v.is_ego) b.plan.route_roadblocks = roadblocks_of(map, v.route);
+    if (v.is_ego) {
+      if (b.route_length(v.route) - v.s0 < 250.0)
+        throw std::invalid_argument("synth: the ego's route is too short (the town's edge)");
+      b.plan.route_roadblocks = roadblocks_of(map, v.route);
+    }
   return b.plan;
 }
 

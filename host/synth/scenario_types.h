@@ -1,6 +1,9 @@
 #pragma once
-// The 14 Val14 scenario types in the synthetic town: for each, a world set up so the
-// type's trigger happens, and the trigger itself as a predicate on a log's frames.
+// The 14 Val14 scenario types in a procedural town: for each, a place in the town where
+// the type's situation can arise (a junction and turn, a bend, a pick-up area, a wide
+// road...), an ego sent there from a start some seconds away, a town full of traffic
+// around it, and the trigger itself as a predicate on a log's frames. Where the trigger
+// first holds decides the tag, so it falls at varied times and places.
 //
 // The reference gives the triggers only in words (nuPlan's tagger is not public);
 // hoplan reads them as follows, all on the 20 Hz log at frame k (ego = rear axle):
@@ -54,8 +57,19 @@ struct ScenarioPlan {
   std::vector<scene::MapId> route_roadblocks;  // the ego route's roadblocks and connectors
 };
 
+// How busy the town around the ego is.
+struct TrafficParams {
+  double density = 1.0;             // vehicles: about one per 24 m of lane at 1.0
+  double cyclists = 0.06;           // share of kerb-lane vehicles that are bicycles
+  double long_vehicles = 0.05;      // share of buses and trucks
+  double parking_occupancy = 0.6;   // kerbside slots taken
+  double pedestrians = 14.0;        // walkers near the ego (crossers are half as many again)
+  int jaywalkers = 2;
+  int obstacles = 2;                // double-parked cars and cone-lined work zones tried
+};
+
 ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::string& type, std::mt19937_64& rng,
-                           TokenSource& tokens);
+                           TokenSource& tokens, const TrafficParams& traffic = {});
 
 // Whether the type's trigger holds at frame k of a 20 Hz log (frames before k and after
 // it are used for the "started" and lane-change conditions).

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -14,6 +15,7 @@
 
 #include "host/nuplan/map_io.h"
 #include "host/scene/vehicle.h"
+#include "host/synth/expert_check.h"
 #include "host/synth/scenario_types.h"
 
 namespace hoplan::synth {
@@ -48,24 +50,32 @@ bool expert_clear(const std::vector<scene::Frame>& frames) {
 
 }  // namespace
 
-GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::string& type, int index, std::uint64_t seed) {
+GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::string& type, int index, std::uint64_t seed,
+                          const TrafficParams& traffic) {
   const int ti = type_index(type);
   std::string last_reason;
-  for (int attempt = 0; attempt < 12; ++attempt) {
-    const std::uint64_t log_seed = mix(mix(seed, static_cast<std::uint64_t>(ti)), static_cast<std::uint64_t>(index) * 64 + static_cast<std::uint64_t>(attempt));
+  std::vector<scene::MapId> route;
+  for (int attempt = 0; attempt < kMaxDraws; ++attempt) {
+    const std::uint64_t log_seed =
+        mix(mix(mix(seed, town.seed), static_cast<std::uint64_t>(ti)), static_cast<std::uint64_t>(index) * 64 + static_cast<std::uint64_t>(attempt));
     std::mt19937_64 rng(log_seed);
     TokenSource tokens(log_seed ^ 0x5bd1e995ull);
-    ScenarioPlan plan = plan_scenario(town, map, type, rng, tokens);
-    plan.world.duration_s = kLogDurationS;
     SimulatedWorld world;
     try {
-      world = simulate(map, plan.world);
+      ScenarioPlan plan = plan_scenario(town, map, type, rng, tokens, traffic);
+      plan.world.duration_s = kLogDurationS;
+      world = simulate(town, map, plan.world);
+      route = plan.route_roadblocks;
     } catch (const std::invalid_argument& e) {
       last_reason = e.what();
       continue;
     }
     if (!expert_clear(world.frames)) {
       last_reason = "the expert touched another object";
+      continue;
+    }
+    if (const ExpertReport rep = check_expert(map, world.frames); !rep.clean()) {
+      last_reason = "the expert's log is not clean: " + rep.summary();
       continue;
     }
     const int k0 = static_cast<int>(kTagSearchBeginS / kLogDt), k1 = static_cast<int>(kTagSearchEndS / kLogDt);
@@ -79,11 +89,11 @@ GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::st
     GeneratedLog out;
     out.attempts = attempt + 1;
     char name[96];
-    std::snprintf(name, sizeof name, "2021.10.%02d.12.00.00_veh-77_%05d_%05d", 1 + ti % 28, ti * 1000 + index,
-                  static_cast<int>(seed % 100000));
+    std::snprintf(name, sizeof name, "2021.10.%02d.12.00.00_veh-77_%05d_%05d_t%llu", 1 + ti % 28, ti * 1000 + index,
+                  static_cast<int>(seed % 100000), static_cast<unsigned long long>(town.seed));
     out.name = name;
     nuplan::LogContent& log = out.content;
-    log.info = {tokens.next(), "veh-77", "2021-10-01", 0, name, "synthetic", kTownLocation};
+    log.info = {tokens.next(), "veh-77", "2021-10-01", 0, name, "synthetic", town.map.location};
     const std::int64_t base = 1633089600000000LL + static_cast<std::int64_t>(ti * 1000 + index) * 3'600'000'000LL;
     log.info.timestamp_us = base;
     log.frames = std::move(world.frames);
@@ -96,12 +106,13 @@ GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::st
     for (int s = 0; s * kFramesPerScene < n; ++s) {
       char scene_name[32];
       std::snprintf(scene_name, sizeof scene_name, "scene-%04d", s);
-      log.scenes.push_back({tokens.next(), scene_name, s * kFramesPerScene, "", n - 1, plan.route_roadblocks});
+      log.scenes.push_back({tokens.next(), scene_name, s * kFramesPerScene, "", n - 1, route});
     }
     log.tags.push_back({tag, type, tokens.next(), ""});
     return out;
   }
-  throw std::runtime_error("synth: could not generate '" + type + "' #" + std::to_string(index) + " in 12 draws: " + last_reason);
+  throw std::runtime_error("synth: could not generate '" + type + "' #" + std::to_string(index) + " in town " + std::to_string(town.seed) + " in " +
+                           std::to_string(kMaxDraws) + " draws: " + last_reason);
 }
 
 SuiteSummary generate_suite(const SuiteOptions& opt) {
@@ -126,17 +137,20 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
     }
   } cleanup{tmp};
 
-  const Town town = make_town(opt.seed);
-  const scene::Map map(town.map);
-  const fs::path map_dir = tmp / "maps" / kTownLocation / town.map.version;
-  fs::create_directories(map_dir);
-  fs::create_directories(tmp / "data");
-  nuplan::write_map_gpkg((map_dir / "map.gpkg").string(), town.map);
-  {
-    nlohmann::json versions;
-    versions[kTownLocation] = {{"version", town.map.version}, {"layers", nlohmann::json::object()}};
-    std::ofstream(tmp / "maps" / "nuplan-maps-v1.0.json") << versions.dump(2) << "\n";
+  if (opt.towns < 1) throw std::invalid_argument("synth: --towns must be at least 1");
+  std::vector<Town> towns;
+  std::vector<std::unique_ptr<scene::Map>> maps;
+  nlohmann::json versions;
+  for (int i = 0; i < opt.towns; ++i) {
+    towns.push_back(make_town(opt.town_seed + static_cast<std::uint64_t>(i)));
+    maps.push_back(std::make_unique<scene::Map>(towns.back().map));
+    const fs::path map_dir = tmp / "maps" / towns.back().map.location / towns.back().map.version;
+    fs::create_directories(map_dir);
+    nuplan::write_map_gpkg((map_dir / "map.gpkg").string(), towns.back().map);
+    versions[towns.back().map.location] = {{"version", towns.back().map.version}, {"layers", nlohmann::json::object()}};
   }
+  fs::create_directories(tmp / "data");
+  std::ofstream(tmp / "maps" / "nuplan-maps-v1.0.json") << versions.dump(2) << "\n";
 
   struct Job {
     std::string type;
@@ -153,7 +167,8 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
   auto worker = [&] {
     for (size_t j; (j = next++) < jobs.size();) {
       try {
-        GeneratedLog g = generate_log(town, map, jobs[j].type, jobs[j].index, opt.seed);
+        const size_t ti = j % towns.size();
+        GeneratedLog g = generate_log(towns[ti], *maps[ti], jobs[j].type, jobs[j].index, opt.seed, opt.traffic);
         nuplan::write_log((tmp / "data" / (g.name + ".db")).string(), g.content);
         names[j] = g.name;
       } catch (const std::exception& e) {
@@ -179,7 +194,7 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
   cleanup.armed = false;
   SuiteSummary s;
   s.logs = static_cast<int>(jobs.size());
-  s.map_path = (out / "maps" / kTownLocation / town.map.version / "map.gpkg").string();
+  for (const Town& t : towns) s.map_paths.push_back((out / "maps" / t.map.location / t.map.version / "map.gpkg").string());
   for (const auto& n : names) s.log_paths.push_back((out / "data" / (n + ".db")).string());
   return s;
 }

@@ -8,6 +8,7 @@
 
 #include "host/nuplan/log_io.h"
 #include "host/scene/map.h"
+#include "host/synth/scenario_types.h"
 #include "host/synth/town.h"
 
 namespace hoplan::synth {
@@ -25,15 +26,21 @@ struct GeneratedLog {
   int attempts = 0;
 };
 
+inline constexpr int kMaxDraws = 24;
+
 // One scenario's log: plans the type's world, simulates 40 s, tags the first frame in
-// the search window where the trigger holds; retries other draws (up to 12) when the
-// trigger is not met or the expert touches anything. Throws if no draw works.
-GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::string& type, int index, std::uint64_t seed);
+// the search window where the trigger holds; retries other draws (up to kMaxDraws) when
+// the trigger is not met or the expert touches anything. Throws if no draw works.
+GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::string& type, int index, std::uint64_t seed,
+                          const TrafficParams& traffic = {});
 
 struct SuiteOptions {
   std::vector<std::string> types;  // empty: the 14 Val14 types
   int per_type = 1;
-  std::uint64_t seed = 0;
+  std::uint64_t seed = 0;        // scenario seed
+  std::uint64_t town_seed = 1;   // the first town; towns are town_seed, town_seed + 1, ...
+  int towns = 1;                 // scenarios are dealt out over the towns in turn
+  TrafficParams traffic;
   std::string out_dir;
   int threads = 0;  // 0: hardware concurrency
   bool overwrite = false;
@@ -42,7 +49,7 @@ struct SuiteOptions {
 
 struct SuiteSummary {
   int logs = 0;
-  std::string map_path;
+  std::vector<std::string> map_paths;
   std::vector<std::string> log_paths;
 };
 

@@ -1,8 +1,13 @@
 #include "host/synth/town.h"
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
+#include <optional>
+#include <queue>
 #include <random>
+#include <set>
 #include <stdexcept>
 
 namespace hoplan::synth {
@@ -12,22 +17,45 @@ using scene::Point;
 using scene::Polygon;
 using scene::Polyline;
 
+const char* control_name(Control c) {
+  switch (c) {
+    case Control::Signal: return "signalised";
+    case Control::AllWayStop: return "all-way stop";
+    case Control::MinorStop: return "minor-road stop";
+    case Control::Uncontrolled: return "uncontrolled";
+  }
+  return "?";
+}
+
 namespace {
 
-// A closed polygon between two polylines of the same direction (left, then right reversed).
+constexpr double kPi = std::numbers::pi;
+constexpr double kGutter = 1.0;   // paved strip between the outer lane line and the kerb
+constexpr double kParking = 2.6;  // kerbside parking strip instead of the gutter
+constexpr double kSidewalk = 3.0;
+
+// First id of each layer: layers never share ids, lanes and connectors least of all
+// (the lane graph looks both up by one id).
+enum IdBase : MapId {
+  kLaneIds = 100000, kConnectorIds = 200000, kRoadblockIds = 300000, kRbcIds = 400000, kIntersectionIds = 500000,
+  kStopIds = 600000, kCrosswalkIds = 700000, kWalkwayIds = 800000, kSegmentIds = 900000, kBoundaryIds = 1000000,
+  kPudoIds = 1100000, kCarparkIds = 1200000, kGenericIds = 1300000, kLightIds = 1400000,
+};
+
+Point unit(Point a) {
+  const double n = scene::norm(a);
+  return n > 0 ? (1.0 / n) * a : Point{1, 0};
+}
+Point left_normal(Point u) { return {-u.y, u.x}; }
+double heading_of(Point u) { return std::atan2(u.y, u.x); }
+
 Polygon band(const Polyline& left, const Polyline& right) {
   Polygon p(left.begin(), left.end());
   p.insert(p.end(), right.rbegin(), right.rend());
   return p;
 }
 
-constexpr double kGutter = 1.0;  // paved strip between the outer lane line and the kerb
-
-Polygon rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
-
-// Quintic Bezier from pose a to pose b with zero curvature at both ends (control
-// points 1, 2 on the start tangent, 3, 4 on the end tangent), so a vehicle entering it
-// from a straight lane sees its yaw rate grow smoothly. Sampled every ~0.5 m.
+// Quintic Bezier from pose a to pose b with zero curvature at both ends, ~0.5 m samples.
 Polyline bezier(const scene::Pose& a, const scene::Pose& b, double tangent_fraction = 0.22) {
   const double chord = std::hypot(b.x - a.x, b.y - a.y);
   const double k = tangent_fraction * chord;
@@ -45,254 +73,683 @@ Polyline bezier(const scene::Pose& a, const scene::Pose& b, double tangent_fract
   return out;
 }
 
-Polyline translate(Polyline l, Point o) {
-  for (Point& p : l) p = p + o;
-  return l;
+// Open Chaikin corner cutting (ends kept): converges to the quadratic B-spline of the
+// control polygon, tangent to its first and last legs.
+Polyline chaikin(Polyline p, int iterations) {
+  for (int it = 0; it < iterations && p.size() > 2; ++it) {
+    Polyline q{p.front()};
+    for (size_t i = 0; i + 1 < p.size(); ++i) {
+      const Point a = p[i], b = p[i + 1];
+      if (i > 0) q.push_back(a + 0.25 * (b - a));
+      if (i + 2 < p.size()) q.push_back(a + 0.75 * (b - a));
+    }
+    q.push_back(p.back());
+    p = std::move(q);
+  }
+  return p;
 }
-Polygon translate_polygon(Polygon l, Point o) { return translate(std::move(l), o); }
+
+double max_curvature(const Polyline& l) {
+  double k = 0.0;
+  for (size_t i = 1; i + 1 < l.size(); ++i) {
+    const Point a = l[i] - l[i - 1], b = l[i + 1] - l[i];
+    const double turn = std::abs(std::atan2(scene::cross(a, b), scene::dot(a, b)));
+    k = std::max(k, turn / (0.5 * (scene::norm(a) + scene::norm(b))));
+  }
+  return k;
+}
+
+Polygon convex_hull(std::vector<Point> p) {
+  std::sort(p.begin(), p.end(), [](Point a, Point b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });
+  if (p.size() < 3) return p;
+  Polygon h(2 * p.size());
+  size_t k = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && scene::cross(h[k - 1] - h[k - 2], p[i] - h[k - 2]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
+    while (k >= t && scene::cross(h[k - 1] - h[k - 2], p[i] - h[k - 2]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+double polyline_distance(const Polyline& a, const Polyline& b) {
+  double d = INFINITY;
+  for (size_t i = 0; i < a.size(); i += 2) d = std::min(d, scene::distance_to_polyline(b, a[i]));
+  return d;
+}
+
+// ---------------------------------------------------------------- the road graph
+struct Graph {
+  std::vector<Point> nodes;
+  struct Edge {
+    int a, b;
+    bool arterial;
+    bool alive = true;
+  };
+  std::vector<Edge> edges;
+  std::vector<std::vector<int>> incident() const {
+    std::vector<std::vector<int>> inc(nodes.size());
+    for (int e = 0; e < static_cast<int>(edges.size()); ++e)
+      if (edges[static_cast<size_t>(e)].alive) {
+        inc[static_cast<size_t>(edges[static_cast<size_t>(e)].a)].push_back(e);
+        inc[static_cast<size_t>(edges[static_cast<size_t>(e)].b)].push_back(e);
+      }
+    return inc;
+  }
+  bool connected() const {
+    const auto inc = incident();
+    std::vector<char> seen(nodes.size(), 0);
+    std::vector<int> stack{0};
+    seen[0] = 1;
+    size_t count = 1;
+    while (!stack.empty()) {
+      const int n = stack.back();
+      stack.pop_back();
+      for (int e : inc[static_cast<size_t>(n)]) {
+        const auto& ed = edges[static_cast<size_t>(e)];
+        const int m = ed.a == n ? ed.b : ed.a;
+        if (!seen[static_cast<size_t>(m)]) seen[static_cast<size_t>(m)] = 1, ++count, stack.push_back(m);
+      }
+    }
+    return count == nodes.size();
+  }
+};
+
+// Smallest angle between edge directions leaving node n (radians), with `extra` added.
+double min_angle_at(const Graph& g, int n, std::optional<Point> extra = std::nullopt) {
+  std::vector<double> h;
+  for (const auto& e : g.edges)
+    if (e.alive && (e.a == n || e.b == n)) h.push_back(heading_of(g.nodes[static_cast<size_t>(e.a == n ? e.b : e.a)] - g.nodes[static_cast<size_t>(n)]));
+  if (extra) h.push_back(heading_of(*extra));
+  double m = 2 * kPi;
+  for (size_t i = 0; i < h.size(); ++i)
+    for (size_t j = i + 1; j < h.size(); ++j) m = std::min(m, std::abs(scene::wrap_angle(h[i] - h[j])));
+  return m;
+}
 
 }  // namespace
 
-Town make_town(std::uint64_t seed) {
-  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);
+Town make_town(std::uint64_t seed, const TownParams& P) {
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 0x1234567ull);
   auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  auto integer = [&](int a, int b) { return std::uniform_int_distribution<int>(a, b)(rng); };
+  auto chance = [&](double p) { return uniform(0.0, 1.0) < p; };
+  if (P.nodes_x < 2 || P.nodes_y < 2) throw std::invalid_argument("town: at least 2 x 2 grid nodes");
+
   Town t;
-  t.lane_width = std::round(uniform(3.4, 3.8) * 10.0) / 10.0;
-  t.curve_radius = std::round(uniform(55.0, 75.0));
-  t.main_speed_limit = uniform(0.0, 1.0) < 0.5 ? 13.4112 : 15.6464;  // 30 or 35 mph
-  t.cross_speed_limit = 11.176;
-  t.west_length = std::round(uniform(250.0, 290.0));
-  t.east_straight = std::round(uniform(100.0, 130.0));
-  t.origin_utm = {664000.0 + std::round(uniform(0.0, 2000.0)), 3997000.0 + std::round(uniform(0.0, 2000.0))};
+  t.seed = seed;
+  t.lane_width = std::round(uniform(3.3, 3.8) * 10.0) / 10.0;
   const double w = t.lane_width;
-  const int main_lanes = 3, cross_lanes = 2;
-  // The intersection box reaches 7 m past the road edges: its corners are the kerb
-  // radii that give the right turns a drivable radius of about 9 m.
-  t.half_x = cross_lanes * w + 7.0;
-  t.half_y = main_lanes * w + 7.0;
+  t.origin_utm = {664000.0 + std::round(uniform(0.0, 5000.0)), 3997000.0 + std::round(uniform(0.0, 5000.0))};
   scene::MapData& m = t.map;
-  m.location = kTownLocation;
-  m.version = "1.0." + std::to_string(seed);
+  m.location = town_location(seed);
+  m.version = kTownVersion;
   m.utm_epsg = 32611;
 
-  const double pi = std::numbers::pi;
-  // The unsignalised intersection B up the north arm: the cross road goes straight
-  // through; a minor road (one lane each way) crosses it with stop signs.
-  const int minor_lanes = 1;
-  const double bx = cross_lanes * w + 6.0, by = minor_lanes * w + 6.0;
-  t.north_gap = std::round(uniform(110.0, 140.0));
-  t.north_intersection_y = t.half_y + t.north_gap + by;
-  const double yb = t.north_intersection_y;
-
-  // Road pieces: a reference line, lanes right of it (forward) and left (backward).
-  struct Piece {
-    Polyline ref;
-    int lanes;
-    double limit;
-    ArmInfo forward_backward;  // outbound = forward lanes, inbound = backward lanes
-  };
-  std::vector<Piece> pieces;
-  auto add_piece = [&](Polyline ref, int lanes, double limit) {
-    pieces.push_back({std::move(ref), lanes, limit, {}});
-    return static_cast<int>(pieces.size()) - 1;
-  };
-  const int pw = add_piece(scene::resample(Polyline{{-t.half_x, 0}, {-t.half_x - t.west_length, 0}}, 2.0), main_lanes, t.main_speed_limit);
-  int pe = 0;
+  // ---- 1. the graph: a jittered, rotated lattice with edges dropped and diagonals added
+  Graph g;
+  std::vector<double> xs{0.0}, ys{0.0};
+  for (int i = 1; i < P.nodes_x; ++i) xs.push_back(xs.back() + uniform(P.spacing_min, P.spacing_max));
+  for (int j = 1; j < P.nodes_y; ++j) ys.push_back(ys.back() + uniform(P.spacing_min, P.spacing_max));
+  const double rot = uniform(-kPi, kPi);
+  const Point mid{0.5 * xs.back(), 0.5 * ys.back()};
+  auto node_id = [&](int i, int j) { return j * P.nodes_x + i; };
+  for (int j = 0; j < P.nodes_y; ++j)
+    for (int i = 0; i < P.nodes_x; ++i) {
+      const Point p = Point{xs[static_cast<size_t>(i)], ys[static_cast<size_t>(j)]} - mid +
+                      Point{uniform(-P.jitter, P.jitter), uniform(-P.jitter, P.jitter)};
+      g.nodes.push_back({std::cos(rot) * p.x - std::sin(rot) * p.y, std::sin(rot) * p.x + std::cos(rot) * p.y});
+    }
+  // Arterials: one or two grid lines each way.
+  std::set<int> art_rows, art_cols;
+  art_rows.insert(integer(1, P.nodes_y - 2 > 0 ? P.nodes_y - 2 : 0));
+  art_cols.insert(integer(1, P.nodes_x - 2 > 0 ? P.nodes_x - 2 : 0));
+  if (P.nodes_x > 5 && chance(0.6)) art_cols.insert(integer(1, P.nodes_x - 2));
+  for (int j = 0; j < P.nodes_y; ++j)
+    for (int i = 0; i + 1 < P.nodes_x; ++i) g.edges.push_back({node_id(i, j), node_id(i + 1, j), art_rows.count(j) > 0});
+  for (int i = 0; i < P.nodes_x; ++i)
+    for (int j = 0; j + 1 < P.nodes_y; ++j) g.edges.push_back({node_id(i, j), node_id(i, j + 1), art_cols.count(i) > 0});
   {
-    // Straight, a 90-degree left bend of extent R with curvature easing in and out, north.
-    const double cx = t.half_x + t.east_straight, R = t.curve_radius;
-    Polyline e{{t.half_x, 0}};
-    const Polyline bend = bezier({cx, 0.0, 0.0}, {cx + R, R, 0.5 * pi}, 0.3);
-    e.insert(e.end(), bend.begin(), bend.end());
-    e.push_back({cx + R, R + 400.0});
-    pe = add_piece(scene::resample(e, 1.0), main_lanes, t.main_speed_limit);
+    std::vector<int> order(g.edges.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::shuffle(order.begin(), order.end(), rng);
+    const int target = static_cast<int>(P.drop_edges * static_cast<double>(g.edges.size()));
+    int dropped = 0;
+    auto degree = [&](int n) {
+      int d = 0;
+      for (const auto& e : g.edges) d += e.alive && (e.a == n || e.b == n);
+      return d;
+    };
+    for (int e : order) {
+      if (dropped >= target) break;
+      auto& ed = g.edges[static_cast<size_t>(e)];
+      if (ed.arterial || degree(ed.a) <= 2 || degree(ed.b) <= 2) continue;
+      ed.alive = false;
+      if (!g.connected()) ed.alive = true;
+      else ++dropped;
+    }
+    // Diagonals through cells whose lattice edges are partly gone: the odd angles.
+    for (int tries = 0, added = 0; tries < 40 && added < 3; ++tries) {
+      const int i = integer(0, P.nodes_x - 2), j = integer(0, P.nodes_y - 2);
+      const bool up = chance(0.5);
+      const int a = up ? node_id(i, j) : node_id(i + 1, j), b = up ? node_id(i + 1, j + 1) : node_id(i, j + 1);
+      const int c = up ? node_id(i + 1, j) : node_id(i, j), d = up ? node_id(i, j + 1) : node_id(i + 1, j + 1);
+      bool crosses = false;
+      for (const auto& e : g.edges)
+        if (e.alive && ((e.a == c && e.b == d) || (e.a == d && e.b == c))) crosses = true;
+      const Point ab = g.nodes[static_cast<size_t>(b)] - g.nodes[static_cast<size_t>(a)];
+      if (crosses || degree(a) > 3 || degree(b) > 3) continue;
+      if (min_angle_at(g, a, ab) < 0.75 || min_angle_at(g, b, -1.0 * ab) < 0.75) continue;
+      g.edges.push_back({a, b, false});
+      ++added;
+    }
   }
-  const int ps = add_piece(scene::resample(Polyline{{0, -t.half_y}, {0, -t.half_y - 400.0}}, 2.0), cross_lanes, t.cross_speed_limit);
-  const int pn = add_piece(scene::resample(Polyline{{0, t.half_y}, {0, yb - by}}, 2.0), cross_lanes, t.cross_speed_limit);
-  const int pn2 = add_piece(scene::resample(Polyline{{0, yb + by}, {0, yb + by + 350.0}}, 2.0), cross_lanes, t.cross_speed_limit);
-  const int pbw = add_piece(scene::resample(Polyline{{-bx, yb}, {-bx - 160.0, yb}}, 2.0), minor_lanes, t.cross_speed_limit);
-  const int pbe = add_piece(scene::resample(Polyline{{bx, yb}, {bx + 160.0, yb}}, 2.0), minor_lanes, t.cross_speed_limit);
+  // Exits: stubs from some boundary nodes out of the town, for traffic entering and leaving.
+  {
+    const int n0 = static_cast<int>(g.nodes.size());
+    for (int n = 0; n < n0; ++n) {
+      const int i = n % P.nodes_x, j = n / P.nodes_x;
+      const bool edge = i == 0 || j == 0 || i == P.nodes_x - 1 || j == P.nodes_y - 1;
+      const bool corner = (i == 0 || i == P.nodes_x - 1) && (j == 0 || j == P.nodes_y - 1);
+      if (!edge || corner || !chance(0.45)) continue;
+      const Point out = unit(g.nodes[static_cast<size_t>(n)] - Point{0, 0});
+      const Point dir = unit(Point{i == 0 ? -1.0 : i == P.nodes_x - 1 ? 1.0 : 0.0, j == 0 ? -1.0 : j == P.nodes_y - 1 ? 1.0 : 0.0});
+      const Point d = unit(Point{std::cos(rot) * dir.x - std::sin(rot) * dir.y, std::sin(rot) * dir.x + std::cos(rot) * dir.y} + 0.1 * out);
+      if (min_angle_at(g, n, d) < 0.9) continue;
+      g.nodes.push_back(g.nodes[static_cast<size_t>(n)] + uniform(220.0, 320.0) * d);
+      g.edges.push_back({n, static_cast<int>(g.nodes.size()) - 1, art_rows.count(j) || art_cols.count(i)});
+    }
+  }
 
-  MapId next_lane = 2001, next_rb = 1001, next_boundary = 6001, next_segment = 9301, next_walk = 9101;
-  for (Piece& pc : pieces) {
-    const int n = pc.lanes;
+  // ---- 2. junctions (degree >= 3) and roads (chains of edges between them)
+  const auto inc = g.incident();
+  std::vector<int> junction_of(g.nodes.size(), -1);
+  for (size_t n = 0; n < g.nodes.size(); ++n)
+    if (inc[n].size() >= 3) {
+      junction_of[n] = static_cast<int>(t.junctions.size());
+      JunctionInfo j;
+      j.center = g.nodes[n];
+      t.junctions.push_back(j);
+    }
+  struct Chain {
+    std::vector<int> nodes;
+    bool arterial;
+  };
+  std::vector<Chain> chains;
+  std::vector<char> used(g.edges.size(), 0);
+  auto walk = [&](int start, int e0) {
+    Chain c{{start}, g.edges[static_cast<size_t>(e0)].arterial};
+    int n = start, e = e0;
+    while (true) {
+      used[static_cast<size_t>(e)] = 1;
+      const auto& ed = g.edges[static_cast<size_t>(e)];
+      n = ed.a == n ? ed.b : ed.a;
+      c.nodes.push_back(n);
+      if (junction_of[static_cast<size_t>(n)] >= 0 || inc[static_cast<size_t>(n)].size() != 2) break;
+      const int next = inc[static_cast<size_t>(n)][0] == e ? inc[static_cast<size_t>(n)][1] : inc[static_cast<size_t>(n)][0];
+      if (used[static_cast<size_t>(next)]) break;
+      e = next;
+    }
+    return c;
+  };
+  for (size_t n = 0; n < g.nodes.size(); ++n)
+    if (junction_of[n] >= 0 || inc[n].size() == 1)
+      for (int e : inc[n])
+        if (!used[static_cast<size_t>(e)]) chains.push_back(walk(static_cast<int>(n), e));
+
+  // Cross-sections.
+  for (const Chain& c : chains) {
+    RoadInfo r;
+    r.major = c.arterial;
+    const int ja = junction_of[static_cast<size_t>(c.nodes.front())], jb = junction_of[static_cast<size_t>(c.nodes.back())];
+    r.junction_start = ja, r.junction_end = jb;
+    if (c.arterial) {
+      r.lanes_fwd = integer(2, 3);
+      r.lanes_bwd = chance(0.7) ? r.lanes_fwd : integer(2, 3);
+      r.speed_limit = chance(0.5) ? 13.4112 : 15.6464;  // 30 or 35 mph
+    } else if (chance(P.one_way_share) && ja >= 0 && jb >= 0) {
+      r.lanes_fwd = integer(1, 3);
+      r.lanes_bwd = 0;
+      r.speed_limit = 11.176;
+    } else {
+      r.lanes_fwd = r.lanes_bwd = chance(0.7) ? 1 : 2;
+      r.speed_limit = chance(0.6) ? 11.176 : 13.4112;  // 25 or 30 mph
+    }
+    r.parking_fwd = !c.arterial && chance(0.5);
+    r.parking_bwd = r.lanes_bwd > 0 && !c.arterial && chance(0.5);
+    t.roads.push_back(r);
+  }
+  // Every junction needs two roads leading out of it (or traffic coming in on the one
+  // would have only the U-turn): open the one-way roads into a junction that lacks them.
+  for (size_t ji = 0; ji < t.junctions.size(); ++ji) {
+    int ways_out = 0;
+    std::vector<size_t> one_way_in;
+    for (size_t r = 0; r < t.roads.size(); ++r) {
+      const RoadInfo& road = t.roads[r];
+      if (road.junction_start == static_cast<int>(ji)) ++ways_out;  // forward lanes leave here
+      if (road.junction_end == static_cast<int>(ji) && road.lanes_bwd > 0) ++ways_out;
+      if (road.junction_end == static_cast<int>(ji) && road.lanes_bwd == 0) one_way_in.push_back(r);
+    }
+    if (ways_out < 2)
+      for (size_t r : one_way_in) t.roads[r].lanes_fwd = t.roads[r].lanes_bwd = 1;
+  }
+  auto extent_right = [&](const RoadInfo& r) {
+    const double lanes = r.lanes_bwd == 0 ? 0.5 * r.lanes_fwd * w : r.lanes_fwd * w;
+    return lanes + (r.parking_fwd ? kParking : kGutter);
+  };
+  auto extent_left = [&](const RoadInfo& r) {
+    const double lanes = r.lanes_bwd == 0 ? 0.5 * r.lanes_fwd * w : r.lanes_bwd * w;
+    return lanes + (r.parking_bwd ? kParking : kGutter);
+  };
+  auto half_width = [&](const RoadInfo& r) { return std::max(extent_left(r), extent_right(r)); };
+
+  // Setbacks: each road end stops where it clears its neighbours at the junction.
+  std::vector<std::array<double, 2>> setback(chains.size(), {0.0, 0.0});
+  for (size_t ji = 0; ji < t.junctions.size(); ++ji) {
+    struct ArmRef {
+      size_t road;
+      int end;  // 0 start, 1 end
+      Point dir;
+    };
+    std::vector<ArmRef> arms;
+    for (size_t r = 0; r < chains.size(); ++r)
+      for (int end = 0; end < 2; ++end) {
+        const auto& nodes = chains[r].nodes;
+        if (junction_of[static_cast<size_t>(end ? nodes.back() : nodes.front())] != static_cast<int>(ji)) continue;
+        const Point a = g.nodes[static_cast<size_t>(end ? nodes.back() : nodes.front())];
+        const Point b = g.nodes[static_cast<size_t>(end ? nodes[nodes.size() - 2] : nodes[1])];
+        arms.push_back({r, end, unit(b - a)});
+        t.junctions[ji].roads.push_back(static_cast<int>(r));
+      }
+    for (const ArmRef& a : arms) {
+      double d = 0.0;
+      for (const ArmRef& b : arms) {
+        const double delta = std::abs(scene::wrap_angle(heading_of(b.dir) - heading_of(a.dir)));
+        if (&a == &b || delta > 2.4) continue;  // opposite arms never overlap
+        const double hw_a = half_width(t.roads[a.road]), hw_b = half_width(t.roads[b.road]);
+        d = std::max(d, (hw_b + hw_a * std::cos(delta)) / std::max(std::sin(delta), 0.3));
+      }
+      setback[a.road][static_cast<size_t>(a.end)] = d + 4.0;
+    }
+  }
+
+  // ---- 3. centrelines: straight legs at the junctions, bulges and rounded bends between
+  for (size_t r = 0; r < chains.size(); ++r) {
+    RoadInfo& road = t.roads[r];
+    const auto& nodes = chains[r].nodes;
+    std::vector<Point> pts;
+    for (int n : nodes) pts.push_back(g.nodes[static_cast<size_t>(n)]);
+    const Point u0 = unit(pts[1] - pts[0]), u1 = unit(pts[pts.size() - 2] - pts.back());
+    const Point s = pts.front() + setback[r][0] * u0, e = pts.back() + setback[r][1] * u1;
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      const double total = scene::distance(s, e);
+      const double leg = std::clamp(total / 7.0, 8.0, 22.0);
+      Polyline ctrl{s, s + leg * u0, s + 2 * leg * u0};
+      for (size_t i = 0; i + 1 < pts.size(); ++i) {
+        const Point a = i == 0 ? s + 2 * leg * u0 : pts[i], b = i + 2 == pts.size() ? e + 2 * leg * u1 : pts[i + 1];
+        if (i > 0) ctrl.push_back(a);
+        if (attempt < 2 && scene::distance(a, b) > 110.0 && chance(0.4)) {
+          const double bulge = uniform(6.0, 22.0) * (chance(0.5) ? 1.0 : -1.0) / (attempt + 1);
+          ctrl.push_back(0.5 * (a + b) + bulge * left_normal(unit(b - a)));
+        }
+      }
+      ctrl.push_back(e + 2 * leg * u1);
+      ctrl.push_back(e + leg * u1);
+      ctrl.push_back(e);
+      Polyline line = scene::resample(chaikin(ctrl, 5), 1.0);
+      // Laplacian passes spread the B-spline's curvature steps over a few metres.
+      const size_t keep = static_cast<size_t>(leg);
+      for (int pass = 0; pass < 25 && line.size() > 2 * keep + 2; ++pass)
+        for (size_t i = keep; i + keep < line.size(); ++i) line[i] = 0.5 * line[i] + 0.25 * (line[i - 1] + line[i + 1]);
+      road.ref = line;
+      const double inner = std::max(extent_left(road), extent_right(road)) + kSidewalk + 1.0;
+      if (max_curvature(scene::resample(line, 2.0)) * inner < 0.6) break;
+      if (attempt == 2) {  // a sharp corner: narrow the road to one lane each way
+        road.lanes_fwd = std::min(road.lanes_fwd, 1);
+        road.lanes_bwd = std::min(road.lanes_bwd, 1);
+        road.parking_fwd = road.parking_bwd = false;
+      }
+    }
+  }
+
+  // ---- 4. lanes, roadblocks, segments, sidewalks, parking
+  MapId next_lane = kLaneIds, next_rb = kRoadblockIds, next_boundary = kBoundaryIds, next_segment = kSegmentIds,
+        next_walk = kWalkwayIds, next_stop = kStopIds, next_cross = kCrosswalkIds;
+  for (size_t r = 0; r < t.roads.size(); ++r) {
+    RoadInfo& road = t.roads[r];
+    const double shift = road.lanes_bwd == 0 ? 0.5 * road.lanes_fwd * w : 0.0;  // one-way roads are centred
     for (int dir = 0; dir < 2; ++dir) {
-      const Polyline base = dir == 0 ? pc.ref : Polyline(pc.ref.rbegin(), pc.ref.rend());
+      const int n = dir == 0 ? road.lanes_fwd : road.lanes_bwd;
+      if (n == 0) continue;
+      const Polyline base = dir == 0 ? road.ref : Polyline(road.ref.rbegin(), road.ref.rend());
       scene::Roadblock rb;
       rb.id = next_rb++;
-      std::vector<MapId>& ids = dir == 0 ? pc.forward_backward.outbound_lanes : pc.forward_backward.inbound_lanes;
-      (dir == 0 ? pc.forward_backward.outbound_roadblock : pc.forward_backward.inbound_roadblock) = rb.id;
+      (dir == 0 ? road.roadblock_fwd : road.roadblock_bwd) = rb.id;
+      auto& ids = dir == 0 ? road.lanes_fwd_ids : road.lanes_bwd_ids;
       for (int i = 0; i < n; ++i) {
         scene::Lane l;
         l.id = next_lane++;
         l.roadblock_id = rb.id;
         l.lane_index = i;
-        l.baseline = scene::offset_polyline(base, -(i + 0.5) * w);
-        l.left_boundary = scene::offset_polyline(base, -i * w);
-        l.right_boundary = scene::offset_polyline(base, -(i + 1) * w);
+        l.baseline = scene::offset_polyline(base, shift - (i + 0.5) * w);
+        l.left_boundary = scene::offset_polyline(base, shift - i * w);
+        l.right_boundary = scene::offset_polyline(base, shift - (i + 1) * w);
         l.polygon = band(l.left_boundary, l.right_boundary);
-        l.speed_limit = pc.limit;
+        l.speed_limit = road.speed_limit;
         m.boundaries.push_back({next_boundary++, l.left_boundary});
         m.boundaries.push_back({next_boundary++, l.right_boundary});
         ids.push_back(l.id);
         rb.lanes.push_back(l.id);
         m.lanes.push_back(std::move(l));
       }
-      rb.polygon = band(scene::offset_polyline(base, 0.0), scene::offset_polyline(base, -n * w));
+      rb.polygon = band(scene::offset_polyline(base, shift), scene::offset_polyline(base, shift - n * w));
       m.roadblocks.push_back(std::move(rb));
     }
-    // The road segment includes a 1 m paved gutter beyond the outer lane lines.
-    m.road_segments.push_back({next_segment++, band(scene::offset_polyline(pc.ref, n * w + kGutter), scene::offset_polyline(pc.ref, -n * w - kGutter))});
-    // Sidewalks beside the road, 3 m wide, 0.5 m beyond the gutter.
-    const double kerb = n * w + kGutter + 0.5;
-    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, kerb + 3.0), scene::offset_polyline(pc.ref, kerb))});
-    m.walkways.push_back({next_walk++, band(scene::offset_polyline(pc.ref, -kerb), scene::offset_polyline(pc.ref, -kerb - 3.0))});
+    const double el = extent_left(road), er = extent_right(road);
+    road.segment = next_segment;
+    m.road_segments.push_back({next_segment++, band(scene::offset_polyline(road.ref, el), scene::offset_polyline(road.ref, -er))});
+    m.walkways.push_back({next_walk++, band(scene::offset_polyline(road.ref, el + 0.5 + kSidewalk), scene::offset_polyline(road.ref, el + 0.5))});
+    m.walkways.push_back({next_walk++, band(scene::offset_polyline(road.ref, -er - 0.5), scene::offset_polyline(road.ref, -er - 0.5 - kSidewalk))});
+    // Parking slots every 6.5 m in the strip, clear of the junction approaches.
+    const double len = scene::polyline_length(road.ref);
+    for (int side = 0; side < 2; ++side) {
+      if (!(side == 0 ? road.parking_fwd : road.parking_bwd)) continue;
+      const double lat = side == 0 ? -(er - 0.5 * kParking - 0.05) : (el - 0.5 * kParking - 0.05);
+      for (double s = 22.0; s < len - 22.0; s += 6.5) {
+        const scene::Pose p = scene::pose_at(road.ref, s);
+        const Point c = scene::to_global(p, {0.0, lat});
+        t.parking.push_back({{c.x, c.y, side == 0 ? p.heading : scene::wrap_angle(p.heading + kPi)}, static_cast<int>(r), side == 0});
+      }
+    }
+    // A mid-block crosswalk on some long roads, with pedestrian stop lines both ways.
+    if (len > 160.0 && chance(0.3)) {
+      const double s = uniform(0.4, 0.6) * len;
+      auto quad = [&](double s0, double s1, double l0, double l1) {
+        const scene::Pose a = scene::pose_at(road.ref, s0), b = scene::pose_at(road.ref, s1);
+        return Polygon{scene::to_global(a, {0, l0}), scene::to_global(b, {0, l0}), scene::to_global(b, {0, l1}), scene::to_global(a, {0, l1})};
+      };
+      t.midblock_crosswalks.push_back(next_cross);
+      m.crosswalks.push_back({next_cross++, quad(s - 2.5, s + 2.5, -er - 0.5, el + 0.5)});
+      if (road.lanes_fwd) m.stop_lines.push_back({next_stop++, quad(s - 4.5, s - 3.5, -road.lanes_fwd * w + shift, shift), scene::StopLineType::PedCrossing});
+      if (road.lanes_bwd) m.stop_lines.push_back({next_stop++, quad(s + 3.5, s + 4.5, 0.0, road.lanes_bwd * w), scene::StopLineType::PedCrossing});
+    }
   }
-  t.arms[0] = pieces[static_cast<size_t>(pw)].forward_backward;
-  t.arms[1] = pieces[static_cast<size_t>(pe)].forward_backward;
-  t.arms[2] = pieces[static_cast<size_t>(ps)].forward_backward;
-  t.arms[3] = pieces[static_cast<size_t>(pn)].forward_backward;
-  m.intersections.push_back({7001, rect(-t.half_x, -t.half_y, t.half_x, t.half_y)});
-  m.intersections.push_back({7002, rect(-bx, yb - by, bx, yb + by)});
+  // Pick-up/drop-off areas over the kerb lane and its parking strip on a few roads.
+  {
+    MapId next_pudo = kPudoIds;
+    std::vector<size_t> order(t.roads.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::shuffle(order.begin(), order.end(), rng);
+    int made = 0;
+    for (size_t r : order) {
+      const RoadInfo& road = t.roads[r];
+      const double len = scene::polyline_length(road.ref);
+      if (made >= 6 || len < 120.0 || road.lanes_fwd == 0) continue;
+      const double s0 = uniform(30.0, len - 90.0), s1 = s0 + uniform(35.0, 55.0);
+      const double shift = road.lanes_bwd == 0 ? 0.5 * road.lanes_fwd * w : 0.0;
+      const double lat0 = shift - (road.lanes_fwd - 1) * w, lat1 = -extent_right(road);
+      Polyline a, b;
+      for (double s = s0; s <= s1; s += 2.0) {
+        const scene::Pose p = scene::pose_at(road.ref, s);
+        a.push_back(scene::to_global(p, {0, lat0}));
+        b.push_back(scene::to_global(p, {0, lat1}));
+      }
+      m.pudo.push_back({next_pudo++, band(a, b)});
+      ++made;
+    }
+  }
 
-  auto lane_by_id = [&](MapId id) -> const scene::Lane& {
-    for (const auto& l : m.lanes)
-      if (l.id == id) return l;
-    throw std::logic_error("town: lane");
+  // ---- 5. junctions: polygon, control, stop lines, crosswalks, connectors
+  MapId next_conn = kConnectorIds, next_rbc = kRbcIds;
+  auto lane_of = [&](MapId id) -> const scene::Lane& {
+    return m.lanes[static_cast<size_t>(id - kLaneIds)];
   };
-  // An approach to an intersection: the lanes coming in and going out through one edge,
-  // and the outward direction of that edge.
-  struct Approach {
-    std::vector<MapId> in, out;
-    MapId in_roadblock, out_roadblock;
-    Point edge;     // reference point on the intersection edge
-    Point outward;  // unit vector away from the intersection
-    int lanes;
-  };
-  auto approach_at_start = [&](int piece) {
-    const Piece& pc = pieces[static_cast<size_t>(piece)];
-    const scene::Pose p0 = scene::pose_at(pc.ref, 0.0);
-    return Approach{pc.forward_backward.inbound_lanes, pc.forward_backward.outbound_lanes, pc.forward_backward.inbound_roadblock,
-                    pc.forward_backward.outbound_roadblock, p0.point(), {std::cos(p0.heading), std::sin(p0.heading)}, pc.lanes};
-  };
-  auto approach_at_end = [&](int piece) {
-    const Piece& pc = pieces[static_cast<size_t>(piece)];
-    const double len = scene::polyline_length(pc.ref);
-    const scene::Pose p1 = scene::pose_at(pc.ref, len);
-    return Approach{pc.forward_backward.outbound_lanes, pc.forward_backward.inbound_lanes, pc.forward_backward.outbound_roadblock,
-                    pc.forward_backward.inbound_roadblock, pc.ref.back(), {-std::cos(p1.heading), -std::sin(p1.heading)}, pc.lanes};
-  };
-
-  MapId next_stop = 8001, next_cross = 9001, next_conn = 4001, next_rbc = 3001;
-  // Stop line (1 m deep, 3-4 m before the edge, across the inbound lanes), crosswalk
-  // (the 3 m at the edge) and, where signalised, the traffic light of one approach.
-  auto approach_furniture = [&](const Approach& a, scene::StopLineType type) {
-    const Point left{-a.outward.y, a.outward.x};
-    auto quad = [&](double s0, double s1, double l0, double l1) {
-      const Point b = a.edge;
-      return Polygon{b + s0 * a.outward + l0 * left, b + s1 * a.outward + l0 * left, b + s1 * a.outward + l1 * left,
-                     b + s0 * a.outward + l1 * left};
+  for (size_t ji = 0; ji < t.junctions.size(); ++ji) {
+    JunctionInfo& J = t.junctions[ji];
+    J.intersection = kIntersectionIds + static_cast<MapId>(ji);
+    struct Approach {
+      int road;
+      bool at_end;                 // the road's end lies at this junction
+      std::vector<MapId> in, out;  // inbound lanes end here, outbound lanes start here (left to right)
+      MapId in_rb = 0, out_rb = 0;
+      scene::Pose edge;            // road end, heading away from the junction
+      double el, er;               // extents left / right of the outward direction
+      bool major = false;
+      MapId stop_line = 0;
     };
-    // Inbound lanes are on the left of the outward direction: lateral [0, n w].
-    const MapId id = next_stop++;
-    m.stop_lines.push_back({id, quad(3.0, 4.0, 0.0, a.lanes * w), type});
-    m.crosswalks.push_back({next_cross++, quad(0.0, 3.0, -a.lanes * w - kGutter - 0.5, a.lanes * w + kGutter + 0.5)});
-    if (type == scene::StopLineType::TrafficLight) m.traffic_lights.push_back({id + 100, a.edge + 3.5 * a.outward + (a.lanes * w + 0.3) * left});
-    return id;
-  };
-  // Lane connectors between approaches: straight lane i -> lane i, left from the
-  // leftmost, right from the rightmost, as quintic curves.
-  auto connect = [&](const Approach& from, const Approach& to, MapId intersection, std::optional<MapId> stop_line, double limit,
-                     int from_arm) {
-    const double cross = from.outward.x * to.outward.y - from.outward.y * to.outward.x;
-    const double dot_io = from.outward.x * to.outward.x + from.outward.y * to.outward.y;
-    // Travelling in = -from.outward, out = to.outward: left turn if out is left of in.
-    const Turn turn = dot_io < -0.5 ? Turn::Straight : (-cross > 0.0 ? Turn::Left : Turn::Right);
-    std::vector<std::pair<MapId, MapId>> pairs;
-    if (turn == Turn::Straight)
-      for (size_t i = 0; i < std::min(from.in.size(), to.out.size()); ++i) pairs.push_back({from.in[i], to.out[i]});
-    else if (turn == Turn::Left)
-      pairs.push_back({from.in.front(), to.out.front()});
-    else
-      pairs.push_back({from.in.back(), to.out.back()});
-    scene::RoadblockConnector rbc;
-    rbc.id = next_rbc++;
-    rbc.from_roadblock = from.in_roadblock;
-    rbc.to_roadblock = to.out_roadblock;
-    rbc.intersection_id = intersection;
-    Polyline rbc_left, rbc_right;
-    for (const auto& [a, b] : pairs) {
-      const scene::Lane& lf = lane_by_id(a);
-      const scene::Lane& lt = lane_by_id(b);
-      scene::LaneConnector c;
-      c.id = next_conn++;
-      c.roadblock_connector_id = rbc.id;
-      c.from_lane = a;
-      c.to_lane = b;
-      c.intersection_id = intersection;
-      c.speed_limit = turn == Turn::Straight ? limit : 8.9408;  // 20 mph in turns
-      c.baseline = bezier(scene::pose_at(lf.baseline, scene::polyline_length(lf.baseline)), scene::pose_at(lt.baseline, 0.0));
-      c.left_boundary = scene::offset_polyline(c.baseline, 0.5 * w);
-      c.right_boundary = scene::offset_polyline(c.baseline, -0.5 * w);
-      c.polygon = band(c.left_boundary, c.right_boundary);
-      if (stop_line) c.stop_lines = {*stop_line};
-      if (rbc_left.empty()) rbc_left = c.left_boundary;
-      rbc_right = c.right_boundary;
-      t.lane_connector[{a, b}] = c.id;
-      t.connector_turn[c.id] = turn;
-      if (from_arm >= 0) t.connector_from_arm[c.id] = static_cast<Arm>(from_arm);
-      rbc.lane_connectors.push_back(c.id);
-      m.lane_connectors.push_back(std::move(c));
+    std::vector<Approach> ap;
+    std::vector<Point> corners;
+    for (int ri : J.roads) {
+      const RoadInfo& road = t.roads[static_cast<size_t>(ri)];
+      for (int end = 0; end < 2; ++end) {
+        if ((end ? road.junction_end : road.junction_start) != static_cast<int>(ji)) continue;
+        bool dup = false;
+        for (const auto& a : ap) dup |= a.road == ri && a.at_end == (end == 1);
+        if (dup) continue;
+        Approach a;
+        a.road = ri;
+        a.at_end = end == 1;
+        a.in = a.at_end ? road.lanes_fwd_ids : road.lanes_bwd_ids;
+        a.out = a.at_end ? road.lanes_bwd_ids : road.lanes_fwd_ids;
+        a.in_rb = a.at_end ? road.roadblock_fwd : road.roadblock_bwd;
+        a.out_rb = a.at_end ? road.roadblock_bwd : road.roadblock_fwd;
+        const double len = scene::polyline_length(road.ref);
+        // The road end, heading away from the junction.
+        scene::Pose p = scene::pose_at(road.ref, a.at_end ? len : 0.0);
+        const Point tip = a.at_end ? road.ref.back() : road.ref.front();
+        p.x = tip.x, p.y = tip.y;
+        if (a.at_end) p.heading = scene::wrap_angle(p.heading + kPi);
+        a.edge = p;
+        a.el = a.at_end ? extent_right(road) : extent_left(road);
+        a.er = a.at_end ? extent_left(road) : extent_right(road);
+        a.major = road.major;
+        // 0.5 m into the road: the junction overlaps its roads, no seam between them.
+        corners.push_back(scene::to_global(p, {0.5, a.el}));
+        corners.push_back(scene::to_global(p, {0.5, -a.er}));
+        ap.push_back(a);
+      }
     }
-    rbc.polygon = band(rbc_left, rbc_right);
-    m.roadblock_connectors.push_back(std::move(rbc));
-  };
-  // Intersection A: signalised, all four approaches, every turn.
-  {
-    const std::array<Approach, 4> ap{approach_at_start(pw), approach_at_start(pe), approach_at_start(ps), approach_at_start(pn)};
-    std::array<MapId, 4> stops{};
-    for (int a = 0; a < 4; ++a) {
-      stops[static_cast<size_t>(a)] = approach_furniture(ap[static_cast<size_t>(a)], scene::StopLineType::TrafficLight);
-      t.arms[static_cast<size_t>(a)].stop_line = stops[static_cast<size_t>(a)];
+    m.intersections.push_back({J.intersection, convex_hull(corners)});
+    // Control: busy junctions (an arterial, or 4 arms) are signalised more often.
+    const bool has_major = std::any_of(ap.begin(), ap.end(), [](const Approach& a) { return a.major; });
+    const double u = uniform(0.0, 1.0);
+    const double sig = P.signal_share * (has_major ? 1.4 : 0.7);
+    J.control = u < sig ? Control::Signal
+                : u < sig + P.all_way_stop_share ? Control::AllWayStop
+                : u < sig + P.all_way_stop_share + P.minor_stop_share ? Control::MinorStop
+                                                                       : Control::Uncontrolled;
+    if (!has_major || std::all_of(ap.begin(), ap.end(), [](const Approach& a) { return a.major; })) {
+      // Priority to the straightest pair of arms.
+      for (auto& a : ap) a.major = false;
+      double best = -2.0;
+      size_t bi = 0, bj = 1;
+      for (size_t i = 0; i < ap.size(); ++i)
+        for (size_t j = i + 1; j < ap.size(); ++j) {
+          const double opp = -std::cos(ap[i].edge.heading - ap[j].edge.heading);
+          if (opp > best) best = opp, bi = i, bj = j;
+        }
+      ap[bi].major = ap[bj].major = true;
     }
-    for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b)
-        if (a != b)
-          connect(ap[static_cast<size_t>(a)], ap[static_cast<size_t>(b)], 7001, stops[static_cast<size_t>(a)],
-                  a < 2 ? t.main_speed_limit : t.cross_speed_limit, a);
-  }
-  // Intersection B: stop signs on the minor road only; the cross road has priority.
-  {
-    const std::array<Approach, 4> ap{approach_at_start(pbw), approach_at_start(pbe), approach_at_end(pn), approach_at_start(pn2)};
-    for (int a = 0; a < 4; ++a) {
-      const bool minor = a < 2;
-      if (minor) t.stop_signs.push_back(approach_furniture(ap[static_cast<size_t>(a)], scene::StopLineType::StopSign));
+    // Stop lines (1 m deep, 3-4 m out from the junction) and crosswalks (the 3 m at its edge).
+    for (auto& a : ap) {
+      auto quad = [&](double s0, double s1, double l0, double l1) {
+        return Polygon{scene::to_global(a.edge, {s0, l0}), scene::to_global(a.edge, {s1, l0}), scene::to_global(a.edge, {s1, l1}),
+                       scene::to_global(a.edge, {s0, l1})};
+      };
+      // Inbound lanes lie left of the outward direction, lane 0 nearest the centre line.
+      const double in_width = static_cast<double>(a.in.size()) * w;
+      const scene::Lane* first_in = a.in.empty() ? nullptr : &lane_of(a.in.front());
+      const double lat_left = first_in ? scene::to_local(a.edge, first_in->left_boundary.back()).y : 0.0;
+      const bool stop_here = J.control == Control::Signal || J.control == Control::AllWayStop || (J.control == Control::MinorStop && !a.major);
+      if (first_in && stop_here) {
+        a.stop_line = next_stop++;
+        const auto type = J.control == Control::Signal ? scene::StopLineType::TrafficLight : scene::StopLineType::StopSign;
+        m.stop_lines.push_back({a.stop_line, quad(3.0, 4.0, lat_left, lat_left + in_width), type});
+        J.stop_lines.push_back(a.stop_line);
+        if (type == scene::StopLineType::TrafficLight)
+          m.traffic_lights.push_back({kLightIds + a.stop_line - kStopIds, scene::to_global(a.edge, {3.5, lat_left + in_width + 0.3})});
+      }
+      if (J.control != Control::Uncontrolled) {
+        J.crosswalks.push_back(next_cross);
+        m.crosswalks.push_back({next_cross++, quad(0.0, 3.0, -a.er - 0.5, a.el + 0.5)});
+      }
     }
-    for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b)
-        if (a != b) connect(ap[static_cast<size_t>(a)], ap[static_cast<size_t>(b)], 7002, std::nullopt, t.cross_speed_limit, -1);
-    t.minor_west = pieces[static_cast<size_t>(pbw)].forward_backward;
-    t.minor_east = pieces[static_cast<size_t>(pbe)].forward_backward;
-    t.north_beyond = pieces[static_cast<size_t>(pn2)].forward_backward;
+    // Connectors: turn by the change of heading; straight lanes pair up left to right
+    // (extra inbound lanes merge into the rightmost), lefts from the left, rights from the right.
+    std::vector<MapId> made;
+    struct Pending {
+      const Approach* from;
+      const Approach* to;
+      Turn turn;
+      std::vector<std::pair<MapId, MapId>> pairs;
+    };
+    std::vector<Pending> pend;
+    for (const auto& a : ap) {
+      if (a.in.empty()) continue;
+      const double h_in = scene::wrap_angle(a.edge.heading + kPi);
+      int straight = -1;
+      double best = 0.6;
+      for (size_t b = 0; b < ap.size(); ++b) {
+        if (&ap[b] == &a || ap[b].out.empty()) continue;
+        const double d = std::abs(scene::wrap_angle(ap[b].edge.heading - h_in));
+        if (d < best) best = d, straight = static_cast<int>(b);
+      }
+      std::vector<Pending> mine;
+      for (size_t b = 0; b < ap.size(); ++b) {
+        if (&ap[b] == &a || ap[b].out.empty()) continue;
+        const double d = scene::wrap_angle(ap[b].edge.heading - h_in);
+        if (std::abs(d) > 2.6 && ap.size() > 2) continue;  // no U-turns where there is another way
+        Pending p{&a, &ap[b], static_cast<int>(b) == straight ? Turn::Straight : d > 0 ? Turn::Left : Turn::Right, {}};
+        const size_t ni = a.in.size(), no = ap[b].out.size();
+        if (p.turn == Turn::Straight) {
+          for (size_t i = 0; i < ni; ++i) p.pairs.push_back({a.in[i], ap[b].out[std::min(i, no - 1)]});
+        } else if (p.turn == Turn::Left) {
+          p.pairs.push_back({a.in.front(), ap[b].out.front()});
+          if (ni >= 3 && no >= 2 && straight >= 0) p.pairs.push_back({a.in[1], ap[b].out[1]});  // a double left
+        } else {
+          p.pairs.push_back({a.in.back(), ap[b].out.back()});
+        }
+        mine.push_back(std::move(p));
+      }
+      // Every inbound lane has a way on: a lane left without one joins the nearest turn.
+      for (size_t i = 0; i < a.in.size(); ++i) {
+        bool has = false;
+        for (const auto& p : mine)
+          for (const auto& pr : p.pairs) has |= pr.first == a.in[i];
+        if (has) continue;
+        Pending* target = nullptr;
+        for (auto& p : mine)
+          if ((i < a.in.size() / 2 ? p.turn == Turn::Left : p.turn == Turn::Right) || (!target && p.turn != Turn::Straight)) target = &p;
+        if (target) target->pairs.push_back({a.in[i], target->turn == Turn::Left ? target->to->out.front() : target->to->out.back()});
+      }
+      for (auto& p : mine) pend.push_back(std::move(p));
+    }
+    std::vector<MapId> straight_group_a, straight_group_b, left_group_a, left_group_b;
+    const double axis = ap.empty() ? 0.0 : ap.front().edge.heading;
+    for (const auto& p : pend) {
+      scene::RoadblockConnector rbc;
+      rbc.id = next_rbc++;
+      rbc.from_roadblock = p.from->in_rb;
+      rbc.to_roadblock = p.to->out_rb;
+      rbc.intersection_id = J.intersection;
+      Polyline rbc_left, rbc_right;
+      const RoadInfo& to_road = t.roads[static_cast<size_t>(p.to->road)];
+      const RoadInfo& from_road = t.roads[static_cast<size_t>(p.from->road)];
+      for (const auto& [a, b] : p.pairs) {
+        if (t.lane_connector.count({a, b})) continue;
+        const scene::Lane& lf = lane_of(a);
+        const scene::Lane& lt = lane_of(b);
+        scene::LaneConnector c;
+        c.id = next_conn++;
+        c.roadblock_connector_id = rbc.id;
+        c.from_lane = a;
+        c.to_lane = b;
+        c.intersection_id = J.intersection;
+        c.speed_limit = p.turn == Turn::Straight ? std::min(from_road.speed_limit, to_road.speed_limit) : 8.9408;  // 20 mph in turns
+        c.baseline = bezier(scene::pose_at(lf.baseline, scene::polyline_length(lf.baseline)), scene::pose_at(lt.baseline, 0.0));
+        c.left_boundary = scene::offset_polyline(c.baseline, 0.5 * w);
+        c.right_boundary = scene::offset_polyline(c.baseline, -0.5 * w);
+        c.polygon = band(c.left_boundary, c.right_boundary);
+        if (p.from->stop_line && J.control == Control::Signal) c.stop_lines = {p.from->stop_line};
+        if (rbc_left.empty()) rbc_left = c.left_boundary;
+        rbc_right = c.right_boundary;
+        t.lane_connector[{a, b}] = c.id;
+        ConnectorInfo info;
+        info.junction = static_cast<int>(ji);
+        info.turn = p.turn;
+        info.from_road = p.from->road, info.to_road = p.to->road;
+        const bool major = J.control == Control::MinorStop || J.control == Control::Uncontrolled ? p.from->major : true;
+        info.rank = (major ? 2 : 0) + (p.turn == Turn::Left ? 0 : 1);
+        t.connectors[c.id] = info;
+        rbc.lane_connectors.push_back(c.id);
+        made.push_back(c.id);
+        // Signal groups by the approach's axis: along the first approach or across it.
+        const bool along = std::abs(std::sin(p.from->edge.heading - axis)) < 0.5;
+        auto& group = p.turn == Turn::Left ? (along ? left_group_a : left_group_b) : (along ? straight_group_a : straight_group_b);
+        group.push_back(c.id);
+        m.lane_connectors.push_back(std::move(c));
+      }
+      if (rbc.lane_connectors.empty()) {
+        --next_rbc;
+        continue;
+      }
+      rbc.polygon = band(rbc_left, rbc_right);
+      m.roadblock_connectors.push_back(std::move(rbc));
+    }
+    if (J.control == Control::Signal) {
+      J.protected_left = chance(0.4);
+      auto join = [](std::vector<MapId> a, const std::vector<MapId>& b) {
+        a.insert(a.end(), b.begin(), b.end());
+        return a;
+      };
+      if (J.protected_left) {
+        for (auto* gr : {&left_group_a, &straight_group_a, &left_group_b, &straight_group_b})
+          if (!gr->empty()) J.signal_groups.push_back(*gr);
+      } else {
+        for (auto gr : {join(straight_group_a, left_group_a), join(straight_group_b, left_group_b)})
+          if (!gr.empty()) J.signal_groups.push_back(gr);
+      }
+    }
+    // Conflicts: connectors of the junction whose baselines pass within 2.6 m (merges
+    // included), unless they leave the same lane (those follow each other).
+    const auto* base = &m.lane_connectors[m.lane_connectors.size() - made.size()];
+    for (size_t i = 0; i < made.size(); ++i)
+      for (size_t j = i + 1; j < made.size(); ++j) {
+        const auto& a = base[i];
+        const auto& b = base[j];
+        if (a.from_lane == b.from_lane) continue;
+        scene::Aabb ba = scene::bounds(a.baseline), bb = scene::bounds(b.baseline);
+        ba.x0 -= 3, ba.y0 -= 3, ba.x1 += 3, ba.y1 += 3;
+        if (!ba.intersects(bb)) continue;
+        if (a.to_lane == b.to_lane || polyline_distance(a.baseline, b.baseline) < 2.6) {
+          t.connectors[a.id].conflicts.push_back(b.id);
+          t.connectors[b.id].conflicts.push_back(a.id);
+        }
+      }
   }
-  // The mid-block crosswalk on the west arm with pedestrian stop lines on both sides.
-  {
-    const double x = t.midblock_crosswalk_x, n = main_lanes;
-    t.midblock_crosswalk = next_cross;
-    m.crosswalks.push_back({next_cross++, rect(x - 2.5, -n * w - kGutter - 0.5, x + 2.5, n * w + kGutter + 0.5)});
-    m.stop_lines.push_back({next_stop++, rect(x - 4.5, -n * w, x - 3.5, 0.0), scene::StopLineType::PedCrossing});
-    m.stop_lines.push_back({next_stop++, rect(x + 3.5, 0.0, x + 4.5, n * w), scene::StopLineType::PedCrossing});
-  }
-  // Pick-up/drop-off area over the eastbound right lane of the west arm; car park south of it.
-  t.pudo = 9401;
-  m.pudo.push_back({t.pudo, rect(t.pudo_x0, -main_lanes * w, t.pudo_x1, -(main_lanes - 1) * w)});
-  t.carpark = 9201;
-  m.carparks.push_back({t.carpark, rect(-245.0, -main_lanes * w - 30.0, -195.0, -main_lanes * w - 4.0)});
-  m.generic_drivable.push_back({9501, rect(-225.0, -main_lanes * w - 4.0, -215.0, -main_lanes * w)});  // driveway
+  // Lanes at the town's edge lead nowhere: traffic leaves (or enters) the map there.
 
-  // Straight stretches need two vertices, not one every metre: simplify every line and
-  // ring to 5 mm (the bend keeps its vertices). Boundaries stay identical to the lane
-  // sides they were made from.
+  // ---- 6. car parks beside a few roads, behind the sidewalk, with a driveway
+  {
+    MapId next_park = kCarparkIds, next_generic = kGenericIds;
+    for (size_t r = 0; r < t.roads.size() && next_park < kCarparkIds + 3; ++r) {
+      const RoadInfo& road = t.roads[r];
+      const double len = scene::polyline_length(road.ref);
+      if (len < 140.0 || road.parking_fwd || !chance(0.25)) continue;
+      const double s = 0.5 * len, er = extent_right(road);
+      const scene::Pose p = scene::pose_at(road.ref, s);
+      auto at = [&](double dx, double dy) { return scene::to_global(p, {dx, dy}); };
+      const double back = er + 0.5 + kSidewalk + 1.0;
+      m.carparks.push_back({next_park++, {at(-25, -back), at(25, -back), at(25, -back - 26), at(-25, -back - 26)}});
+      m.generic_drivable.push_back({next_generic++, {at(-5, -er), at(5, -er), at(5, -back - 0.5), at(-5, -back - 0.5)}});
+    }
+  }
+
+  // ---- 7. simplify straight stretches, measure, move to UTM
   const double tol = 0.005;
   auto simple = [&](Polyline& l) { l = scene::simplify(l, tol); };
   for (auto& l : m.lanes) simple(l.baseline), simple(l.left_boundary), simple(l.right_boundary), l.polygon = band(l.left_boundary, l.right_boundary);
@@ -300,24 +757,32 @@ Town make_town(std::uint64_t seed) {
   for (auto& r : m.roadblocks) r.polygon = scene::simplify(r.polygon, tol);
   for (auto& a : m.road_segments) a.polygon = scene::simplify(a.polygon, tol);
   for (auto& a : m.walkways) a.polygon = scene::simplify(a.polygon, tol);
-
-  // Local -> UTM.
+  {
+    double area = 0.0;
+    scene::Aabb box;
+    for (const auto& a : m.road_segments) area += std::abs(scene::signed_area(a.polygon));
+    for (const auto& a : m.intersections) area += std::abs(scene::signed_area(a.polygon));
+    for (const auto& a : m.road_segments)
+      for (const Point& p : a.polygon) box.add(p);
+    t.drivable_km2 = area * 1e-6;
+    t.extent_km2 = (box.x1 - box.x0) * (box.y1 - box.y0) * 1e-6;
+  }
   const Point o = t.origin_utm;
-  for (auto& l : m.lanes) {
-    l.baseline = translate(l.baseline, o), l.left_boundary = translate(l.left_boundary, o);
-    l.right_boundary = translate(l.right_boundary, o), l.polygon = translate_polygon(l.polygon, o);
-  }
-  for (auto& c : m.lane_connectors) {
-    c.baseline = translate(c.baseline, o), c.left_boundary = translate(c.left_boundary, o);
-    c.right_boundary = translate(c.right_boundary, o), c.polygon = translate_polygon(c.polygon, o);
-  }
-  for (auto& r : m.roadblocks) r.polygon = translate_polygon(r.polygon, o);
-  for (auto& r : m.roadblock_connectors) r.polygon = translate_polygon(r.polygon, o);
+  auto move = [&](Polyline& l) {
+    for (Point& p : l) p = p + o;
+  };
+  for (auto& l : m.lanes) move(l.baseline), move(l.left_boundary), move(l.right_boundary), move(l.polygon);
+  for (auto& c : m.lane_connectors) move(c.baseline), move(c.left_boundary), move(c.right_boundary), move(c.polygon);
+  for (auto& r : m.roadblocks) move(r.polygon);
+  for (auto& r : m.roadblock_connectors) move(r.polygon);
   for (auto* v : {&m.intersections, &m.crosswalks, &m.walkways, &m.carparks, &m.road_segments, &m.generic_drivable, &m.pudo})
-    for (auto& a : *v) a.polygon = translate_polygon(a.polygon, o);
-  for (auto& s : m.stop_lines) s.polygon = translate_polygon(s.polygon, o);
-  for (auto& b : m.boundaries) b.line = translate(b.line, o);
+    for (auto& a : *v) move(a.polygon);
+  for (auto& s : m.stop_lines) move(s.polygon);
+  for (auto& b : m.boundaries) move(b.line);
   for (auto& tl : m.traffic_lights) tl.position = tl.position + o;
+  for (auto& r : t.roads) move(r.ref);
+  for (auto& j : t.junctions) j.center = j.center + o;
+  for (auto& s : t.parking) s.pose.x += o.x, s.pose.y += o.y;
   return t;
 }
 

@@ -1,65 +1,104 @@
 #pragma once
-// The synthetic town: a procedural nuPlan-style map, deterministic from a seed.
+// Procedural synthetic towns in nuPlan's map layers, deterministic from a town seed.
 //
-// A signalised four-way intersection at the origin of the local frame: a main road
-// (3 lanes each way) west-east and a cross road (2 lanes each way) south-north. Up the
-// north arm an unsignalised four-way intersection crosses a minor road (one lane each
-// way) that has stop signs; the cross road goes through with priority. The
-// east arm runs straight, then curves left by 90 degrees (radius from the seed) and goes
-// north, for the high-lateral-acceleration scenarios. The west arm holds a mid-block
-// crosswalk with pedestrian stop lines and a pick-up/drop-off area over its right
-// lane; a car park lies beside it. Every approach has a traffic-light stop line and a
-// crosswalk; left, straight and right lane connectors join the arms. Sidewalks
-// (walkways) line the roads. The map is written in nuPlan's layers and ids.
-#include <array>
+// A town is a road graph grown from a jittered, rotated grid: nodes are moved off the
+// lattice, a share of the edges is dropped (never disconnecting the graph), a few
+// diagonals are added, so junctions are 4-way and T-shaped at varied angles and
+// degree-2 nodes become bends. Every road gets its own cross-section (1-3 lanes per
+// direction or one-way with 1-3 lanes, some with a kerbside parking strip), a speed limit
+// and a curved centreline (bulges and rounded bends of many radii). Junctions are
+// signalised, all-way stop, minor-road stop or uncontrolled. Lanes that fan out or merge
+// at a junction give splits and merges; every inbound lane has at least one way on.
+// Around that: crosswalks at controlled approaches and mid-block, sidewalks along every
+// road, pick-up/drop-off areas on the kerb lane, car parks.
+//
+// Geometry is built around a local origin and moved to UTM at the end: everything a
+// Town holds is in UTM metres.
 #include <cstdint>
 #include <map>
+#include <string>
+#include <unordered_map>
 #include <utility>
+#include <vector>
 
 #include "host/scene/map.h"
 
 namespace hoplan::synth {
 
-enum class Arm : int { West = 0, East = 1, South = 2, North = 3 };
 enum class Turn : int { Straight = 0, Left = 1, Right = 2 };
+enum class Control : int { Signal = 0, AllWayStop = 1, MinorStop = 2, Uncontrolled = 3 };
+const char* control_name(Control c);
 
-struct ArmInfo {
-  scene::MapId inbound_roadblock = 0, outbound_roadblock = 0;
-  std::vector<scene::MapId> inbound_lanes, outbound_lanes;  // left to right (lane_index order)
-  scene::MapId stop_line = 0;                               // traffic-light stop line of the inbound approach
+// Size and mix of a town; the defaults give about 1.2 km^2 with 25-40 junctions.
+struct TownParams {
+  int nodes_x = 7, nodes_y = 6;
+  double spacing_min = 150.0, spacing_max = 210.0;  // between grid lines
+  double jitter = 22.0;                             // node displacement (m)
+  double drop_edges = 0.18;                         // share of lattice edges removed
+  double one_way_share = 0.12;
+  double signal_share = 0.45, all_way_stop_share = 0.2, minor_stop_share = 0.2;  // rest uncontrolled
+};
+
+struct RoadInfo {
+  scene::Polyline ref;  // centreline; forward lanes on its right, backward on its left
+  int lanes_fwd = 0, lanes_bwd = 0;
+  double speed_limit = 11.176;
+  bool major = false;           // priority road at minor-stop and uncontrolled junctions
+  bool parking_fwd = false, parking_bwd = false;  // kerbside parking strip on that side
+  int junction_start = -1, junction_end = -1;     // index into Town::junctions, -1: the town's edge
+  scene::MapId roadblock_fwd = 0, roadblock_bwd = 0;
+  std::vector<scene::MapId> lanes_fwd_ids, lanes_bwd_ids;  // left to right (lane_index order)
+  scene::MapId segment = 0;
+};
+
+struct ConnectorInfo {
+  int junction = -1;
+  Turn turn = Turn::Straight;
+  int from_road = -1, to_road = -1;
+  // Right of way: a connector yields to every conflicting connector of higher rank
+  // (priority road > minor road; straight and right > left).
+  int rank = 0;
+  std::vector<scene::MapId> conflicts;  // connectors of the same junction whose polygons cross it
+};
+
+struct JunctionInfo {
+  scene::MapId intersection = 0;
+  scene::Point center;
+  Control control = Control::Uncontrolled;
+  std::vector<int> roads;  // incident roads
+  // Signal groups: the connectors released together (opposite approaches, then the
+  // crossing pair); protected lefts get a group of their own when `protected_left`.
+  std::vector<std::vector<scene::MapId>> signal_groups;
+  bool protected_left = false;
+  std::vector<scene::MapId> stop_lines;  // traffic-light or stop-sign lines of its approaches
+  std::vector<scene::MapId> crosswalks;
+};
+
+// A kerbside parking slot (centre pose) beside the road's outer lane.
+struct ParkingSlot {
+  scene::Pose pose;
+  int road = -1;
+  bool forward = true;
 };
 
 struct Town {
+  std::uint64_t seed = 0;
   scene::MapData map;
   double lane_width = 3.6;
-  double curve_radius = 60.0;
-  double main_speed_limit = 13.4112;   // 30 mph
-  double cross_speed_limit = 11.176;   // 25 mph
-  std::array<ArmInfo, 4> arms;
-  // (from lane, to lane) -> lane connector.
-  std::map<std::pair<scene::MapId, scene::MapId>, scene::MapId> lane_connector;
-  std::map<scene::MapId, Turn> connector_turn;
-  std::map<scene::MapId, Arm> connector_from_arm;
-  scene::MapId midblock_crosswalk = 0;  // on the west arm
-  double midblock_crosswalk_x = -90.0;  // local x of its centre line
-  scene::MapId pudo = 0;
-  double pudo_x0 = -210.0, pudo_x1 = -150.0;
-  scene::MapId carpark = 0;
   scene::Point origin_utm;  // local (0, 0) in UTM metres
-  double half_x = 0.0, half_y = 0.0;  // intersection half extents (local)
-  double west_length = 260.0, east_straight = 110.0;
-  // The unsignalised intersection (id 7002) north of the signalised one (7001).
-  double north_gap = 120.0;             // length of the cross road between them
-  double north_intersection_y = 0.0;    // its centre (local)
-  std::vector<scene::MapId> stop_signs;  // STOP_SIGN stop lines of the minor approaches
-  ArmInfo minor_west, minor_east;       // minor road arms (inbound = towards the intersection)
-  ArmInfo north_beyond;                 // the cross road north of it (outbound = northbound)
+  std::vector<RoadInfo> roads;
+  std::vector<JunctionInfo> junctions;
+  std::unordered_map<scene::MapId, ConnectorInfo> connectors;
+  std::map<std::pair<scene::MapId, scene::MapId>, scene::MapId> lane_connector;  // (from lane, to lane)
+  std::vector<ParkingSlot> parking;
+  std::vector<scene::MapId> midblock_crosswalks;
+  double drivable_km2 = 0.0, extent_km2 = 0.0;  // road area; bounding box of the network
 };
 
-// Builds the town; map objects in UTM (local + origin_utm).
-Town make_town(std::uint64_t seed);
+Town make_town(std::uint64_t seed, const TownParams& params = {});
 
-// The location and version the town is written under.
-inline constexpr const char* kTownLocation = "hoplan-synth-town";
+// Each town is its own map location (nuPlan keys maps by location), version 1.0.
+inline std::string town_location(std::uint64_t seed) { return "hoplan-synth-town-" + std::to_string(seed); }
+inline constexpr const char* kTownVersion = "1.0";
 
 }  // namespace hoplan::synth

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <stdexcept>
 
 #include "host/scene/vehicle.h"
@@ -14,50 +15,43 @@ using scene::Pose;
 
 // ---------------------------------------------------------------- lights
 scene::LightStatus light_at(const WorldSpec& spec, MapId connector, double t) {
-  for (const LightPhase& p : spec.phases)
-    if (t >= p.t0 && t < p.t1 && std::find(p.green.begin(), p.green.end(), connector) != p.green.end())
-      return scene::LightStatus::Green;
+  const auto it = spec.lights.find(connector);
+  if (it == spec.lights.end()) return scene::LightStatus::Red;
+  for (const LightInterval& iv : it->second)
+    if (t >= iv.t0 && t < iv.t1) return iv.status;
   return scene::LightStatus::Red;
+}
+
+void add_signal_plan(WorldSpec& spec, const JunctionInfo& j, double offset, std::vector<double> green_s, double duration) {
+  if (j.signal_groups.empty()) return;
+  green_s.resize(j.signal_groups.size(), green_s.empty() ? 15.0 : green_s.back());
+  constexpr double kYellow = 3.0, kAllRed = 1.5;
+  double cycle = 0.0;
+  for (double g : green_s) cycle += g + kYellow + kAllRed;
+  // Start one cycle early so that t = 0 falls anywhere in the plan.
+  for (double c0 = std::fmod(offset, cycle) - cycle; c0 < duration; c0 += cycle) {
+    double t = c0;
+    for (size_t g = 0; g < j.signal_groups.size(); ++g) {
+      for (MapId id : j.signal_groups[g]) {
+        auto& v = spec.lights[id];
+        v.push_back({t, t + green_s[g], scene::LightStatus::Green});
+        v.push_back({t + green_s[g], t + green_s[g] + kYellow, scene::LightStatus::Yellow});
+      }
+      t += green_s[g] + kYellow + kAllRed;
+    }
+  }
 }
 
 // ---------------------------------------------------------------- simulation
 namespace {
 
-struct Driver {
-  const VehicleSpec* spec;
-  Path path;
-  double s = 0.0, v = 0.0, a = 0.0;
-  bool gone = false;
-  double front = 0.0;  // reference point -> front bumper
-  double center = 0.0;  // reference point -> geometric centre
-  struct CrosswalkSpan {
-    double a0, a1;                   // arc interval of the path inside it
-    const scene::Polygon* polygon;  // the crosswalk
-  };
-  std::vector<CrosswalkSpan> crosswalks;
-  std::vector<std::pair<double, MapId>> lights;       // (connector start arc, connector) with a traffic light
-  struct StopSign {
-    double arc = 0.0;                       // where the path enters the stop line
-    const scene::Polygon* junction = nullptr;  // the intersection it guards
-    double waited = 0.0;                    // seconds at standstill at the line
-    bool served = false;
-  };
-  std::vector<StopSign> stop_signs;
-  bool waiting_at_sign(double front_s) const {
-    for (const auto& st : stop_signs)
-      if (!st.served && st.arc - front_s < 2.0 && st.arc - front_s > -0.5) return true;
-    return false;
-  }
-};
-
 double smoothstep5(double x) {
   x = std::clamp(x, 0.0, 1.0);
   return x * x * x * (10.0 - 15.0 * x + 6.0 * x * x);
 }
-
-double lateral_at(const VehicleSpec& v, double t) {
-  if (v.lane_change_start < 0.0) return v.initial_lateral;
-  return v.initial_lateral * (1.0 - smoothstep5((t - v.lane_change_start) / v.lane_change_duration));
+double smoothstep5_rate(double x) {
+  if (x <= 0.0 || x >= 1.0) return 0.0;
+  return 30.0 * x * x * (1.0 - x) * (1.0 - x);
 }
 
 Point pedestrian_at(const PedestrianSpec& p, double t) {
@@ -71,16 +65,142 @@ Point pedestrian_at(const PedestrianSpec& p, double t) {
   return p.points.back();
 }
 
+// One stretch of a route without a lane change, with what lies along it.
+struct Segment {
+  Path path;
+  struct Span {
+    double a0, a1;
+    const scene::Polygon* polygon;
+  };
+  std::vector<Span> crosswalks;
+  struct Connector {
+    double a0, a1;
+    MapId id;
+    bool signalised;
+  };
+  std::vector<Connector> connectors;
+  struct StopSign {
+    double arc = 0.0;  // where the path enters the stop line
+    MapId connector = 0;
+    double waited = 0.0, arrived = -1.0;
+    bool served = false, creeping = false;
+  };
+  std::vector<StopSign> stop_signs;
+  std::vector<double> vmax;  // speed cap every 2 m: limits and curvature
+};
+
+struct Driver {
+  const VehicleSpec* spec = nullptr;
+  std::vector<Segment> segs;
+  size_t seg = 0;
+  double s = 0.0, v = 0.0, a = 0.0;
+  bool gone = false;
+  double front = 0.0, center = 0.0, length = 0.0, width = 0.0;
+  // Lateral offset from the path: a lane change's decay plus the nudge.
+  double lc_from = 0.0, lc_t0 = -1e9, lc_dur = 4.5;
+  double nudge = 0.0, nudge_rate = 0.0;
+  // Episode flags for the expert's decision counts.
+  bool was_yielding = false, was_nudging = false, was_ped_stopped = false;
+  std::set<MapId> yellow_seen;
+  const Path& path() const { return segs[seg].path; }
+  double lateral(double t) const { return lc_from * (1.0 - smoothstep5((t - lc_t0) / lc_dur)) + nudge; }
+  double lateral_rate(double t) const { return -lc_from * smoothstep5_rate((t - lc_t0) / lc_dur) / lc_dur + nudge_rate; }
+};
+
+Segment make_segment(const scene::Map& map, std::vector<MapId> elements, double lat_max) {
+  Segment g;
+  g.path = Path(map, std::move(elements));
+  const Path& p = g.path;
+  for (size_t k = 0; k < p.elements().size(); ++k)
+    if (const auto* c = map.lane_connector(p.elements()[k])) {
+      const double a0 = p.element_start(k), a1 = k + 1 < p.elements().size() ? p.element_start(k + 1) : p.length();
+      g.connectors.push_back({a0, a1, c->id, c->has_traffic_light()});
+    }
+  // Crosswalks and stop signs met along the path (sampled every 0.5 m).
+  std::set<MapId> seen_cw, seen_sl;
+  for (double s = 0.0; s < p.length(); s += 0.75) {
+    const Point q = p.pose(s).point();
+    for (const auto& ref : map.objects_at(q, scene::Layer::Crosswalk)) {
+      const MapId id = map.id_of(ref);
+      if (seen_cw.insert(id).second) g.crosswalks.push_back({s, s, &map.polygon_of(ref)});
+      for (auto& cw : g.crosswalks)
+        if (cw.polygon == &map.polygon_of(ref)) cw.a1 = s;
+    }
+    for (const auto& ref : map.objects_at(q, scene::Layer::StopLine)) {
+      const MapId id = map.id_of(ref);
+      const scene::StopLine* sl = map.stop_line(id);
+      if (!sl || sl->type != scene::StopLineType::StopSign || !seen_sl.insert(id).second) continue;
+      Segment::StopSign st;
+      st.arc = s;
+      for (const auto& c : g.connectors)
+        if (c.a0 >= s) {
+          st.connector = c.id;
+          break;
+        }
+      if (st.connector) g.stop_signs.push_back(st);
+    }
+  }
+  for (double s = 0.0; s <= p.length() + 2.0; s += 2.0) {
+    double lim = 40.0;
+    const MapId e = p.element_at(std::min(s, p.length()));
+    if (const auto* lane = map.lane(e); lane && lane->speed_limit) lim = *lane->speed_limit;
+    if (const auto* c = map.lane_connector(e); c && c->speed_limit) lim = std::min(lim, *c->speed_limit);
+    lim = std::min(lim, std::sqrt(lat_max / std::max(std::abs(p.curvature(std::min(s, p.length()))), 1e-4)));
+    g.vmax.push_back(lim);
+  }
+  return g;
+}
+
+// Splits a route at lane changes: a lane followed by a lane of the same roadblock.
+std::vector<std::vector<MapId>> split_route(const scene::Map& map, const std::vector<MapId>& route) {
+  std::vector<std::vector<MapId>> out(1);
+  for (size_t k = 0; k < route.size(); ++k) {
+    if (k > 0) {
+      const auto* a = map.lane(route[k - 1]);
+      const auto* b = map.lane(route[k]);
+      if (a && b && a->roadblock_id == b->roadblock_id) out.emplace_back();
+    }
+    out.back().push_back(route[k]);
+  }
+  return out;
+}
+
+// Lateral extent [lo, hi] of a box relative to a path near arc s.
+struct Extent {
+  double arc0 = INFINITY, arc1 = -INFINITY, lo = INFINITY, hi = -INFINITY, dist = INFINITY;
+};
+Extent extent_on(const Path& p, const std::array<Point, 4>& box, double s_hint) {
+  Extent e;
+  for (const Point& c : box) {
+    const auto pr = p.project_near(c, s_hint, 10.0, 90.0);
+    e.arc0 = std::min(e.arc0, pr.arc), e.arc1 = std::max(e.arc1, pr.arc);
+    e.lo = std::min(e.lo, pr.lateral), e.hi = std::max(e.hi, pr.lateral);
+    e.dist = std::min(e.dist, pr.distance);
+  }
+  return e;
+}
+
 }  // namespace
 
-SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
+double safe_start_speed(const scene::Map& map, const std::vector<MapId>& route, double s0, double v, bool is_ego) {
+  const Segment g = make_segment(map, split_route(map, route).front(), is_ego ? 2.3 : 2.8);
+  for (double ahead = 0.0; ahead <= 120.0 && s0 + ahead < g.path.length(); ahead += 2.0) {
+    const double lim = g.vmax[std::min(g.vmax.size() - 1, static_cast<size_t>((s0 + ahead) / 2.0))];
+    v = std::min(v, std::sqrt(lim * lim + 2.0 * 0.8 * ahead));
+  }
+  return v;
+}
+
+SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec) {
   std::vector<Driver> drivers;
+  drivers.reserve(spec.vehicles.size());
   int ego = -1;
   for (const VehicleSpec& v : spec.vehicles) {
     Driver d;
     d.spec = &v;
+    const double lat_max = v.is_ego ? 2.3 : 2.8;
     try {
-      d.path = Path(map, v.route);
+      for (auto& elements : split_route(map, v.route)) d.segs.push_back(make_segment(map, std::move(elements), lat_max));
     } catch (const std::exception& e) {
       throw std::invalid_argument("vehicle " + v.token + ": " + e.what());
     }
@@ -90,69 +210,77 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
       ego = static_cast<int>(drivers.size());
       d.front = scene::kPacifica.front_length;
       d.center = scene::kPacifica.center_offset();
+      d.length = scene::kPacifica.length(), d.width = scene::kPacifica.width;
     } else {
       d.front = 0.5 * v.length;
-    }
-    // Crosswalk intervals and signalised connectors along the path.
-    for (const scene::Area& cw : map.data().crosswalks) {
-      double a0 = -1.0, a1 = -1.0;
-      for (double s = 0.0; s < d.path.length(); s += 0.5)
-        if (scene::contains(cw.polygon, d.path.pose(s).point())) {
-          if (a0 < 0.0) a0 = s;
-          a1 = s;
-        }
-      if (a0 >= 0.0) d.crosswalks.push_back({a0, a1, &cw.polygon});
-    }
-    for (size_t k = 0; k < d.path.elements().size(); ++k)
-      if (const auto* c = map.lane_connector(d.path.elements()[k]); c && c->has_traffic_light())
-        d.lights.push_back({d.path.element_start(k), c->id});
-    for (const scene::StopLine& sl : map.data().stop_lines) {
-      if (sl.type != scene::StopLineType::StopSign) continue;
-      for (double s = 0.0; s < d.path.length(); s += 0.25)
-        if (scene::contains(sl.polygon, d.path.pose(s).point())) {
-          Driver::StopSign st;
-          st.arc = s;
-          for (const scene::Area& in : map.data().intersections)
-            if (scene::distance_to_polygon(in.polygon, sl.polygon[0]) < 6.0) st.junction = &in.polygon;
-          d.stop_signs.push_back(st);
-          break;
-        }
+      d.length = v.length, d.width = v.width;
     }
     drivers.push_back(std::move(d));
   }
   if (ego < 0) throw std::invalid_argument("world: no ego vehicle");
 
-  std::vector<scene::MapId> signalised;
+  std::vector<MapId> signalised;
   for (const auto& c : map.data().lane_connectors)
     if (c.has_traffic_light()) signalised.push_back(c.id);
+  std::vector<std::array<Point, 4>> static_box;
+  for (const StaticSpec& s : spec.statics) static_box.push_back(scene::box_corners(s.pose, s.length, s.width));
 
   const int steps = static_cast<int>(std::lround(spec.duration_s / kLogDt));
   SimulatedWorld out;
   out.frames.reserve(static_cast<size_t>(steps));
-  std::vector<double> accel(drivers.size());
-  std::vector<Pose> pose(drivers.size());
-  std::vector<std::array<Point, 4>> box(drivers.size());
+  const size_t n = drivers.size();
+  std::vector<double> accel(n);
+  std::vector<Pose> pose(n);
+  std::vector<Point> centre(n);
+  std::vector<std::array<Point, 4>> box(n);
+  // The connector each driver is in or next enters (within 50 m): id, distance to it, time to it.
+  struct Approach {
+    MapId id = 0;
+    double dist = INFINITY, eta = INFINITY;
+    bool inside = false;
+  };
+  std::vector<Approach> approach(n);
+  std::unordered_map<MapId, std::vector<int>> on_connector;
+  auto info_of = [&](MapId c) -> const ConnectorInfo* {
+    const auto it = town.connectors.find(c);
+    return it == town.connectors.end() ? nullptr : &it->second;
+  };
+  auto yields_to = [&](MapId mine, MapId other) {
+    const ConnectorInfo* a = info_of(mine);
+    const ConnectorInfo* b = info_of(other);
+    if (!a || !b) return false;
+    return b->rank > a->rank || (b->rank == a->rank && other < mine);
+  };
+  SimulatedWorld::Decisions& dec = out.expert;
 
   for (int k = 0; k < steps; ++k) {
     const double t = k * kLogDt;
-    for (size_t i = 0; i < drivers.size(); ++i) {
-      const Driver& d = drivers[i];
-      pose[i] = d.path.pose(d.s, lateral_at(*d.spec, t));
-      // Heading correction of a lane change: atan(dl/ds).
-      const double dl = (lateral_at(*d.spec, t + 0.01) - lateral_at(*d.spec, t)) / 0.01;
-      pose[i].heading = scene::wrap_angle(pose[i].heading + std::atan2(dl, std::max(d.v, 0.5)));
-      const Point c = scene::to_global(pose[i], {d.center, 0.0});
-      const double len = d.spec->is_ego ? scene::kPacifica.length() : d.spec->length;
-      const double wid = d.spec->is_ego ? scene::kPacifica.width : d.spec->width;
-      box[i] = scene::box_corners({c.x, c.y, pose[i].heading}, len, wid);
+    on_connector.clear();
+    for (size_t i = 0; i < n; ++i) {
+      Driver& d = drivers[i];
+      if (d.gone) continue;
+      pose[i] = d.path().pose(d.s, d.lateral(t));
+      pose[i].heading = scene::wrap_angle(pose[i].heading + std::atan2(d.lateral_rate(t), std::max(d.v, 0.5)));
+      centre[i] = scene::to_global(pose[i], {d.center, 0.0});
+      box[i] = scene::box_corners({centre[i].x, centre[i].y, pose[i].heading}, d.length, d.width);
+      approach[i] = {};
+      const double fs = d.s + d.front;
+      for (const auto& c : d.segs[d.seg].connectors) {
+        if (c.a1 < d.s - d.front) continue;  // left behind (rear clear of it)
+        if (c.a0 - fs > 50.0) break;
+        approach[i] = {c.id, std::max(0.0, c.a0 - fs), std::max(0.0, c.a0 - fs) / std::max(d.v, 1.0), c.a0 <= fs};
+        on_connector[c.id].push_back(static_cast<int>(i));
+        break;
+      }
     }
 
     // ---- record the frame at time t
     scene::Frame f;
     f.timestamp_us = static_cast<std::int64_t>(k) * 50'000;
-    for (size_t i = 0; i < drivers.size(); ++i) {
+    for (size_t i = 0; i < n; ++i) {
       const Driver& d = drivers[i];
-      const double kap = d.path.curvature(d.s);
+      if (d.gone) continue;
+      const double kap = d.path().curvature(d.s);
       if (d.spec->is_ego) {
         scene::EgoState& e = f.ego;
         e.timestamp_us = f.timestamp_us;
@@ -162,13 +290,11 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
         e.yaw_rate = d.v * kap;
         continue;
       }
-      if (d.gone) continue;
       scene::TrackedObject o;
       o.track_token = d.spec->token;
       o.type = d.spec->type;
-      const Point c = scene::to_global(pose[i], {d.center, 0.0});
-      o.center = {c.x, c.y, pose[i].heading};
-      o.length = d.spec->length, o.width = d.spec->width, o.height = d.spec->height;
+      o.center = {centre[i].x, centre[i].y, pose[i].heading};
+      o.length = d.length, o.width = d.width, o.height = d.spec->height;
       o.vx = d.v * std::cos(pose[i].heading), o.vy = d.v * std::sin(pose[i].heading);
       f.objects.push_back(std::move(o));
     }
@@ -194,108 +320,246 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
     }
     for (MapId c : signalised) f.lights.push_back({c, light_at(spec, c, t)});
     out.frames.push_back(std::move(f));
+    for (size_t i = 0; i < n; ++i)
+      for (size_t j = i + 1; j < n; ++j)
+        if (!drivers[i].gone && !drivers[j].gone && !drivers[i].spec->is_ego && !drivers[j].spec->is_ego &&
+            scene::distance(centre[i], centre[j]) < 0.5 * (drivers[i].length + drivers[j].length) && scene::boxes_overlap(box[i], box[j])) {
+          ++out.agent_contacts;
+        }
 
-    // ---- accelerations
-    for (size_t i = 0; i < drivers.size(); ++i) {
+    // ---- decisions and accelerations
+    for (size_t i = 0; i < n; ++i) {
       Driver& d = drivers[i];
       if (d.gone) continue;
       const VehicleSpec& vs = *d.spec;
+      const DrivingStyle& st = vs.style;
       const bool is_ego = vs.is_ego;
-      const double a_max = is_ego ? 1.2 : 1.5, b_comf = is_ego ? 1.6 : 2.0;
-      const double stop_decel = is_ego ? 1.0 : 1.5;
-      const double lat_max = is_ego ? 2.3 : 2.8;
-      const double my_lat = lateral_at(vs, t);
-      const double my_width = is_ego ? scene::kPacifica.width : vs.width;
+      const Path& path = d.segs[d.seg].path;
       const double front_s = d.s + d.front;
-      // Desired speed: cruise, speed limits and curvature ahead (braking 1 m/s^2 to them).
-      double v0 = vs.desired_speed;
-      for (double ahead = 0.0; ahead <= 80.0 && d.s + ahead < d.path.length(); ahead += 2.0) {
-        const double arc = d.s + ahead;
-        double lim = vs.desired_speed;
-        if (const auto* lane = map.lane(d.path.element_at(arc)); lane && lane->speed_limit) lim = std::min(lim, *lane->speed_limit);
-        if (const auto* c = map.lane_connector(d.path.element_at(arc)); c && c->speed_limit) lim = std::min(lim, *c->speed_limit);
-        lim = std::min(lim, std::sqrt(lat_max / std::max(std::abs(d.path.curvature(arc)), 1e-4)));
+      const double my_lat = d.lateral(t);
+
+      // Lane change: to the next segment when the target lane has room ahead and behind.
+      if (d.seg + 1 < d.segs.size() && t >= vs.lane_change_after && d.v > 2.5 && d.s >= path.element_start(path.elements().size() - 1) + 2.0 &&
+          path.length() - front_s > 12.0) {
+        const Path& next = d.segs[d.seg + 1].path;
+        const auto me = next.project_near(pose[i].point(), 0.0, 0.0, next.length());
+        bool room = me.distance < 6.0;
+        for (size_t j = 0; j < n && room; ++j) {
+          if (j == i || drivers[j].gone || scene::distance(centre[j], centre[i]) > 80.0) continue;
+          const auto pr = next.project_near(centre[j], me.arc, 80.0, 80.0);
+          if (std::abs(pr.lateral) > 0.5 * (town.lane_width + drivers[j].width) || pr.distance > 4.0) continue;
+          const double vj = drivers[j].v;
+          if (pr.arc >= me.arc) room = pr.arc - 0.5 * drivers[j].length - (me.arc + d.front) >= 3.0 + 0.8 * d.v + 2.0 * std::max(0.0, d.v - vj);
+          else room = (me.arc - (d.length - d.front)) - (pr.arc + 0.5 * drivers[j].length) >= 3.0 + 0.9 * vj + 2.5 * std::max(0.0, vj - d.v);
+        }
+        for (size_t j = 0; j < spec.statics.size() && room; ++j) {
+          const auto pr = next.project_near(spec.statics[j].pose.point(), me.arc, 10.0, 60.0);
+          if (std::abs(pr.lateral) < 0.5 * (town.lane_width + spec.statics[j].width) && pr.arc > me.arc - 8.0 && pr.arc < me.arc + 25.0) room = false;
+        }
+        if (room) {
+          d.seg += 1;
+          d.s = me.arc;
+          d.lc_from = me.lateral - d.nudge;
+          d.lc_t0 = t;
+          d.lc_dur = std::clamp(30.0 / std::max(d.v, 1.0), 3.5, 6.0);
+          if (is_ego) ++dec.lane_changes;
+        } else if (is_ego) {
+          ++dec.lane_change_waits;
+        }
+      }
+      Segment& sg = d.segs[d.seg];
+      const Path& p = sg.path;
+      const double fs = d.s + d.front;
+
+      // Desired speed: cruise, the limits and curvature ahead (braking 1 m/s^2 to them).
+      const double cruise = vs.desired_speed;
+      double v0 = cruise;
+      for (double ahead = 0.0; ahead <= 80.0 && d.s + ahead < p.length(); ahead += 2.0) {
+        const double lim = std::min(cruise, sg.vmax[std::min(sg.vmax.size() - 1, static_cast<size_t>((d.s + ahead) / 2.0))]);
         v0 = std::min(v0, std::sqrt(lim * lim + 2.0 * 1.0 * ahead));
       }
       v0 = std::max(v0, 0.1);
+      const double a_max = st.accel, b_comf = st.decel;
       double a_cmd = a_max * (1.0 - std::pow(d.v / v0, 4));
       a_cmd = std::max(a_cmd, -2.0);
 
-      // Stationary targets: distance from the front bumper to where it must stop.
-      std::vector<double> stops;
+      std::vector<double> stops;  // distances from the front bumper to where it must stop
       auto leader = [&](double gap, double v_lead) {
         if (v_lead < 0.5) {
-          stops.push_back(gap - vs.min_gap);
+          stops.push_back(gap - st.min_gap);
           return;
         }
-        const double s_star = vs.min_gap + std::max(0.0, d.v * vs.headway + d.v * (d.v - v_lead) / (2.0 * std::sqrt(a_max * b_comf)));
-        const double a = a_max * (1.0 - std::pow(d.v / v0, 4) - std::pow(s_star / std::max(gap, 0.1), 2));
-        a_cmd = std::min(a_cmd, a);
+        const double s_star = st.min_gap + std::max(0.0, d.v * st.headway + d.v * (d.v - v_lead) / (2.0 * std::sqrt(a_max * b_comf)));
+        a_cmd = std::min(a_cmd, a_max * (1.0 - std::pow(d.v / v0, 4) - std::pow(s_star / std::max(gap, 0.1), 2)));
       };
-      for (size_t j = 0; j < drivers.size(); ++j) {
+      // Vehicles ahead in the corridor, moving the same way.
+      for (size_t j = 0; j < n; ++j) {
         if (j == i || drivers[j].gone) continue;
-        const Point c = scene::to_global(pose[j], {drivers[j].center, 0.0});
-        if (scene::distance(c, pose[i].point()) > 90.0) continue;
-        const auto pr = d.path.project_near(c, d.s, 5.0, 90.0);
+        if (std::abs(centre[j].x - centre[i].x) > 90.0 || std::abs(centre[j].y - centre[i].y) > 90.0) continue;
+        const Point rel = scene::to_local(pose[i], centre[j]);
+        if (rel.x < -2.0 || rel.x > 90.0 || std::abs(rel.y) > 0.5 * rel.x + 8.0) continue;
+        const double dist = scene::norm(rel);  // the arc to it is at least this
+        const auto pr = p.project_near(centre[j], d.s + dist, 8.0, 0.6 * dist + 8.0);
         if (pr.arc <= d.s || pr.distance > 10.0) continue;
-        const double other_w = drivers[j].spec->is_ego ? scene::kPacifica.width : drivers[j].spec->width;
-        const double other_l = drivers[j].spec->is_ego ? scene::kPacifica.length() : drivers[j].spec->length;
-        const bool in_corridor = std::abs(pr.lateral - my_lat) < 0.5 * (my_width + other_w) + 0.3 ||
-                                 std::abs(pr.lateral) < 0.5 * (my_width + other_w) + 0.3;
-        if (!in_corridor) continue;
-        if (std::abs(scene::wrap_angle(pose[j].heading - d.path.heading(pr.arc))) > 1.0) continue;
-        leader(pr.arc - front_s - 0.5 * other_l, drivers[j].v);
+        const double half = 0.5 * (d.width + drivers[j].width) + 0.3;
+        if (std::abs(pr.lateral - my_lat) >= half && std::abs(pr.lateral) >= half) continue;
+        if (std::abs(scene::wrap_angle(pose[j].heading - p.heading(pr.arc))) > 1.0) continue;
+        leader(pr.arc - fs - 0.5 * drivers[j].length, drivers[j].v);
       }
-      for (const StaticSpec& st : spec.statics) {
-        if (scene::distance(st.pose.point(), pose[i].point()) > 90.0) continue;
-        const auto pr = d.path.project_near(st.pose.point(), d.s, 5.0, 90.0);
-        if (pr.arc <= d.s || std::abs(pr.lateral - my_lat) > 0.5 * (my_width + st.width) + 0.3) continue;
-        stops.push_back(pr.arc - front_s - 0.5 * st.length - vs.min_gap);
+      // Static objects: steer around those that stick into the lane where there is room,
+      // stop behind the rest.
+      double nudge_target = 0.0;
+      for (size_t j = 0; j < spec.statics.size(); ++j) {
+        const StaticSpec& sto = spec.statics[j];
+        if (std::abs(sto.pose.x - centre[i].x) > 60.0 || std::abs(sto.pose.y - centre[i].y) > 60.0) continue;
+        const Point rel = scene::to_local(pose[i], sto.pose.point());
+        if (rel.x < -d.length - 3.0 || rel.x > 55.0 || std::abs(rel.y) > 0.3 * std::max(rel.x, 0.0) + 0.5 * sto.length + 4.5) continue;
+        const Extent e = extent_on(p, static_box[j], d.s);
+        if (e.arc1 <= d.s - d.length || e.arc0 > d.s + 50.0 || e.dist > 6.0) continue;
+        const double half = 0.5 * d.width + 0.35;
+        if (e.hi < -half - 0.05 || e.lo > half + 0.05) {
+          // Clear of the lane's middle: only the current offset matters.
+          if (e.hi < my_lat - half || e.lo > my_lat + half) continue;
+        }
+        // Pass on the side away from it.
+        const bool pass_left = 0.5 * (e.lo + e.hi) < 0.0;
+        const double need = pass_left ? e.hi + half : e.lo - half;
+        const double room = 0.5 * town.lane_width - 0.5 * d.width + 1.1;  // up to 1.1 m over the lane line
+        bool ok = std::abs(need) <= room && e.arc0 > d.s - d.length;
+        if (ok) {  // the shifted box stays on the road, and no one comes the other way there
+          const Pose at = p.pose(std::max(e.arc0, d.s), need);
+          for (const Point& c : scene::box_corners({at.x, at.y, at.heading}, d.length + 2.0, d.width)) ok &= map.in_drivable_area(c);
+          for (size_t jj = 0; jj < n && ok; ++jj) {
+            if (jj == i || drivers[jj].gone || scene::distance(centre[jj], at.point()) > 70.0) continue;
+            const auto pr = p.project_near(centre[jj], d.s, 5.0, 90.0);
+            const bool oncoming = std::abs(scene::wrap_angle(pose[jj].heading - p.heading(pr.arc))) > 2.0;
+            if (oncoming && std::abs(pr.lateral - need) < 0.5 * (d.width + drivers[jj].width) + 0.5) ok = false;
+          }
+        }
+        if (ok) {
+          if (std::abs(need) > std::abs(nudge_target)) nudge_target = need;
+          if (std::abs(my_lat - need) > 0.15) stops.push_back(e.arc0 - fs - 1.0);  // not there yet: hold short
+        } else {
+          stops.push_back(e.arc0 - fs - st.min_gap);
+        }
       }
-      // Pedestrians in (or, for the expert, about to step into) a crosswalk on the path,
-      // or on the path itself.
-      for (const PedestrianSpec& p : spec.pedestrians) {
+      {  // The nudge moves at most 0.8 m/s (and 0.15 v), with 0.7 m/s^2 of lateral acceleration.
+        const double rate_max = std::min(0.8, 0.15 * d.v);
+        const double want = std::clamp(2.0 * (nudge_target - d.nudge), -rate_max, rate_max);
+        d.nudge_rate = std::clamp(want, d.nudge_rate - 0.7 * kLogDt, d.nudge_rate + 0.7 * kLogDt);
+        const bool nudging = std::abs(nudge_target) > 0.05;
+        if (is_ego && nudging && !d.was_nudging) ++dec.nudges;
+        d.was_nudging = nudging;
+        if (nudging) v0 = std::min(v0, 7.0);
+      }
+      // Pedestrians in (or, for the expert, about to step into) a crosswalk on the path, or on the path.
+      bool ped_stop = false;
+      for (const PedestrianSpec& ped : spec.pedestrians) {
+        const Point q0 = pedestrian_at(ped, t);
+        if (std::abs(q0.x - centre[i].x) > 65.0 || std::abs(q0.y - centre[i].y) > 65.0) continue;
+        const Point rel = scene::to_local(pose[i], q0);
+        if (rel.x < -8.0 || rel.x > 65.0 || std::abs(rel.y) > 0.6 * std::max(rel.x, 0.0) + 10.0) continue;
         const double horizon = is_ego ? 3.0 : 0.0;
         for (double dt = 0.0; dt <= horizon + 1e-9; dt += 0.5) {
-          const Point q = pedestrian_at(p, t + dt);
-          const auto pr = d.path.project_near(q, d.s, 5.0, 60.0);
-          if (pr.arc > d.s && std::abs(pr.lateral - my_lat) < 0.5 * my_width + 1.0) stops.push_back(pr.arc - front_s - 2.5);
-          for (const auto& cw : d.crosswalks) {
-            if (cw.a1 < front_s || cw.a0 > d.s + 60.0) continue;
-            if (front_s > cw.a0 + 0.5) continue;  // already in it: clear it
-            if (scene::contains(*cw.polygon, q)) stops.push_back(cw.a0 - front_s - 1.0);
+          const Point q = pedestrian_at(ped, t + dt);
+          if (scene::to_local(pose[i], q).x < -3.0) continue;
+          const auto pr = p.project_near(q, d.s, 5.0, 60.0);
+          if (pr.arc > d.s && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) stops.push_back(pr.arc - fs - 2.5), ped_stop = true;
+          for (const auto& cw : sg.crosswalks) {
+            if (cw.a1 < fs || cw.a0 > d.s + 60.0) continue;
+            if (fs > cw.a0 + 0.5) continue;  // already in it: clear it
+            if (scene::contains(*cw.polygon, q)) stops.push_back(cw.a0 - fs - 1.0), ped_stop = true;
           }
         }
       }
-      // Red lights: stop the front bumper 4.5 m before the connector (behind the stop line).
-      if (vs.obeys_lights)
-        for (const auto& [start, conn] : d.lights) {
-          const double gap = start - 4.5 - front_s;
-          if (gap < -0.5 || gap > 100.0) continue;
-          if (light_at(spec, conn, t) != scene::LightStatus::Red) continue;
-          if (d.v * d.v / (2.0 * std::max(gap, 0.1)) > 3.5) continue;  // too late to stop: go
-          stops.push_back(gap);
+      // Lights: stop 4.5 m before the connector on red, and on yellow when it can stop comfortably.
+      for (const auto& c : sg.connectors) {
+        if (!c.signalised || !vs.obeys_lights) continue;
+        const double gap = c.a0 - 4.5 - fs;
+        if (gap < -0.5 || gap > 100.0) continue;
+        const auto status = light_at(spec, c.id, t);
+        if (status == scene::LightStatus::Green) continue;
+        const double need = d.v * d.v / (2.0 * std::max(gap, 0.1));
+        if (status == scene::LightStatus::Yellow) {
+          const bool stop = need <= (is_ego ? 2.6 : 2.2);
+          if (is_ego && d.v > 1.0 && d.yellow_seen.insert(c.id).second) ++(stop ? dec.yellow_stops : dec.yellow_goes);
+          if (!stop) continue;
+        } else if (need > 3.5) {
+          continue;  // too late to stop: go
         }
-      if (vs.stop_at && (!vs.stop_until_t || t < *vs.stop_until_t)) stops.push_back(*vs.stop_at - front_s);
-      // Stop signs: come to a full stop at the line, wait 1.5 s, then go once no one on
-      // the priority road will reach the junction within 4 s (or is in it).
-      for (auto& st : d.stop_signs) {
-        const double gap = st.arc - front_s;
-        if (st.served || gap < -0.5 || gap > 80.0) continue;
         stops.push_back(gap);
-        if (d.v < 0.05 && gap < 1.0) {
-          st.waited += kLogDt;
+      }
+      if (vs.stop_at && d.seg == 0 && (!vs.stop_until_t || t < *vs.stop_until_t)) stops.push_back(*vs.stop_at - fs);
+      // Stop signs: a full stop at the line, a wait, then go when clear; creep to the junction edge meanwhile.
+      for (auto& ss : sg.stop_signs) {
+        const double gap = ss.arc - fs;
+        if (ss.served || gap < -6.0 || gap > 80.0) continue;
+        const ConnectorInfo* ci = info_of(ss.connector);
+        const JunctionInfo* jn = ci ? &town.junctions[static_cast<size_t>(ci->junction)] : nullptr;
+        const double conn_start = gap + 3.5;  // the line lies 3-4 m before the junction edge
+        if (!ss.creeping) stops.push_back(gap);
+        else stops.push_back(conn_start - 0.5), v0 = std::min(v0, 1.0);
+        if (d.v < 0.05 && (ss.creeping || gap < 1.0)) {
+          if (ss.arrived < 0.0) ss.arrived = t;
+          ss.waited += kLogDt;
           bool clear = true;
-          for (size_t j = 0; j < drivers.size() && clear && st.junction; ++j) {
-            if (j == i || drivers[j].gone) continue;
-            const Point c = scene::to_global(pose[j], {drivers[j].center, 0.0});
-            const double dist = scene::distance_to_polygon(*st.junction, c);
-            if (dist < 3.0 + 4.0 * drivers[j].v && !drivers[j].waiting_at_sign(drivers[j].s + drivers[j].front)) clear = false;
+          if (ci)
+            for (MapId other : ci->conflicts) {
+              const auto it = on_connector.find(other);
+              if (it == on_connector.end()) continue;
+              for (int j : it->second) {
+                const Approach& aj = approach[static_cast<size_t>(j)];
+                const bool all_way = jn && jn->control == Control::AllWayStop;
+                if (aj.inside) clear = false;
+                else if (!all_way && yields_to(ss.connector, other) && aj.eta < st.critical_gap && drivers[static_cast<size_t>(j)].v > 0.5) clear = false;
+                else if (all_way) {  // first come, first served among those waiting at the lines
+                  const Driver& dj = drivers[static_cast<size_t>(j)];
+                  for (const auto& os : dj.segs[dj.seg].stop_signs)
+                    if (os.connector == other && !os.served && os.arrived >= 0.0 && os.arrived < ss.arrived) clear = false;
+                  if (aj.dist < 8.0 && dj.v > 1.0) clear = false;
+                }
+              }
+            }
+          const double wait = jn && jn->control == Control::AllWayStop ? 1.0 : 1.5;
+          if (ss.waited >= wait && clear) {
+            ss.served = true;
+            if (is_ego) ++dec.stop_signs;
+          } else if (ss.waited >= wait + 1.0 && !ss.creeping && conn_start > 1.5) {
+            ss.creeping = true;
+            if (is_ego) ++dec.creeps;
           }
-          if (st.waited >= 1.5 && clear) st.served = true;
         }
       }
+      // Right of way: hold at the junction edge for conflicting traffic with priority.
+      bool yielding = false;
+      if (const Approach& me = approach[i]; me.id && !me.inside) {
+        bool at_sign = false;
+        for (const auto& ss : sg.stop_signs) at_sign |= ss.connector == me.id;  // the stop sign decides there
+        const bool committed = me.dist < d.v * d.v / (2.0 * 3.0) + 0.5 && d.v > 2.0;
+        const ConnectorInfo* ci = info_of(me.id);
+        if (ci && !at_sign && !committed && me.dist < 40.0) {
+          for (MapId other : ci->conflicts) {
+            if (!yields_to(me.id, other)) continue;
+            if (const auto* c = map.lane_connector(other); c && c->has_traffic_light() && light_at(spec, other, t) == scene::LightStatus::Red) continue;
+            const auto it = on_connector.find(other);
+            if (it == on_connector.end()) continue;
+            for (int j : it->second) {
+              const Approach& aj = approach[static_cast<size_t>(j)];
+              const double my_eta = me.dist / std::max(d.v, 1.0);
+              if (aj.inside || (aj.eta < st.critical_gap + std::min(my_eta, 3.0) && drivers[static_cast<size_t>(j)].v > 0.5)) yielding = true;
+            }
+          }
+          if (yielding) stops.push_back(me.dist - 1.0);
+        }
+      }
+      if (is_ego && yielding && !d.was_yielding) ++dec.yields;
+      d.was_yielding = yielding;
+      if (is_ego && ped_stop && d.v < 0.3 && !d.was_ped_stopped) ++dec.pedestrian_stops;
+      if (is_ego) d.was_ped_stopped = ped_stop && d.v < 0.3;
+      // A lane change not yet made: do not run out of lane.
+      if (d.seg + 1 < d.segs.size()) stops.push_back(p.length() - fs - 3.0);
 
+      const double stop_decel = is_ego ? 1.0 : 1.5;
       for (double gap : stops) {
         const double dist = gap - 0.3;
         if (dist > 150.0) continue;
@@ -306,18 +570,18 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
         const double v_t = std::sqrt(2.0 * stop_decel * dist);
         a_cmd = std::min(a_cmd, d.v > v_t ? -d.v * d.v / (2.0 * dist) : std::min(a_cmd, (v_t - d.v) / 0.5));
       }
+      a_cmd = std::min(a_cmd, std::max(-2.0, a_max * (1.0 - std::pow(d.v / v0, 4))));  // v0 may have dropped above
       // Comfort: jerk and acceleration limits (the expert's are inside nuPlan's bounds).
       const double jerk = is_ego ? 2.8 : 6.0;
       const double a_lo = is_ego ? -3.8 : -5.0, a_hi = is_ego ? 1.5 : 2.5;
       a_cmd = std::clamp(a_cmd, a_lo, a_hi);
-      // Release the brake as the speed runs out (|a| <= sqrt(j v), half the jerk budget), so the stop itself
-      // is inside the jerk limit instead of a step from -a to 0.
-      if (is_ego && a_cmd < 0.0) a_cmd = std::max(a_cmd, -std::sqrt(jerk * d.v));  // margin for the lag
+      // Release the brake as the speed runs out (|a| <= sqrt(j v)), so the stop itself is inside the jerk limit.
+      if (is_ego && a_cmd < 0.0) a_cmd = std::max(a_cmd, -std::sqrt(jerk * d.v));
       a_cmd = std::clamp(a_cmd, d.a - jerk * kLogDt, d.a + jerk * kLogDt);
       accel[i] = a_cmd;
     }
     // ---- integrate
-    for (size_t i = 0; i < drivers.size(); ++i) {
+    for (size_t i = 0; i < n; ++i) {
       Driver& d = drivers[i];
       if (d.gone) continue;
       double v1 = d.v + accel[i] * kLogDt;
@@ -329,7 +593,8 @@ SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec) {
       d.s += 0.5 * (d.v + v1) * kLogDt;
       d.v = v1;
       d.a = a;
-      if (d.s + d.front >= d.path.length() - 0.5) {
+      d.nudge += d.nudge_rate * kLogDt;
+      if (d.s + d.front >= d.path().length() - 0.5) {
         if (d.spec->is_ego) throw std::invalid_argument("world: the ego reached the end of its route at t = " + std::to_string(t) + " s");
         d.gone = true;  // agents leave the map
       }

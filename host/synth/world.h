@@ -1,39 +1,60 @@
 #pragma once
-// The synthetic world's dynamics: vehicles on lane paths driven by IDM (with stop
-// targets for red lights, pedestrians and scripted stops), scripted pedestrians,
-// static objects, traffic-light phases, and the expert ego driver, stepped jointly at
-// the log's 20 Hz. The expert has privileged knowledge: it sees where every
-// pedestrian will be over the next seconds and the light schedule ahead, and drives
-// jerk-limited within nuPlan's comfort bounds at or below the speed limit.
+// The synthetic world's dynamics, stepped jointly at the log's 20 Hz:
+// - vehicles and cyclists on lane paths, driven by IDM towards the nearest of their
+//   leaders and stop targets (red and yellow lights, stop signs, pedestrians, yields),
+//   each with its own driving style;
+// - right of way at junctions: a connector yields to conflicting connectors of higher
+//   rank (town.h) whose traffic reaches the conflict within the critical gap; stop signs
+//   mean a full stop, a wait, then go (all-way stops first come, first served; minor
+//   roads once the priority road is clear), creeping up to the junction edge when it
+//   is not;
+// - lane changes where a route holds two lanes of one roadblock in a row, started
+//   only when the target lane has room ahead and behind (gap acceptance), otherwise
+//   waited for, stopping at the lane's end if no gap comes;
+// - nudging: the ego steers within its lane (and up to a lane line beyond it) around
+//   static objects that stick into it, stopping behind those it cannot pass;
+// - scripted pedestrians (walk, wait at a kerb, cross, or jaywalk), static objects, and
+//   signal plans with yellow and all-red.
+// The ego (the expert) sees pedestrians 3 s ahead and drives jerk-limited inside
+// nuPlan's comfort bounds at or below the limit.
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "host/scene/map.h"
 #include "host/scene/path.h"
 #include "host/scene/scenario.h"
+#include "host/synth/town.h"
 
 namespace hoplan::synth {
 
 using scene::Path;
+
+// How one driver drives.
+struct DrivingStyle {
+  double headway = 1.2;      // IDM time gap, s
+  double min_gap = 2.0;      // standstill gap, bumper to bumper
+  double accel = 1.2;        // IDM maximum acceleration
+  double decel = 1.8;        // comfortable braking
+  double critical_gap = 4.0; // seconds of clear conflicting traffic it needs to go
+  double speed_factor = 1.0; // desired speed as a share of the limit
+};
 
 struct VehicleSpec {
   std::string token;  // track token (16 hex characters); names the vehicle in messages
   bool is_ego = false;
   scene::ObjectType type = scene::ObjectType::Vehicle;
   double length = 4.8, width = 2.0, height = 1.6;
-  std::vector<scene::MapId> route;  // lanes and connectors
-  double s0 = 0.0, v0 = 0.0;        // initial arc (of the reference point) and speed
-  double desired_speed = 10.0;      // cruise speed (capped by limits)
-  // Scripted behaviour.
-  std::optional<double> stop_at;       // stop the front bumper at this arc length
+  // Lanes and connectors; two lanes of one roadblock in a row are a lane change between them.
+  std::vector<scene::MapId> route;
+  double s0 = 0.0, v0 = 0.0;    // initial arc (of the reference point) on the first segment, speed
+  double desired_speed = 10.0;  // cruise speed (capped by limits and curvature)
+  DrivingStyle style;
+  double lane_change_after = 0.0;  // earliest time (s) a lane change may start
+  std::optional<double> stop_at;       // stop the front bumper at this arc length (first segment)
   std::optional<double> stop_until_t;  // ... and hold until this time (then go)
-  double lane_change_start = -1.0;     // time (s) a lane change begins, < 0: none
-  double lane_change_duration = 4.5;
-  double initial_lateral = 0.0;  // offset from the route's lane at t=0 (the lane it leaves)
-  double headway = 1.2;          // IDM time gap
-  double min_gap = 2.0;          // IDM standstill gap, bumper to bumper
   bool obeys_lights = true;
 };
 
@@ -51,29 +72,47 @@ struct StaticSpec {
   double length = 4.6, width = 1.9, height = 1.5;
 };
 
-// Green intervals per lane connector; every signalised connector not green is red.
-struct LightPhase {
+struct LightInterval {
   double t0 = 0.0, t1 = 0.0;
-  std::vector<scene::MapId> green;
+  scene::LightStatus status = scene::LightStatus::Red;
 };
 
 struct WorldSpec {
   std::vector<VehicleSpec> vehicles;  // exactly one has is_ego
   std::vector<PedestrianSpec> pedestrians;
   std::vector<StaticSpec> statics;
-  std::vector<LightPhase> phases;
+  // Signal timing per lane connector; a signalised connector is red outside its intervals.
+  std::unordered_map<scene::MapId, std::vector<LightInterval>> lights;
   double duration_s = 40.0;
 };
 
 struct SimulatedWorld {
   std::vector<scene::Frame> frames;  // 20 Hz, timestamps in µs from 0; frame tokens empty
+  // What the expert decided, counted over the log.
+  struct Decisions {
+    int lane_changes = 0, lane_change_waits = 0;  // changes made; steps it waited for a gap
+    int yields = 0;                               // times it held at a junction for traffic with right of way
+    int stop_signs = 0, creeps = 0;               // full stops made; stops it crept on from
+    int yellow_stops = 0, yellow_goes = 0;        // yellow: stopped for it, or too close and went
+    int nudges = 0;                               // obstacles it steered around
+    int pedestrian_stops = 0;                     // stops held for a pedestrian
+  } expert;
+  int agent_contacts = 0;  // frames where two agents' boxes overlap (not the ego)
 };
 
 inline constexpr double kLogDt = 0.05;  // nuPlan's lidar_pc rate
 
 // Steps the world; throws std::invalid_argument naming the vehicle if a route is broken.
-SimulatedWorld simulate(const scene::Map& map, const WorldSpec& spec);
+SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec);
 
 scene::LightStatus light_at(const WorldSpec& spec, scene::MapId connector, double t);
+
+// The highest speed at arc s0 of a route from which the curves and limits ahead can be
+// met braking at 0.8 m/s^2 (the start speed a planned vehicle may have).
+double safe_start_speed(const scene::Map& map, const std::vector<scene::MapId>& route, double s0, double v, bool is_ego);
+
+// A fixed-time plan for a signalised junction from `offset` s: each group green for its
+// share of the cycle, then 3 s yellow and 1.5 s all-red; written over [0, duration).
+void add_signal_plan(WorldSpec& spec, const JunctionInfo& junction, double offset, std::vector<double> green_s, double duration);
 
 }  // namespace hoplan::synth

@@ -78,10 +78,11 @@ TEST(MapRoundTrip, EveryLayerSurvivesWgs84AndBack) {
   EXPECT_LT(worst, 1e-6) << "metres lost through WGS84";  // PROJ's UTM is exact to far below a micrometre
   // The graph rebuilt from the connectors.
   const scene::Map built(back);
-  const auto& arm = town.arms[static_cast<int>(synth::Arm::West)];
-  EXPECT_EQ(built.lane(arm.inbound_lanes[0])->outgoing.size(), 2u);  // straight and left
-  EXPECT_EQ(built.lane(arm.inbound_lanes[2])->outgoing.size(), 2u);  // straight and right
-  EXPECT_EQ(built.lane(arm.inbound_lanes[1])->outgoing.size(), 1u);
+  const scene::Map original(town.map);
+  for (const auto& l : m.lanes) {
+    EXPECT_EQ(built.lane(l.id)->outgoing, original.lane(l.id)->outgoing) << l.id;
+    EXPECT_EQ(built.lane(l.id)->incoming, original.lane(l.id)->incoming) << l.id;
+  }
 }
 
 scene::Frame frame(std::int64_t t, const std::string& token, double x) {
@@ -280,9 +281,9 @@ TEST(BadInput, EachNamesTheFileAndTheProblem) {
     write_map_gpkg(p, synth::make_town(1).map);
     const std::string q = (dir / "bad_geom.gpkg").string();
     fs::copy_file(p, q);
-    Database(q, Database::Mode::Create).exec("UPDATE lanes_polygons SET geom = X'4750000300000000' WHERE fid = 2001");
+    Database(q, Database::Mode::Create).exec("UPDATE lanes_polygons SET geom = X'4750000300000000' WHERE fid = 100001");
     const std::string e = error_of([&] { read_map_gpkg(q); });
-    EXPECT_NE(e.find("bad_geom.gpkg: layer 'lanes_polygons' fid 2001"), std::string::npos) << e;
+    EXPECT_NE(e.find("bad_geom.gpkg: layer 'lanes_polygons' fid 100001"), std::string::npos) << e;
     Database(p, Database::Mode::Create).exec("DELETE FROM meta WHERE key = 'projectedCoordSystem'");
     const std::string e2 = error_of([&] { read_map_gpkg(p); });
     EXPECT_NE(e2.find("projectedCoordSystem"), std::string::npos) << e2;

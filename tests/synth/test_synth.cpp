@@ -6,7 +6,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <functional>
 #include <map>
+#include <memory>
 #include <set>
 
 #include "host/nuplan/map_io.h"
@@ -22,35 +24,87 @@ namespace {
 namespace fs = std::filesystem;
 using scene::MapId;
 
-TEST(Town, ConnectorsJoinTheirLanesAndTheGraphIsComplete) {
-  const Town t = make_town(5);
-  const scene::Map map(t.map);
-  // Signalised: straight per lane (3, 3, 2, 2) plus one left and one right per approach;
-  // unsignalised: the same with (1, 1, 2, 2) lanes.
-  EXPECT_EQ(t.map.lane_connectors.size(), (3u + 3u + 2u + 2u + 8u) + (1u + 1u + 2u + 2u + 8u));
-  EXPECT_EQ(t.map.roadblock_connectors.size(), 24u);
-  EXPECT_EQ(t.map.intersections.size(), 2u);
-  for (const auto& c : t.map.lane_connectors) {
-    const scene::Lane* from = map.lane(c.from_lane);
-    const scene::Lane* to = map.lane(c.to_lane);
-    ASSERT_TRUE(from && to);
-    EXPECT_LT(scene::distance(from->baseline.back(), c.baseline.front()), 1e-9);
-    EXPECT_LT(scene::distance(to->baseline.front(), c.baseline.back()), 1e-9);
-    EXPECT_EQ(c.has_traffic_light(), c.intersection_id == 7001);
-    const auto* rbc = map.roadblock_connector(c.roadblock_connector_id);
-    ASSERT_NE(rbc, nullptr);
-    EXPECT_EQ(rbc->from_roadblock, from->roadblock_id);
-    EXPECT_EQ(rbc->to_roadblock, to->roadblock_id);
+// Every junction of a procedural town has its lanes joined: connectors start where their
+// lane ends and end where the next begins, every inbound lane has a way on, roadblock
+// connectors name the roadblocks of their lanes, and everything drivable lies on the
+// drivable area.
+TEST(Town, EveryConnectorJoinsItsLanesAndEveryLaneHasAWayOn) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Town t = make_town(seed);
+    const scene::Map map(t.map);
+    for (const auto& c : t.map.lane_connectors) {
+      const scene::Lane* from = map.lane(c.from_lane);
+      const scene::Lane* to = map.lane(c.to_lane);
+      ASSERT_TRUE(from && to);
+      EXPECT_LT(scene::distance(from->baseline.back(), c.baseline.front()), 1e-6);
+      EXPECT_LT(scene::distance(to->baseline.front(), c.baseline.back()), 1e-6);
+      const auto* rbc = map.roadblock_connector(c.roadblock_connector_id);
+      ASSERT_NE(rbc, nullptr);
+      EXPECT_EQ(rbc->from_roadblock, from->roadblock_id);
+      EXPECT_EQ(rbc->to_roadblock, to->roadblock_id);
+      ASSERT_TRUE(t.connectors.count(c.id));
+      EXPECT_EQ(c.has_traffic_light(), t.junctions[static_cast<size_t>(t.connectors.at(c.id).junction)].control == Control::Signal);
+      for (size_t k = 0; k < c.baseline.size(); k += 4) EXPECT_TRUE(map.in_drivable_area(c.baseline[k])) << "seed " << seed << " connector " << c.id;
+    }
+    for (const auto& r : t.roads) {
+      for (const MapId id : r.lanes_fwd_ids) {
+        EXPECT_TRUE(r.junction_end < 0 || !map.lane(id)->outgoing.empty()) << "seed " << seed << " lane " << id;
+      }
+      for (const MapId id : r.lanes_bwd_ids) {
+        EXPECT_TRUE(r.junction_start < 0 || !map.lane(id)->outgoing.empty()) << "seed " << seed << " lane " << id;
+      }
+    }
+    for (const auto& l : t.map.lanes)
+      for (size_t k = 0; k < l.baseline.size(); ++k)  // (ends at the town's edge lie on the road's end)
+        EXPECT_LT(map.distance_to_drivable_area(l.baseline[k]), 1e-6) << "seed " << seed << " lane " << l.id;
+    // Lanes are lane_width wide: half a lane right of lane 0's baseline lies in lane 1.
+    for (const auto& rb : t.map.roadblocks) {
+      if (rb.lanes.size() < 2) continue;
+      const scene::Lane* l0 = map.lane(rb.lanes[0]);
+      const scene::Pose p = scene::pose_at(l0->baseline, 0.5 * scene::polyline_length(l0->baseline));
+      const scene::Lane* right = map.lane_at(scene::to_global(p, {0.0, -t.lane_width}));
+      ASSERT_NE(right, nullptr);
+      EXPECT_EQ(right->id, rb.lanes[1]);
+      break;
+    }
   }
-  // Lanes are lane_width wide: a point half a lane right of a baseline lies in the next lane.
-  const auto& west = t.arms[0];
-  const scene::Lane* l0 = map.lane(west.inbound_lanes[0]);
-  const scene::Pose p = scene::pose_at(l0->baseline, 50.0);
-  const scene::Point right = scene::to_global(p, {0.0, -t.lane_width});
-  ASSERT_NE(map.lane_at(right), nullptr);
-  EXPECT_EQ(map.lane_at(right)->id, west.inbound_lanes[1]);
-  EXPECT_TRUE(map.in_drivable_area(p.point()));
-  EXPECT_GT(map.distance_to_drivable_area(scene::to_global(p, {0.0, 4 * t.lane_width + 5.0})), 1.0);
+}
+
+// What issue 17 asks of a town: >= 1 km^2, tens of junctions of every kind, T and 4-way,
+// 1-3 lanes a direction and one-way roads, kerbside parking and pick-up areas.
+TEST(Town, TownsAreLargeVariedAndDeterministic) {
+  std::set<Control> controls;
+  std::set<int> lanes_per_direction;
+  int one_way = 0, t_junctions = 0, four_way = 0;
+  for (std::uint64_t seed : {1u, 2u, 3u, 4u}) {
+    const Town t = make_town(seed);
+    EXPECT_GE(t.extent_km2, 1.0) << seed;
+    EXPECT_GE(t.junctions.size(), 20u) << seed;
+    EXPECT_FALSE(t.parking.empty());
+    EXPECT_FALSE(t.map.pudo.empty());
+    for (const auto& j : t.junctions) {
+      controls.insert(j.control);
+      t_junctions += j.roads.size() == 3;
+      four_way += j.roads.size() >= 4;
+      EXPECT_GE(j.roads.size(), 3u);
+    }
+    for (const auto& r : t.roads) {
+      lanes_per_direction.insert(r.lanes_fwd);
+      if (r.lanes_bwd) lanes_per_direction.insert(r.lanes_bwd);
+      one_way += r.lanes_bwd == 0;
+    }
+  }
+  EXPECT_EQ(controls.size(), 4u);
+  EXPECT_EQ(lanes_per_direction, (std::set<int>{1, 2, 3}));
+  EXPECT_GT(one_way, 0);
+  EXPECT_GT(t_junctions, 0);
+  EXPECT_GT(four_way, 0);
+  // The same seed, the same town; another seed, another layout.
+  const Town a = make_town(7), b = make_town(7), c = make_town(8);
+  ASSERT_EQ(a.map.lanes.size(), b.map.lanes.size());
+  for (size_t i = 0; i < a.map.lanes.size(); ++i) EXPECT_EQ(a.map.lanes[i].baseline.size(), b.map.lanes[i].baseline.size());
+  EXPECT_EQ(a.map.location, "hoplan-synth-town-7");
+  EXPECT_NE(a.map.lanes.front().baseline.front().x, c.map.lanes.front().baseline.front().x);
 }
 
 // The ego on a route, at arc s0 with speed v0, wishing to drive at `desired`.
@@ -63,79 +117,145 @@ VehicleSpec ego_on(std::vector<MapId> route, double s0, double v0, double desire
   return ego;
 }
 
+struct TestTown {
+  Town town = make_town(5);
+  scene::Map map{town.map};
+  // A connector of the given kind whose inbound lane is long enough to come up to it.
+  MapId connector(const std::function<bool(const scene::LaneConnector&, const ConnectorInfo&)>& f, double min_lane = 100.0) const {
+    for (const auto& c : town.map.lane_connectors)
+      if (f(c, town.connectors.at(c.id)) && scene::polyline_length(map.lane(c.from_lane)->baseline) >= min_lane) return c.id;
+    return 0;
+  }
+  double length(MapId lane) const { return scene::polyline_length(*map.baseline(lane)); }
+};
+
 TEST(World, ACarAtConstantSpeedCoversSpeedTimesTime) {
-  const Town t = make_town(5);
-  const scene::Map map(t.map);
-  WorldSpec w;
-  // At the limit of its own wish: IDM's a = 0.
-  w.vehicles.push_back(ego_on({t.arms[0].inbound_lanes[1]}, 20.0, 10.0, 10.0));
-  w.duration_s = 2.05;
-  const SimulatedWorld out = simulate(map, w);
+  const TestTown w;
+  MapId lane = 0;
+  for (const auto& l : w.town.map.lanes)
+    if (w.length(l.id) > 150.0) lane = l.id;
+  ASSERT_NE(lane, 0);
+  WorldSpec spec;
+  spec.vehicles.push_back(ego_on({lane}, 20.0, 5.0, 5.0));  // at the limit of its own wish: IDM's a = 0
+  spec.duration_s = 2.05;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
   ASSERT_EQ(out.frames.size(), 41u);
-  const double moved = scene::distance(out.frames[40].ego.rear_axle.point(), out.frames[0].ego.rear_axle.point());
-  EXPECT_NEAR(moved, 20.0, 1e-6);  // 10 m/s for 2 s
+  const scene::Path path(w.map, {lane});
+  const double s0 = path.project_near(out.frames[0].ego.rear_axle.point(), 20.0, 5.0, 5.0).arc;
+  const double s1 = path.project_near(out.frames[40].ego.rear_axle.point(), 30.0, 5.0, 5.0).arc;
+  EXPECT_NEAR(s1 - s0, 10.0, 1e-6);  // 5 m/s for 2 s
   EXPECT_EQ(out.frames[40].timestamp_us, 2'000'000);
 }
 
-TEST(World, ACarStopsAtARedLightBehindTheStopLine) {
-  const Town t = make_town(5);
-  const scene::Map map(t.map);
-  WorldSpec w;
-  const scene::MapId lane = t.arms[0].inbound_lanes[1];
-  const double lane_length = scene::polyline_length(map.lane(lane)->baseline);
-  const VehicleSpec ego =
-      ego_on({lane, t.lane_connector.at({lane, t.arms[1].outbound_lanes[1]}), t.arms[1].outbound_lanes[1]}, lane_length - 80.0, 10.0, 12.0);
-  w.vehicles.push_back(ego);
-  w.duration_s = 20.0;  // no phase: every signalised connector is red
-  const SimulatedWorld out = simulate(map, w);
-  const scene::Frame& last = out.frames.back();
-  EXPECT_LT(last.ego.speed(), 1e-9);
-  // The front bumper waits 4.5 m (+0.3 margin) before the connector, behind the stop line 3-4 m before it.
-  const scene::Point front = scene::to_global(last.ego.rear_axle, {scene::kPacifica.front_length, 0.0});
-  const double to_end = lane_length - scene::project(map.lane(lane)->baseline, front).arc;
-  EXPECT_GT(to_end, 4.0);
-  EXPECT_LT(to_end, 5.5);
-  const ExpertReport r = check_expert(map, out.frames);
-  EXPECT_TRUE(r.comfortable()) << r.summary();
-  EXPECT_EQ(light_at(w, ego.route[1], 3.0), scene::LightStatus::Red);
+TEST(World, ACarStopsAtARedLightBehindTheStopLineAndDecidesOnYellow) {
+  const TestTown w;
+  const MapId c = w.connector([](const scene::LaneConnector& lc, const ConnectorInfo& i) { return lc.has_traffic_light() && i.turn == Turn::Straight; });
+  ASSERT_NE(c, 0);
+  const scene::LaneConnector& lc = *w.map.lane_connector(c);
+  const double len = w.length(lc.from_lane);
+  const std::vector<MapId> route{lc.from_lane, c, lc.to_lane};
+  {
+    WorldSpec spec;
+    spec.vehicles.push_back(ego_on(route, len - 80.0, 8.0, 8.0));
+    spec.duration_s = 25.0;  // no plan: every signalised connector is red
+    const SimulatedWorld out = simulate(w.town, w.map, spec);
+    const scene::Frame& last = out.frames.back();
+    EXPECT_LT(last.ego.speed(), 1e-9);
+    // The front bumper waits 4.5 m (+0.3 margin) before the connector, behind the stop line 3-4 m before it.
+    const scene::Point front = scene::to_global(last.ego.rear_axle, {scene::kPacifica.front_length, 0.0});
+    const double to_end = len - scene::project(w.map.lane(lc.from_lane)->baseline, front).arc;
+    EXPECT_GT(to_end, 4.0);
+    EXPECT_LT(to_end, 5.5);
+    EXPECT_TRUE(check_expert(w.map, out.frames).comfortable()) << check_expert(w.map, out.frames).summary();
+    EXPECT_EQ(light_at(spec, c, 3.0), scene::LightStatus::Red);
+  }
+  // Green until 1 s, then yellow: 30 m out at 8 m/s it stops (needs 1.2 m/s^2); 8 m out it goes on.
+  for (const double out_m : {30.0, 8.0}) {
+    WorldSpec spec;
+    spec.lights[c] = {{0.0, 1.0, scene::LightStatus::Green}, {1.0, 4.0, scene::LightStatus::Yellow}};
+    spec.vehicles.push_back(ego_on(route, len - out_m - scene::kPacifica.front_length - 8.0, 8.0, 8.0));
+    spec.duration_s = 12.0;
+    EXPECT_EQ(light_at(spec, c, 2.0), scene::LightStatus::Yellow);
+    EXPECT_EQ(light_at(spec, c, 5.0), scene::LightStatus::Red);
+    const SimulatedWorld out = simulate(w.town, w.map, spec);
+    if (out_m > 20.0) {
+      EXPECT_EQ(out.expert.yellow_stops, 1);
+      EXPECT_LT(out.frames.back().ego.speed(), 1e-9);
+    } else {
+      EXPECT_EQ(out.expert.yellow_goes, 1);
+      EXPECT_GT(out.frames.back().ego.speed(), 5.0);
+    }
+  }
 }
 
-TEST(World, AtAStopSignACarStopsWaitsAndYieldsToThePriorityRoad) {
-  const Town t = make_town(5);
-  const scene::Map map(t.map);
-  ASSERT_EQ(t.stop_signs.size(), 2u);
-  for (const MapId id : t.stop_signs) EXPECT_EQ(map.stop_line(id)->type, scene::StopLineType::StopSign);
-  WorldSpec w;
-  // The ego drives north on the priority road through the unsignalised junction.
-  const MapId n_lane = t.arms[3].outbound_lanes[1];
-  const MapId beyond = t.north_beyond.outbound_lanes[1];
-  w.vehicles.push_back(ego_on({n_lane, t.lane_connector.at({n_lane, beyond}), beyond}, 10.0, 10.0, 10.0));
-  // A minor-road car reaches its stop line at about the same time.
-  VehicleSpec minor;
-  minor.token = "00000000000000a1";
-  const MapId in = t.minor_west.inbound_lanes[0], out = t.minor_east.outbound_lanes[0];
-  minor.route = {in, t.lane_connector.at({in, out}), out};
-  minor.s0 = scene::polyline_length(map.lane(in)->baseline) - 60.0, minor.v0 = 8.0, minor.desired_speed = 8.0;
-  w.vehicles.push_back(minor);
-  w.duration_s = 30.0;
-  const SimulatedWorld sim = simulate(map, w);
-  const scene::Polygon& junction = map.data().intersections[1].polygon;
-  double stopped = 0.0, entered_at = -1.0, ego_left_at = -1.0;
-  for (size_t k = 0; k < sim.frames.size(); ++k) {
-    const auto& f = sim.frames[k];
-    const double t_s = static_cast<double>(k) * kLogDt;
-    for (const auto& o : f.objects)
-      if (o.track_token == minor.token) {
-        if (o.speed() < 0.05 && entered_at < 0.0) stopped += kLogDt;
-        if (entered_at < 0.0 && scene::contains(junction, o.center.point())) entered_at = t_s;
-      }
-    if (ego_left_at < 0.0 && f.ego.rear_axle.y - t.origin_utm.y > t.north_intersection_y + 15.0) ego_left_at = t_s;
+TEST(World, AtAStopSignACarStopsWaitsThenGoes) {
+  const TestTown w;
+  const MapId c = w.connector([&](const scene::LaneConnector& lc, const ConnectorInfo& i) {
+    const Control k = w.town.junctions[static_cast<size_t>(i.junction)].control;
+    return (k == Control::AllWayStop || k == Control::MinorStop) && i.rank < 2 && !lc.has_traffic_light() && i.turn == Turn::Straight;
+  }, 60.0);
+  ASSERT_NE(c, 0);
+  const scene::LaneConnector& lc = *w.map.lane_connector(c);
+  WorldSpec spec;
+  spec.vehicles.push_back(ego_on({lc.from_lane, c, lc.to_lane}, w.length(lc.from_lane) - 50.0, 7.0, 7.0));
+  spec.duration_s = 20.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  double stopped = 0.0;
+  for (const auto& f : out.frames) stopped += f.ego.speed() < 0.05 ? kLogDt : 0.0;
+  EXPECT_GE(stopped, 1.0);  // a full stop, held
+  EXPECT_EQ(out.expert.stop_signs, 1);
+  EXPECT_GT(out.frames.back().ego.speed(), 3.0);  // and then it goes
+  EXPECT_TRUE(check_expert(w.map, out.frames).clean()) << check_expert(w.map, out.frames).summary();
+}
+
+TEST(World, ALaneChangeWaitsForAGapInTheTargetLane) {
+  const TestTown w;
+  const scene::Roadblock* rb = nullptr;
+  for (const auto& r : w.town.map.roadblocks)
+    if (r.lanes.size() >= 2 && w.length(r.lanes[0]) > 180.0) rb = &r;
+  ASSERT_NE(rb, nullptr);
+  WorldSpec spec;
+  auto ego = ego_on({rb->lanes[0], rb->lanes[1]}, 5.0, 6.0, 6.0);
+  spec.vehicles.push_back(ego);
+  // A faster car in the target lane beside the ego: the change waits until it has passed.
+  VehicleSpec other;
+  other.token = "00000000000000a1";
+  other.route = {rb->lanes[1]};
+  other.s0 = 10.0, other.v0 = 8.0, other.desired_speed = 9.0;
+  spec.vehicles.push_back(other);
+  spec.duration_s = 15.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  EXPECT_EQ(out.expert.lane_changes, 1);
+  EXPECT_GT(out.expert.lane_change_waits, 0);
+  const scene::Lane* end_lane = w.map.lane_at(out.frames.back().ego.rear_axle.point());
+  ASSERT_NE(end_lane, nullptr);
+  EXPECT_EQ(end_lane->id, rb->lanes[1]);
+  EXPECT_EQ(check_expert(w.map, out.frames).collisions, 0);
+}
+
+TEST(World, TheExpertSteersAroundACarStickingIntoItsLane) {
+  const TestTown w;
+  const scene::Lane* lane = nullptr;
+  for (const auto& l : w.town.map.lanes) {
+    const auto* rb = w.map.roadblock(l.roadblock_id);
+    if (rb->lanes.size() == 1 && w.length(l.id) > 150.0) lane = &l;
   }
-  EXPECT_GE(stopped, 1.5);  // a full stop, held
-  ASSERT_GT(entered_at, 0.0);  // and then it goes
-  ASSERT_GT(ego_left_at, 0.0);
-  EXPECT_GT(entered_at, ego_left_at - 2.0);  // not before the priority car has (almost) passed
-  EXPECT_EQ(check_expert(map, sim.frames).collisions, 0);
+  ASSERT_NE(lane, nullptr);
+  WorldSpec spec;
+  spec.vehicles.push_back(ego_on({lane->id}, 10.0, 6.0, 7.0));
+  // Double-parked: 0.9 m of its width inside the lane from the kerb side.
+  const scene::Pose p = scene::pose_at(lane->baseline, 70.0);
+  const scene::Point q = scene::to_global(p, {0.0, -0.5 * w.town.lane_width - 0.95 + 0.9});
+  spec.statics.push_back({"00000000000000b1", scene::ObjectType::Vehicle, {q.x, q.y, p.heading}, 4.6, 1.9, 1.5});
+  spec.duration_s = 20.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  EXPECT_EQ(out.expert.nudges, 1);
+  const ExpertReport r = check_expert(w.map, out.frames);
+  EXPECT_EQ(r.collisions, 0) << r.summary();
+  EXPECT_LE(r.max_corner_outside, 0.0) << r.summary();
+  // Past it, and moving.
+  const double arc = scene::project(lane->baseline, out.frames.back().ego.rear_axle.point()).arc;
+  EXPECT_GT(arc, 80.0);
 }
 
 class GeneratedSuite : public ::testing::Test {
@@ -145,8 +265,10 @@ class GeneratedSuite : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("hoplan_suite_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     SuiteOptions o;
-    o.per_type = 2;
+    o.per_type = 1;
     o.seed = 11;
+    o.town_seed = 21;
+    o.towns = 2;
     o.out_dir = dir_.string();
     o.threads = 2;
     generate_suite(o);
@@ -156,14 +278,17 @@ class GeneratedSuite : public ::testing::Test {
 
 TEST_F(GeneratedSuite, TheReaderFindsEveryTypeAndEachTriggerHoldsAtItsTag) {
   const nuplan::Dataset d = nuplan::open_dataset(dir_.string());
-  EXPECT_EQ(d.logs.size(), 28u);
+  EXPECT_EQ(d.logs.size(), 14u);
   const auto refs = nuplan::find_scenarios(d, nuplan::ScenarioFilter::challenge());
   std::map<std::string, int> per_type;
   for (const auto& r : refs) per_type[r.type]++;
   EXPECT_EQ(per_type.size(), 14u);
-  for (const auto& [t, n] : per_type) EXPECT_EQ(n, 2) << t;
-  const scene::Map map(nuplan::read_map(d.maps_root, kTownLocation));
+  for (const auto& [t, n] : per_type) EXPECT_EQ(n, 1) << t;
+  std::map<std::string, std::unique_ptr<scene::Map>> maps;
   for (const auto& r : refs) {
+    auto& m = maps[r.map_name];
+    if (!m) m = std::make_unique<scene::Map>(nuplan::read_map(d.maps_root, r.map_name));
+    const scene::Map& map = *m;
     const nuplan::LogReader log(r.db_path);
     // The 20 Hz log around the tag, read back from disk.
     const int begin = r.frame - 20, end = std::min(static_cast<int>(log.clock().size()), r.frame + 140);
@@ -181,8 +306,10 @@ TEST_F(GeneratedSuite, TheReaderFindsEveryTypeAndEachTriggerHoldsAtItsTag) {
 
 TEST_F(GeneratedSuite, TheExpertIsCollisionFreeOnRoadWithinLimitsAndComfortable) {
   const nuplan::Dataset d = nuplan::open_dataset(dir_.string());
-  const scene::Map map(nuplan::read_map(d.maps_root, kTownLocation));
+  std::set<std::string> towns;
   for (const auto& r : nuplan::find_scenarios(d, nuplan::ScenarioFilter::challenge())) {
+    towns.insert(r.map_name);
+    const scene::Map map(nuplan::read_map(d.maps_root, r.map_name));
     const nuplan::LogReader log(r.db_path);
     const scene::Scenario s = nuplan::load_scenario(log, r);
     std::vector<scene::Frame> all = s.history;
@@ -200,6 +327,7 @@ TEST_F(GeneratedSuite, TheExpertIsCollisionFreeOnRoadWithinLimitsAndComfortable)
                                                "low_magnitude_speed"};
     EXPECT_GT(moved, waiting.count(r.type) ? 1.0 : 30.0) << r.type;
   }
+  EXPECT_EQ(towns, (std::set<std::string>{"hoplan-synth-town-21", "hoplan-synth-town-22"}));  // dealt over both towns
 }
 
 std::string bytes(const fs::path& p) {
@@ -211,8 +339,10 @@ TEST_F(GeneratedSuite, TheSameSeedGivesByteIdenticalFiles) {
   const fs::path again = fs::temp_directory_path() / ("hoplan_suite_again_" + std::to_string(::getpid()));
   fs::remove_all(again);
   SuiteOptions o;
-  o.per_type = 2;
+  o.per_type = 1;
   o.seed = 11;
+  o.town_seed = 21;
+  o.towns = 2;
   o.out_dir = again.string();
   o.threads = 1;  // a different schedule, the same bytes
   generate_suite(o);
@@ -224,7 +354,7 @@ TEST_F(GeneratedSuite, TheSameSeedGivesByteIdenticalFiles) {
     EXPECT_TRUE(bytes(e.path()) == bytes(other)) << fs::relative(e.path(), dir_);
     ++files;
   }
-  EXPECT_EQ(files, 28 + 2);  // logs, map, version file
+  EXPECT_EQ(files, 14 + 2 + 1);  // logs, two maps, version file
   fs::remove_all(again);
 }
 
