@@ -107,6 +107,7 @@ add_library(hoplan_host STATIC
   host/synth/world.cpp
   host/synth/scenario_types.cpp
   host/synth/suite.cpp
+  host/synth/stats.cpp
   host/synth/expert_check.cpp
   host/sim/trajectory.cpp
   host/sim/controller.cpp

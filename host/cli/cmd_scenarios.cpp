@@ -24,6 +24,7 @@ struct SynthArgs {
   std::string out;
   int threads = 0;
   bool overwrite = false;
+  bool stats = false;
 };
 
 void run_synth(const SynthArgs& a) {
@@ -44,6 +45,7 @@ void run_synth(const SynthArgs& a) {
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::cout << "wrote " << s.logs << " logs under " << a.out << "/data and " << s.map_paths.size() << " town map(s) under " << a.out << "/maps\n"
             << "  " << secs << " s (" << 60.0 * s.logs / secs << " scenarios per minute)\n";
+  if (a.stats) std::cout << synth::format_stats(s.towns, s.stats);
 }
 
 struct ScenariosArgs {
@@ -90,6 +92,7 @@ void add_synth(CLI::App& app) {
   cmd->add_option("--out", a->out, "Output directory (data/ and maps/ in nuPlan's layout)")->required();
   cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)");
   cmd->add_flag("--overwrite", a->overwrite, "Replace an existing output directory");
+  cmd->add_flag("--stats", a->stats, "Print what the suite holds: towns, agents in view, the expert's signals and decisions");
   cmd->callback([a] { run_synth(*a); });
 }
 

@@ -476,15 +476,14 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
       const double v = *l.speed_limit;
       return v * v * sharpest(l).first > 1.8;  // the expert takes it at min(limit, sqrt(2.3 / k))
     });
-    auto [route, s0] = b.route_to(lane, b.uniform(70.0, 110.0) - sharpest(*map.lane(lane)).second);
+    auto [route, s0] = b.route_to(lane, b.uniform(90.0, 150.0) - sharpest(*map.lane(lane)).second);
     b.ego(route, s0, b.uniform(8.0, 11.0)).style.speed_factor = 1.0;
     b.plan.world.vehicles.front().desired_speed = 40.0;
     b.city(0.7);
   } else if (type == "high_magnitude_speed") {
     const MapId lane = lane_with([&](const scene::Lane& l) { return l.speed_limit && *l.speed_limit > 13.0 && scene::polyline_length(l.baseline) > 120.0; });
     auto [route, s0] = b.route_to(lane, b.uniform(-20.0, 10.0) + 30.0);
-    const double v = b.limit_at(lane) * b.uniform(0.85, 0.95);
-    b.ego(route, s0, v);
+    b.ego(route, s0, b.uniform(3.0, 7.0));  // it gets up to speed inside the window
     b.city(0.7);
   } else if (type == "low_magnitude_speed") {
     // A crawling vehicle ahead (a road sweeper, a car looking for parking).
@@ -509,7 +508,7 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
       if (scene::contains(pu.polygon, scene::pose_at(cand.baseline, pr.arc).point())) l = &cand, arc = pr.arc;
     }
     if (!l) throw std::invalid_argument("synth: pick-up area off the lanes");
-    auto [route, s0] = b.route_to(l->id, b.uniform(65.0, 110.0) - arc);
+    auto [route, s0] = b.route_to(l->id, b.uniform(75.0, 130.0) - arc);
     b.ego(route, s0, b.uniform(5.0, 8.0));
     b.city(0.8);
   } else if (type == "waiting_for_pedestrian_to_cross") {
@@ -603,15 +602,15 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
     route.push_back(to);
     b.extend(route, 700.0);
     auto& e = b.ego(route, s0, b.uniform(7.0, 10.0));
-    e.lane_change_after = b.uniform(3.0, 8.0);
+    e.lane_change_after = b.uniform(6.5, 12.0);
     b.city(1.0, false);
   } else if (type == "following_lane_with_lead") {
     const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 120.0; });
     auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));
     const double v = b.uniform(5.0, 7.5);
-    auto& e = b.ego(route, s0, v + b.uniform(0.5, 2.0));
+    auto& e = b.ego(route, s0, v + b.uniform(2.0, 3.5));
     e.style.headway = b.uniform(0.55, 0.7), e.style.min_gap = 1.5;
-    auto* lead = b.car_ahead(route, s0 + front + b.uniform(12.0, 20.0) + 2.4, v);
+    auto* lead = b.car_ahead(route, s0 + front + b.uniform(25.0, 40.0) + 2.4, v);  // closed up on within the window
     if (lead) lead->desired_speed = v;
     b.city(0.9);
   } else {

@@ -88,6 +88,8 @@ GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::st
     }
     GeneratedLog out;
     out.attempts = attempt + 1;
+    out.decisions = world.expert;
+    out.agent_contacts = world.agent_contacts;
     char name[96];
     std::snprintf(name, sizeof name, "2021.10.%02d.12.00.00_veh-77_%05d_%05d_t%llu", 1 + ti % 28, ti * 1000 + index,
                   static_cast<int>(seed % 100000), static_cast<unsigned long long>(town.seed));
@@ -160,6 +162,7 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
   for (const auto& t : types)
     for (int i = 0; i < opt.per_type; ++i) jobs.push_back({t, i});
   std::vector<std::string> names(jobs.size());
+  std::vector<LogStats> stats(jobs.size());
   std::atomic<size_t> next{0};
   std::atomic<int> done{0};
   std::mutex mu;
@@ -169,6 +172,9 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
       try {
         const size_t ti = j % towns.size();
         GeneratedLog g = generate_log(towns[ti], *maps[ti], jobs[j].type, jobs[j].index, opt.seed, opt.traffic);
+        stats[j] = measure_log(g.content.frames, g.content.tags.front().frame, jobs[j].type);
+        stats[j].town = towns[ti].map.location, stats[j].draws = g.attempts;
+        stats[j].decisions = g.decisions, stats[j].agent_contacts = g.agent_contacts;
         nuplan::write_log((tmp / "data" / (g.name + ".db")).string(), g.content);
         names[j] = g.name;
       } catch (const std::exception& e) {
@@ -194,6 +200,8 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
   cleanup.armed = false;
   SuiteSummary s;
   s.logs = static_cast<int>(jobs.size());
+  s.stats = std::move(stats);
+  for (const Town& t : towns) s.towns.push_back(measure_town(t));
   for (const Town& t : towns) s.map_paths.push_back((out / "maps" / t.map.location / t.map.version / "map.gpkg").string());
   for (const auto& n : names) s.log_paths.push_back((out / "data" / (n + ".db")).string());
   return s;

@@ -9,6 +9,7 @@
 #include "host/nuplan/log_io.h"
 #include "host/scene/map.h"
 #include "host/synth/scenario_types.h"
+#include "host/synth/stats.h"
 #include "host/synth/town.h"
 
 namespace hoplan::synth {
@@ -24,6 +25,8 @@ struct GeneratedLog {
   nuplan::LogContent content;
   std::string name;
   int attempts = 0;
+  SimulatedWorld::Decisions decisions;  // what the expert decided over the 40 s
+  int agent_contacts = 0;
 };
 
 inline constexpr int kMaxDraws = 24;
@@ -51,6 +54,8 @@ struct SuiteSummary {
   int logs = 0;
   std::vector<std::string> map_paths;
   std::vector<std::string> log_paths;
+  std::vector<TownStats> towns;  // measured (see stats.h)
+  std::vector<LogStats> stats;   // one per log, in job order
 };
 
 // Writes the suite into out_dir atomically (a sibling temporary directory renamed at

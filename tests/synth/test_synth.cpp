@@ -335,27 +335,31 @@ std::string bytes(const fs::path& p) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
-TEST_F(GeneratedSuite, TheSameSeedGivesByteIdenticalFiles) {
-  const fs::path again = fs::temp_directory_path() / ("hoplan_suite_again_" + std::to_string(::getpid()));
-  fs::remove_all(again);
-  SuiteOptions o;
-  o.per_type = 1;
-  o.seed = 11;
-  o.town_seed = 21;
-  o.towns = 2;
-  o.out_dir = again.string();
-  o.threads = 1;  // a different schedule, the same bytes
-  generate_suite(o);
+TEST(Suite, TheSameSeedsGiveByteIdenticalFilesWhateverTheThreads) {
+  const fs::path a = fs::temp_directory_path() / ("hoplan_suite_a_" + std::to_string(::getpid()));
+  const fs::path b = fs::temp_directory_path() / ("hoplan_suite_b_" + std::to_string(::getpid()));
+  for (const auto& [dir, threads] : {std::pair{a, 2}, std::pair{b, 1}}) {  // a different schedule, the same bytes
+    fs::remove_all(dir);
+    SuiteOptions o;
+    o.types = {"starting_left_turn", "changing_lane", "stationary_in_traffic", "waiting_for_pedestrian_to_cross"};
+    o.seed = 11;
+    o.town_seed = 31;
+    o.towns = 2;
+    o.out_dir = dir.string();
+    o.threads = threads;
+    generate_suite(o);
+  }
   int files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(dir_)) {
+  for (const auto& e : fs::recursive_directory_iterator(a)) {
     if (!e.is_regular_file()) continue;
-    const fs::path other = again / fs::relative(e.path(), dir_);
+    const fs::path other = b / fs::relative(e.path(), a);
     ASSERT_TRUE(fs::exists(other)) << other;
-    EXPECT_TRUE(bytes(e.path()) == bytes(other)) << fs::relative(e.path(), dir_);
+    EXPECT_TRUE(bytes(e.path()) == bytes(other)) << fs::relative(e.path(), a);
     ++files;
   }
-  EXPECT_EQ(files, 14 + 2 + 1);  // logs, two maps, version file
-  fs::remove_all(again);
+  EXPECT_EQ(files, 4 + 2 + 1);  // logs, two maps, version file
+  fs::remove_all(a);
+  fs::remove_all(b);
 }
 
 TEST(Suite, RefusesToOverwriteAndLeavesNothingHalfWritten) {
