@@ -39,6 +39,7 @@ hoplan_test(test_host_resnet_names LABEL host SOURCES host/test_resnet_names.cpp
 hoplan_test(test_host_network_allocations LABEL host SOURCES host/test_network_allocations.cpp)
 hoplan_test(test_nuplan_fixture LABEL nuplan SOURCES nuplan/test_fixture_reader.cpp)
 hoplan_test(test_nuplan_roundtrip LABEL nuplan SOURCES nuplan/test_roundtrip.cpp)
+hoplan_test(test_scene LABEL host SOURCES scene/test_path.cpp)
 hoplan_test(test_synth LABEL synth SOURCES synth/test_synth.cpp)
 hoplan_test(test_features LABEL features SOURCES features/test_raster_features.cpp)
 hoplan_test(test_sim_controller LABEL sim SOURCES sim/test_controller.cpp)

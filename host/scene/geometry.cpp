@@ -234,4 +234,14 @@ Polyline resample(std::span<const Point> line, double step) {
   return out;
 }
 
+CurvaturePeak peak_curvature(std::span<const Point> line) {
+  CurvaturePeak peak;
+  for (size_t i = 1; i + 1 < line.size(); ++i) {
+    const Point a = line[i] - line[i - 1], b = line[i + 1] - line[i];
+    const double k = std::abs(std::atan2(cross(a, b), dot(a, b))) / (0.5 * (norm(a) + norm(b)));
+    if (k > peak.curvature) peak = {k, i};
+  }
+  return peak;
+}
+
 }  // namespace hoplan::scene

@@ -107,6 +107,14 @@ Projection project(std::span<const Point> line, Point p);
 Polyline offset_polyline(std::span<const Point> line, double d);
 // Douglas-Peucker: drops vertices closer than `tolerance` to the simplified line.
 Polyline simplify(std::span<const Point> line, double tolerance);
+// The sharpest vertex of a polyline: its turn angle over the mean of its two segments,
+// and its index (the first of equal peaks).
+struct CurvaturePeak {
+  double curvature = 0.0;
+  size_t vertex = 0;
+};
+CurvaturePeak peak_curvature(std::span<const Point> line);
+
 // Resample a polyline every `step` metres (keeps both ends).
 Polyline resample(std::span<const Point> line, double step);
 

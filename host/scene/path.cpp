@@ -45,6 +45,16 @@ Path::Path(const Map& map, std::vector<MapId> elements) : elements_(std::move(el
     }
     curvature_[i] = sum / c;
   }
+  for (size_t b = 0; b * kBlock + 1 < n; ++b) {
+    Aabb box;
+    const size_t last = std::min(n - 1, (b + 1) * kBlock);
+    for (size_t i = b * kBlock; i <= last; ++i) box.add(pts_[i]);
+    const Point c{0.5 * (box.x0 + box.x1), 0.5 * (box.y0 + box.y1)};
+    double r = 0.0;
+    for (size_t i = b * kBlock; i <= last; ++i) r = std::max(r, distance(pts_[i], c));
+    block_centre_.push_back(c);
+    block_radius_.push_back(r);
+  }
 }
 
 int Path::segment(double s) const {
@@ -82,6 +92,17 @@ Projection Path::project_near(Point p, double hint, double back, double ahead) c
   const int i0 = segment(hint - back), i1 = segment(hint + ahead) + 1;
   Projection best{0.0, 0.0, INFINITY};
   for (int i = i0; i < i1; ++i) {
+    if (i % kBlock == 0 && best.distance < INFINITY) {
+      // Every point of this block's segments lies within its circle: skip it whole when
+      // even the circle is farther than the best (exact: the minimum and the first index
+      // reaching it are unchanged; the margin covers rounding).
+      const auto b = static_cast<size_t>(i / kBlock);
+      const double lower = distance(p, block_centre_[b]) - block_radius_[b];
+      if (lower > 0.0 && lower * lower > best.distance * (1.0 + 1e-9) + 1e-12) {
+        i += kBlock - 1;
+        continue;
+      }
+    }
     const auto u = static_cast<size_t>(i);
     const Point a = pts_[u], ab = pts_[u + 1] - a;
     const double len2 = dot(ab, ab);

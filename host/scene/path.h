@@ -30,6 +30,11 @@ class Path {
   std::vector<double> element_start_;
   std::vector<Point> pts_;
   std::vector<double> s_, heading_, curvature_;
+  // Bounding circles of blocks of kBlock segments: project_near skips the blocks that
+  // cannot hold a nearer point than the best so far.
+  static constexpr int kBlock = 16;
+  std::vector<Point> block_centre_;
+  std::vector<double> block_radius_;
 };
 
 }  // namespace hoplan::scene

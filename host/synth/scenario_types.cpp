@@ -59,20 +59,15 @@ struct Builder {
   template <class T>
   const T& pick(const std::vector<T>& v) { return v[static_cast<size_t>(integer(0, static_cast<int>(v.size()) - 1))]; }
 
-  const ConnectorInfo* info(MapId c) const {
-    const auto it = town.connectors.find(c);
-    return it == town.connectors.end() ? nullptr : &it->second;
-  }
   // Random walk on from the end of `route` until it is `length` metres long (or the town ends).
   void extend(std::vector<MapId>& route, double length) {
-    double total = 0.0;
-    for (MapId id : route) total += lane_length(map, id);
+    double total = route_length(route);
     for (int guard = 0; guard < 60 && total < length; ++guard) {
       const scene::Lane* last = map.lane(route.back());
       if (!last || last->outgoing.empty()) break;
       std::vector<double> wts;
       for (MapId c : last->outgoing) {
-        const ConnectorInfo* ci = info(c);
+        const ConnectorInfo* ci = town.connector(c);
         wts.push_back(ci && ci->turn == Turn::Straight ? 2.0 : 1.0);
       }
       std::discrete_distribution<size_t> pickc(wts.begin(), wts.end());
@@ -126,14 +121,15 @@ struct Builder {
     return total;
   }
 
-  DrivingStyle style(bool ego) {
+  // A driver's style, and the share of the limit it cruises at (its desired speed).
+  DrivingStyle style(bool ego, double& speed_factor) {
     DrivingStyle s;
     s.headway = ego ? uniform(1.0, 1.8) : uniform(0.9, 1.8);
     s.min_gap = uniform(1.8, 2.8);
     s.accel = ego ? uniform(0.9, 1.4) : uniform(1.0, 2.0);
     s.decel = ego ? uniform(1.4, 2.0) : uniform(1.6, 2.6);
     s.critical_gap = ego ? uniform(4.0, 5.5) : uniform(3.5, 5.0);
-    s.speed_factor = ego ? uniform(0.85, 1.0) : uniform(0.8, 1.05);
+    speed_factor = ego ? uniform(0.85, 1.0) : uniform(0.8, 1.05);
     return s;
   }
   double limit_at(MapId lane) const {
@@ -155,30 +151,33 @@ struct Builder {
     VehicleSpec e;
     e.token = tokens.next();
     e.is_ego = true;
-    e.style = style(true);
+    double factor = 1.0;
+    e.style = style(true, factor);
     e.route = std::move(r);
     e.s0 = s_rear, e.v0 = safe_start_speed(map, e.route, s_rear, v, true);
     // The fastest limit on the route scaled by the style; the limits along it cap the rest.
-    e.desired_speed = limit_at(e.route.front()) * e.style.speed_factor;
+    e.desired_speed = limit_at(e.route.front()) * factor;
     for (MapId id : e.route)
-      if (map.lane(id)) e.desired_speed = std::max(e.desired_speed, limit_at(id) * e.style.speed_factor);
+      if (map.lane(id)) e.desired_speed = std::max(e.desired_speed, limit_at(id) * factor);
     occupied.push_back(box_at(e.route, s_rear + scene::kPacifica.center_offset(), scene::kPacifica.length(), scene::kPacifica.width));
     plan.world.vehicles.push_back(std::move(e));
     return plan.world.vehicles.back();
   }
-  VehicleSpec* car(std::vector<MapId> r, double s_center, double v, double length = 0.0, bool force = false) {
+  // A vehicle centred at arc s_center of its first lane, unless that spot is taken.
+  VehicleSpec* car(std::vector<MapId> r, double s_center, double v, double length = 0.0) {
     VehicleSpec c;
     c.token = tokens.next();
     c.route = std::move(r);
     c.length = length > 0.0 ? length : uniform(4.3, 5.2);
     c.width = c.length > 7.0 ? 2.55 : uniform(1.8, 2.05);
     c.height = c.length > 7.0 ? 3.2 : uniform(1.4, 1.9);
-    c.style = style(false);
-    c.desired_speed = limit_at(c.route.front()) * c.style.speed_factor;
+    double factor = 1.0;
+    c.style = style(false, factor);
+    c.desired_speed = limit_at(c.route.front()) * factor;
     if (s_center < 0.5 * c.length + 1.0 || s_center > lane_length(map, c.route.front()) - 0.5 * c.length) return nullptr;
-    c.s0 = s_center, c.v0 = safe_start_speed(map, c.route, s_center, v, false);
     const auto b = box_at(c.route, s_center, c.length, c.width);
-    if (!force && !free_at(b)) return nullptr;
+    if (!free_at(b)) return nullptr;
+    c.s0 = s_center, c.v0 = safe_start_speed(map, c.route, s_center, v, false);
     occupied.push_back(b);
     plan.world.vehicles.push_back(std::move(c));
     return &plan.world.vehicles.back();
@@ -210,9 +209,9 @@ struct Builder {
       }
   }
   std::set<MapId> signalled;
-  // A plan for one junction that ends the green of `connector`'s group at t_end (or starts it at t_start).
+  // A plan for `connector`'s junction in which its group's green ends at t_switch (or, with to_green, begins then).
   void signal_timed(MapId connector, double t_switch, bool to_green) {
-    const ConnectorInfo* ci = info(connector);
+    const ConnectorInfo* ci = town.connector(connector);
     if (!ci) return;
     const JunctionInfo& j = town.junctions[static_cast<size_t>(ci->junction)];
     if (j.control != Control::Signal || signalled.count(j.intersection)) return;
@@ -222,7 +221,7 @@ struct Builder {
     std::vector<double> greens;
     for (size_t i = 0; i < j.signal_groups.size(); ++i) greens.push_back(uniform(12.0, 20.0));
     double before = 0.0;  // cycle time before group g's green starts
-    for (size_t i = 0; i < g; ++i) before += greens[i] + 4.5;
+    for (size_t i = 0; i < g; ++i) before += greens[i] + (kYellowS + kAllRedS);
     const double green_start = to_green ? t_switch : t_switch - greens[g];
     add_signal_plan(plan.world, j, green_start - before, greens, plan.world.duration_s + 5.0);
     signalled.insert(j.intersection);
@@ -242,9 +241,8 @@ struct Builder {
         std::vector<MapId> r{lane.id};
         extend(r, 450.0);
         const double u = uniform(0.0, 1.0);
-        VehicleSpec* v = nullptr;
         if (kerb && u < traffic.cyclists) {
-          v = car(r, s, uniform(3.5, 5.5), 1.8);
+          VehicleSpec* v = car(r, s, uniform(3.5, 5.5), 1.8);
           if (v) {
             v->type = scene::ObjectType::Bicycle;
             v->width = 0.7, v->height = 1.7;
@@ -252,7 +250,7 @@ struct Builder {
           }
           continue;
         }
-        v = car(r, s, lim * uniform(0.5, 0.9), u < traffic.cyclists + traffic.long_vehicles ? uniform(10.0, 13.0) : 0.0);
+        car(r, s, lim * uniform(0.5, 0.9), u < traffic.cyclists + traffic.long_vehicles ? uniform(10.0, 13.0) : 0.0);
       }
     }
   }
@@ -286,8 +284,7 @@ struct Builder {
       const RoadInfo& r = *pick(roads);
       const double len = scene::polyline_length(r.ref);
       const bool left = chance(0.5);
-      const double side = left ? (r.lanes_bwd ? r.lanes_bwd * town.lane_width : 0.5 * r.lanes_fwd * town.lane_width) + (r.parking_bwd ? 2.6 : 1.0) + 2.0
-                               : -((r.lanes_bwd ? r.lanes_fwd : 0.5 * r.lanes_fwd) * town.lane_width + (r.parking_fwd ? 2.6 : 1.0) + 2.0);
+      const double side = left ? road_extent_left(r, town.lane_width) + 2.0 : -(road_extent_right(r, town.lane_width) + 2.0);  // mid-sidewalk
       const scene::Polyline walk = scene::offset_polyline(r.ref, side + uniform(-0.8, 0.8));
       const double speed = uniform(0.9, 1.6), s0 = uniform(0.0, len);
       const double dir = chance(0.5) ? 1.0 : -1.0;
@@ -456,20 +453,14 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
     // The light goes yellow a few seconds before the lead reaches it: both stop.
     b.signal_timed(c, t_arrive - b.uniform(4.5, 6.5), false);
     const double lead_s = e.s0 + front + b.uniform(12.0, 22.0);
-    auto* lead = b.car_ahead(e.route, lead_s + 2.5, v);
-    if (lead) lead->style.speed_factor = 1.0;
+    b.car_ahead(e.route, lead_s + 2.5, v);
     b.city();
   } else if (type == "high_lateral_acceleration") {
     // A bend taken near the comfortable lateral limit: curvature k with v_lim^2 k in [1.7, 3].
-    auto sharpest = [](const scene::Lane& l) {  // (curvature, arc) of the sharpest point
-      const auto pts = scene::resample(l.baseline, 2.0);
-      std::pair<double, double> best{0.0, 0.0};
-      for (size_t i = 1; i + 1 < pts.size(); ++i) {
-        const Point a = pts[i] - pts[i - 1], c = pts[i + 1] - pts[i];
-        const double k = std::abs(std::atan2(scene::cross(a, c), scene::dot(a, c))) / 2.0;
-        if (k > best.first) best = {k, 2.0 * static_cast<double>(i)};
-      }
-      return best;
+    // The sharpest point of a lane on a 2 m resampling: (curvature, arc).
+    auto sharpest = [](const scene::Lane& l) {
+      const scene::CurvaturePeak p = scene::peak_curvature(scene::resample(l.baseline, 2.0));
+      return std::pair<double, double>{p.curvature, 2.0 * static_cast<double>(p.vertex)};
     };
     const MapId lane = lane_with([&](const scene::Lane& l) {
       if (!l.speed_limit || scene::polyline_length(l.baseline) < 60.0) return false;
@@ -477,8 +468,7 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
       return v * v * sharpest(l).first > 1.8;  // the expert takes it at min(limit, sqrt(2.3 / k))
     });
     auto [route, s0] = b.route_to(lane, b.uniform(90.0, 150.0) - sharpest(*map.lane(lane)).second);
-    b.ego(route, s0, b.uniform(8.0, 11.0)).style.speed_factor = 1.0;
-    b.plan.world.vehicles.front().desired_speed = 40.0;
+    b.ego(route, s0, b.uniform(8.0, 11.0)).desired_speed = 40.0;  // as fast as the bend allows
     b.city(0.7);
   } else if (type == "high_magnitude_speed") {
     const MapId lane = lane_with([&](const scene::Lane& l) { return l.speed_limit && *l.speed_limit > 13.0 && scene::polyline_length(l.baseline) > 120.0; });

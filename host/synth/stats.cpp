@@ -6,8 +6,6 @@
 #include <map>
 #include <sstream>
 
-#include "host/synth/world.h"
-
 namespace hoplan::synth {
 
 TownStats measure_town(const Town& t) {
@@ -117,12 +115,13 @@ std::string format_stats(const std::vector<TownStats>& towns, const std::vector<
   dist("|longitudinal accel| (m/s^2)", [](const LogStats& l) { return l.accel; }, true);
   dist("|jerk| (m/s^3)", [](const LogStats& l) { return l.jerk; }, true);
   dist("|lateral accel| (m/s^2)", [](const LogStats& l) { return l.lat_accel; }, true);
-  int calm = 0, parked = 0, contacts = 0;
+  int calm = 0, parked = 0, contacts = 0, waited_for_gap = 0;
   SimulatedWorld::Decisions d;
   for (const auto& l : logs) {
     calm += l.calm, parked += l.parked, contacts += l.agent_contacts;
     const auto& x = l.decisions;
-    d.lane_changes += x.lane_changes, d.lane_change_waits += x.lane_change_waits > 0, d.yields += x.yields, d.stop_signs += x.stop_signs;
+    waited_for_gap += x.lane_change_waits > 0;
+    d.lane_changes += x.lane_changes, d.yields += x.yields, d.stop_signs += x.stop_signs;
     d.creeps += x.creeps, d.yellow_stops += x.yellow_stops, d.yellow_goes += x.yellow_goes, d.nudges += x.nudges;
     d.pedestrian_stops += x.pedestrian_stops;
   }
@@ -131,7 +130,7 @@ std::string format_stats(const std::vector<TownStats>& towns, const std::vector<
                 "decisions of the expert over the 40 s logs (sums): lane changes %d (logs where it waited for a gap %d), yields %d,\n"
                 "  stop-sign stops %d (crept on %d), yellow: stopped %d / went %d, nudges %d, stops for pedestrians %d\n"
                 "  agent-agent contact frames (20 Hz, all logs): %d\n",
-                calm, logs.size(), parked, d.lane_changes, d.lane_change_waits, d.yields, d.stop_signs, d.creeps, d.yellow_stops, d.yellow_goes,
+                calm, logs.size(), parked, d.lane_changes, waited_for_gap, d.yields, d.stop_signs, d.creeps, d.yellow_stops, d.yellow_goes,
                 d.nudges, d.pedestrian_stops, contacts);
   o << buf;
   // Where the tags fall, per type.

@@ -38,16 +38,6 @@ int type_index(const std::string& type) {
   return static_cast<int>(it - all.begin());
 }
 
-// The expert never overlaps another object (a 0.1 m margin is not required: touching is).
-bool expert_clear(const std::vector<scene::Frame>& frames) {
-  for (const auto& f : frames) {
-    const auto ego = scene::footprint(f.ego.rear_axle);
-    for (const auto& o : f.objects)
-      if (scene::boxes_overlap(ego, o.corners())) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::string& type, int index, std::uint64_t seed,
@@ -70,12 +60,8 @@ GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::st
       last_reason = e.what();
       continue;
     }
-    if (!expert_clear(world.frames)) {
-      last_reason = "the expert touched another object";
-      continue;
-    }
     if (const ExpertReport rep = check_expert(map, world.frames); !rep.clean()) {
-      last_reason = "the expert's log is not clean: " + rep.summary();
+      last_reason = rep.collisions ? "the expert touched another object" : "the expert's log is not clean: " + rep.summary();
       continue;
     }
     const int k0 = static_cast<int>(kTagSearchBeginS / kLogDt), k1 = static_cast<int>(kTagSearchEndS / kLogDt);

@@ -27,7 +27,6 @@ namespace hoplan::synth {
 
 enum class Turn : int { Straight = 0, Left = 1, Right = 2 };
 enum class Control : int { Signal = 0, AllWayStop = 1, MinorStop = 2, Uncontrolled = 3 };
-const char* control_name(Control c);
 
 // Size and mix of a town; the defaults give about 1.2 km^2 with 25-40 junctions.
 struct TownParams {
@@ -48,7 +47,6 @@ struct RoadInfo {
   int junction_start = -1, junction_end = -1;     // index into Town::junctions, -1: the town's edge
   scene::MapId roadblock_fwd = 0, roadblock_bwd = 0;
   std::vector<scene::MapId> lanes_fwd_ids, lanes_bwd_ids;  // left to right (lane_index order)
-  scene::MapId segment = 0;
 };
 
 struct ConnectorInfo {
@@ -67,18 +65,13 @@ struct JunctionInfo {
   Control control = Control::Uncontrolled;
   std::vector<int> roads;  // incident roads
   // Signal groups: the connectors released together (opposite approaches, then the
-  // crossing pair); protected lefts get a group of their own when `protected_left`.
+  // crossing pair; at some signals the lefts of each pair in a protected group first).
   std::vector<std::vector<scene::MapId>> signal_groups;
-  bool protected_left = false;
-  std::vector<scene::MapId> stop_lines;  // traffic-light or stop-sign lines of its approaches
-  std::vector<scene::MapId> crosswalks;
 };
 
 // A kerbside parking slot (centre pose) beside the road's outer lane.
 struct ParkingSlot {
   scene::Pose pose;
-  int road = -1;
-  bool forward = true;
 };
 
 struct Town {
@@ -91,11 +84,22 @@ struct Town {
   std::unordered_map<scene::MapId, ConnectorInfo> connectors;
   std::map<std::pair<scene::MapId, scene::MapId>, scene::MapId> lane_connector;  // (from lane, to lane)
   std::vector<ParkingSlot> parking;
-  std::vector<scene::MapId> midblock_crosswalks;
+  // The right-of-way record of a lane connector (null for an id that is none).
+  const ConnectorInfo* connector(scene::MapId id) const {
+    const auto it = connectors.find(id);
+    return it == connectors.end() ? nullptr : &it->second;
+  }
   double drivable_km2 = 0.0, extent_km2 = 0.0;  // road area; bounding box of the network
 };
 
 Town make_town(std::uint64_t seed, const TownParams& params = {});
+
+// A road's cross-section, the one place for it: how far the paved road reaches left and
+// right of its centreline (lanes, then the gutter or the parking strip), and the offset
+// that centres a one-way road's lanes on it.
+double road_extent_left(const RoadInfo& road, double lane_width);
+double road_extent_right(const RoadInfo& road, double lane_width);
+double one_way_shift(const RoadInfo& road, double lane_width);
 
 // Each town is its own map location (nuPlan keys maps by location), version 1.0.
 inline std::string town_location(std::uint64_t seed) { return "hoplan-synth-town-" + std::to_string(seed); }

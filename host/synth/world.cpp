@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <set>
+#include <unordered_map>
 #include <stdexcept>
 
 #include "host/scene/vehicle.h"
@@ -25,9 +27,8 @@ scene::LightStatus light_at(const WorldSpec& spec, MapId connector, double t) {
 void add_signal_plan(WorldSpec& spec, const JunctionInfo& j, double offset, std::vector<double> green_s, double duration) {
   if (j.signal_groups.empty()) return;
   green_s.resize(j.signal_groups.size(), green_s.empty() ? 15.0 : green_s.back());
-  constexpr double kYellow = 3.0, kAllRed = 1.5;
   double cycle = 0.0;
-  for (double g : green_s) cycle += g + kYellow + kAllRed;
+  for (double g : green_s) cycle += g + kYellowS + kAllRedS;
   // Start one cycle early so that t = 0 falls anywhere in the plan.
   for (double c0 = std::fmod(offset, cycle) - cycle; c0 < duration; c0 += cycle) {
     double t = c0;
@@ -35,9 +36,9 @@ void add_signal_plan(WorldSpec& spec, const JunctionInfo& j, double offset, std:
       for (MapId id : j.signal_groups[g]) {
         auto& v = spec.lights[id];
         v.push_back({t, t + green_s[g], scene::LightStatus::Green});
-        v.push_back({t + green_s[g], t + green_s[g] + kYellow, scene::LightStatus::Yellow});
+        v.push_back({t + green_s[g], t + green_s[g] + kYellowS, scene::LightStatus::Yellow});
       }
-      t += green_s[g] + kYellow + kAllRed;
+      t += green_s[g] + kYellowS + kAllRedS;
     }
   }
 }
@@ -54,6 +55,12 @@ double smoothstep5_rate(double x) {
   return 30.0 * x * x * (1.0 - x) * (1.0 - x);
 }
 
+// |a - b| < r without a square root (the hot loops' cull).
+bool near(Point a, Point b, double r) {
+  const Point d = a - b;
+  return scene::dot(d, d) < r * r;
+}
+
 Point pedestrian_at(const PedestrianSpec& p, double t) {
   if (p.times.empty()) return {};
   if (t <= p.times.front()) return p.points.front();
@@ -64,6 +71,24 @@ Point pedestrian_at(const PedestrianSpec& p, double t) {
     }
   return p.points.back();
 }
+
+// Lateral extent [lo, hi] of a box relative to a path near arc s.
+struct Extent {
+  double arc0 = INFINITY, arc1 = -INFINITY, lo = INFINITY, hi = -INFINITY, dist = INFINITY;
+};
+Extent extent_on(const Path& p, const std::array<Point, 4>& box, double s_hint) {
+  Extent e;
+  for (const Point& c : box) {
+    const auto pr = p.project_near(c, s_hint, 10.0, 90.0);
+    e.arc0 = std::min(e.arc0, pr.arc), e.arc1 = std::max(e.arc1, pr.arc);
+    e.lo = std::min(e.lo, pr.lateral), e.hi = std::max(e.hi, pr.lateral);
+    e.dist = std::min(e.dist, pr.distance);
+  }
+  return e;
+}
+
+// The lateral acceleration drivers hold in curves: the expert 2.3 m/s^2, agents 2.8.
+double lat_max_of(bool is_ego) { return is_ego ? 2.3 : 2.8; }
 
 // One stretch of a route without a lane change, with what lies along it.
 struct Segment {
@@ -99,6 +124,8 @@ struct Driver {
   // Lateral offset from the path: a lane change's decay plus the nudge.
   double lc_from = 0.0, lc_t0 = -1e9, lc_dur = 4.5;
   double nudge = 0.0, nudge_rate = 0.0;
+  // Each static object's extent on the current segment's path, once computed (it does not move).
+  std::vector<std::optional<Extent>> static_extent;
   // Episode flags for the expert's decision counts.
   bool was_yielding = false, was_nudging = false, was_ped_stopped = false;
   std::set<MapId> yellow_seen;
@@ -106,6 +133,32 @@ struct Driver {
   double lateral(double t) const { return lc_from * (1.0 - smoothstep5((t - lc_t0) / lc_dur)) + nudge; }
   double lateral_rate(double t) const { return -lc_from * smoothstep5_rate((t - lc_t0) / lc_dur) / lc_dur + nudge_rate; }
 };
+
+// Speed cap every 2 m along a path: the lane's or connector's limit and lat_max of
+// lateral acceleration in its curvature.
+std::vector<double> speed_caps(const scene::Map& map, const Path& p, double lat_max) {
+  std::vector<double> vmax;
+  for (double s = 0.0; s <= p.length() + 2.0; s += 2.0) {
+    double lim = 40.0;
+    const MapId e = p.element_at(std::min(s, p.length()));
+    if (const auto* lane = map.lane(e); lane && lane->speed_limit) lim = *lane->speed_limit;
+    if (const auto* c = map.lane_connector(e); c && c->speed_limit) lim = std::min(lim, *c->speed_limit);
+    lim = std::min(lim, std::sqrt(lat_max / std::max(std::abs(p.curvature(std::min(s, p.length()))), 1e-4)));
+    vmax.push_back(lim);
+  }
+  return vmax;
+}
+
+// The highest speed at arc s, at most v, from which every cap within `horizon` ahead
+// is met braking at `decel`.
+double reachable_speed(const std::vector<double>& vmax, double path_length, double s, double v, double horizon, double decel) {
+  const double cap = v;
+  for (double ahead = 0.0; ahead <= horizon && s + ahead < path_length; ahead += 2.0) {
+    const double lim = std::min(cap, vmax[std::min(vmax.size() - 1, static_cast<size_t>((s + ahead) / 2.0))]);
+    v = std::min(v, std::sqrt(lim * lim + 2.0 * decel * ahead));
+  }
+  return v;
+}
 
 Segment make_segment(const scene::Map& map, std::vector<MapId> elements, double lat_max) {
   Segment g;
@@ -116,15 +169,15 @@ Segment make_segment(const scene::Map& map, std::vector<MapId> elements, double 
       const double a0 = p.element_start(k), a1 = k + 1 < p.elements().size() ? p.element_start(k + 1) : p.length();
       g.connectors.push_back({a0, a1, c->id, c->has_traffic_light()});
     }
-  // Crosswalks and stop signs met along the path (sampled every 0.5 m).
-  std::set<MapId> seen_cw, seen_sl;
+  // Crosswalks and stop signs met along the path (sampled every 0.75 m).
+  std::unordered_map<MapId, size_t> crosswalk_index;
+  std::set<MapId> seen_sl;
   for (double s = 0.0; s < p.length(); s += 0.75) {
     const Point q = p.pose(s).point();
     for (const auto& ref : map.objects_at(q, scene::Layer::Crosswalk)) {
-      const MapId id = map.id_of(ref);
-      if (seen_cw.insert(id).second) g.crosswalks.push_back({s, s, &map.polygon_of(ref)});
-      for (auto& cw : g.crosswalks)
-        if (cw.polygon == &map.polygon_of(ref)) cw.a1 = s;
+      const auto [it, first] = crosswalk_index.try_emplace(map.id_of(ref), g.crosswalks.size());
+      if (first) g.crosswalks.push_back({s, s, &map.polygon_of(ref)});
+      g.crosswalks[it->second].a1 = s;
     }
     for (const auto& ref : map.objects_at(q, scene::Layer::StopLine)) {
       const MapId id = map.id_of(ref);
@@ -140,14 +193,7 @@ Segment make_segment(const scene::Map& map, std::vector<MapId> elements, double 
       if (st.connector) g.stop_signs.push_back(st);
     }
   }
-  for (double s = 0.0; s <= p.length() + 2.0; s += 2.0) {
-    double lim = 40.0;
-    const MapId e = p.element_at(std::min(s, p.length()));
-    if (const auto* lane = map.lane(e); lane && lane->speed_limit) lim = *lane->speed_limit;
-    if (const auto* c = map.lane_connector(e); c && c->speed_limit) lim = std::min(lim, *c->speed_limit);
-    lim = std::min(lim, std::sqrt(lat_max / std::max(std::abs(p.curvature(std::min(s, p.length()))), 1e-4)));
-    g.vmax.push_back(lim);
-  }
+  g.vmax = speed_caps(map, p, lat_max);
   return g;
 }
 
@@ -165,30 +211,11 @@ std::vector<std::vector<MapId>> split_route(const scene::Map& map, const std::ve
   return out;
 }
 
-// Lateral extent [lo, hi] of a box relative to a path near arc s.
-struct Extent {
-  double arc0 = INFINITY, arc1 = -INFINITY, lo = INFINITY, hi = -INFINITY, dist = INFINITY;
-};
-Extent extent_on(const Path& p, const std::array<Point, 4>& box, double s_hint) {
-  Extent e;
-  for (const Point& c : box) {
-    const auto pr = p.project_near(c, s_hint, 10.0, 90.0);
-    e.arc0 = std::min(e.arc0, pr.arc), e.arc1 = std::max(e.arc1, pr.arc);
-    e.lo = std::min(e.lo, pr.lateral), e.hi = std::max(e.hi, pr.lateral);
-    e.dist = std::min(e.dist, pr.distance);
-  }
-  return e;
-}
-
 }  // namespace
 
 double safe_start_speed(const scene::Map& map, const std::vector<MapId>& route, double s0, double v, bool is_ego) {
-  const Segment g = make_segment(map, split_route(map, route).front(), is_ego ? 2.3 : 2.8);
-  for (double ahead = 0.0; ahead <= 120.0 && s0 + ahead < g.path.length(); ahead += 2.0) {
-    const double lim = g.vmax[std::min(g.vmax.size() - 1, static_cast<size_t>((s0 + ahead) / 2.0))];
-    v = std::min(v, std::sqrt(lim * lim + 2.0 * 0.8 * ahead));
-  }
-  return v;
+  const Path path(map, split_route(map, route).front());
+  return reachable_speed(speed_caps(map, path, lat_max_of(is_ego)), path.length(), s0, v, 120.0, 0.8);
 }
 
 SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec) {
@@ -198,9 +225,8 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
   for (const VehicleSpec& v : spec.vehicles) {
     Driver d;
     d.spec = &v;
-    const double lat_max = v.is_ego ? 2.3 : 2.8;
     try {
-      for (auto& elements : split_route(map, v.route)) d.segs.push_back(make_segment(map, std::move(elements), lat_max));
+      for (auto& elements : split_route(map, v.route)) d.segs.push_back(make_segment(map, std::move(elements), lat_max_of(v.is_ego)));
     } catch (const std::exception& e) {
       throw std::invalid_argument("vehicle " + v.token + ": " + e.what());
     }
@@ -224,6 +250,7 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
     if (c.has_traffic_light()) signalised.push_back(c.id);
   std::vector<std::array<Point, 4>> static_box;
   for (const StaticSpec& s : spec.statics) static_box.push_back(scene::box_corners(s.pose, s.length, s.width));
+  for (Driver& d : drivers) d.static_extent.assign(spec.statics.size(), std::nullopt);
 
   const int steps = static_cast<int>(std::lround(spec.duration_s / kLogDt));
   SimulatedWorld out;
@@ -241,13 +268,9 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
   };
   std::vector<Approach> approach(n);
   std::unordered_map<MapId, std::vector<int>> on_connector;
-  auto info_of = [&](MapId c) -> const ConnectorInfo* {
-    const auto it = town.connectors.find(c);
-    return it == town.connectors.end() ? nullptr : &it->second;
-  };
   auto yields_to = [&](MapId mine, MapId other) {
-    const ConnectorInfo* a = info_of(mine);
-    const ConnectorInfo* b = info_of(other);
+    const ConnectorInfo* a = town.connector(mine);
+    const ConnectorInfo* b = town.connector(other);
     if (!a || !b) return false;
     return b->rank > a->rank || (b->rank == a->rank && other < mine);
   };
@@ -323,7 +346,7 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
     for (size_t i = 0; i < n; ++i)
       for (size_t j = i + 1; j < n; ++j)
         if (!drivers[i].gone && !drivers[j].gone && !drivers[i].spec->is_ego && !drivers[j].spec->is_ego &&
-            scene::distance(centre[i], centre[j]) < 0.5 * (drivers[i].length + drivers[j].length) && scene::boxes_overlap(box[i], box[j])) {
+            near(centre[i], centre[j], 0.5 * (drivers[i].length + drivers[j].length)) && scene::boxes_overlap(box[i], box[j])) {
           ++out.agent_contacts;
         }
 
@@ -358,6 +381,7 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
         }
         if (room) {
           d.seg += 1;
+          std::fill(d.static_extent.begin(), d.static_extent.end(), std::nullopt);
           d.s = me.arc;
           d.lc_from = me.lateral - d.nudge;
           d.lc_t0 = t;
@@ -372,13 +396,7 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
       const double fs = d.s + d.front;
 
       // Desired speed: cruise, the limits and curvature ahead (braking 1 m/s^2 to them).
-      const double cruise = vs.desired_speed;
-      double v0 = cruise;
-      for (double ahead = 0.0; ahead <= 80.0 && d.s + ahead < p.length(); ahead += 2.0) {
-        const double lim = std::min(cruise, sg.vmax[std::min(sg.vmax.size() - 1, static_cast<size_t>((d.s + ahead) / 2.0))]);
-        v0 = std::min(v0, std::sqrt(lim * lim + 2.0 * 1.0 * ahead));
-      }
-      v0 = std::max(v0, 0.1);
+      double v0 = std::max(reachable_speed(sg.vmax, p.length(), d.s, vs.desired_speed, 80.0, 1.0), 0.1);
       const double a_max = st.accel, b_comf = st.decel;
       double a_cmd = a_max * (1.0 - std::pow(d.v / v0, 4));
       a_cmd = std::max(a_cmd, -2.0);
@@ -414,7 +432,8 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
         if (std::abs(sto.pose.x - centre[i].x) > 60.0 || std::abs(sto.pose.y - centre[i].y) > 60.0) continue;
         const Point rel = scene::to_local(pose[i], sto.pose.point());
         if (rel.x < -d.length - 3.0 || rel.x > 55.0 || std::abs(rel.y) > 0.3 * std::max(rel.x, 0.0) + 0.5 * sto.length + 4.5) continue;
-        const Extent e = extent_on(p, static_box[j], d.s);
+        if (!d.static_extent[j]) d.static_extent[j] = extent_on(p, static_box[j], d.s);
+        const Extent& e = *d.static_extent[j];
         if (e.arc1 <= d.s - d.length || e.arc0 > d.s + 50.0 || e.dist > 6.0) continue;
         const double half = 0.5 * d.width + 0.35;
         if (e.hi < -half - 0.05 || e.lo > half + 0.05) {
@@ -494,7 +513,7 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
       for (auto& ss : sg.stop_signs) {
         const double gap = ss.arc - fs;
         if (ss.served || gap < -6.0 || gap > 80.0) continue;
-        const ConnectorInfo* ci = info_of(ss.connector);
+        const ConnectorInfo* ci = town.connector(ss.connector);
         const JunctionInfo* jn = ci ? &town.junctions[static_cast<size_t>(ci->junction)] : nullptr;
         const double conn_start = gap + 3.5;  // the line lies 3-4 m before the junction edge
         if (!ss.creeping) stops.push_back(gap);
@@ -536,7 +555,7 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
         bool at_sign = false;
         for (const auto& ss : sg.stop_signs) at_sign |= ss.connector == me.id;  // the stop sign decides there
         const bool committed = me.dist < d.v * d.v / (2.0 * 3.0) + 0.5 && d.v > 2.0;
-        const ConnectorInfo* ci = info_of(me.id);
+        const ConnectorInfo* ci = town.connector(me.id);
         if (ci && !at_sign && !committed && me.dist < 40.0) {
           for (MapId other : ci->conflicts) {
             if (!yields_to(me.id, other)) continue;

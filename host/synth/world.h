@@ -39,7 +39,6 @@ struct DrivingStyle {
   double accel = 1.2;        // IDM maximum acceleration
   double decel = 1.8;        // comfortable braking
   double critical_gap = 4.0; // seconds of clear conflicting traffic it needs to go
-  double speed_factor = 1.0; // desired speed as a share of the limit
 };
 
 struct VehicleSpec {
@@ -112,7 +111,8 @@ scene::LightStatus light_at(const WorldSpec& spec, scene::MapId connector, doubl
 double safe_start_speed(const scene::Map& map, const std::vector<scene::MapId>& route, double s0, double v, bool is_ego);
 
 // A fixed-time plan for a signalised junction from `offset` s: each group green for its
-// share of the cycle, then 3 s yellow and 1.5 s all-red; written over [0, duration).
+// share of the cycle, then kYellowS of yellow and kAllRedS of all-red; written over [0, duration).
+inline constexpr double kYellowS = 3.0, kAllRedS = 1.5;
 void add_signal_plan(WorldSpec& spec, const JunctionInfo& junction, double offset, std::vector<double> green_s, double duration);
 
 }  // namespace hoplan::synth

@@ -3,6 +3,7 @@
 // byte-identical files for the same seed, and no partial output on failure.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -102,7 +103,12 @@ TEST(Town, TownsAreLargeVariedAndDeterministic) {
   // The same seed, the same town; another seed, another layout.
   const Town a = make_town(7), b = make_town(7), c = make_town(8);
   ASSERT_EQ(a.map.lanes.size(), b.map.lanes.size());
-  for (size_t i = 0; i < a.map.lanes.size(); ++i) EXPECT_EQ(a.map.lanes[i].baseline.size(), b.map.lanes[i].baseline.size());
+  ASSERT_EQ(a.map.lane_connectors.size(), b.map.lane_connectors.size());
+  auto same = [](const scene::Polyline& x, const scene::Polyline& y) {
+    return x.size() == y.size() && std::equal(x.begin(), x.end(), y.begin(), [](scene::Point p, scene::Point q) { return p.x == q.x && p.y == q.y; });
+  };
+  for (size_t i = 0; i < a.map.lanes.size(); ++i) EXPECT_TRUE(same(a.map.lanes[i].baseline, b.map.lanes[i].baseline)) << i;
+  for (size_t i = 0; i < a.map.lane_connectors.size(); ++i) EXPECT_TRUE(same(a.map.lane_connectors[i].baseline, b.map.lane_connectors[i].baseline)) << i;
   EXPECT_EQ(a.map.location, "hoplan-synth-town-7");
   EXPECT_NE(a.map.lanes.front().baseline.front().x, c.map.lanes.front().baseline.front().x);
 }
