@@ -56,3 +56,8 @@ hoplan_benchmark(bench_nn_ops)
 
 hoplan_benchmark(bench_features)
 target_compile_definitions(bench_features PRIVATE HOPLAN_FIXTURES="${CMAKE_SOURCE_DIR}/tests/fixtures")
+
+# The nearest-neighbour-copy yardstick between a training and a judging suite (a command, not a benchmark).
+add_executable(nn_copy nn_copy.cpp)
+target_link_libraries(nn_copy PRIVATE hoplan_host)
+hoplan_set_warnings(nn_copy)
