@@ -218,9 +218,70 @@ double safe_start_speed(const scene::Map& map, const std::vector<MapId>& route, 
   return reachable_speed(speed_caps(map, path, lat_max_of(is_ego)), path.length(), s0, v, 120.0, 0.8);
 }
 
-SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec) {
-  std::vector<Driver> drivers;
-  drivers.reserve(spec.vehicles.size());
+namespace {
+
+// The connector a driver is in or next enters (within 50 m): id, distance and time to it.
+struct Approach {
+  MapId id = 0;
+  double dist = INFINITY, eta = INFINITY;
+  bool inside = false;
+};
+
+// What one driver's rules ask of it this step: the IDM acceleration so far, its desired
+// speed, and the distances from its front bumper to where it must stop.
+struct Command {
+  double a = 0.0, v0 = 0.0;
+  std::vector<double> stops;
+};
+
+// The world stepped at 20 Hz: each step places everyone, records the frame, lets every
+// driver decide (the methods below, in the order they are applied) and integrates.
+class Stepper {
+ public:
+  Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec);
+  SimulatedWorld run();
+
+ private:
+  void locate(double t);
+  void record(int k, double t);
+  void count_contacts();
+  double command(size_t i, double t);
+  void try_lane_change(size_t i, double t);
+  // my_lat: the driver's lateral offset from its path as the step began (before a lane change).
+  void follow_vehicles(size_t i, double my_lat, Command& c) const;
+  double pass_statics(size_t i, double my_lat, Command& c);
+  void steer_nudge(size_t i, double target, Command& c);
+  bool watch_pedestrians(size_t i, double t, double my_lat, Command& c) const;
+  void obey_lights(size_t i, double t, Command& c);
+  void stop_signs(size_t i, double t, Command& c);
+  bool stop_sign_clear(size_t i, const Segment::StopSign& ss, const ConnectorInfo* ci, bool all_way) const;
+  bool give_way(size_t i, double t, Command& c) const;
+  double resolve(size_t i, const Command& c) const;
+  void integrate(double t);
+  bool yields_to(MapId mine, MapId other) const {
+    const ConnectorInfo* a = town_.connector(mine);
+    const ConnectorInfo* b = town_.connector(other);
+    if (!a || !b) return false;
+    return b->rank > a->rank || (b->rank == a->rank && other < mine);
+  }
+
+  const Town& town_;
+  const scene::Map& map_;
+  const WorldSpec& spec_;
+  std::vector<Driver> drivers_;
+  std::vector<MapId> signalised_;
+  std::vector<std::array<Point, 4>> static_box_;
+  std::vector<double> accel_;
+  std::vector<Pose> pose_;
+  std::vector<Point> centre_;
+  std::vector<std::array<Point, 4>> box_;
+  std::vector<Approach> approach_;
+  std::unordered_map<MapId, std::vector<int>> on_connector_;
+  SimulatedWorld out_;
+};
+
+Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec) : town_(town), map_(map), spec_(spec) {
+  drivers_.reserve(spec.vehicles.size());
   int ego = -1;
   for (const VehicleSpec& v : spec.vehicles) {
     Driver d;
@@ -233,7 +294,7 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
     d.s = v.s0, d.v = v.v0;
     if (v.is_ego) {
       if (ego >= 0) throw std::invalid_argument("world: more than one ego vehicle");
-      ego = static_cast<int>(drivers.size());
+      ego = static_cast<int>(drivers_.size());
       d.front = scene::kPacifica.front_length;
       d.center = scene::kPacifica.center_offset();
       d.length = scene::kPacifica.length(), d.width = scene::kPacifica.width;
@@ -241,385 +302,442 @@ SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec
       d.front = 0.5 * v.length;
       d.length = v.length, d.width = v.width;
     }
-    drivers.push_back(std::move(d));
+    d.static_extent.assign(spec.statics.size(), std::nullopt);
+    drivers_.push_back(std::move(d));
   }
   if (ego < 0) throw std::invalid_argument("world: no ego vehicle");
-
-  std::vector<MapId> signalised;
   for (const auto& c : map.data().lane_connectors)
-    if (c.has_traffic_light()) signalised.push_back(c.id);
-  std::vector<std::array<Point, 4>> static_box;
-  for (const StaticSpec& s : spec.statics) static_box.push_back(scene::box_corners(s.pose, s.length, s.width));
-  for (Driver& d : drivers) d.static_extent.assign(spec.statics.size(), std::nullopt);
+    if (c.has_traffic_light()) signalised_.push_back(c.id);
+  for (const StaticSpec& s : spec.statics) static_box_.push_back(scene::box_corners(s.pose, s.length, s.width));
+  const size_t n = drivers_.size();
+  accel_.resize(n), pose_.resize(n), centre_.resize(n), box_.resize(n), approach_.resize(n);
+}
 
-  const int steps = static_cast<int>(std::lround(spec.duration_s / kLogDt));
-  SimulatedWorld out;
-  out.frames.reserve(static_cast<size_t>(steps));
-  const size_t n = drivers.size();
-  std::vector<double> accel(n);
-  std::vector<Pose> pose(n);
-  std::vector<Point> centre(n);
-  std::vector<std::array<Point, 4>> box(n);
-  // The connector each driver is in or next enters (within 50 m): id, distance to it, time to it.
-  struct Approach {
-    MapId id = 0;
-    double dist = INFINITY, eta = INFINITY;
-    bool inside = false;
-  };
-  std::vector<Approach> approach(n);
-  std::unordered_map<MapId, std::vector<int>> on_connector;
-  auto yields_to = [&](MapId mine, MapId other) {
-    const ConnectorInfo* a = town.connector(mine);
-    const ConnectorInfo* b = town.connector(other);
-    if (!a || !b) return false;
-    return b->rank > a->rank || (b->rank == a->rank && other < mine);
-  };
-  SimulatedWorld::Decisions& dec = out.expert;
-
+SimulatedWorld Stepper::run() {
+  const int steps = static_cast<int>(std::lround(spec_.duration_s / kLogDt));
+  out_.frames.reserve(static_cast<size_t>(steps));
   for (int k = 0; k < steps; ++k) {
     const double t = k * kLogDt;
-    on_connector.clear();
-    for (size_t i = 0; i < n; ++i) {
-      Driver& d = drivers[i];
-      if (d.gone) continue;
-      pose[i] = d.path().pose(d.s, d.lateral(t));
-      pose[i].heading = scene::wrap_angle(pose[i].heading + std::atan2(d.lateral_rate(t), std::max(d.v, 0.5)));
-      centre[i] = scene::to_global(pose[i], {d.center, 0.0});
-      box[i] = scene::box_corners({centre[i].x, centre[i].y, pose[i].heading}, d.length, d.width);
-      approach[i] = {};
-      const double fs = d.s + d.front;
-      for (const auto& c : d.segs[d.seg].connectors) {
-        if (c.a1 < d.s - d.front) continue;  // left behind (rear clear of it)
-        if (c.a0 - fs > 50.0) break;
-        approach[i] = {c.id, std::max(0.0, c.a0 - fs), std::max(0.0, c.a0 - fs) / std::max(d.v, 1.0), c.a0 <= fs};
-        on_connector[c.id].push_back(static_cast<int>(i));
-        break;
+    locate(t);
+    record(k, t);
+    count_contacts();
+    for (size_t i = 0; i < drivers_.size(); ++i)
+      if (!drivers_[i].gone) accel_[i] = command(i, t);
+    integrate(t);
+  }
+  return std::move(out_);
+}
+
+// Poses and boxes at time t, and the connector each driver is in or comes up to.
+void Stepper::locate(double t) {
+  on_connector_.clear();
+  for (size_t i = 0; i < drivers_.size(); ++i) {
+    Driver& d = drivers_[i];
+    if (d.gone) continue;
+    pose_[i] = d.path().pose(d.s, d.lateral(t));
+    pose_[i].heading = scene::wrap_angle(pose_[i].heading + std::atan2(d.lateral_rate(t), std::max(d.v, 0.5)));
+    centre_[i] = scene::to_global(pose_[i], {d.center, 0.0});
+    box_[i] = scene::box_corners({centre_[i].x, centre_[i].y, pose_[i].heading}, d.length, d.width);
+    approach_[i] = {};
+    const double fs = d.s + d.front;
+    for (const auto& c : d.segs[d.seg].connectors) {
+      if (c.a1 < d.s - d.front) continue;  // left behind (rear clear of it)
+      if (c.a0 - fs > 50.0) break;
+      approach_[i] = {c.id, std::max(0.0, c.a0 - fs), std::max(0.0, c.a0 - fs) / std::max(d.v, 1.0), c.a0 <= fs};
+      on_connector_[c.id].push_back(static_cast<int>(i));
+      break;
+    }
+  }
+}
+
+void Stepper::record(int k, double t) {
+  scene::Frame f;
+  f.timestamp_us = static_cast<std::int64_t>(k) * 50'000;
+  for (size_t i = 0; i < drivers_.size(); ++i) {
+    const Driver& d = drivers_[i];
+    if (d.gone) continue;
+    const double kap = d.path().curvature(d.s);
+    if (d.spec->is_ego) {
+      scene::EgoState& e = f.ego;
+      e.timestamp_us = f.timestamp_us;
+      e.rear_axle = pose_[i];
+      e.vx = d.v, e.vy = 0.0;
+      e.ax = d.a, e.ay = d.v * d.v * kap;
+      e.yaw_rate = d.v * kap;
+      continue;
+    }
+    scene::TrackedObject o;
+    o.track_token = d.spec->token;
+    o.type = d.spec->type;
+    o.center = {centre_[i].x, centre_[i].y, pose_[i].heading};
+    o.length = d.length, o.width = d.width, o.height = d.spec->height;
+    o.vx = d.v * std::cos(pose_[i].heading), o.vy = d.v * std::sin(pose_[i].heading);
+    f.objects.push_back(std::move(o));
+  }
+  for (const PedestrianSpec& p : spec_.pedestrians) {
+    const Point q = pedestrian_at(p, t), q1 = pedestrian_at(p, t + 0.1);
+    const Point vel = 10.0 * (q1 - q);
+    scene::TrackedObject o;
+    o.track_token = p.token;
+    o.type = scene::ObjectType::Pedestrian;
+    const double h = scene::norm(vel) > 0.05 ? std::atan2(vel.y, vel.x) : 0.0;
+    o.center = {q.x, q.y, h};
+    o.length = 0.7, o.width = 0.7, o.height = 1.75;
+    o.vx = vel.x, o.vy = vel.y;
+    f.objects.push_back(std::move(o));
+  }
+  for (const StaticSpec& s : spec_.statics) {
+    scene::TrackedObject o;
+    o.track_token = s.token;
+    o.type = s.type;
+    o.center = s.pose;
+    o.length = s.length, o.width = s.width, o.height = s.height;
+    f.objects.push_back(std::move(o));
+  }
+  for (MapId c : signalised_) f.lights.push_back({c, light_at(spec_, c, t)});
+  out_.frames.push_back(std::move(f));
+}
+
+void Stepper::count_contacts() {
+  const size_t n = drivers_.size();
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j)
+      if (!drivers_[i].gone && !drivers_[j].gone && !drivers_[i].spec->is_ego && !drivers_[j].spec->is_ego &&
+          near(centre_[i], centre_[j], 0.5 * (drivers_[i].length + drivers_[j].length)) && scene::boxes_overlap(box_[i], box_[j]))
+        ++out_.agent_contacts;
+}
+
+double Stepper::command(size_t i, double t) {
+  Driver& d = drivers_[i];
+  const double my_lat = d.lateral(t);
+  try_lane_change(i, t);
+  const VehicleSpec& vs = *d.spec;
+  const Segment& sg = d.segs[d.seg];
+  const double fs = d.s + d.front;
+  Command c;
+  // Desired speed: cruise, the limits and curvature ahead (braking 1 m/s^2 to them).
+  c.v0 = std::max(reachable_speed(sg.vmax, sg.path.length(), d.s, vs.desired_speed, 80.0, 1.0), 0.1);
+  c.a = std::max(vs.style.accel * (1.0 - std::pow(d.v / c.v0, 4)), -2.0);
+  follow_vehicles(i, my_lat, c);
+  steer_nudge(i, pass_statics(i, my_lat, c), c);
+  const bool ped_stop = watch_pedestrians(i, t, my_lat, c);
+  obey_lights(i, t, c);
+  if (vs.stop_at && d.seg == 0 && (!vs.stop_until_t || t < *vs.stop_until_t)) c.stops.push_back(*vs.stop_at - fs);
+  stop_signs(i, t, c);
+  const bool yielding = give_way(i, t, c);
+  if (vs.is_ego) {
+    SimulatedWorld::Decisions& dec = out_.expert;
+    if (yielding && !d.was_yielding) ++dec.yields;
+    if (ped_stop && d.v < 0.3 && !d.was_ped_stopped) ++dec.pedestrian_stops;
+    d.was_ped_stopped = ped_stop && d.v < 0.3;
+  }
+  d.was_yielding = yielding;
+  // A lane change not yet made: do not run out of lane.
+  if (d.seg + 1 < d.segs.size()) c.stops.push_back(sg.path.length() - fs - 3.0);
+  return resolve(i, c);
+}
+
+// Lane change: to the next segment when the target lane has room ahead and behind.
+void Stepper::try_lane_change(size_t i, double t) {
+  Driver& d = drivers_[i];
+  const VehicleSpec& vs = *d.spec;
+  const Path& path = d.segs[d.seg].path;
+  const double front_s = d.s + d.front;
+  if (!(d.seg + 1 < d.segs.size() && t >= vs.lane_change_after && d.v > 2.5 && d.s >= path.element_start(path.elements().size() - 1) + 2.0 &&
+        path.length() - front_s > 12.0))
+    return;
+  const Path& next = d.segs[d.seg + 1].path;
+  const auto me = next.project_near(pose_[i].point(), 0.0, 0.0, next.length());
+  bool room = me.distance < 6.0;
+  for (size_t j = 0; j < drivers_.size() && room; ++j) {
+    const Driver& o = drivers_[j];
+    if (j == i || o.gone || scene::distance(centre_[j], centre_[i]) > 80.0) continue;
+    const auto pr = next.project_near(centre_[j], me.arc, 80.0, 80.0);
+    if (std::abs(pr.lateral) > 0.5 * (town_.lane_width + o.width) || pr.distance > 4.0) continue;
+    if (pr.arc >= me.arc) room = pr.arc - 0.5 * o.length - (me.arc + d.front) >= 3.0 + 0.8 * d.v + 2.0 * std::max(0.0, d.v - o.v);
+    else room = (me.arc - (d.length - d.front)) - (pr.arc + 0.5 * o.length) >= 3.0 + 0.9 * o.v + 2.5 * std::max(0.0, o.v - d.v);
+  }
+  for (size_t j = 0; j < spec_.statics.size() && room; ++j) {
+    const auto pr = next.project_near(spec_.statics[j].pose.point(), me.arc, 10.0, 60.0);
+    if (std::abs(pr.lateral) < 0.5 * (town_.lane_width + spec_.statics[j].width) && pr.arc > me.arc - 8.0 && pr.arc < me.arc + 25.0) room = false;
+  }
+  if (room) {
+    d.seg += 1;
+    std::fill(d.static_extent.begin(), d.static_extent.end(), std::nullopt);
+    d.s = me.arc;
+    d.lc_from = me.lateral - d.nudge;
+    d.lc_t0 = t;
+    d.lc_dur = std::clamp(30.0 / std::max(d.v, 1.0), 3.5, 6.0);
+    if (vs.is_ego) ++out_.expert.lane_changes;
+  } else if (vs.is_ego) {
+    ++out_.expert.lane_change_waits;
+  }
+}
+
+// Vehicles ahead in the corridor, moving the same way: IDM behind the moving ones, a stop
+// behind the standing ones.
+void Stepper::follow_vehicles(size_t i, double my_lat, Command& c) const {
+  const Driver& d = drivers_[i];
+  const DrivingStyle& st = d.spec->style;
+  const Path& p = d.path();
+  const double fs = d.s + d.front;
+  for (size_t j = 0; j < drivers_.size(); ++j) {
+    if (j == i || drivers_[j].gone) continue;
+    if (std::abs(centre_[j].x - centre_[i].x) > 90.0 || std::abs(centre_[j].y - centre_[i].y) > 90.0) continue;
+    const Point rel = scene::to_local(pose_[i], centre_[j]);
+    if (rel.x < -2.0 || rel.x > 90.0 || std::abs(rel.y) > 0.5 * rel.x + 8.0) continue;
+    const double dist = scene::norm(rel);  // the arc to it is at least this
+    const auto pr = p.project_near(centre_[j], d.s + dist, 8.0, 0.6 * dist + 8.0);
+    if (pr.arc <= d.s || pr.distance > 10.0) continue;
+    const double half = 0.5 * (d.width + drivers_[j].width) + 0.3;
+    if (std::abs(pr.lateral - my_lat) >= half && std::abs(pr.lateral) >= half) continue;
+    if (std::abs(scene::wrap_angle(pose_[j].heading - p.heading(pr.arc))) > 1.0) continue;
+    const double gap = pr.arc - fs - 0.5 * drivers_[j].length, v_lead = drivers_[j].v;
+    if (v_lead < 0.5) {
+      c.stops.push_back(gap - st.min_gap);
+      continue;
+    }
+    const double s_star = st.min_gap + std::max(0.0, d.v * st.headway + d.v * (d.v - v_lead) / (2.0 * std::sqrt(st.accel * st.decel)));
+    c.a = std::min(c.a, st.accel * (1.0 - std::pow(d.v / c.v0, 4) - std::pow(s_star / std::max(gap, 0.1), 2)));
+  }
+}
+
+// Static objects: steer around those that stick into the lane where there is room (on the
+// road, nobody coming the other way), stop behind the rest. Returns the nudge wanted.
+double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
+  Driver& d = drivers_[i];
+  const Path& p = d.path();
+  const double fs = d.s + d.front;
+  double nudge_target = 0.0;
+  for (size_t j = 0; j < spec_.statics.size(); ++j) {
+    const StaticSpec& sto = spec_.statics[j];
+    if (std::abs(sto.pose.x - centre_[i].x) > 60.0 || std::abs(sto.pose.y - centre_[i].y) > 60.0) continue;
+    const Point rel = scene::to_local(pose_[i], sto.pose.point());
+    if (rel.x < -d.length - 3.0 || rel.x > 55.0 || std::abs(rel.y) > 0.3 * std::max(rel.x, 0.0) + 0.5 * sto.length + 4.5) continue;
+    if (!d.static_extent[j]) d.static_extent[j] = extent_on(p, static_box_[j], d.s);
+    const Extent& e = *d.static_extent[j];
+    if (e.arc1 <= d.s - d.length || e.arc0 > d.s + 50.0 || e.dist > 6.0) continue;
+    const double half = 0.5 * d.width + 0.35;
+    // Clear of the lane's middle: only the current offset matters.
+    if ((e.hi < -half - 0.05 || e.lo > half + 0.05) && (e.hi < my_lat - half || e.lo > my_lat + half)) continue;
+    // Pass on the side away from it.
+    const bool pass_left = 0.5 * (e.lo + e.hi) < 0.0;
+    const double need = pass_left ? e.hi + half : e.lo - half;
+    const double room = 0.5 * town_.lane_width - 0.5 * d.width + 1.1;  // up to 1.1 m over the lane line
+    bool ok = std::abs(need) <= room && e.arc0 > d.s - d.length;
+    if (ok) {
+      const Pose at = p.pose(std::max(e.arc0, d.s), need);
+      for (const Point& q : scene::box_corners({at.x, at.y, at.heading}, d.length + 2.0, d.width)) ok &= map_.in_drivable_area(q);
+      for (size_t jj = 0; jj < drivers_.size() && ok; ++jj) {
+        if (jj == i || drivers_[jj].gone || scene::distance(centre_[jj], at.point()) > 70.0) continue;
+        const auto pr = p.project_near(centre_[jj], d.s, 5.0, 90.0);
+        const bool oncoming = std::abs(scene::wrap_angle(pose_[jj].heading - p.heading(pr.arc))) > 2.0;
+        if (oncoming && std::abs(pr.lateral - need) < 0.5 * (d.width + drivers_[jj].width) + 0.5) ok = false;
       }
     }
-
-    // ---- record the frame at time t
-    scene::Frame f;
-    f.timestamp_us = static_cast<std::int64_t>(k) * 50'000;
-    for (size_t i = 0; i < n; ++i) {
-      const Driver& d = drivers[i];
-      if (d.gone) continue;
-      const double kap = d.path().curvature(d.s);
-      if (d.spec->is_ego) {
-        scene::EgoState& e = f.ego;
-        e.timestamp_us = f.timestamp_us;
-        e.rear_axle = pose[i];
-        e.vx = d.v, e.vy = 0.0;
-        e.ax = d.a, e.ay = d.v * d.v * kap;
-        e.yaw_rate = d.v * kap;
-        continue;
-      }
-      scene::TrackedObject o;
-      o.track_token = d.spec->token;
-      o.type = d.spec->type;
-      o.center = {centre[i].x, centre[i].y, pose[i].heading};
-      o.length = d.length, o.width = d.width, o.height = d.spec->height;
-      o.vx = d.v * std::cos(pose[i].heading), o.vy = d.v * std::sin(pose[i].heading);
-      f.objects.push_back(std::move(o));
+    if (ok) {
+      if (std::abs(need) > std::abs(nudge_target)) nudge_target = need;
+      if (std::abs(my_lat - need) > 0.15) c.stops.push_back(e.arc0 - fs - 1.0);  // not there yet: hold short
+    } else {
+      c.stops.push_back(e.arc0 - fs - d.spec->style.min_gap);
     }
-    for (const PedestrianSpec& p : spec.pedestrians) {
-      const Point q = pedestrian_at(p, t), q1 = pedestrian_at(p, t + 0.1);
-      const Point vel = 10.0 * (q1 - q);
-      scene::TrackedObject o;
-      o.track_token = p.token;
-      o.type = scene::ObjectType::Pedestrian;
-      const double h = scene::norm(vel) > 0.05 ? std::atan2(vel.y, vel.x) : 0.0;
-      o.center = {q.x, q.y, h};
-      o.length = 0.7, o.width = 0.7, o.height = 1.75;
-      o.vx = vel.x, o.vy = vel.y;
-      f.objects.push_back(std::move(o));
-    }
-    for (const StaticSpec& s : spec.statics) {
-      scene::TrackedObject o;
-      o.track_token = s.token;
-      o.type = s.type;
-      o.center = s.pose;
-      o.length = s.length, o.width = s.width, o.height = s.height;
-      f.objects.push_back(std::move(o));
-    }
-    for (MapId c : signalised) f.lights.push_back({c, light_at(spec, c, t)});
-    out.frames.push_back(std::move(f));
-    for (size_t i = 0; i < n; ++i)
-      for (size_t j = i + 1; j < n; ++j)
-        if (!drivers[i].gone && !drivers[j].gone && !drivers[i].spec->is_ego && !drivers[j].spec->is_ego &&
-            near(centre[i], centre[j], 0.5 * (drivers[i].length + drivers[j].length)) && scene::boxes_overlap(box[i], box[j])) {
-          ++out.agent_contacts;
-        }
+  }
+  return nudge_target;
+}
 
-    // ---- decisions and accelerations
-    for (size_t i = 0; i < n; ++i) {
-      Driver& d = drivers[i];
-      if (d.gone) continue;
-      const VehicleSpec& vs = *d.spec;
-      const DrivingStyle& st = vs.style;
-      const bool is_ego = vs.is_ego;
-      const Path& path = d.segs[d.seg].path;
-      const double front_s = d.s + d.front;
-      const double my_lat = d.lateral(t);
+// The nudge moves at most 0.8 m/s (and 0.15 v), with 0.7 m/s^2 of lateral acceleration,
+// and the car slows to 7 m/s while it is out.
+void Stepper::steer_nudge(size_t i, double target, Command& c) {
+  Driver& d = drivers_[i];
+  const double rate_max = std::min(0.8, 0.15 * d.v);
+  const double want = std::clamp(2.0 * (target - d.nudge), -rate_max, rate_max);
+  d.nudge_rate = std::clamp(want, d.nudge_rate - 0.7 * kLogDt, d.nudge_rate + 0.7 * kLogDt);
+  const bool nudging = std::abs(target) > 0.05;
+  if (d.spec->is_ego && nudging && !d.was_nudging) ++out_.expert.nudges;
+  d.was_nudging = nudging;
+  if (nudging) c.v0 = std::min(c.v0, 7.0);
+}
 
-      // Lane change: to the next segment when the target lane has room ahead and behind.
-      if (d.seg + 1 < d.segs.size() && t >= vs.lane_change_after && d.v > 2.5 && d.s >= path.element_start(path.elements().size() - 1) + 2.0 &&
-          path.length() - front_s > 12.0) {
-        const Path& next = d.segs[d.seg + 1].path;
-        const auto me = next.project_near(pose[i].point(), 0.0, 0.0, next.length());
-        bool room = me.distance < 6.0;
-        for (size_t j = 0; j < n && room; ++j) {
-          if (j == i || drivers[j].gone || scene::distance(centre[j], centre[i]) > 80.0) continue;
-          const auto pr = next.project_near(centre[j], me.arc, 80.0, 80.0);
-          if (std::abs(pr.lateral) > 0.5 * (town.lane_width + drivers[j].width) || pr.distance > 4.0) continue;
-          const double vj = drivers[j].v;
-          if (pr.arc >= me.arc) room = pr.arc - 0.5 * drivers[j].length - (me.arc + d.front) >= 3.0 + 0.8 * d.v + 2.0 * std::max(0.0, d.v - vj);
-          else room = (me.arc - (d.length - d.front)) - (pr.arc + 0.5 * drivers[j].length) >= 3.0 + 0.9 * vj + 2.5 * std::max(0.0, vj - d.v);
-        }
-        for (size_t j = 0; j < spec.statics.size() && room; ++j) {
-          const auto pr = next.project_near(spec.statics[j].pose.point(), me.arc, 10.0, 60.0);
-          if (std::abs(pr.lateral) < 0.5 * (town.lane_width + spec.statics[j].width) && pr.arc > me.arc - 8.0 && pr.arc < me.arc + 25.0) room = false;
-        }
-        if (room) {
-          d.seg += 1;
-          std::fill(d.static_extent.begin(), d.static_extent.end(), std::nullopt);
-          d.s = me.arc;
-          d.lc_from = me.lateral - d.nudge;
-          d.lc_t0 = t;
-          d.lc_dur = std::clamp(30.0 / std::max(d.v, 1.0), 3.5, 6.0);
-          if (is_ego) ++dec.lane_changes;
-        } else if (is_ego) {
-          ++dec.lane_change_waits;
-        }
-      }
-      Segment& sg = d.segs[d.seg];
-      const Path& p = sg.path;
-      const double fs = d.s + d.front;
-
-      // Desired speed: cruise, the limits and curvature ahead (braking 1 m/s^2 to them).
-      double v0 = std::max(reachable_speed(sg.vmax, p.length(), d.s, vs.desired_speed, 80.0, 1.0), 0.1);
-      const double a_max = st.accel, b_comf = st.decel;
-      double a_cmd = a_max * (1.0 - std::pow(d.v / v0, 4));
-      a_cmd = std::max(a_cmd, -2.0);
-
-      std::vector<double> stops;  // distances from the front bumper to where it must stop
-      auto leader = [&](double gap, double v_lead) {
-        if (v_lead < 0.5) {
-          stops.push_back(gap - st.min_gap);
-          return;
-        }
-        const double s_star = st.min_gap + std::max(0.0, d.v * st.headway + d.v * (d.v - v_lead) / (2.0 * std::sqrt(a_max * b_comf)));
-        a_cmd = std::min(a_cmd, a_max * (1.0 - std::pow(d.v / v0, 4) - std::pow(s_star / std::max(gap, 0.1), 2)));
-      };
-      // Vehicles ahead in the corridor, moving the same way.
-      for (size_t j = 0; j < n; ++j) {
-        if (j == i || drivers[j].gone) continue;
-        if (std::abs(centre[j].x - centre[i].x) > 90.0 || std::abs(centre[j].y - centre[i].y) > 90.0) continue;
-        const Point rel = scene::to_local(pose[i], centre[j]);
-        if (rel.x < -2.0 || rel.x > 90.0 || std::abs(rel.y) > 0.5 * rel.x + 8.0) continue;
-        const double dist = scene::norm(rel);  // the arc to it is at least this
-        const auto pr = p.project_near(centre[j], d.s + dist, 8.0, 0.6 * dist + 8.0);
-        if (pr.arc <= d.s || pr.distance > 10.0) continue;
-        const double half = 0.5 * (d.width + drivers[j].width) + 0.3;
-        if (std::abs(pr.lateral - my_lat) >= half && std::abs(pr.lateral) >= half) continue;
-        if (std::abs(scene::wrap_angle(pose[j].heading - p.heading(pr.arc))) > 1.0) continue;
-        leader(pr.arc - fs - 0.5 * drivers[j].length, drivers[j].v);
-      }
-      // Static objects: steer around those that stick into the lane where there is room,
-      // stop behind the rest.
-      double nudge_target = 0.0;
-      for (size_t j = 0; j < spec.statics.size(); ++j) {
-        const StaticSpec& sto = spec.statics[j];
-        if (std::abs(sto.pose.x - centre[i].x) > 60.0 || std::abs(sto.pose.y - centre[i].y) > 60.0) continue;
-        const Point rel = scene::to_local(pose[i], sto.pose.point());
-        if (rel.x < -d.length - 3.0 || rel.x > 55.0 || std::abs(rel.y) > 0.3 * std::max(rel.x, 0.0) + 0.5 * sto.length + 4.5) continue;
-        if (!d.static_extent[j]) d.static_extent[j] = extent_on(p, static_box[j], d.s);
-        const Extent& e = *d.static_extent[j];
-        if (e.arc1 <= d.s - d.length || e.arc0 > d.s + 50.0 || e.dist > 6.0) continue;
-        const double half = 0.5 * d.width + 0.35;
-        if (e.hi < -half - 0.05 || e.lo > half + 0.05) {
-          // Clear of the lane's middle: only the current offset matters.
-          if (e.hi < my_lat - half || e.lo > my_lat + half) continue;
-        }
-        // Pass on the side away from it.
-        const bool pass_left = 0.5 * (e.lo + e.hi) < 0.0;
-        const double need = pass_left ? e.hi + half : e.lo - half;
-        const double room = 0.5 * town.lane_width - 0.5 * d.width + 1.1;  // up to 1.1 m over the lane line
-        bool ok = std::abs(need) <= room && e.arc0 > d.s - d.length;
-        if (ok) {  // the shifted box stays on the road, and no one comes the other way there
-          const Pose at = p.pose(std::max(e.arc0, d.s), need);
-          for (const Point& c : scene::box_corners({at.x, at.y, at.heading}, d.length + 2.0, d.width)) ok &= map.in_drivable_area(c);
-          for (size_t jj = 0; jj < n && ok; ++jj) {
-            if (jj == i || drivers[jj].gone || scene::distance(centre[jj], at.point()) > 70.0) continue;
-            const auto pr = p.project_near(centre[jj], d.s, 5.0, 90.0);
-            const bool oncoming = std::abs(scene::wrap_angle(pose[jj].heading - p.heading(pr.arc))) > 2.0;
-            if (oncoming && std::abs(pr.lateral - need) < 0.5 * (d.width + drivers[jj].width) + 0.5) ok = false;
-          }
-        }
-        if (ok) {
-          if (std::abs(need) > std::abs(nudge_target)) nudge_target = need;
-          if (std::abs(my_lat - need) > 0.15) stops.push_back(e.arc0 - fs - 1.0);  // not there yet: hold short
-        } else {
-          stops.push_back(e.arc0 - fs - st.min_gap);
-        }
-      }
-      {  // The nudge moves at most 0.8 m/s (and 0.15 v), with 0.7 m/s^2 of lateral acceleration.
-        const double rate_max = std::min(0.8, 0.15 * d.v);
-        const double want = std::clamp(2.0 * (nudge_target - d.nudge), -rate_max, rate_max);
-        d.nudge_rate = std::clamp(want, d.nudge_rate - 0.7 * kLogDt, d.nudge_rate + 0.7 * kLogDt);
-        const bool nudging = std::abs(nudge_target) > 0.05;
-        if (is_ego && nudging && !d.was_nudging) ++dec.nudges;
-        d.was_nudging = nudging;
-        if (nudging) v0 = std::min(v0, 7.0);
-      }
-      // Pedestrians in (or, for the expert, about to step into) a crosswalk on the path, or on the path.
-      bool ped_stop = false;
-      for (const PedestrianSpec& ped : spec.pedestrians) {
-        const Point q0 = pedestrian_at(ped, t);
-        if (std::abs(q0.x - centre[i].x) > 65.0 || std::abs(q0.y - centre[i].y) > 65.0) continue;
-        const Point rel = scene::to_local(pose[i], q0);
-        if (rel.x < -8.0 || rel.x > 65.0 || std::abs(rel.y) > 0.6 * std::max(rel.x, 0.0) + 10.0) continue;
-        const double horizon = is_ego ? 3.0 : 0.0;
-        for (double dt = 0.0; dt <= horizon + 1e-9; dt += 0.5) {
-          const Point q = pedestrian_at(ped, t + dt);
-          if (scene::to_local(pose[i], q).x < -3.0) continue;
-          const auto pr = p.project_near(q, d.s, 5.0, 60.0);
-          if (pr.arc > d.s && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) stops.push_back(pr.arc - fs - 2.5), ped_stop = true;
-          for (const auto& cw : sg.crosswalks) {
-            if (cw.a1 < fs || cw.a0 > d.s + 60.0) continue;
-            if (fs > cw.a0 + 0.5) continue;  // already in it: clear it
-            if (scene::contains(*cw.polygon, q)) stops.push_back(cw.a0 - fs - 1.0), ped_stop = true;
-          }
-        }
-      }
-      // Lights: stop 4.5 m before the connector on red, and on yellow when it can stop comfortably.
-      for (const auto& c : sg.connectors) {
-        if (!c.signalised || !vs.obeys_lights) continue;
-        const double gap = c.a0 - 4.5 - fs;
-        if (gap < -0.5 || gap > 100.0) continue;
-        const auto status = light_at(spec, c.id, t);
-        if (status == scene::LightStatus::Green) continue;
-        const double need = d.v * d.v / (2.0 * std::max(gap, 0.1));
-        if (status == scene::LightStatus::Yellow) {
-          const bool stop = need <= (is_ego ? 2.6 : 2.2);
-          if (is_ego && d.v > 1.0 && d.yellow_seen.insert(c.id).second) ++(stop ? dec.yellow_stops : dec.yellow_goes);
-          if (!stop) continue;
-        } else if (need > 3.5) {
-          continue;  // too late to stop: go
-        }
-        stops.push_back(gap);
-      }
-      if (vs.stop_at && d.seg == 0 && (!vs.stop_until_t || t < *vs.stop_until_t)) stops.push_back(*vs.stop_at - fs);
-      // Stop signs: a full stop at the line, a wait, then go when clear; creep to the junction edge meanwhile.
-      for (auto& ss : sg.stop_signs) {
-        const double gap = ss.arc - fs;
-        if (ss.served || gap < -6.0 || gap > 80.0) continue;
-        const ConnectorInfo* ci = town.connector(ss.connector);
-        const JunctionInfo* jn = ci ? &town.junctions[static_cast<size_t>(ci->junction)] : nullptr;
-        const double conn_start = gap + 3.5;  // the line lies 3-4 m before the junction edge
-        if (!ss.creeping) stops.push_back(gap);
-        else stops.push_back(conn_start - 0.5), v0 = std::min(v0, 1.0);
-        if (d.v < 0.05 && (ss.creeping || gap < 1.0)) {
-          if (ss.arrived < 0.0) ss.arrived = t;
-          ss.waited += kLogDt;
-          bool clear = true;
-          if (ci)
-            for (MapId other : ci->conflicts) {
-              const auto it = on_connector.find(other);
-              if (it == on_connector.end()) continue;
-              for (int j : it->second) {
-                const Approach& aj = approach[static_cast<size_t>(j)];
-                const bool all_way = jn && jn->control == Control::AllWayStop;
-                if (aj.inside) clear = false;
-                else if (!all_way && yields_to(ss.connector, other) && aj.eta < st.critical_gap && drivers[static_cast<size_t>(j)].v > 0.5) clear = false;
-                else if (all_way) {  // first come, first served among those waiting at the lines
-                  const Driver& dj = drivers[static_cast<size_t>(j)];
-                  for (const auto& os : dj.segs[dj.seg].stop_signs)
-                    if (os.connector == other && !os.served && os.arrived >= 0.0 && os.arrived < ss.arrived) clear = false;
-                  if (aj.dist < 8.0 && dj.v > 1.0) clear = false;
-                }
-              }
-            }
-          const double wait = jn && jn->control == Control::AllWayStop ? 1.0 : 1.5;
-          if (ss.waited >= wait && clear) {
-            ss.served = true;
-            if (is_ego) ++dec.stop_signs;
-          } else if (ss.waited >= wait + 1.0 && !ss.creeping && conn_start > 1.5) {
-            ss.creeping = true;
-            if (is_ego) ++dec.creeps;
-          }
-        }
-      }
-      // Right of way: hold at the junction edge for conflicting traffic with priority.
-      bool yielding = false;
-      if (const Approach& me = approach[i]; me.id && !me.inside) {
-        bool at_sign = false;
-        for (const auto& ss : sg.stop_signs) at_sign |= ss.connector == me.id;  // the stop sign decides there
-        const bool committed = me.dist < d.v * d.v / (2.0 * 3.0) + 0.5 && d.v > 2.0;
-        const ConnectorInfo* ci = town.connector(me.id);
-        if (ci && !at_sign && !committed && me.dist < 40.0) {
-          for (MapId other : ci->conflicts) {
-            if (!yields_to(me.id, other)) continue;
-            if (const auto* c = map.lane_connector(other); c && c->has_traffic_light() && light_at(spec, other, t) == scene::LightStatus::Red) continue;
-            const auto it = on_connector.find(other);
-            if (it == on_connector.end()) continue;
-            for (int j : it->second) {
-              const Approach& aj = approach[static_cast<size_t>(j)];
-              const double my_eta = me.dist / std::max(d.v, 1.0);
-              if (aj.inside || (aj.eta < st.critical_gap + std::min(my_eta, 3.0) && drivers[static_cast<size_t>(j)].v > 0.5)) yielding = true;
-            }
-          }
-          if (yielding) stops.push_back(me.dist - 1.0);
-        }
-      }
-      if (is_ego && yielding && !d.was_yielding) ++dec.yields;
-      d.was_yielding = yielding;
-      if (is_ego && ped_stop && d.v < 0.3 && !d.was_ped_stopped) ++dec.pedestrian_stops;
-      if (is_ego) d.was_ped_stopped = ped_stop && d.v < 0.3;
-      // A lane change not yet made: do not run out of lane.
-      if (d.seg + 1 < d.segs.size()) stops.push_back(p.length() - fs - 3.0);
-
-      const double stop_decel = is_ego ? 1.0 : 1.5;
-      for (double gap : stops) {
-        const double dist = gap - 0.3;
-        if (dist > 150.0) continue;
-        if (dist <= 0.05) {
-          a_cmd = std::min(a_cmd, d.v > 0.05 ? -4.0 : -d.v / kLogDt);
-          continue;
-        }
-        const double v_t = std::sqrt(2.0 * stop_decel * dist);
-        a_cmd = std::min(a_cmd, d.v > v_t ? -d.v * d.v / (2.0 * dist) : std::min(a_cmd, (v_t - d.v) / 0.5));
-      }
-      a_cmd = std::min(a_cmd, std::max(-2.0, a_max * (1.0 - std::pow(d.v / v0, 4))));  // v0 may have dropped above
-      // Comfort: jerk and acceleration limits (the expert's are inside nuPlan's bounds).
-      const double jerk = is_ego ? 2.8 : 6.0;
-      const double a_lo = is_ego ? -3.8 : -5.0, a_hi = is_ego ? 1.5 : 2.5;
-      a_cmd = std::clamp(a_cmd, a_lo, a_hi);
-      // Release the brake as the speed runs out (|a| <= sqrt(j v)), so the stop itself is inside the jerk limit.
-      if (is_ego && a_cmd < 0.0) a_cmd = std::max(a_cmd, -std::sqrt(jerk * d.v));
-      a_cmd = std::clamp(a_cmd, d.a - jerk * kLogDt, d.a + jerk * kLogDt);
-      accel[i] = a_cmd;
-    }
-    // ---- integrate
-    for (size_t i = 0; i < n; ++i) {
-      Driver& d = drivers[i];
-      if (d.gone) continue;
-      double v1 = d.v + accel[i] * kLogDt;
-      double a = accel[i];
-      if (v1 <= 0.0) {
-        v1 = 0.0;
-        a = 0.0;  // at standstill the brake holds: no jerk carried over
-      }
-      d.s += 0.5 * (d.v + v1) * kLogDt;
-      d.v = v1;
-      d.a = a;
-      d.nudge += d.nudge_rate * kLogDt;
-      if (d.s + d.front >= d.path().length() - 0.5) {
-        if (d.spec->is_ego) throw std::invalid_argument("world: the ego reached the end of its route at t = " + std::to_string(t) + " s");
-        d.gone = true;  // agents leave the map
+// Pedestrians in (or, for the expert, about to step into) a crosswalk on the path, or on
+// the path itself. Returns whether one holds it.
+bool Stepper::watch_pedestrians(size_t i, double t, double my_lat, Command& c) const {
+  const Driver& d = drivers_[i];
+  const Segment& sg = d.segs[d.seg];
+  const double fs = d.s + d.front;
+  const double horizon = d.spec->is_ego ? 3.0 : 0.0;
+  bool held = false;
+  for (const PedestrianSpec& ped : spec_.pedestrians) {
+    const Point q0 = pedestrian_at(ped, t);
+    if (std::abs(q0.x - centre_[i].x) > 65.0 || std::abs(q0.y - centre_[i].y) > 65.0) continue;
+    const Point rel = scene::to_local(pose_[i], q0);
+    if (rel.x < -8.0 || rel.x > 65.0 || std::abs(rel.y) > 0.6 * std::max(rel.x, 0.0) + 10.0) continue;
+    for (double dt = 0.0; dt <= horizon + 1e-9; dt += 0.5) {
+      const Point q = pedestrian_at(ped, t + dt);
+      if (scene::to_local(pose_[i], q).x < -3.0) continue;
+      const auto pr = sg.path.project_near(q, d.s, 5.0, 60.0);
+      if (pr.arc > d.s && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) c.stops.push_back(pr.arc - fs - 2.5), held = true;
+      for (const auto& cw : sg.crosswalks) {
+        if (cw.a1 < fs || cw.a0 > d.s + 60.0) continue;
+        if (fs > cw.a0 + 0.5) continue;  // already in it: clear it
+        if (scene::contains(*cw.polygon, q)) c.stops.push_back(cw.a0 - fs - 1.0), held = true;
       }
     }
   }
-  return out;
+  return held;
 }
+
+// Lights: stop 4.5 m before the connector on red, and on yellow when it can stop comfortably.
+void Stepper::obey_lights(size_t i, double t, Command& c) {
+  Driver& d = drivers_[i];
+  if (!d.spec->obeys_lights) return;
+  const bool is_ego = d.spec->is_ego;
+  const double fs = d.s + d.front;
+  for (const auto& conn : d.segs[d.seg].connectors) {
+    if (!conn.signalised) continue;
+    const double gap = conn.a0 - 4.5 - fs;
+    if (gap < -0.5 || gap > 100.0) continue;
+    const auto status = light_at(spec_, conn.id, t);
+    if (status == scene::LightStatus::Green) continue;
+    const double need = d.v * d.v / (2.0 * std::max(gap, 0.1));
+    if (status == scene::LightStatus::Yellow) {
+      const bool stop = need <= (is_ego ? 2.6 : 2.2);
+      if (is_ego && d.v > 1.0 && d.yellow_seen.insert(conn.id).second) ++(stop ? out_.expert.yellow_stops : out_.expert.yellow_goes);
+      if (!stop) continue;
+    } else if (need > 3.5) {
+      continue;  // too late to stop: go
+    }
+    c.stops.push_back(gap);
+  }
+}
+
+// Stop signs: a full stop at the line, a wait (1 s at all-way stops, 1.5 s on a minor
+// road), then go when clear; creeping to the junction edge meanwhile.
+void Stepper::stop_signs(size_t i, double t, Command& c) {
+  Driver& d = drivers_[i];
+  const double fs = d.s + d.front;
+  for (auto& ss : d.segs[d.seg].stop_signs) {
+    const double gap = ss.arc - fs;
+    if (ss.served || gap < -6.0 || gap > 80.0) continue;
+    const ConnectorInfo* ci = town_.connector(ss.connector);
+    const bool all_way = ci && town_.junctions[static_cast<size_t>(ci->junction)].control == Control::AllWayStop;
+    const double conn_start = gap + 3.5;  // the line lies 3-4 m before the junction edge
+    if (!ss.creeping) c.stops.push_back(gap);
+    else c.stops.push_back(conn_start - 0.5), c.v0 = std::min(c.v0, 1.0);
+    if (!(d.v < 0.05 && (ss.creeping || gap < 1.0))) continue;
+    if (ss.arrived < 0.0) ss.arrived = t;
+    ss.waited += kLogDt;
+    const bool clear = stop_sign_clear(i, ss, ci, all_way);
+    const double wait = all_way ? 1.0 : 1.5;
+    if (ss.waited >= wait && clear) {
+      ss.served = true;
+      if (d.spec->is_ego) ++out_.expert.stop_signs;
+    } else if (ss.waited >= wait + 1.0 && !ss.creeping && conn_start > 1.5) {
+      ss.creeping = true;
+      if (d.spec->is_ego) ++out_.expert.creeps;
+    }
+  }
+}
+
+// Clear to go from a stop sign: nobody inside a conflicting connector; on a minor road no
+// priority traffic due within the critical gap; at an all-way stop nobody who stopped
+// earlier still waiting, and nobody rolling up close.
+bool Stepper::stop_sign_clear(size_t i, const Segment::StopSign& ss, const ConnectorInfo* ci, bool all_way) const {
+  if (!ci) return true;
+  for (MapId other : ci->conflicts) {
+    const auto it = on_connector_.find(other);
+    if (it == on_connector_.end()) continue;
+    for (int j : it->second) {
+      const Approach& aj = approach_[static_cast<size_t>(j)];
+      const Driver& dj = drivers_[static_cast<size_t>(j)];
+      if (aj.inside) return false;
+      if (!all_way) {
+        if (yields_to(ss.connector, other) && aj.eta < drivers_[i].spec->style.critical_gap && dj.v > 0.5) return false;
+        continue;
+      }
+      for (const auto& os : dj.segs[dj.seg].stop_signs)
+        if (os.connector == other && !os.served && os.arrived >= 0.0 && os.arrived < ss.arrived) return false;
+      if (aj.dist < 8.0 && dj.v > 1.0) return false;
+    }
+  }
+  return true;
+}
+
+// Right of way: hold at the junction edge for conflicting traffic with priority (unless
+// a stop sign decides there, or it is too close to stop). Returns whether it holds.
+bool Stepper::give_way(size_t i, double t, Command& c) const {
+  const Driver& d = drivers_[i];
+  const Approach& me = approach_[i];
+  if (!me.id || me.inside) return false;
+  for (const auto& ss : d.segs[d.seg].stop_signs)
+    if (ss.connector == me.id) return false;
+  const bool committed = me.dist < d.v * d.v / (2.0 * 3.0) + 0.5 && d.v > 2.0;
+  const ConnectorInfo* ci = town_.connector(me.id);
+  if (!ci || committed || me.dist >= 40.0) return false;
+  bool yielding = false;
+  for (MapId other : ci->conflicts) {
+    if (!yields_to(me.id, other)) continue;
+    if (const auto* lc = map_.lane_connector(other); lc && lc->has_traffic_light() && light_at(spec_, other, t) == scene::LightStatus::Red) continue;
+    const auto it = on_connector_.find(other);
+    if (it == on_connector_.end()) continue;
+    for (int j : it->second) {
+      const Approach& aj = approach_[static_cast<size_t>(j)];
+      const double my_eta = me.dist / std::max(d.v, 1.0);
+      if (aj.inside || (aj.eta < d.spec->style.critical_gap + std::min(my_eta, 3.0) && drivers_[static_cast<size_t>(j)].v > 0.5)) yielding = true;
+    }
+  }
+  if (yielding) c.stops.push_back(me.dist - 1.0);
+  return yielding;
+}
+
+// The acceleration: the stops braked for, the free-road term at the final desired speed,
+// then comfort (the expert's limits lie inside nuPlan's bounds).
+double Stepper::resolve(size_t i, const Command& c) const {
+  const Driver& d = drivers_[i];
+  const bool is_ego = d.spec->is_ego;
+  double a_cmd = c.a;
+  const double stop_decel = is_ego ? 1.0 : 1.5;
+  for (double gap : c.stops) {
+    const double dist = gap - 0.3;
+    if (dist > 150.0) continue;
+    if (dist <= 0.05) {
+      a_cmd = std::min(a_cmd, d.v > 0.05 ? -4.0 : -d.v / kLogDt);
+      continue;
+    }
+    const double v_t = std::sqrt(2.0 * stop_decel * dist);
+    a_cmd = std::min(a_cmd, d.v > v_t ? -d.v * d.v / (2.0 * dist) : (v_t - d.v) / 0.5);
+  }
+  a_cmd = std::min(a_cmd, std::max(-2.0, d.spec->style.accel * (1.0 - std::pow(d.v / c.v0, 4))));  // v0 may have dropped
+  const double jerk = is_ego ? 2.8 : 6.0;
+  const double a_lo = is_ego ? -3.8 : -5.0, a_hi = is_ego ? 1.5 : 2.5;
+  a_cmd = std::clamp(a_cmd, a_lo, a_hi);
+  // Release the brake as the speed runs out (|a| <= sqrt(j v)), so the stop itself is inside the jerk limit.
+  if (is_ego && a_cmd < 0.0) a_cmd = std::max(a_cmd, -std::sqrt(jerk * d.v));
+  return std::clamp(a_cmd, d.a - jerk * kLogDt, d.a + jerk * kLogDt);
+}
+
+void Stepper::integrate(double t) {
+  for (size_t i = 0; i < drivers_.size(); ++i) {
+    Driver& d = drivers_[i];
+    if (d.gone) continue;
+    double v1 = d.v + accel_[i] * kLogDt;
+    double a = accel_[i];
+    if (v1 <= 0.0) {
+      v1 = 0.0;
+      a = 0.0;  // at standstill the brake holds: no jerk carried over
+    }
+    d.s += 0.5 * (d.v + v1) * kLogDt;
+    d.v = v1;
+    d.a = a;
+    d.nudge += d.nudge_rate * kLogDt;
+    if (d.s + d.front >= d.path().length() - 0.5) {
+      if (d.spec->is_ego) throw std::invalid_argument("world: the ego reached the end of its route at t = " + std::to_string(t) + " s");
+      d.gone = true;  // agents leave the map
+    }
+  }
+}
+
+}  // namespace
+
+SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec) { return Stepper(town, map, spec).run(); }
 
 }  // namespace hoplan::synth
