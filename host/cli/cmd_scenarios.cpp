@@ -21,6 +21,7 @@ struct SynthArgs {
   std::uint64_t town_seed = 1;
   int towns = 1;
   double density = 1.0;
+  double obstructions = synth::TrafficParams{}.obstructions;
   std::string out;
   int threads = 0;
   bool overwrite = false;
@@ -35,6 +36,7 @@ void run_synth(const SynthArgs& a) {
   o.town_seed = a.town_seed;
   o.towns = a.towns;
   o.traffic.density = a.density;
+  o.traffic.obstructions = a.obstructions;
   o.out_dir = a.out;
   o.threads = a.threads;
   o.overwrite = a.overwrite;
@@ -89,6 +91,8 @@ void add_synth(CLI::App& app) {
   cmd->add_option("--town-seed", a->town_seed, "First town: towns are town-seed, town-seed + 1, ... (hold out towns by seed)");
   cmd->add_option("--towns", a->towns, "Number of procedural towns the scenarios are dealt over")->check(CLI::PositiveNumber);
   cmd->add_option("--density", a->density, "Traffic density (1: about one vehicle per 24 m of lane)")->check(CLI::Range(0.05, 4.0));
+  cmd->add_option("--obstructions", a->obstructions, "Double-parked cars and work zones per km of the ego route's kerb lanes")
+      ->check(CLI::Range(0.0, 20.0));
   cmd->add_option("--out", a->out, "Output directory (data/ and maps/ in nuPlan's layout)")->required();
   cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)");
   cmd->add_flag("--overwrite", a->overwrite, "Replace an existing output directory");

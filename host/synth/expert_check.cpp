@@ -15,6 +15,13 @@ std::string ExpertReport::summary() const {
   return o.str();
 }
 
+bool ego_touches(const scene::Frame& f) {
+  const auto box = scene::footprint(f.ego.rear_axle);
+  for (const auto& o : f.objects)
+    if (scene::boxes_overlap(box, o.corners())) return true;
+  return false;
+}
+
 ExpertReport check_expert(const scene::Map& map, const std::vector<scene::Frame>& frames) {
   ExpertReport r;
   const size_t n = frames.size();
@@ -25,11 +32,7 @@ ExpertReport check_expert(const scene::Map& map, const std::vector<scene::Frame>
     t[i] = static_cast<double>(f.timestamp_us - frames[0].timestamp_us) * 1e-6;
     heading[i] = i == 0 ? p.heading : heading[i - 1] + scene::wrap_angle(p.heading - heading[i - 1]);
     const auto box = scene::footprint(p);
-    for (const auto& o : f.objects)
-      if (scene::boxes_overlap(box, o.corners())) {
-        ++r.collisions;
-        break;
-      }
+    if (ego_touches(f)) ++r.collisions;
     for (const scene::Point& q : box) r.max_corner_outside = std::max(r.max_corner_outside, map.distance_to_drivable_area(q, 10.0));
     std::optional<double> limit;
     if (const scene::Lane* l = map.lane_at(p.point())) limit = l->speed_limit;

@@ -33,4 +33,7 @@ struct ExpertReport {
 
 ExpertReport check_expert(const scene::Map& map, const std::vector<scene::Frame>& frames);
 
+// Whether the ego's box overlaps another object's in this frame.
+bool ego_touches(const scene::Frame& frame);
+
 }  // namespace hoplan::synth

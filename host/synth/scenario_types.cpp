@@ -356,34 +356,71 @@ struct Builder {
     const Point wait = from + uniform(-0.6, 0.6) * Point{-u.y, u.x};
     pedestrian({0.0, t, t + dur}, {wait, from, to});
   }
-  // Obstacles on the road: double-parked cars and cone-lined work zones on kerb lanes.
-  void obstacles(Point c, double radius, const std::vector<MapId>& avoid_route) {
+  // An obstruction at arc s of kerb lane `lane` that sticks `into` metres into the lane
+  // from its kerb edge: a double-parked car or van (it does not move), or a short work
+  // zone (a barrier across the closed strip and a line of cones along it). Returns
+  // whether it was placed (the spot may be taken).
+  bool obstruction(const scene::Lane& lane, double s, double into) {
+    const double half_lane = 0.5 * town.lane_width;
+    const Pose p = scene::pose_at(lane.baseline, s);
+    if (chance(0.65)) {
+      const bool van = chance(0.3);
+      const double len = van ? uniform(5.5, 6.6) : uniform(4.4, 5.1), wid = van ? uniform(2.0, 2.2) : uniform(1.8, 2.0);
+      const Point q = scene::to_global(p, {0.0, -half_lane + into - 0.5 * wid});
+      const Pose at{q.x, q.y, p.heading};
+      if (!free_at(scene::box_corners(at, len, wid), 1.5)) return false;
+      fixed(at, scene::ObjectType::Vehicle, len, wid, van ? 2.4 : uniform(1.4, 1.8));
+      return true;
+    }
+    const double zone = uniform(8.0, 14.0), len = scene::polyline_length(lane.baseline);
+    if (s + zone > len - 5.0) return false;
+    const Point mid = scene::to_global(scene::pose_at(lane.baseline, s + 0.5 * zone), {0.0, -half_lane + 0.5 * into});
+    if (!free_at(scene::box_corners({mid.x, mid.y, p.heading}, zone, into), 1.5)) return false;
+    const double bar = std::max(into, 0.8);
+    const Point qb = scene::to_global(p, {0.0, -half_lane + into - 0.5 * bar});
+    fixed({qb.x, qb.y, scene::wrap_angle(p.heading + 0.5 * std::numbers::pi)}, scene::ObjectType::Barrier, bar, 0.5, 1.0);
+    for (double u = 2.5; u <= zone; u += uniform(2.5, 3.2)) {
+      const Pose pk = scene::pose_at(lane.baseline, s + u);
+      const Point q = scene::to_global(pk, {0.0, -half_lane + into - 0.2});
+      fixed({q.x, q.y, pk.heading}, scene::ObjectType::TrafficCone, 0.4, 0.4, 0.7);
+    }
+    return true;
+  }
+  // How far an obstruction sticks into the lane: enough that a car keeping to the lane's
+  // middle hits it, little enough that the expert passes it by a nudge (world.h) with
+  // 0.1 m to spare.
+  double protrusion() {
+    const double passable = 0.5 * town.lane_width + nudge_room(town.lane_width, scene::kPacifica.width, true) -
+                            (0.5 * scene::kPacifica.width + kExpertPassClearance) - 0.1;
+    return uniform(0.8, std::max(0.9, std::min(1.7, passable)));
+  }
+  static bool kerb_lane(const scene::Map& m, const scene::Lane& l) {
+    return l.lane_index + 1 == static_cast<int>(m.roadblock(l.roadblock_id)->lanes.size());
+  }
+  // Obstructions on the kerb lanes of the ego's route ahead, about traffic.obstructions
+  // per km of it over 400 m (none within the stopping distance of the start), and a few
+  // on kerb lanes nearby.
+  void obstructions(const VehicleSpec& e, Point c, double radius) {
+    const double mean_gap = 1000.0 / std::max(traffic.obstructions, 1e-3);
+    double start = 0.0, next = e.s0 + 15.0 + e.v0 * e.v0 / 2.0 + std::exponential_distribution<double>(1.0 / mean_gap)(rng);
+    for (MapId id : e.route) {
+      const double len = lane_length(map, id);
+      const scene::Lane* lane = map.lane(id);
+      while (next < start + len && next < e.s0 + 400.0) {
+        const double s = next - start;
+        if (lane && kerb_lane(map, *lane) && s > 15.0 && s < len - 20.0) obstruction(*lane, s, protrusion());
+        next += std::max(30.0, std::exponential_distribution<double>(1.0 / mean_gap)(rng));
+      }
+      start += len;
+      if (start > e.s0 + 400.0) break;
+    }
     for (int i = 0; i < traffic.obstacles; ++i) {
       const auto near = map.objects_near(c, radius, scene::Layer::Lane);
       if (near.empty()) return;
       const scene::Lane& lane = map.data().lanes[static_cast<size_t>(pick(near).index)];
-      const auto* rb = map.roadblock(lane.roadblock_id);
-      if (lane.lane_index + 1 != static_cast<int>(rb->lanes.size())) continue;  // kerb lanes only
-      if (std::find(avoid_route.begin(), avoid_route.end(), lane.id) != avoid_route.end() && !chance(0.5)) continue;
       const double len = scene::polyline_length(lane.baseline);
-      if (len < 60.0) continue;
-      const double s = uniform(25.0, len - 25.0);
-      const Pose p = scene::pose_at(lane.baseline, s);
-      if (chance(0.6)) {  // double-parked: half a car into the lane from the kerb
-        const Point q = scene::to_global(p, {0.0, -uniform(0.6, 1.2)});
-        const Pose at{q.x, q.y, p.heading};
-        if (free_at(scene::box_corners(at, 4.8, 1.95), 1.5)) fixed(at, scene::ObjectType::Vehicle, 4.8, 1.95, 1.6);
-      } else {
-        for (int k = 0; k < 5; ++k) {
-          const Pose pk = scene::pose_at(lane.baseline, s + 3.0 * k);
-          const Point q = scene::to_global(pk, {0.0, -0.5 * town.lane_width + 0.9});
-          if (free_at(scene::box_corners({q.x, q.y, pk.heading}, 0.4, 0.4), 1.0)) fixed({q.x, q.y, pk.heading}, scene::ObjectType::TrafficCone, 0.4, 0.4, 0.7);
-        }
-        const Pose pb = scene::pose_at(lane.baseline, s - 2.0);
-        const Point q = scene::to_global(pb, {0.0, -0.5 * town.lane_width + 0.6});
-        if (free_at(scene::box_corners({q.x, q.y, pb.heading + 0.5 * std::numbers::pi}, 2.0, 0.5), 1.0))
-          fixed({q.x, q.y, scene::wrap_angle(pb.heading + 0.5 * std::numbers::pi)}, scene::ObjectType::Barrier, 2.0, 0.5, 1.0);
-      }
+      if (!kerb_lane(map, lane) || len < 60.0) continue;
+      obstruction(lane, uniform(20.0, len - 25.0), protrusion());
     }
   }
   // Everything around the ego's first few hundred metres.
@@ -393,7 +430,7 @@ struct Builder {
     const Point c = p.pose(std::min(e.s0, p.length())).point();
     signals(c, 450.0);
     parked_cars(c, 130.0);
-    if (obstacles_on) obstacles(c, 130.0, e.route);
+    if (obstacles_on) obstructions(e, c, 130.0);
     traffic_around(c, 130.0, density);
     people(c, 90.0);
   }
@@ -440,11 +477,17 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
   if (type == "starting_left_turn" || type == "starting_right_turn") {
     const Turn want = type == "starting_left_turn" ? Turn::Left : Turn::Right;
     const MapId c = focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn == want; });
-    ego_to(c, b.uniform(6.0, 10.0), b.uniform(7.0, 13.0));
+    const double t_arrive = b.uniform(7.0, 13.0);
+    ego_to(c, b.uniform(6.0, 10.0), t_arrive);
+    // At a signal, its green comes up some time before or just after the ego arrives:
+    // it drives through, or waits at the red and starts on the green.
+    if (map.lane_connector(c)->has_traffic_light()) b.signal_timed(c, t_arrive + b.uniform(-10.0, 4.0), true);
     b.city();
   } else if (type == "starting_straight_traffic_light_intersection_traversal") {
     const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
-    ego_to(c, b.uniform(7.0, 11.0), b.uniform(7.0, 13.0));
+    const double t_arrive = b.uniform(7.0, 13.0);
+    ego_to(c, b.uniform(7.0, 11.0), t_arrive);
+    b.signal_timed(c, t_arrive + b.uniform(-10.0, 4.0), true);
     b.city();
   } else if (type == "stopping_with_lead") {
     const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
@@ -500,6 +543,8 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
     if (!l) throw std::invalid_argument("synth: pick-up area off the lanes");
     auto [route, s0] = b.route_to(l->id, b.uniform(75.0, 130.0) - arc);
     b.ego(route, s0, b.uniform(5.0, 8.0));
+    // Most of the time someone is being picked up: a car stopped in the area, half in the lane.
+    if (b.chance(0.85)) b.obstruction(*l, std::clamp(arc + b.uniform(-4.0, 10.0), 16.0, scene::polyline_length(l->baseline) - 21.0), b.protrusion());
     b.city(0.8);
   } else if (type == "waiting_for_pedestrian_to_cross") {
     // A crosswalk on the route; someone steps off the kerb as the ego comes up to it.
@@ -721,7 +766,7 @@ bool holds_now(const std::string& type, const scene::Map& map, const std::vector
     const auto p0 = scene::project(lane->baseline, e.rear.point());
     const auto p1 = scene::project(lane->baseline, frames[static_cast<size_t>(k + 1)].ego.rear_axle.point());
     if (std::abs(p1.lateral - p0.lateral) / 0.05 <= 0.15) return false;
-    for (int j = k + 1; j < std::min(static_cast<int>(frames.size()), k + 120); ++j) {
+    for (int j = k + 1; j < std::min(static_cast<int>(frames.size()), k + kTriggerLookahead); ++j) {
       const scene::Lane* other = map.lane_at(frames[static_cast<size_t>(j)].ego.rear_axle.point());
       if (other && other->id != lane->id && other->roadblock_id == lane->roadblock_id && std::abs(other->lane_index - lane->lane_index) == 1)
         return true;

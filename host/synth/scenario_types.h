@@ -65,14 +65,17 @@ struct TrafficParams {
   double parking_occupancy = 0.6;   // kerbside slots taken
   double pedestrians = 14.0;        // walkers near the ego (crossers are half as many again)
   int jaywalkers = 2;
-  int obstacles = 2;                // double-parked cars and cone-lined work zones tried
+  int obstacles = 2;                // double-parked cars and work zones tried on kerb lanes nearby
+  double obstructions = 4.0;        // ... and per km of the ego route's kerb lanes ahead
 };
 
 ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::string& type, std::mt19937_64& rng,
                            TokenSource& tokens, const TrafficParams& traffic = {});
 
 // Whether the type's trigger holds at frame k of a 20 Hz log (frames before k and after
-// it are used for the "started" and lane-change conditions).
+// it are used for the "started" and lane-change conditions: at most kTriggerLookahead
+// frames after k are read, so a log cut beyond k + kTriggerLookahead gives the same answer).
+inline constexpr int kTriggerLookahead = 120;
 bool trigger_holds(const std::string& type, const scene::Map& map, const std::vector<scene::Frame>& frames, int k);
 
 }  // namespace hoplan::synth

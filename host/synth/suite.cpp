@@ -51,25 +51,40 @@ GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::st
     std::mt19937_64 rng(log_seed);
     TokenSource tokens(log_seed ^ 0x5bd1e995ull);
     SimulatedWorld world;
+    // The tag is searched while the world runs: a draw whose trigger has not come by the
+    // end of the search window (or whose expert touched something) is given up there.
+    // trigger_holds at k reads at most kTriggerLookahead frames after k, so each k is
+    // tested once enough frames exist and the tag is the one the whole log would give.
+    const int k0 = static_cast<int>(kTagSearchBeginS / kLogDt), k1 = static_cast<int>(kTagSearchEndS / kLogDt);
+    int tag = -1, k_next = k0;
+    size_t checked = 0;
+    bool touched = false;
+    const GiveUp give_up = [&](const std::vector<scene::Frame>& frames) {
+      for (; checked < frames.size() && !touched; ++checked) touched = ego_touches(frames[checked]);
+      for (; tag < 0 && k_next <= k1 && k_next + kTriggerLookahead < static_cast<int>(frames.size()); ++k_next)
+        if (trigger_holds(type, map, frames, k_next)) tag = k_next;
+      return touched || (tag < 0 && k_next > k1);
+    };
     try {
       ScenarioPlan plan = plan_scenario(town, map, type, rng, tokens, traffic);
       plan.world.duration_s = kLogDurationS;
-      world = simulate(town, map, plan.world);
+      world = simulate(town, map, plan.world, give_up);
       route = plan.route_roadblocks;
     } catch (const std::invalid_argument& e) {
       last_reason = e.what();
       continue;
     }
-    if (const ExpertReport rep = check_expert(map, world.frames); !rep.clean()) {
-      last_reason = rep.collisions ? "the expert touched another object" : "the expert's log is not clean: " + rep.summary();
+    give_up(world.frames);  // the last second
+    if (touched) {
+      last_reason = "the expert touched another object";
       continue;
     }
-    const int k0 = static_cast<int>(kTagSearchBeginS / kLogDt), k1 = static_cast<int>(kTagSearchEndS / kLogDt);
-    int tag = -1;
-    for (int k = k0; k <= k1 && tag < 0; ++k)
-      if (trigger_holds(type, map, world.frames, k)) tag = k;
     if (tag < 0) {
       last_reason = "the trigger did not happen between 6 s and 20 s";
+      continue;
+    }
+    if (const ExpertReport rep = check_expert(map, world.frames); !rep.clean()) {
+      last_reason = rep.collisions ? "the expert touched another object" : "the expert's log is not clean: " + rep.summary();
       continue;
     }
     GeneratedLog out;

@@ -87,6 +87,15 @@ Extent extent_on(const Path& p, const std::array<Point, 4>& box, double s_hint) 
   return e;
 }
 
+}  // namespace
+
+double nudge_room(double lane_width, double width, bool is_ego) {
+  const double over_line = 0.5 * lane_width - 0.5 * width + kNudgeOverLine;
+  return is_ego ? std::min(over_line, 0.5 * lane_width - kExpertCentreInside) : over_line;
+}
+
+namespace {
+
 // The lateral acceleration drivers hold in curves: the expert 2.3 m/s^2, agents 2.8.
 double lat_max_of(bool is_ego) { return is_ego ? 2.3 : 2.8; }
 
@@ -123,7 +132,7 @@ struct Driver {
   double front = 0.0, center = 0.0, length = 0.0, width = 0.0;
   // Lateral offset from the path: a lane change's decay plus the nudge.
   double lc_from = 0.0, lc_t0 = -1e9, lc_dur = 4.5;
-  double nudge = 0.0, nudge_rate = 0.0;
+  double nudge = 0.0, nudge_rate = 0.0, nudge_accel = 0.0;
   // Each static object's extent on the current segment's path, once computed (it does not move).
   std::vector<std::optional<Extent>> static_extent;
   // Episode flags for the expert's decision counts.
@@ -239,7 +248,7 @@ struct Command {
 class Stepper {
  public:
   Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec);
-  SimulatedWorld run();
+  SimulatedWorld run(const GiveUp& give_up);
 
  private:
   void locate(double t);
@@ -248,16 +257,22 @@ class Stepper {
   double command(size_t i, double t);
   void try_lane_change(size_t i, double t);
   // my_lat: the driver's lateral offset from its path as the step began (before a lane change).
+  template <class F>
+  void for_each_leader(size_t i, double my_lat, F&& f) const;
   void follow_vehicles(size_t i, double my_lat, Command& c) const;
+  void settle_start_speeds();
   double pass_statics(size_t i, double my_lat, Command& c);
   void steer_nudge(size_t i, double target, Command& c);
-  bool watch_pedestrians(size_t i, double t, double my_lat, Command& c) const;
+  bool watch_pedestrians(size_t i, double my_lat, Command& c) const;
   void obey_lights(size_t i, double t, Command& c);
   void stop_signs(size_t i, double t, Command& c);
   bool stop_sign_clear(size_t i, const Segment::StopSign& ss, const ConnectorInfo* ci, bool all_way) const;
   bool give_way(size_t i, double t, Command& c) const;
   double resolve(size_t i, const Command& c) const;
   void integrate(double t);
+  void walk_pedestrians();
+  // Where pedestrian p is `ahead` s from now on its script (its own clock, see walk_pedestrians).
+  Point pedestrian(size_t p, double ahead = 0.0) const { return pedestrian_at(spec_.pedestrians[p], ped_clock_[p] + ahead); }
   bool yields_to(MapId mine, MapId other) const {
     const ConnectorInfo* a = town_.connector(mine);
     const ConnectorInfo* b = town_.connector(other);
@@ -276,6 +291,7 @@ class Stepper {
   std::vector<Point> centre_;
   std::vector<std::array<Point, 4>> box_;
   std::vector<Approach> approach_;
+  std::vector<double> ped_clock_;
   std::unordered_map<MapId, std::vector<int>> on_connector_;
   SimulatedWorld out_;
 };
@@ -309,21 +325,26 @@ Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec)
   for (const auto& c : map.data().lane_connectors)
     if (c.has_traffic_light()) signalised_.push_back(c.id);
   for (const StaticSpec& s : spec.statics) static_box_.push_back(scene::box_corners(s.pose, s.length, s.width));
+  ped_clock_.assign(spec.pedestrians.size(), 0.0);
   const size_t n = drivers_.size();
   accel_.resize(n), pose_.resize(n), centre_.resize(n), box_.resize(n), approach_.resize(n);
 }
 
-SimulatedWorld Stepper::run() {
+SimulatedWorld Stepper::run(const GiveUp& give_up) {
   const int steps = static_cast<int>(std::lround(spec_.duration_s / kLogDt));
+  const int per_second = static_cast<int>(std::lround(1.0 / kLogDt));
   out_.frames.reserve(static_cast<size_t>(steps));
   for (int k = 0; k < steps; ++k) {
+    if (give_up && k > 0 && k % per_second == 0 && give_up(out_.frames)) break;
     const double t = k * kLogDt;
     locate(t);
+    if (k == 0) settle_start_speeds();
     record(k, t);
     count_contacts();
     for (size_t i = 0; i < drivers_.size(); ++i)
       if (!drivers_[i].gone) accel_[i] = command(i, t);
     integrate(t);
+    walk_pedestrians();
   }
   return std::move(out_);
 }
@@ -374,8 +395,9 @@ void Stepper::record(int k, double t) {
     o.vx = d.v * std::cos(pose_[i].heading), o.vy = d.v * std::sin(pose_[i].heading);
     f.objects.push_back(std::move(o));
   }
-  for (const PedestrianSpec& p : spec_.pedestrians) {
-    const Point q = pedestrian_at(p, t), q1 = pedestrian_at(p, t + 0.1);
+  for (size_t pi = 0; pi < spec_.pedestrians.size(); ++pi) {
+    const PedestrianSpec& p = spec_.pedestrians[pi];
+    const Point q = pedestrian(pi), q1 = pedestrian(pi, 0.1);
     const Point vel = 10.0 * (q1 - q);
     scene::TrackedObject o;
     o.track_token = p.token;
@@ -420,7 +442,7 @@ double Stepper::command(size_t i, double t) {
   c.a = std::max(vs.style.accel * (1.0 - std::pow(d.v / c.v0, 4)), -2.0);
   follow_vehicles(i, my_lat, c);
   steer_nudge(i, pass_statics(i, my_lat, c), c);
-  const bool ped_stop = watch_pedestrians(i, t, my_lat, c);
+  const bool ped_stop = watch_pedestrians(i, my_lat, c);
   obey_lights(i, t, c);
   if (vs.stop_at && d.seg == 0 && (!vs.stop_until_t || t < *vs.stop_until_t)) c.stops.push_back(*vs.stop_at - fs);
   stop_signs(i, t, c);
@@ -434,6 +456,8 @@ double Stepper::command(size_t i, double t) {
   d.was_yielding = yielding;
   // A lane change not yet made: do not run out of lane.
   if (d.seg + 1 < d.segs.size()) c.stops.push_back(sg.path.length() - fs - 3.0);
+  // The expert's route ends at the town's edge: it pulls up there rather than drive off the map.
+  else if (vs.is_ego) c.stops.push_back(sg.path.length() - fs - 2.0);
   return resolve(i, c);
 }
 
@@ -474,11 +498,11 @@ void Stepper::try_lane_change(size_t i, double t) {
   }
 }
 
-// Vehicles ahead in the corridor, moving the same way: IDM behind the moving ones, a stop
-// behind the standing ones.
-void Stepper::follow_vehicles(size_t i, double my_lat, Command& c) const {
+// Each vehicle ahead of driver i in its corridor, moving the same way: f(j, gap), the gap
+// bumper to bumper along the path.
+template <class F>
+void Stepper::for_each_leader(size_t i, double my_lat, F&& f) const {
   const Driver& d = drivers_[i];
-  const DrivingStyle& st = d.spec->style;
   const Path& p = d.path();
   const double fs = d.s + d.front;
   for (size_t j = 0; j < drivers_.size(); ++j) {
@@ -492,14 +516,37 @@ void Stepper::follow_vehicles(size_t i, double my_lat, Command& c) const {
     const double half = 0.5 * (d.width + drivers_[j].width) + 0.3;
     if (std::abs(pr.lateral - my_lat) >= half && std::abs(pr.lateral) >= half) continue;
     if (std::abs(scene::wrap_angle(pose_[j].heading - p.heading(pr.arc))) > 1.0) continue;
-    const double gap = pr.arc - fs - 0.5 * drivers_[j].length, v_lead = drivers_[j].v;
+    f(j, pr.arc - fs - 0.5 * drivers_[j].length);
+  }
+}
+
+// IDM behind the moving leaders, a stop behind the standing ones.
+void Stepper::follow_vehicles(size_t i, double my_lat, Command& c) const {
+  const Driver& d = drivers_[i];
+  const DrivingStyle& st = d.spec->style;
+  for_each_leader(i, my_lat, [&](size_t j, double gap) {
+    const double v_lead = drivers_[j].v;
     if (v_lead < 0.5) {
       c.stops.push_back(gap - st.min_gap);
-      continue;
+      return;
     }
     const double s_star = st.min_gap + std::max(0.0, d.v * st.headway + d.v * (d.v - v_lead) / (2.0 * std::sqrt(st.accel * st.decel)));
     c.a = std::min(c.a, st.accel * (1.0 - std::pow(d.v / c.v0, 4) - std::pow(s_star / std::max(gap, 0.1), 2)));
-  }
+  });
+}
+
+// Start speeds planned one vehicle at a time may not fit together: nobody starts faster
+// than it can stop behind its leader (braking 2.5 m/s^2, the expert 1.5), leaders first.
+void Stepper::settle_start_speeds() {
+  for (int pass = 0; pass < 3; ++pass)
+    for (size_t i = 0; i < drivers_.size(); ++i) {
+      Driver& d = drivers_[i];
+      const double b = d.spec->is_ego ? 1.5 : 2.5;
+      for_each_leader(i, 0.0, [&](size_t j, double gap) {
+        const double room = std::max(0.0, gap - d.spec->style.min_gap);
+        d.v = std::min(d.v, std::sqrt(drivers_[j].v * drivers_[j].v + 2.0 * b * room));
+      });
+    }
 }
 
 // Static objects: steer around those that stick into the lane where there is room (on the
@@ -517,13 +564,15 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
     if (!d.static_extent[j]) d.static_extent[j] = extent_on(p, static_box_[j], d.s);
     const Extent& e = *d.static_extent[j];
     if (e.arc1 <= d.s - d.length || e.arc0 > d.s + 50.0 || e.dist > 6.0) continue;
-    const double half = 0.5 * d.width + 0.35;
+    // Clearance kept from it: the expert 0.6 m (room for a tracking controller replaying
+    // it, and for nuPlan's time-to-collision projection), agents 0.35 m.
+    const double half = 0.5 * d.width + (d.spec->is_ego ? kExpertPassClearance : 0.35);
     // Clear of the lane's middle: only the current offset matters.
     if ((e.hi < -half - 0.05 || e.lo > half + 0.05) && (e.hi < my_lat - half || e.lo > my_lat + half)) continue;
     // Pass on the side away from it.
     const bool pass_left = 0.5 * (e.lo + e.hi) < 0.0;
     const double need = pass_left ? e.hi + half : e.lo - half;
-    const double room = 0.5 * town_.lane_width - 0.5 * d.width + 1.1;  // up to 1.1 m over the lane line
+    const double room = nudge_room(town_.lane_width, d.width, d.spec->is_ego);
     bool ok = std::abs(need) <= room && e.arc0 > d.s - d.length;
     if (ok) {
       const Pose at = p.pose(std::max(e.arc0, d.s), need);
@@ -532,12 +581,18 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
         if (jj == i || drivers_[jj].gone || scene::distance(centre_[jj], at.point()) > 70.0) continue;
         const auto pr = p.project_near(centre_[jj], d.s, 5.0, 90.0);
         const bool oncoming = std::abs(scene::wrap_angle(pose_[jj].heading - p.heading(pr.arc))) > 2.0;
-        if (oncoming && std::abs(pr.lateral - need) < 0.5 * (d.width + drivers_[jj].width) + 0.5) ok = false;
+        const double band = std::abs(pr.lateral - need) - 0.5 * (d.width + drivers_[jj].width);
+        if (oncoming && band < 0.5) ok = false;
+        // Alongside in the lane it would lean into (same direction): wait until it has passed.
+        if (!oncoming && std::abs(pr.lateral) > 0.5 * town_.lane_width && band < 0.3 && pr.arc > d.s - d.length - 8.0 && pr.arc < e.arc1 + 6.0) ok = false;
       }
     }
     if (ok) {
       if (std::abs(need) > std::abs(nudge_target)) nudge_target = need;
       if (std::abs(my_lat - need) > 0.15) c.stops.push_back(e.arc0 - fs - 1.0);  // not there yet: hold short
+    } else if (std::abs(need) <= room) {
+      // Wait far enough back to swing out from a standstill once it can go (0.3 m a metre).
+      c.stops.push_back(e.arc0 - fs - d.spec->style.min_gap - std::abs(need - my_lat) / 0.3);
     } else {
       c.stops.push_back(e.arc0 - fs - d.spec->style.min_gap);
     }
@@ -545,13 +600,19 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
   return nudge_target;
 }
 
-// The nudge moves at most 0.8 m/s (and 0.15 v), with 0.7 m/s^2 of lateral acceleration,
-// and the car slows to 7 m/s while it is out.
+// The nudge moves at most 0.8 m/s: 0.15 m a metre travelled at speed, up to 0.3 m a
+// metre when slow (a sharper steer), so that a car that waited close behind an obstacle
+// can still pull out; at most 0.7 m/s^2 of lateral acceleration, changed at most at
+// 1.2 m/s^3 by the expert (its yaw acceleration stays inside nuPlan's bound), 4 by
+// agents; the car slows to 7 m/s while out.
 void Stepper::steer_nudge(size_t i, double target, Command& c) {
   Driver& d = drivers_[i];
-  const double rate_max = std::min(0.8, 0.15 * d.v);
-  const double want = std::clamp(2.0 * (target - d.nudge), -rate_max, rate_max);
-  d.nudge_rate = std::clamp(want, d.nudge_rate - 0.7 * kLogDt, d.nudge_rate + 0.7 * kLogDt);
+  const double rate_max = std::min(0.8, std::max(0.15 * d.v, std::min(0.3 * d.v, 0.4)));
+  const double jerk = d.spec->is_ego ? 1.2 : 4.0;
+  const double want_rate = std::clamp(1.5 * (target - d.nudge), -rate_max, rate_max);
+  const double want_accel = std::clamp(2.5 * (want_rate - d.nudge_rate), -0.7, 0.7);
+  d.nudge_accel = std::clamp(want_accel, d.nudge_accel - jerk * kLogDt, d.nudge_accel + jerk * kLogDt);
+  d.nudge_rate += d.nudge_accel * kLogDt;
   const bool nudging = std::abs(target) > 0.05;
   if (d.spec->is_ego && nudging && !d.was_nudging) ++out_.expert.nudges;
   d.was_nudging = nudging;
@@ -560,22 +621,23 @@ void Stepper::steer_nudge(size_t i, double target, Command& c) {
 
 // Pedestrians in (or, for the expert, about to step into) a crosswalk on the path, or on
 // the path itself. Returns whether one holds it.
-bool Stepper::watch_pedestrians(size_t i, double t, double my_lat, Command& c) const {
+bool Stepper::watch_pedestrians(size_t i, double my_lat, Command& c) const {
   const Driver& d = drivers_[i];
   const Segment& sg = d.segs[d.seg];
   const double fs = d.s + d.front;
   const double horizon = d.spec->is_ego ? 3.0 : 0.0;
   bool held = false;
-  for (const PedestrianSpec& ped : spec_.pedestrians) {
-    const Point q0 = pedestrian_at(ped, t);
+  for (size_t pi = 0; pi < spec_.pedestrians.size(); ++pi) {
+    const Point q0 = pedestrian(pi);
     if (std::abs(q0.x - centre_[i].x) > 65.0 || std::abs(q0.y - centre_[i].y) > 65.0) continue;
     const Point rel = scene::to_local(pose_[i], q0);
     if (rel.x < -8.0 || rel.x > 65.0 || std::abs(rel.y) > 0.6 * std::max(rel.x, 0.0) + 10.0) continue;
     for (double dt = 0.0; dt <= horizon + 1e-9; dt += 0.5) {
-      const Point q = pedestrian_at(ped, t + dt);
+      const Point q = pedestrian(pi, dt);
       if (scene::to_local(pose_[i], q).x < -3.0) continue;
       const auto pr = sg.path.project_near(q, d.s, 5.0, 60.0);
-      if (pr.arc > d.s && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) c.stops.push_back(pr.arc - fs - 2.5), held = true;
+      // On the path ahead of the front bumper (one beside the car waits for it: walk_pedestrians).
+      if (pr.arc > fs - 0.5 && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) c.stops.push_back(pr.arc - fs - 2.5), held = true;
       for (const auto& cw : sg.crosswalks) {
         if (cw.a1 < fs || cw.a0 > d.s + 60.0) continue;
         if (fs > cw.a0 + 0.5) continue;  // already in it: clear it
@@ -674,15 +736,17 @@ bool Stepper::give_way(size_t i, double t, Command& c) const {
   const ConnectorInfo* ci = town_.connector(me.id);
   if (!ci || committed || me.dist >= 40.0) return false;
   bool yielding = false;
+  // Whoever is already inside a conflicting connector is let through whatever its rank;
+  // higher-rank traffic (not held at red) is also waited for while it is due within the gap.
   for (MapId other : ci->conflicts) {
-    if (!yields_to(me.id, other)) continue;
-    if (const auto* lc = map_.lane_connector(other); lc && lc->has_traffic_light() && light_at(spec_, other, t) == scene::LightStatus::Red) continue;
     const auto it = on_connector_.find(other);
     if (it == on_connector_.end()) continue;
+    const auto* lc = map_.lane_connector(other);
+    const bool due_counts = yields_to(me.id, other) && !(lc && lc->has_traffic_light() && light_at(spec_, other, t) == scene::LightStatus::Red);
     for (int j : it->second) {
       const Approach& aj = approach_[static_cast<size_t>(j)];
       const double my_eta = me.dist / std::max(d.v, 1.0);
-      if (aj.inside || (aj.eta < d.spec->style.critical_gap + std::min(my_eta, 3.0) && drivers_[static_cast<size_t>(j)].v > 0.5)) yielding = true;
+      if (aj.inside || (due_counts && aj.eta < d.spec->style.critical_gap + std::min(my_eta, 3.0) && drivers_[static_cast<size_t>(j)].v > 0.5)) yielding = true;
     }
   }
   if (yielding) c.stops.push_back(me.dist - 1.0);
@@ -736,8 +800,30 @@ void Stepper::integrate(double t) {
   }
 }
 
+// Pedestrians walk their scripts on their own clocks, which stop while a vehicle stands in
+// the way of the next step (0.9 m on, within 0.3 m of its box): nobody walks into a car.
+void Stepper::walk_pedestrians() {
+  for (size_t p = 0; p < spec_.pedestrians.size(); ++p) {
+    const Point q0 = pedestrian(p), q1 = pedestrian(p, 0.5);
+    const double step = scene::distance(q0, q1);
+    bool blocked = false;
+    if (step > 0.05) {
+      const Point probe = q0 + (0.9 / step) * (q1 - q0);
+      for (size_t i = 0; i < drivers_.size() && !blocked; ++i) {
+        const Driver& d = drivers_[i];
+        if (d.gone || !near(centre_[i], probe, 0.5 * d.length + 1.5)) continue;
+        const Point r = scene::to_local({centre_[i].x, centre_[i].y, pose_[i].heading}, probe);
+        blocked = std::abs(r.x) < 0.5 * d.length + 0.3 && std::abs(r.y) < 0.5 * d.width + 0.3;
+      }
+    }
+    if (!blocked) ped_clock_[p] += kLogDt;
+  }
+}
+
 }  // namespace
 
-SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec) { return Stepper(town, map, spec).run(); }
+SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec, const GiveUp& give_up) {
+  return Stepper(town, map, spec).run(give_up);
+}
 
 }  // namespace hoplan::synth

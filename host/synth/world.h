@@ -18,6 +18,7 @@
 // The ego (the expert) sees pedestrians 3 s ahead and drives jerk-limited inside
 // nuPlan's comfort bounds at or below the limit.
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -101,8 +102,19 @@ struct SimulatedWorld {
 
 inline constexpr double kLogDt = 0.05;  // nuPlan's lidar_pc rate
 
+// Nudging past a static object: a driver leans at most kNudgeOverLine over its lane line;
+// the expert also keeps its centre kExpertCentreInside inside its own lane (nuPlan scores
+// a centre in the oncoming lane as driving against traffic) and kExpertPassClearance from
+// the object.
+inline constexpr double kNudgeOverLine = 1.1, kExpertCentreInside = 0.3, kExpertPassClearance = 0.6;
+// The largest lateral offset from the lane's middle a nudge may take.
+double nudge_room(double lane_width, double width, bool is_ego);
+
 // Steps the world; throws std::invalid_argument naming the vehicle if a route is broken.
-SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec);
+// `give_up`, when given, is asked after every simulated second with the frames so far;
+// when it answers true the simulation stops there (the caller has seen enough to reject it).
+using GiveUp = std::function<bool(const std::vector<scene::Frame>& frames)>;
+SimulatedWorld simulate(const Town& town, const scene::Map& map, const WorldSpec& spec, const GiveUp& give_up = {});
 
 scene::LightStatus light_at(const WorldSpec& spec, scene::MapId connector, double t);
 
