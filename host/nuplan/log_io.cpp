@@ -173,7 +173,9 @@ std::vector<Frame> LogReader::read_frames(int begin, int end, int step) const {
 void write_log(const std::string& path, const LogContent& log) {
   std::filesystem::remove(path);
   Database db(path, Database::Mode::Create);
-  db.exec("PRAGMA journal_mode = OFF; PRAGMA synchronous = OFF; BEGIN;");
+  // One transaction, no journal, and a page cache that holds the whole log (a 40 s log of a
+  // busy town is ~25 MB): pages are written once instead of spilled and read back.
+  db.exec("PRAGMA journal_mode = OFF; PRAGMA synchronous = OFF; PRAGMA cache_size = -65536; PRAGMA temp_store = MEMORY; BEGIN;");
   db.exec(
       "CREATE TABLE log (token BLOB NOT NULL, vehicle_name VARCHAR(64), date VARCHAR(64), timestamp INTEGER, logfile VARCHAR(64), "
       "location VARCHAR(64), map_version VARCHAR(64), PRIMARY KEY (token));"
@@ -205,13 +207,17 @@ void write_log(const std::string& path, const LogContent& log) {
   const auto log_blob = token_blob(log.info.token);
   std::uint64_t seed = 0;
   for (unsigned char b : log_blob) seed = seed * 257 + b;
+  // Row tokens: 4 bytes hashed from the log's seed and the row kind, then the row's index
+  // big-endian, so that a kind's tokens ascend and each insert appends to its primary-key
+  // index instead of landing at a random page of it.
   auto derived = [&](std::uint64_t kind, std::uint64_t i) {
-    std::uint64_t z = seed ^ (kind * 0x9E3779B97F4A7C15ull) ^ (i * 0xBF58476D1CE4E5B9ull);
+    std::uint64_t z = seed ^ (kind * 0x9E3779B97F4A7C15ull);
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     z ^= z >> 31;
     std::vector<unsigned char> b(8);
-    for (int k = 0; k < 8; ++k) b[static_cast<size_t>(k)] = static_cast<unsigned char>(z >> (8 * k));
+    for (int k = 0; k < 4; ++k) b[static_cast<size_t>(k)] = static_cast<unsigned char>(z >> (8 * k));
+    for (int k = 0; k < 4; ++k) b[static_cast<size_t>(4 + k)] = static_cast<unsigned char>(i >> (8 * (3 - k)));
     return b;
   };
   auto bind_tok = [](Statement& s, int i, const std::vector<unsigned char>& b) { s.bind_blob(i, b.data(), 8); };

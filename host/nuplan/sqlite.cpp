@@ -9,7 +9,8 @@ namespace hoplan::nuplan {
 Database::Database(const std::string& path, Mode mode) : path_(path) {
   if (mode == Mode::ReadOnly && !std::filesystem::is_regular_file(path))
     throw DataError(path + ": no such file");
-  const int flags = mode == Mode::ReadOnly ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  // A connection is used by one thread at a time: no per-call locking.
+  const int flags = SQLITE_OPEN_NOMUTEX | (mode == Mode::ReadOnly ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE));
   if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
     const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);

@@ -39,7 +39,9 @@ inline double wrap_angle(double a) {
 
 inline double dot(Point a, Point b) { return a.x * b.x + a.y * b.y; }
 inline double cross(Point a, Point b) { return a.x * b.y - a.y * b.x; }
-inline double norm(Point a) { return std::hypot(a.x, a.y); }
+// sqrt(x^2 + y^2), not std::hypot: map coordinates are far from overflow, and hypot's
+// extra care costs several times the square root in the world's hot loops.
+inline double norm(Point a) { return std::sqrt(a.x * a.x + a.y * a.y); }
 inline double distance(Point a, Point b) { return norm(a - b); }
 
 // Frame changes: `frame` is a pose in the outer frame; local x forward, y left.

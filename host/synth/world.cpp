@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <set>
 #include <unordered_map>
@@ -121,6 +122,15 @@ struct Segment {
   };
   std::vector<StopSign> stop_signs;
   std::vector<double> vmax;  // speed cap every 2 m: limits and curvature
+  std::vector<double> heading;  // unwrapped path heading every 2 m
+  // The most the path's heading turns between arc s and `ahead` metres on (2 m samples).
+  double turn_within(double s, double ahead) const {
+    const size_t k0 = std::min(heading.size() - 1, static_cast<size_t>(std::max(s, 0.0) / 2.0));
+    const size_t k1 = std::min(heading.size() - 1, static_cast<size_t>((std::max(s, 0.0) + ahead) / 2.0) + 1);
+    double turn = 0.0;
+    for (size_t k = k0; k <= k1; ++k) turn = std::max(turn, std::abs(heading[k] - heading[k0]));
+    return turn;
+  }
 };
 
 struct Driver {
@@ -203,6 +213,10 @@ Segment make_segment(const scene::Map& map, std::vector<MapId> elements, double 
     }
   }
   g.vmax = speed_caps(map, p, lat_max);
+  for (double s = 0.0; s <= p.length() + 2.0; s += 2.0) {
+    const double h = p.heading(std::min(s, p.length()));
+    g.heading.push_back(g.heading.empty() ? h : g.heading.back() + scene::wrap_angle(h - g.heading.back()));
+  }
   return g;
 }
 
@@ -505,9 +519,15 @@ void Stepper::for_each_leader(size_t i, double my_lat, F&& f) const {
   const Driver& d = drivers_[i];
   const Path& p = d.path();
   const double fs = d.s + d.front;
+  // A leader's heading is within 1 rad of the path's where it stands: whoever points
+  // farther from the path here than the path turns ahead (plus 1 rad, plus the 2 m
+  // sampling and this step's steering offset) cannot be one.
+  const double here = p.heading(d.s);
+  const double max_dev = d.segs[d.seg].turn_within(d.s, 160.0) + 1.0 + 0.7;
   for (size_t j = 0; j < drivers_.size(); ++j) {
     if (j == i || drivers_[j].gone) continue;
     if (std::abs(centre_[j].x - centre_[i].x) > 90.0 || std::abs(centre_[j].y - centre_[i].y) > 90.0) continue;
+    if (max_dev < std::numbers::pi && std::abs(scene::wrap_angle(pose_[j].heading - here)) > max_dev) continue;
     const Point rel = scene::to_local(pose_[i], centre_[j]);
     if (rel.x < -2.0 || rel.x > 90.0 || std::abs(rel.y) > 0.5 * rel.x + 8.0) continue;
     const double dist = scene::norm(rel);  // the arc to it is at least this
@@ -635,7 +655,10 @@ bool Stepper::watch_pedestrians(size_t i, double my_lat, Command& c) const {
     for (double dt = 0.0; dt <= horizon + 1e-9; dt += 0.5) {
       const Point q = pedestrian(pi, dt);
       if (scene::to_local(pose_[i], q).x < -3.0) continue;
-      const auto pr = sg.path.project_near(q, d.s, 5.0, 60.0);
+      // The arc to its nearest path point is at least the distance less the lateral band.
+      const double dist = scene::distance(q, pose_[i].point());
+      const double back = 8.0 + std::abs(my_lat), ahead = std::max(0.0, std::min(0.6 * dist + 8.0, 60.0 - dist));
+      const auto pr = sg.path.project_near(q, d.s + dist, back, ahead);
       // On the path ahead of the front bumper (one beside the car waits for it: walk_pedestrians).
       if (pr.arc > fs - 0.5 && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) c.stops.push_back(pr.arc - fs - 2.5), held = true;
       for (const auto& cw : sg.crosswalks) {

@@ -259,9 +259,68 @@ TEST(World, TheExpertSteersAroundACarStickingIntoItsLane) {
   const ExpertReport r = check_expert(w.map, out.frames);
   EXPECT_EQ(r.collisions, 0) << r.summary();
   EXPECT_LE(r.max_corner_outside, 0.0) << r.summary();
+  EXPECT_TRUE(r.comfortable()) << r.summary();  // the nudge's lateral jerk limit keeps the yaw acceleration in bounds
+  // Its centre stays kExpertCentreInside inside its own lane, and clear of the car by kExpertPassClearance.
+  for (const auto& f : out.frames) {
+    const scene::Pose c = scene::center_pose(f.ego.rear_axle);
+    EXPECT_LE(std::abs(scene::project(lane->baseline, c.point()).lateral), 0.5 * w.town.lane_width - kExpertCentreInside + 0.02);
+    EXPECT_GE(scene::convex_distance(scene::footprint(f.ego.rear_axle), f.objects.front().corners()), kExpertPassClearance - 0.1);
+  }
   // Past it, and moving.
   const double arc = scene::project(lane->baseline, out.frames.back().ego.rear_axle.point()).arc;
   EXPECT_GT(arc, 80.0);
+}
+
+// A pedestrian whose walk runs through a car standing in its way waits beside it and
+// crosses once the car has gone; it never walks into it.
+TEST(World, APedestrianWaitsForACarStandingInItsWay) {
+  const TestTown w;
+  const scene::Lane* lane = nullptr;
+  for (const auto& l : w.town.map.lanes)
+    if (w.length(l.id) > 150.0) lane = &l;
+  ASSERT_NE(lane, nullptr);
+  WorldSpec spec;
+  VehicleSpec ego = ego_on({lane->id}, 40.0, 0.0, 6.0);
+  ego.stop_at = 40.0 + scene::kPacifica.front_length, ego.stop_until_t = 8.0;  // held where it stands until 8 s
+  spec.vehicles.push_back(ego);
+  // Across the lane through the middle of the car, 1.4 m/s from 1 s.
+  const scene::Pose mid = scene::center_pose(scene::pose_at(lane->baseline, 40.0));
+  const scene::Point a = scene::to_global(mid, {0.0, 6.0}), b = scene::to_global(mid, {0.0, -6.0});
+  spec.pedestrians.push_back({"00000000000000c1", {1.0, 1.0 + 12.0 / 1.4}, {a, b}});
+  spec.duration_s = 20.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  EXPECT_EQ(check_expert(w.map, out.frames).collisions, 0);
+  const auto ped = [](const scene::Frame& f) { return f.objects.front().center.point(); };
+  // Unscripted it would be across by 9.6 s; it waited, so it is still short of the far kerb then...
+  EXPECT_GT(scene::distance(ped(out.frames[static_cast<size_t>(9.6 / kLogDt)]), b), 1.0);
+  // ...and gets there once the car has moved on.
+  EXPECT_LT(scene::distance(ped(out.frames.back()), b), 1e-6);
+}
+
+// Start speeds planned car by car are made to fit: a car planned at 14 m/s 20 m behind
+// a standing one starts slow enough to stop behind it.
+TEST(World, NobodyStartsFasterThanItCanStopBehindItsLeader) {
+  const TestTown w;
+  const scene::Lane* lane = nullptr;
+  for (const auto& l : w.town.map.lanes)
+    if (w.length(l.id) > 200.0) lane = &l;
+  ASSERT_NE(lane, nullptr);
+  WorldSpec spec;
+  spec.vehicles.push_back(ego_on({lane->id}, 5.0, 0.0, 0.1));
+  VehicleSpec lead, follower;
+  lead.token = "00000000000000d1", follower.token = "00000000000000d2";
+  lead.route = follower.route = {lane->id};
+  lead.s0 = 120.0, lead.v0 = 0.0, lead.desired_speed = 0.1, lead.stop_at = 122.4;
+  follower.s0 = 95.0, follower.v0 = 14.0, follower.desired_speed = 14.0;
+  spec.vehicles.push_back(lead);
+  spec.vehicles.push_back(follower);
+  spec.duration_s = 10.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  EXPECT_EQ(out.agent_contacts, 0);
+  const double gap = 120.0 - 95.0 - 0.5 * (lead.length + follower.length);
+  const double v_first = out.frames.front().objects[1].speed();
+  EXPECT_LE(v_first, std::sqrt(2.0 * 2.5 * (gap - follower.style.min_gap)) + 1e-9);
+  EXPECT_GT(v_first, 5.0);
 }
 
 class GeneratedSuite : public ::testing::Test {
@@ -300,6 +359,11 @@ TEST_F(GeneratedSuite, TheReaderFindsEveryTypeAndEachTriggerHoldsAtItsTag) {
     const int begin = r.frame - 20, end = std::min(static_cast<int>(log.clock().size()), r.frame + 140);
     const auto frames = log.read_frames(begin, end, 1);
     EXPECT_TRUE(trigger_holds(r.type, map, frames, r.frame - begin)) << r.type << " in " << r.log_name;
+    // The tag searched while the world ran is the first frame from 6 s where the trigger
+    // holds on the whole log.
+    const auto whole = log.read_frames(0, static_cast<int>(log.clock().size()), 1);
+    for (int k = static_cast<int>(kTagSearchBeginS / kLogDt); k < r.frame; ++k)
+      ASSERT_FALSE(trigger_holds(r.type, map, whole, k)) << r.type << " holds at " << k << " before its tag " << r.frame;
     // The scenario as the simulator sees it: 151 iterations, history, route, goal.
     const scene::Scenario s = nuplan::load_scenario(log, r);
     EXPECT_EQ(s.frames.size(), 151u) << r.type;
