@@ -298,7 +298,7 @@ class Stepper {
   const scene::Map& map_;
   const WorldSpec& spec_;
   std::vector<Driver> drivers_;
-  std::vector<MapId> signalised_;
+  std::vector<std::pair<MapId, Point>> signalised_;  // connector, where it begins
   std::vector<std::array<Point, 4>> static_box_;
   std::vector<double> accel_;
   std::vector<Pose> pose_;
@@ -306,6 +306,7 @@ class Stepper {
   std::vector<std::array<Point, 4>> box_;
   std::vector<Approach> approach_;
   std::vector<double> ped_clock_;
+  size_t ego_ = 0;
   std::unordered_map<MapId, std::vector<int>> on_connector_;
   SimulatedWorld out_;
 };
@@ -336,8 +337,9 @@ Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec)
     drivers_.push_back(std::move(d));
   }
   if (ego < 0) throw std::invalid_argument("world: no ego vehicle");
+  ego_ = static_cast<size_t>(ego);
   for (const auto& c : map.data().lane_connectors)
-    if (c.has_traffic_light()) signalised_.push_back(c.id);
+    if (c.has_traffic_light()) signalised_.push_back({c.id, c.baseline.front()});
   for (const StaticSpec& s : spec.statics) static_box_.push_back(scene::box_corners(s.pose, s.length, s.width));
   ped_clock_.assign(spec.pedestrians.size(), 0.0);
   const size_t n = drivers_.size();
@@ -388,9 +390,11 @@ void Stepper::locate(double t) {
 void Stepper::record(int k, double t) {
   scene::Frame f;
   f.timestamp_us = static_cast<std::int64_t>(k) * 50'000;
+  const Point eye = pose_[ego_].point();
+  auto seen = [&](Point q) { return near(q, eye, kSensorRange); };
   for (size_t i = 0; i < drivers_.size(); ++i) {
     const Driver& d = drivers_[i];
-    if (d.gone) continue;
+    if (d.gone || (i != ego_ && !seen(centre_[i]))) continue;
     const double kap = d.path().curvature(d.s);
     if (d.spec->is_ego) {
       scene::EgoState& e = f.ego;
@@ -412,6 +416,7 @@ void Stepper::record(int k, double t) {
   for (size_t pi = 0; pi < spec_.pedestrians.size(); ++pi) {
     const PedestrianSpec& p = spec_.pedestrians[pi];
     const Point q = pedestrian(pi), q1 = pedestrian(pi, 0.1);
+    if (!seen(q)) continue;
     const Point vel = 10.0 * (q1 - q);
     scene::TrackedObject o;
     o.track_token = p.token;
@@ -423,6 +428,7 @@ void Stepper::record(int k, double t) {
     f.objects.push_back(std::move(o));
   }
   for (const StaticSpec& s : spec_.statics) {
+    if (!seen(s.pose.point())) continue;
     scene::TrackedObject o;
     o.track_token = s.token;
     o.type = s.type;
@@ -430,7 +436,8 @@ void Stepper::record(int k, double t) {
     o.length = s.length, o.width = s.width, o.height = s.height;
     f.objects.push_back(std::move(o));
   }
-  for (MapId c : signalised_) f.lights.push_back({c, light_at(spec_, c, t)});
+  for (const auto& [c, at] : signalised_)
+    if (seen(at)) f.lights.push_back({c, light_at(spec_, c, t)});
   out_.frames.push_back(std::move(f));
 }
 

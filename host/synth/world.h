@@ -101,6 +101,10 @@ struct SimulatedWorld {
 };
 
 inline constexpr double kLogDt = 0.05;  // nuPlan's lidar_pc rate
+// The log holds what the ego's sensors would see: objects whose centre, and signalised
+// connectors whose start, lie within this range of its rear axle (the world beyond is
+// simulated all the same).
+inline constexpr double kSensorRange = 100.0;
 
 // Nudging past a static object: a driver leans at most kNudgeOverLine over its lane line;
 // the expert also keeps its centre kExpertCentreInside inside its own lane (nuPlan scores

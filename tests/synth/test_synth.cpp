@@ -306,7 +306,7 @@ TEST(World, NobodyStartsFasterThanItCanStopBehindItsLeader) {
     if (w.length(l.id) > 200.0) lane = &l;
   ASSERT_NE(lane, nullptr);
   WorldSpec spec;
-  spec.vehicles.push_back(ego_on({lane->id}, 5.0, 0.0, 0.1));
+  spec.vehicles.push_back(ego_on({lane->id}, 60.0, 0.0, 0.1));  // behind both, within sensor range of them
   VehicleSpec lead, follower;
   lead.token = "00000000000000d1", follower.token = "00000000000000d2";
   lead.route = follower.route = {lane->id};
@@ -385,6 +385,9 @@ TEST_F(GeneratedSuite, TheExpertIsCollisionFreeOnRoadWithinLimitsAndComfortable)
     std::vector<scene::Frame> all = s.history;
     all.insert(all.end(), s.frames.begin(), s.frames.end());
     const ExpertReport rep = check_expert(map, all);
+    // Logged as a sensor on the ego would see it: nothing beyond kSensorRange.
+    for (const auto& f : all)
+      for (const auto& o : f.objects) ASSERT_LE(scene::distance(o.center.point(), f.ego.rear_axle.point()), kSensorRange) << r.type;
     EXPECT_EQ(rep.collisions, 0) << r.type << ": " << rep.summary();
     EXPECT_LE(rep.max_corner_outside, 0.0) << r.type << ": " << rep.summary();
     EXPECT_LE(rep.max_overspeed, 0.01) << r.type << ": " << rep.summary();
