@@ -94,6 +94,8 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
       f.polygon(out, c.polygon, kChannelRoad, 0.5f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::Intersection))
     f.polygon(out, d.intersections[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.5f);
+  for (const auto& r : map.objects_in_box(box, scene::Layer::Pudo))
+    f.polygon(out, d.pudo[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.75f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::Crosswalk))
     f.polygon(out, d.crosswalks[static_cast<size_t>(r.index)].polygon, kChannelRoad, 1.0f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::StopLine))

@@ -7,9 +7,10 @@
 //   0 ego footprint (Pacifica box) at t0, 1.0
 //   1 other objects' boxes: agents with 2 s of history at 0.5 s steps, current 1.0 and
 //     each older sample 0.2 dimmer (0.8, 0.6, 0.4, 0.2); static objects 1.0
-//   2 road map: lanes, lane connectors and intersections 0.5; crosswalks and stop lines
-//     1.0. (design.md lists road 1.0 and crosswalks 0.5; under max-combination that
-//     would erase every crosswalk lying on a lane, so the values are swapped.)
+//   2 road map: lanes, lane connectors and intersections 0.5; pick-up/drop-off areas
+//     0.75; crosswalks and stop lines 1.0. (design.md lists road 1.0 and crosswalks 0.5;
+//     under max-combination that would erase every crosswalk lying on a lane, so the
+//     values are swapped; a pick-up area lies on its lane, so it sits between them.)
 //   3 baseline paths, 1 px wide: lanes and lane connectors 1.0, lane connectors whose
 //     traffic light is red 0.5
 //   4 route: the route's roadblocks 1.0 and its roadblock connectors, drawn per lane

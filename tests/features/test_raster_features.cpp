@@ -15,7 +15,8 @@ using scene::MapId;
 using scene::Point;
 
 // A straight 3.5 m lane along +x from x = -50 to 50 around (1000, 2000), a connector
-// continuing it to x = 60, a crosswalk across it at x = 20 (4 m wide).
+// continuing it to x = 60, a crosswalk across it at x = 20 (4 m wide), a pick-up area
+// along its right side from x = -30 to -20.
 scene::MapData straight_map() {
   scene::MapData m;
   const Point o{1000.0, 2000.0};
@@ -40,6 +41,7 @@ scene::MapData straight_map() {
   m.roadblocks.push_back({22, l2.polygon, {12}});
   m.roadblock_connectors.push_back({41, c.polygon, 21, 22, std::nullopt, {31}});
   m.crosswalks.push_back({61, {o + Point{18, -3}, o + Point{22, -3}, o + Point{22, 3}, o + Point{18, 3}}});
+  m.pudo.push_back({71, {o + Point{-30, -3.5}, o + Point{-20, -3.5}, o + Point{-20, -0.5}, o + Point{-30, -0.5}}});
   return m;
 }
 
@@ -95,6 +97,10 @@ TEST(RasterFeatures, ChannelsFollowTheClosedForm) {
   EXPECT_EQ(r.at(kChannelRoad, {20.0, 1.0}), 1.0f);
   EXPECT_EQ(r.at(kChannelRoad, {20.0, 2.5}), 1.0f);  // crosswalk beyond the lane
   EXPECT_EQ(r.at(kChannelRoad, {5.0, 5.0}), 0.0f);
+  // A pick-up area over the lane's kerb side: 0.75, on the lane and beyond it.
+  EXPECT_EQ(r.at(kChannelRoad, {-25.0, -1.0}), 0.75f);
+  EXPECT_EQ(r.at(kChannelRoad, {-25.0, -3.0}), 0.75f);
+  EXPECT_EQ(r.at(kChannelRoad, {-25.0, 1.0}), 0.5f);
   // 3: the baseline, one pixel wide, green connector 1.0.
   EXPECT_EQ(r.at(kChannelBaselines, {30.1, 0.1}), 1.0f);
   EXPECT_EQ(r.at(kChannelBaselines, {30.1, 1.1}), 0.0f);
