@@ -250,7 +250,19 @@ struct Builder {
           }
           continue;
         }
-        car(r, s, lim * uniform(0.5, 0.9), u < traffic.cyclists + traffic.long_vehicles ? uniform(10.0, 13.0) : 0.0);
+        // Some change lanes on the way (cutting in ahead of whoever is in the other lane,
+        // gap accepted): the neighbour lane, then on from there.
+        const auto& rb_lanes = map.roadblock(lane.roadblock_id)->lanes;
+        MapId to = 0;
+        if (rb_lanes.size() >= 2 && len - s > 70.0 && chance(traffic.lane_changers)) {
+          const int idx = lane.lane_index, n = static_cast<int>(rb_lanes.size());
+          const int target = idx + 1 < n && (idx == 0 || chance(0.5)) ? idx + 1 : idx - 1;
+          to = rb_lanes[static_cast<size_t>(target)];
+          r = {lane.id, to};
+          extend(r, 450.0);
+        }
+        VehicleSpec* v = car(r, s, lim * uniform(0.5, 0.9), u < traffic.cyclists + traffic.long_vehicles ? uniform(10.0, 13.0) : 0.0);
+        if (v && to) v->lane_change_after = uniform(0.0, 12.0);
       }
     }
   }
@@ -326,7 +338,7 @@ struct Builder {
   }
   // One crossing of crosswalk `id`: kerb to kerb across its short side, starting at t_step
   // (held back at a signal until the crossed road's approaches are red long enough).
-  void crossing(MapId id, double t_step, double speed) {
+  void crossing(MapId id, double t_step, double speed, bool held_at_signal = true) {
     const scene::Polygon* poly = nullptr;
     for (const auto& cw : map.data().crosswalks)
       if (cw.id == id) poly = &cw.polygon;
@@ -347,7 +359,7 @@ struct Builder {
       if (c && scene::distance_to_polygon(q, c->baseline.front()) < 6.0) crossing_conns.push_back(cid);
     }
     double t = t_step;
-    for (int guard = 0; guard < 200 && !crossing_conns.empty(); ++guard, t += 0.5) {
+    for (int guard = 0; guard < 200 && held_at_signal && !crossing_conns.empty(); ++guard, t += 0.5) {
       bool red = true;
       for (double tt = t; tt < t + dur + 1.0 && red; tt += 0.5)
         for (MapId cid : crossing_conns) red &= light_at(plan.world, cid, tt) == scene::LightStatus::Red;
@@ -544,24 +556,41 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
     auto [route, s0] = b.route_to(l->id, b.uniform(75.0, 130.0) - arc);
     b.ego(route, s0, b.uniform(5.0, 8.0));
     // Most of the time someone is being picked up: a car stopped in the area, half in the lane.
-    if (b.chance(0.85)) b.obstruction(*l, std::clamp(arc + b.uniform(-4.0, 10.0), 16.0, scene::polyline_length(l->baseline) - 21.0), b.protrusion());
+    if (const double len = scene::polyline_length(l->baseline); b.chance(0.85) && len > 40.0)
+      b.obstruction(*l, std::clamp(arc + b.uniform(-4.0, 10.0), 16.0, len - 21.0), b.protrusion());
     b.city(0.8);
   } else if (type == "waiting_for_pedestrian_to_cross") {
     // A crosswalk on the route; someone steps off the kerb as the ego comes up to it.
     const MapId c = focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn != Turn::Left; });
     const double v = b.uniform(6.0, 9.0), t_arrive = b.uniform(8.0, 12.0);
     auto& e = ego_to(c, v, t_arrive);
-    (void)e;
+    // Nobody placed between the ego and the junction: it comes up to the crosswalk first in line.
+    {
+      const scene::Path p(map, std::vector<MapId>(e.route.begin(), std::find(e.route.begin(), e.route.end(), c)));
+      for (double s = e.s0; s < p.length(); s += 4.0) {
+        const Pose q = p.pose(s);
+        b.occupied.push_back(scene::box_corners({q.x, q.y, q.heading}, 6.0, 2.5));
+      }
+    }
     b.city(0.8);
-    const Point entry = map.lane_connector(c)->baseline.front();
+    // The crosswalk the ego's path runs over: at the end of its approach lane, else in
+    // the junction.
+    const scene::LaneConnector& lc = *map.lane_connector(c);
+    const scene::Polyline& approach = map.lane(lc.from_lane)->baseline;
+    const double approach_len = scene::polyline_length(approach);
+    std::vector<Point> path_points;
+    for (double u = 0.0; u <= 15.0; u += 0.5) path_points.push_back(scene::pose_at(approach, std::max(0.0, approach_len - u)).point());
+    for (double u = 0.0; u <= scene::polyline_length(lc.baseline); u += 0.5) path_points.push_back(scene::pose_at(lc.baseline, u).point());
     MapId best = 0;
-    double dmin = 12.0;
-    for (const auto& cw : map.data().crosswalks) {
-      const double d = scene::distance_to_polygon(cw.polygon, entry);
-      if (d < dmin) dmin = d, best = cw.id;
+    for (const Point& q : path_points) {
+      for (const auto& ref : map.objects_at(q, scene::Layer::Crosswalk)) best = map.id_of(ref);
+      if (best) break;
     }
     if (!best) throw std::invalid_argument("synth: no crosswalk at that approach");
-    b.crossing(best, std::max(0.5, t_arrive - b.uniform(3.0, 6.0)), b.uniform(1.0, 1.3));
+    // Someone waiting at the kerb steps out as the ego comes up (whenever that is: the
+    // ego may be held up on the way), 1-2.5 s after it is within 18-30 m.
+    b.crossing(best, b.uniform(1.0, 2.5), b.uniform(1.0, 1.3), false);
+    b.plan.world.pedestrians.back().start_when_ego_within = b.uniform(18.0, 30.0);
   } else if (type == "behind_long_vehicle") {
     const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 110.0; });
     auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));

@@ -61,6 +61,7 @@ struct ScenarioPlan {
 struct TrafficParams {
   double density = 1.0;             // vehicles: about one per 24 m of lane at 1.0
   double cyclists = 0.06;           // share of kerb-lane vehicles that are bicycles
+  double lane_changers = 0.15;      // share of vehicles on multi-lane roads that change lanes on the way
   double long_vehicles = 0.05;      // share of buses and trucks
   double parking_occupancy = 0.6;   // kerbside slots taken
   double pedestrians = 14.0;        // walkers near the ego (crossers are half as many again)

@@ -834,6 +834,10 @@ void Stepper::integrate(double t) {
 // the way of the next step (0.9 m on, within 0.3 m of its box): nobody walks into a car.
 void Stepper::walk_pedestrians() {
   for (size_t p = 0; p < spec_.pedestrians.size(); ++p) {
+    const PedestrianSpec& ps = spec_.pedestrians[p];
+    if (ps.start_when_ego_within && ped_clock_[p] == 0.0 && !ps.points.empty() &&
+        !near(pose_[ego_].point(), ps.points.front(), *ps.start_when_ego_within))
+      continue;
     const Point q0 = pedestrian(p), q1 = pedestrian(p, 0.5);
     const double step = scene::distance(q0, q1);
     bool blocked = false;

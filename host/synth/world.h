@@ -63,6 +63,9 @@ struct PedestrianSpec {
   // Piecewise-linear walk: times (s) and positions, held before the first and after the last.
   std::vector<double> times;
   std::vector<scene::Point> points;
+  // When set, the walk's clock starts only once the ego's rear axle comes within this
+  // distance of the first point (someone who steps out as the car comes up).
+  std::optional<double> start_when_ego_within;
 };
 
 struct StaticSpec {

@@ -286,7 +286,7 @@ TEST(World, APedestrianWaitsForACarStandingInItsWay) {
   // Across the lane through the middle of the car, 1.4 m/s from 1 s.
   const scene::Pose mid = scene::center_pose(scene::pose_at(lane->baseline, 40.0));
   const scene::Point a = scene::to_global(mid, {0.0, 6.0}), b = scene::to_global(mid, {0.0, -6.0});
-  spec.pedestrians.push_back({"00000000000000c1", {1.0, 1.0 + 12.0 / 1.4}, {a, b}});
+  spec.pedestrians.push_back({"00000000000000c1", {1.0, 1.0 + 12.0 / 1.4}, {a, b}, std::nullopt});
   spec.duration_s = 20.0;
   const SimulatedWorld out = simulate(w.town, w.map, spec);
   EXPECT_EQ(check_expert(w.map, out.frames).collisions, 0);
@@ -295,6 +295,33 @@ TEST(World, APedestrianWaitsForACarStandingInItsWay) {
   EXPECT_GT(scene::distance(ped(out.frames[static_cast<size_t>(9.6 / kLogDt)]), b), 1.0);
   // ...and gets there once the car has moved on.
   EXPECT_LT(scene::distance(ped(out.frames.back()), b), 1e-6);
+}
+
+// Someone who steps out as the car comes up: the walk's clock starts only once the ego
+// is within the given distance of its first point.
+TEST(World, APedestrianCanWaitForTheEgoToComeUp) {
+  const TestTown w;
+  const scene::Lane* lane = nullptr;
+  for (const auto& l : w.town.map.lanes)
+    if (w.length(l.id) > 150.0) lane = &l;
+  ASSERT_NE(lane, nullptr);
+  WorldSpec spec;
+  spec.vehicles.push_back(ego_on({lane->id}, 10.0, 5.0, 5.0));
+  // 8 m to the ego's right, 80 m on; starts when the ego is within 30 m of it.
+  const scene::Pose at = scene::pose_at(lane->baseline, 90.0);
+  const scene::Point a = scene::to_global(at, {0.0, -8.0}), b = scene::to_global(at, {0.0, -12.0});
+  spec.pedestrians.push_back({"00000000000000c2", {0.0, 2.0}, {a, b}, 30.0});
+  spec.duration_s = 20.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  int first_move = -1;
+  for (size_t k = 0; k < out.frames.size() && first_move < 0; ++k)
+    if (scene::distance(out.frames[k].objects.front().center.point(), a) > 1e-9) first_move = static_cast<int>(k);
+  ASSERT_GT(first_move, 0);
+  // At 5 m/s from 80 m away the ego is within 30 m after about 10 s (50 m), not before.
+  const scene::Frame& f = out.frames[static_cast<size_t>(first_move)];
+  EXPECT_LT(scene::distance(f.ego.rear_axle.point(), a), 30.0 + 0.3);
+  EXPECT_GT(scene::distance(out.frames[static_cast<size_t>(first_move - 2)].ego.rear_axle.point(), a), 30.0);
+  EXPECT_GT(first_move * kLogDt, 9.0);
 }
 
 // Start speeds planned car by car are made to fit: a car planned at 14 m/s 20 m behind
