@@ -67,7 +67,7 @@ struct TrafficParams {
   double pedestrians = 14.0;        // walkers near the ego (crossers are half as many again)
   int jaywalkers = 2;
   int obstacles = 2;                // double-parked cars and work zones tried on kerb lanes nearby
-  double obstructions = 6.0;        // ... and per km of the ego route's kerb lanes ahead
+  double obstructions = 8.0;        // ... and per km of the ego route's kerb lanes ahead
 };
 
 ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::string& type, std::mt19937_64& rng,
