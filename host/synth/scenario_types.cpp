@@ -58,6 +58,16 @@ struct Builder {
   bool chance(double p) { return uniform(0.0, 1.0) < p; }
   template <class T>
   const T& pick(const std::vector<T>& v) { return v[static_cast<size_t>(integer(0, static_cast<int>(v.size()) - 1))]; }
+  // The lane at the kerb (the rightmost) of its roadblock.
+  bool kerb_lane(const scene::Lane& l) const { return l.lane_index + 1 == static_cast<int>(map.roadblock(l.roadblock_id)->lanes.size()); }
+  // A neighbour of lane `l` in its roadblock (of two or more lanes): the only one at either
+  // edge, else left or right at random.
+  MapId neighbour_lane(const scene::Lane& l) {
+    const auto& lanes = map.roadblock(l.roadblock_id)->lanes;
+    const int idx = l.lane_index;
+    const int target = idx + 1 < static_cast<int>(lanes.size()) && (idx == 0 || chance(0.5)) ? idx + 1 : idx - 1;
+    return lanes[static_cast<size_t>(target)];
+  }
 
   // Random walk on from the end of `route` until it is `length` metres long (or the town ends).
   void extend(std::vector<MapId>& route, double length) {
@@ -234,7 +244,7 @@ struct Builder {
       const scene::Lane& lane = map.data().lanes[static_cast<size_t>(ref.index)];
       const double len = scene::polyline_length(lane.baseline);
       const double lim = lane.speed_limit.value_or(11.0);
-      const bool kerb = lane.lane_index == static_cast<int>(map.roadblock(lane.roadblock_id)->lanes.size()) - 1;
+      const bool kerb = kerb_lane(lane);
       for (double s = uniform(3.0, mean_gap); s < len - 8.0; s += 6.0 + std::exponential_distribution<double>(1.0 / mean_gap)(rng)) {
         const Point q = scene::pose_at(lane.baseline, s).point();
         if (scene::distance(q, c) > radius) continue;
@@ -252,12 +262,9 @@ struct Builder {
         }
         // Some change lanes on the way (cutting in ahead of whoever is in the other lane,
         // gap accepted): the neighbour lane, then on from there.
-        const auto& rb_lanes = map.roadblock(lane.roadblock_id)->lanes;
         MapId to = 0;
-        if (rb_lanes.size() >= 2 && len - s > 70.0 && chance(traffic.lane_changers)) {
-          const int idx = lane.lane_index, n = static_cast<int>(rb_lanes.size());
-          const int target = idx + 1 < n && (idx == 0 || chance(0.5)) ? idx + 1 : idx - 1;
-          to = rb_lanes[static_cast<size_t>(target)];
+        if (map.roadblock(lane.roadblock_id)->lanes.size() >= 2 && len - s > 70.0 && chance(traffic.lane_changers)) {
+          to = neighbour_lane(lane);
           r = {lane.id, to};
           extend(r, 450.0);
         }
@@ -406,9 +413,6 @@ struct Builder {
                             (0.5 * scene::kPacifica.width + kExpertPassClearance) - 0.1;
     return uniform(0.8, std::max(0.9, std::min(1.7, passable)));
   }
-  static bool kerb_lane(const scene::Map& m, const scene::Lane& l) {
-    return l.lane_index + 1 == static_cast<int>(m.roadblock(l.roadblock_id)->lanes.size());
-  }
   // Obstructions on the kerb lanes of the ego's route ahead, about traffic.obstructions
   // per km of it over 400 m (none within the stopping distance of the start), and a few
   // on kerb lanes nearby.
@@ -420,7 +424,7 @@ struct Builder {
       const scene::Lane* lane = map.lane(id);
       while (next < start + len && next < e.s0 + 400.0) {
         const double s = next - start;
-        if (lane && kerb_lane(map, *lane) && s > 15.0 && s < len - 20.0) obstruction(*lane, s, protrusion());
+        if (lane && kerb_lane(*lane) && s > 15.0 && s < len - 20.0) obstruction(*lane, s, protrusion());
         next += std::max(30.0, std::exponential_distribution<double>(1.0 / mean_gap)(rng));
       }
       start += len;
@@ -431,7 +435,7 @@ struct Builder {
       if (near.empty()) return;
       const scene::Lane& lane = map.data().lanes[static_cast<size_t>(pick(near).index)];
       const double len = scene::polyline_length(lane.baseline);
-      if (!kerb_lane(map, lane) || len < 60.0) continue;
+      if (!kerb_lane(lane) || len < 60.0) continue;
       obstruction(lane, uniform(20.0, len - 25.0), protrusion());
     }
   }
@@ -656,10 +660,7 @@ ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::s
     const MapId lane = lane_with([&](const scene::Lane& l) {
       return scene::polyline_length(l.baseline) > 150.0 && map.roadblock(l.roadblock_id)->lanes.size() >= 2;
     });
-    const auto& rb = map.roadblock(map.lane(lane)->roadblock_id)->lanes;
-    const int idx = map.lane(lane)->lane_index;
-    const int target = idx + 1 < static_cast<int>(rb.size()) && (idx == 0 || b.chance(0.5)) ? idx + 1 : idx - 1;
-    const MapId to = rb[static_cast<size_t>(target)];
+    const MapId to = b.neighbour_lane(*map.lane(lane));
     auto [route, s0] = b.route_to(lane, b.uniform(5.0, 25.0), 0.0);
     // Cut at the lane, change to the neighbour, go on from there.
     while (route.back() != lane) route.pop_back();

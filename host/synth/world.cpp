@@ -286,7 +286,7 @@ class Stepper {
   void integrate(double t);
   void walk_pedestrians();
   // Where pedestrian p is `ahead` s from now on its script (its own clock, see walk_pedestrians).
-  Point pedestrian(size_t p, double ahead = 0.0) const { return pedestrian_at(spec_.pedestrians[p], ped_clock_[p] + ahead); }
+  Point pedestrian(size_t p, double ahead) const { return pedestrian_at(spec_.pedestrians[p], ped_clock_[p] + ahead); }
   bool yields_to(MapId mine, MapId other) const {
     const ConnectorInfo* a = town_.connector(mine);
     const ConnectorInfo* b = town_.connector(other);
@@ -306,6 +306,7 @@ class Stepper {
   std::vector<std::array<Point, 4>> box_;
   std::vector<Approach> approach_;
   std::vector<double> ped_clock_;
+  std::vector<Point> ped_now_;  // each pedestrian's position this step (placed by locate)
   size_t ego_ = 0;
   std::unordered_map<MapId, std::vector<int>> on_connector_;
   SimulatedWorld out_;
@@ -342,6 +343,7 @@ Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec)
     if (c.has_traffic_light()) signalised_.push_back({c.id, c.baseline.front()});
   for (const StaticSpec& s : spec.statics) static_box_.push_back(scene::box_corners(s.pose, s.length, s.width));
   ped_clock_.assign(spec.pedestrians.size(), 0.0);
+  ped_now_.resize(spec.pedestrians.size());
   const size_t n = drivers_.size();
   accel_.resize(n), pose_.resize(n), centre_.resize(n), box_.resize(n), approach_.resize(n);
 }
@@ -365,8 +367,10 @@ SimulatedWorld Stepper::run(const GiveUp& give_up) {
   return std::move(out_);
 }
 
-// Poses and boxes at time t, and the connector each driver is in or comes up to.
+// Poses and boxes at time t, where each pedestrian stands, and the connector each driver
+// is in or comes up to.
 void Stepper::locate(double t) {
+  for (size_t p = 0; p < ped_now_.size(); ++p) ped_now_[p] = pedestrian(p, 0.0);
   on_connector_.clear();
   for (size_t i = 0; i < drivers_.size(); ++i) {
     Driver& d = drivers_[i];
@@ -415,7 +419,7 @@ void Stepper::record(int k, double t) {
   }
   for (size_t pi = 0; pi < spec_.pedestrians.size(); ++pi) {
     const PedestrianSpec& p = spec_.pedestrians[pi];
-    const Point q = pedestrian(pi), q1 = pedestrian(pi, 0.1);
+    const Point q = ped_now_[pi], q1 = pedestrian(pi, 0.1);
     if (!seen(q)) continue;
     const Point vel = 10.0 * (q1 - q);
     scene::TrackedObject o;
@@ -655,7 +659,7 @@ bool Stepper::watch_pedestrians(size_t i, double my_lat, Command& c) const {
   const double horizon = d.spec->is_ego ? 3.0 : 0.0;
   bool held = false;
   for (size_t pi = 0; pi < spec_.pedestrians.size(); ++pi) {
-    const Point q0 = pedestrian(pi);
+    const Point q0 = ped_now_[pi];
     if (std::abs(q0.x - centre_[i].x) > 65.0 || std::abs(q0.y - centre_[i].y) > 65.0) continue;
     const Point rel = scene::to_local(pose_[i], q0);
     if (rel.x < -8.0 || rel.x > 65.0 || std::abs(rel.y) > 0.6 * std::max(rel.x, 0.0) + 10.0) continue;
@@ -838,7 +842,7 @@ void Stepper::walk_pedestrians() {
     if (ps.start_when_ego_within && ped_clock_[p] == 0.0 && !ps.points.empty() &&
         !near(pose_[ego_].point(), ps.points.front(), *ps.start_when_ego_within))
       continue;
-    const Point q0 = pedestrian(p), q1 = pedestrian(p, 0.5);
+    const Point q0 = ped_now_[p], q1 = pedestrian(p, 0.5);
     const double step = scene::distance(q0, q1);
     bool blocked = false;
     if (step > 0.05) {

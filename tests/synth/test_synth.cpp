@@ -133,14 +133,20 @@ struct TestTown {
     return 0;
   }
   double length(MapId lane) const { return scene::polyline_length(*map.baseline(lane)); }
+  // The last lane of the town longer than `min_length` (nullptr if none).
+  const scene::Lane* lane_longer_than(double min_length) const {
+    const scene::Lane* lane = nullptr;
+    for (const auto& l : town.map.lanes)
+      if (length(l.id) > min_length) lane = &l;
+    return lane;
+  }
 };
 
 TEST(World, ACarAtConstantSpeedCoversSpeedTimesTime) {
   const TestTown w;
-  MapId lane = 0;
-  for (const auto& l : w.town.map.lanes)
-    if (w.length(l.id) > 150.0) lane = l.id;
-  ASSERT_NE(lane, 0);
+  const scene::Lane* long_lane = w.lane_longer_than(150.0);
+  ASSERT_NE(long_lane, nullptr);
+  const MapId lane = long_lane->id;
   WorldSpec spec;
   spec.vehicles.push_back(ego_on({lane}, 20.0, 5.0, 5.0));  // at the limit of its own wish: IDM's a = 0
   spec.duration_s = 2.05;
@@ -275,9 +281,7 @@ TEST(World, TheExpertSteersAroundACarStickingIntoItsLane) {
 // crosses once the car has gone; it never walks into it.
 TEST(World, APedestrianWaitsForACarStandingInItsWay) {
   const TestTown w;
-  const scene::Lane* lane = nullptr;
-  for (const auto& l : w.town.map.lanes)
-    if (w.length(l.id) > 150.0) lane = &l;
+  const scene::Lane* lane = w.lane_longer_than(150.0);
   ASSERT_NE(lane, nullptr);
   WorldSpec spec;
   VehicleSpec ego = ego_on({lane->id}, 40.0, 0.0, 6.0);
@@ -301,9 +305,7 @@ TEST(World, APedestrianWaitsForACarStandingInItsWay) {
 // is within the given distance of its first point.
 TEST(World, APedestrianCanWaitForTheEgoToComeUp) {
   const TestTown w;
-  const scene::Lane* lane = nullptr;
-  for (const auto& l : w.town.map.lanes)
-    if (w.length(l.id) > 150.0) lane = &l;
+  const scene::Lane* lane = w.lane_longer_than(150.0);
   ASSERT_NE(lane, nullptr);
   WorldSpec spec;
   spec.vehicles.push_back(ego_on({lane->id}, 10.0, 5.0, 5.0));
@@ -328,9 +330,7 @@ TEST(World, APedestrianCanWaitForTheEgoToComeUp) {
 // a standing one starts slow enough to stop behind it.
 TEST(World, NobodyStartsFasterThanItCanStopBehindItsLeader) {
   const TestTown w;
-  const scene::Lane* lane = nullptr;
-  for (const auto& l : w.town.map.lanes)
-    if (w.length(l.id) > 200.0) lane = &l;
+  const scene::Lane* lane = w.lane_longer_than(200.0);
   ASSERT_NE(lane, nullptr);
   WorldSpec spec;
   spec.vehicles.push_back(ego_on({lane->id}, 60.0, 0.0, 0.1));  // behind both, within sensor range of them
