@@ -31,6 +31,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 # nuPlan data: logs are SQLite, maps are GeoPackage (SQLite) in WGS84 reprojected by PROJ.
 find_package(SQLite3 REQUIRED)
+find_package(ZLIB REQUIRED)  # the training cache's frame records
 pkg_check_modules(PROJ REQUIRED IMPORTED_TARGET proj)
 # The GL headers only: libEGL and libOSMesa are opened at run time (dlopen), so one
 # binary runs on NVIDIA's EGL, on Mesa, or with only OSMesa, and says which is missing.
@@ -85,6 +86,8 @@ add_library(hoplan_host STATIC
   host/ops/nn_ops.cpp
   host/features/demo_scene.cpp
   host/features/raster_features.cpp
+  host/features/training_sample.cpp
+  host/train/cache.cpp
   host/report/png.cpp
   host/report/raster_image.cpp
   host/solver/post_solver.cpp
@@ -132,12 +135,28 @@ if(HOPLAN_SANITIZE)
   target_link_libraries(hoplan_host INTERFACE $<TARGET_OBJECTS:hoplan_lsan_suppressions>)
 endif()
 target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen nlohmann_json::nlohmann_json
-  PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT SQLite::SQLite3 PkgConfig::PROJ)
+  PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT SQLite::SQLite3 ZLIB::ZLIB PkgConfig::PROJ)
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp)
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp host/cli/cmd_cache.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
 hoplan_set_warnings(hoplan)
+
+# ---- host/train/: the libtorch trainer and hoplan-train (only the trainer links libtorch)
+find_package(Torch QUIET)
+if(Torch_FOUND)
+  add_library(hoplan_train STATIC host/train/model.cpp host/train/loader.cpp host/train/trainer.cpp host/train/curves.cpp)
+  target_link_libraries(hoplan_train PUBLIC hoplan_host ${TORCH_LIBRARIES})
+  get_target_property(hoplan_torch_includes torch INTERFACE_INCLUDE_DIRECTORIES)
+  # Torch's headers are not -Wshadow/-Wconversion clean: treat them as system headers.
+  target_include_directories(hoplan_train SYSTEM PUBLIC ${hoplan_torch_includes})
+  hoplan_set_warnings(hoplan_train)
+  add_executable(hoplan-train host/cli/train_main.cpp)
+  target_link_libraries(hoplan-train PRIVATE hoplan_train CLI11::CLI11)
+  hoplan_set_warnings(hoplan-train)
+else()
+  message(WARNING "libtorch (libtorch-dev) not found: hoplan-train and the training tests are not built")
+endif()
 
 if(HOPLAN_BUILD_TESTS)
   enable_testing()

@@ -14,7 +14,10 @@ packages=(
   # nuPlan data: SQLite logs, GeoPackage maps reprojected WGS84 -> UTM with PROJ
   libsqlite3-dev libproj-dev proj-data
   # tests and benchmarks (peers: OpenCV imgproc for the raster, libtorch for the collision map)
-  libgtest-dev libgmock-dev libbenchmark-dev libopencv-imgproc-dev libtorch-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libopencv-imgproc-dev
+  # training (hoplan-train): libtorch, zlib for the cache's records, Gloo's headers for
+  # data-parallel training; PyTorch's Python API as the training step's benchmark peer
+  libtorch-dev zlib1g-dev libgloo-dev python3-torch
 )
 
 missing=()

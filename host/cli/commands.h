@@ -23,5 +23,6 @@ void add_synth(CLI::App& app);
 void add_scenarios(CLI::App& app);
 void add_render(CLI::App& app);
 void add_simulate(CLI::App& app);  // and merge
+void add_cache(CLI::App& app);
 
 }  // namespace hoplan::cli

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   hoplan::cli::add_scenarios(app);
   hoplan::cli::add_render(app);
   hoplan::cli::add_simulate(app);
+  hoplan::cli::add_cache(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -73,9 +73,7 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
   };
   const auto& d = map.data();
 
-  // 0: ego.
-  out.boxes.push_back({{scene::kPacifica.center_offset(), 0.0}, 0.0, scene::kPacifica.length(), scene::kPacifica.width,
-                       kChannelEgo, 1.0f});
+  add_ego_box(out);
   // 1: objects, history dimmer.
   auto add_objects = [&](const scene::Frame& fr, float value, bool agents_only) {
     for (const auto& o : fr.objects) {
@@ -128,9 +126,13 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
   // 5: the speed plane is a constant, filled after rasterization (see speed_value).
 }
 
-float speed_value(const FeatureInput& in) {
-  return static_cast<float>(std::min(in.current->ego.speed() / kSpeedNormaliser, 1.0));
+void add_ego_box(kernels::RasterScene& out) {
+  out.boxes.push_back({{scene::kPacifica.center_offset(), 0.0}, 0.0, scene::kPacifica.length(), scene::kPacifica.width,
+                       kChannelEgo, 1.0f});
 }
+
+float speed_value(double speed_mps) { return static_cast<float>(std::min(speed_mps / kSpeedNormaliser, 1.0)); }
+float speed_value(const FeatureInput& in) { return speed_value(in.current->ego.speed()); }
 
 void FeatureBuilder::build(const scene::Map& map, const FeatureInput& in, Tensor& out) {
   build_raster_scene(map, in, grid_, scene_);

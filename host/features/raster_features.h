@@ -45,8 +45,12 @@ inline constexpr int kHistorySteps = 4;
 // The primitives of channels 0-4, in the ego frame, clipped to the grid's reach.
 void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out);
 
+// Channel 0: the ego's footprint at the origin of its frame (rear axle, heading 0).
+void add_ego_box(kernels::RasterScene& out);
+
 // The speed channel's value: speed / 30 m/s, clamped to 1.
 float speed_value(const FeatureInput& in);
+float speed_value(double speed_mps);
 
 // Builds the raster [1, 6, rows, cols] through the raster op; buffers reused per call.
 class FeatureBuilder {
