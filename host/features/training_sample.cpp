@@ -146,7 +146,11 @@ std::optional<std::vector<Pose>> recovery_trajectory(const std::vector<Pose>& ex
   double psi0;
   path.at(a0, pos, normal, psi0);
   const double tan_phi0 = std::tan(p.heading - psi0);
-  const double span = path.end() - a0;
+  // The lateral offset is taken back over kRecoveryS of the expert's mean speed (not
+  // the whole horizon, which would leave the car a lane off for seconds), at least
+  // kMinPerturbPathM, at most what is left of the path.
+  const double mean_speed = (path.end() - kStart) / (kTargetStepS * static_cast<double>(expert.size()));
+  const double span = std::clamp(kRecoveryS * mean_speed, kMinPerturbPathM, path.end() - a0);
   const double horizon = kTargetStepS * static_cast<double>(expert.size());
   std::vector<Pose> out;
   double prev_arc = a0;
@@ -158,7 +162,7 @@ std::optional<std::vector<Pose>> recovery_trajectory(const std::vector<Pose>& ex
     a = std::clamp(a, prev_arc, path.end());
     if (j + 1 == expert.size()) a = path.end();
     prev_arc = a;
-    const double u = (a - a0) / span;
+    const double u = std::min(1.0, (a - a0) / span);
     const double h00 = 2 * u * u * u - 3 * u * u + 1, h10 = u * u * u - 2 * u * u + u;
     const double dh00 = 6 * u * u - 6 * u, dh10 = 3 * u * u - 4 * u + 1;
     const double d = d0 * h00 + span * tan_phi0 * h10;

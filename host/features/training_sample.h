@@ -67,10 +67,12 @@ Perturbation draw_perturbation(std::mt19937_64& rng, const PerturbationRange& ra
 // The expert's recovery from the perturbed pose: in the original frame, starting at the
 // perturbed pose, ending exactly on the expert's last pose; longitudinally the offset
 // decays with a quintic smoothstep over the horizon, laterally a cubic in arc length
-// takes the offset and the heading error back to the expert's path. Returns nothing when
+// takes the offset and the heading error back to the expert's path within kRecoveryS
+// of driving at the expert's mean speed (at least kMinPerturbPathM). Returns nothing when
 // the expert moves less than kMinPerturbPathM (a car that barely moves cannot steer back)
 // or the result breaks the solver's kinematic bounds.
 inline constexpr double kMinPerturbPathM = 10.0;
+inline constexpr double kRecoveryS = 4.0;
 std::optional<std::vector<scene::Pose>> recovery_trajectory(const std::vector<scene::Pose>& expert, const Perturbation& p,
                                                             const solver::Bounds& bounds = {});
 

@@ -103,9 +103,10 @@ torch::Tensor Model::bn(const torch::Tensor& x, const std::string& name, bool tr
   const torch::Tensor& b = P(name + ".bias");
   if (!training || !sync) return torch::batch_norm(x, w, b, mean, var, training, 0.1, 1e-5, false);
   // Data-parallel: statistics over every rank's batch (ranks hold equal batches).
+  // Two passes (mean, then the centred second moment): E[x^2] - E[x]^2 in float loses
+  // the variance of channels whose mean is large against their spread.
   const torch::Tensor m = sync->mean(x.mean({0, 2, 3}));
-  const torch::Tensor m2 = sync->mean((x * x).mean({0, 2, 3}));
-  const torch::Tensor v = m2 - m * m;
+  const torch::Tensor v = sync->mean((x - m.view({1, -1, 1, 1})).square().mean({0, 2, 3}));
   {
     torch::NoGradGuard no_grad;
     const double n = static_cast<double>(x.numel() / x.size(1)) * sync->world;  // samples per channel, all ranks

@@ -336,6 +336,7 @@ TrainResult run_training(const TrainOptions& o) {
     }
     const bool header = !fs::exists(val_csv);
     std::ofstream f(val_csv, std::ios::app);
+    f.precision(9);
     if (header) f << "step,epoch,loss,imitation,heatmap,occupancy,frames\n";
     f << step << ',' << epoch << ',' << sums[0] / n << ',' << sums[1] / n << ',' << sums[2] / n << ',' << sums[3] / n << ','
       << static_cast<long long>(n) << '\n';
@@ -372,7 +373,7 @@ TrainResult run_training(const TrainOptions& o) {
       l.total.backward();
       if (dist.world > 1) {
         std::vector<torch::Tensor> grads;
-        for (const auto& p : model.parameters()) grads.push_back(p.grad().view({-1}));
+        for (const auto& p : model.parameters()) grads.push_back(p.grad().reshape({-1}));  // NCHW order (weights are channels-last)
         torch::Tensor flat = torch::cat(grads);
         dist.allreduce_mean(flat);
         std::int64_t at = 0;
@@ -396,6 +397,7 @@ TrainResult run_training(const TrainOptions& o) {
       if (lead) {
         const bool header = !fs::exists(train_csv);
         std::ofstream f(train_csv, std::ios::app);
+        f.precision(9);
         if (header) f << "step,epoch,lr,loss,imitation,heatmap,occupancy,samples_per_s,perturbed\n";
         f << step << ',' << epoch << ',' << lr << ',' << loss << ',' << logged[1].item<double>() << ',' << logged[2].item<double>()
           << ',' << logged[3].item<double>() << ',' << rate << ',' << b.perturbed << '\n';
