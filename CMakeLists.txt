@@ -90,6 +90,7 @@ add_library(hoplan_host STATIC
   host/train/cache.cpp
   host/report/png.cpp
   host/report/raster_image.cpp
+  host/report/plan_picture.cpp
   host/solver/post_solver.cpp
   host/solver/problem_json.cpp
   host/solver/synthetic_problems.cpp
@@ -140,6 +141,8 @@ hoplan_set_warnings(hoplan_host)
 
 add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp host/cli/cmd_cache.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
+# The trained models that ship with the source (models/<preset>.safetensors).
+target_compile_definitions(hoplan PRIVATE HOPLAN_MODELS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 hoplan_set_warnings(hoplan)
 
 # ---- host/train/: the libtorch trainer and hoplan-train (only the trainer links libtorch)

@@ -118,7 +118,14 @@ set_tests_properties(cli_infer_small_gpu PROPERTIES PASS_REGULAR_EXPRESSION "hea
 add_test(NAME cli_infer_bad_weights COMMAND hoplan infer --model hoplan-r18-small
          --weights ${CMAKE_SOURCE_DIR}/tests/data/bad_problem.json)
 set_tests_properties(cli_infer_bad_weights PROPERTIES PASS_REGULAR_EXPRESSION "bad_problem.json: ")
-set_tests_properties(cli_infer_small_cpu cli_infer_bad_weights PROPERTIES LABELS cli)
+# The trained model that ships (models/) is the default, on a logged frame of the fixture.
+add_test(NAME cli_infer_shipped_model COMMAND hoplan infer --device cpu --repeat 1 --dataset ${HOPLAN_FIXTURES_DIR}/nuplan-mini
+         --scenario 8379549d6d60e288 --iteration 20 --out ${CMAKE_CURRENT_BINARY_DIR}/infer_shipped)
+set_tests_properties(cli_infer_shipped_model PROPERTIES
+                     PASS_REGULAR_EXPRESSION "weights: .*models/hoplan-r18-small.safetensors.*expert .*plan.png")
+add_test(NAME cli_infer_no_shipped_r50 COMMAND hoplan infer --model hoplan-r50 --device cpu --repeat 1)
+set_tests_properties(cli_infer_no_shipped_r50 PROPERTIES PASS_REGULAR_EXPRESSION "no trained hoplan-r50 ships")
+set_tests_properties(cli_infer_small_cpu cli_infer_bad_weights cli_infer_shipped_model cli_infer_no_shipped_r50 PROPERTIES LABELS cli)
 
 # The scenario world from the command line: a small suite, listed, rendered; the
 # fixture listed as the devkit extracts it.
@@ -138,8 +145,21 @@ add_test(NAME cli_render_bad_iteration COMMAND hoplan render ${HOPLAN_FIXTURES_D
 set_tests_properties(cli_render_bad_iteration PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli_synth_refuses_existing COMMAND hoplan synth --types changing_lane --out ${HOPLAN_CLI_SUITE})
 set_tests_properties(cli_synth_refuses_existing PROPERTIES DEPENDS cli_scenarios WILL_FAIL TRUE)
+# The training cache from the command line.
+add_test(NAME cli_cache COMMAND hoplan cache ${HOPLAN_CLI_SUITE} --out ${CMAKE_CURRENT_BINARY_DIR}/cli.cache --every 15
+         --split val=0.25 --overwrite)
+set_tests_properties(cli_cache PROPERTIES DEPENDS cli_synth PASS_REGULAR_EXPRESSION "train \\+ [0-9]+ val frames from 4 scenarios of 4 logs.*KB a frame")
+add_test(NAME cli_cache_bad_split COMMAND hoplan cache ${HOPLAN_CLI_SUITE} --out x.cache --split 0.1)
+set_tests_properties(cli_cache_bad_split PROPERTIES PASS_REGULAR_EXPRESSION "--split must read val=FRACTION")
 set_tests_properties(cli_synth cli_scenarios cli_scenarios_fixture cli_render cli_render_fixture_gl cli_render_bad_iteration
-                     cli_synth_refuses_existing PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")
+                     cli_synth_refuses_existing cli_cache cli_cache_bad_split PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")
+if(TARGET hoplan-train)
+  add_test(NAME cli_train_bad_cache COMMAND hoplan-train ${CMAKE_CURRENT_BINARY_DIR}/no.cache --out ${CMAKE_CURRENT_BINARY_DIR}/no_run)
+  set_tests_properties(cli_train_bad_cache PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "hoplan-train: error: .*no.cache: no such training cache")
+  add_test(NAME cli_train_runs COMMAND hoplan-train ${CMAKE_CURRENT_BINARY_DIR}/cli.cache --out ${CMAKE_CURRENT_BINARY_DIR}/cli_train
+           --batch 2 --max-steps 2 --val-frames 2 --threads 2 --overwrite)
+  set_tests_properties(cli_train_runs PROPERTIES LABELS cli DEPENDS cli_cache PASS_REGULAR_EXPRESSION "2 steps; loss .*model.safetensors")
+endif()
 
 # Simulation from the command line: a run on nuplan-mini, resumed, merged, reported.
 set(HOPLAN_CLI_RUN ${CMAKE_CURRENT_BINARY_DIR}/cli_run)

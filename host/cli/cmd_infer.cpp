@@ -1,5 +1,6 @@
 // hoplan infer: the network's forward pass on a raster, outputs as .npy.
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -7,8 +8,13 @@
 
 #include "host/cli/commands.h"
 #include "host/features/demo_scene.h"
+#include "host/features/raster_features.h"
+#include "host/features/training_sample.h"
 #include "host/nn/network.h"
+#include "host/nuplan/map_io.h"
+#include "host/nuplan/scenarios.h"
 #include "host/ops/raster_op.h"
+#include "host/report/plan_picture.h"
 #include "host/tensor/npy.h"
 
 namespace hoplan::cli {
@@ -17,8 +23,10 @@ namespace {
 struct InferArgs {
   GlFlags gl;
   std::string backend = "auto";
-  std::string model = "hoplan-r50";
+  std::string model = "hoplan-r18-small";
   std::string weights, input, out = "hoplan-infer";
+  std::string dataset, scenario;
+  int iteration = 0;
   int random_seed = -1;
   bool dump = false;
   bool profile = false;
@@ -46,22 +54,56 @@ void print_profile(const std::vector<nn::LayerTiming>& steps) {
   std::printf("%-24s %8.3f (profiled, with per-step timing)\n", "total", total_ms);
 }
 
+// The trained model that ships with hoplan for a preset (models/<preset>.safetensors;
+// HOPLAN_MODELS names another folder).
+std::string shipped_weights(const std::string& preset) {
+  const char* env = std::getenv("HOPLAN_MODELS");
+  const std::string dir = env && *env ? env : HOPLAN_MODELS_DIR;
+  const std::string path = dir + "/" + preset + ".safetensors";
+  if (!std::filesystem::exists(path))
+    throw std::invalid_argument("no trained " + preset + " ships with this hoplan (" + path +
+                                " is missing): give --weights W.safetensors or --random-weights SEED");
+  return path;
+}
+
 void run_infer(const InferArgs& a) {
-  if (a.weights.empty() == (a.random_seed < 0)) {
-    throw std::invalid_argument("give exactly one of --weights W.safetensors and --random-weights SEED");
+  if (!a.weights.empty() && a.random_seed >= 0) {
+    throw std::invalid_argument("give at most one of --weights W.safetensors and --random-weights SEED");
   }
+  if (!a.input.empty() && !a.dataset.empty()) throw std::invalid_argument("give at most one of --input and --dataset");
+  if (a.dataset.empty() != a.scenario.empty()) throw std::invalid_argument("--dataset and --scenario go together");
   const nn::NetworkConfig config = nn::network_preset(a.model);
+  const std::string weights = a.weights.empty() && a.random_seed < 0 ? shipped_weights(a.model) : a.weights;
   std::string note;
   const std::string backend = a.backend == "gpu" ? "gl" : a.backend;  // --device gpu
   ops::ComputeDevice device = ops::ComputeDevice::open(ops::parse_backend(backend), a.gl.options(), &note);
   if (!note.empty()) std::cout << "note: " << note << "\n";
   std::cout << "model " << a.model << " (ResNet-" << config.encoder.depth << " x" << config.encoder.width << ", T "
             << config.steps << ") on " << device.describe() << "\n";
-  nn::Network net = a.weights.empty()
+  nn::Network net = weights.empty()
                         ? nn::Network(config, nn::random_weights(config, static_cast<std::uint32_t>(a.random_seed)), device)
-                        : nn::Network::from_file(config, a.weights, device);
+                        : nn::Network::from_file(config, weights, device);
+  std::cout << "weights: " << (weights.empty() ? "random, seed " + std::to_string(a.random_seed) : weights) << "\n";
   Tensor input;
-  if (a.input.empty()) {  // the built-in demo scene's raster
+  std::vector<scene::Pose> expert;  // the log's future, when the input is a logged frame
+  if (!a.dataset.empty()) {
+    const nuplan::Dataset d = nuplan::open_dataset(a.dataset);
+    nuplan::ScenarioFilter f;
+    f.tokens = {a.scenario};
+    f.remove_invalid_goals = false;
+    const auto refs = nuplan::find_scenarios(d, f);
+    if (refs.empty()) throw std::invalid_argument(a.dataset + ": no scenario with token " + a.scenario);
+    const nuplan::LogReader log(refs.front().db_path);
+    const scene::Scenario s = nuplan::load_scenario(log, refs.front());
+    if (a.iteration < 0 || a.iteration >= static_cast<int>(s.frames.size()))
+      throw std::invalid_argument("--iteration must lie in [0, " + std::to_string(s.frames.size()) + ")");
+    const scene::Map map(nuplan::read_map(d.maps_root, s.map_location));
+    features::FeatureBuilder builder{ops::ComputeDevice()};
+    builder.build(map, features::feature_input(s, a.iteration), input);
+    if (features::has_training_future(s, a.iteration)) expert = features::make_training_frame(map, s, a.iteration).expert;
+    std::cout << "input: scenario " << a.scenario << " (" << s.type << ") iteration " << a.iteration << " "
+              << shape_string(input.shape()) << "\n";
+  } else if (a.input.empty()) {  // the built-in demo scene's raster
     ops::RasterOp raster{ops::ComputeDevice()};
     raster.run(features::make_demo_scene(), kernels::kRasterGrid, features::kRasterChannels,
                kernels::Coverage::AntiAlias2, input);
@@ -91,6 +133,20 @@ void run_infer(const InferArgs& a) {
   save("trajectory", traj);
   save("heatmap", o.heatmap);
   save("occupancy", o.occupancy);
+  // The plan, in words and as a picture.
+  const auto peaks = report::heatmap_peaks(o.heatmap);
+  std::printf("plan (x, y in m, heading in rad; heatmap peak; expert):\n");
+  for (int t : {1, 3, 5, 7, 11, 15}) {
+    if (t >= config.steps) continue;
+    const float* p = o.trajectory.data() + 3 * t;
+    std::printf("  %4.1f s  (%7.2f, %6.2f, %6.3f)  peak (%7.2f, %6.2f)", 0.5 * (t + 1), p[0], p[1], p[2], peaks[static_cast<std::size_t>(t)].x,
+                peaks[static_cast<std::size_t>(t)].y);
+    if (static_cast<std::size_t>(t) < expert.size())
+      std::printf("  expert (%7.2f, %6.2f)", expert[static_cast<std::size_t>(t)].x, expert[static_cast<std::size_t>(t)].y);
+    std::printf("\n");
+  }
+  report::write_png(a.out + "/plan.png", report::plan_picture(input, o.trajectory, o.heatmap, expert));
+  std::cout << "  " << a.out << "/plan.png\n";
   if (a.dump) {
     for (int i = 0; i < 5; ++i) save("C" + std::to_string(i + 1), o.features[static_cast<std::size_t>(i)]);
     for (const auto& [name, level] : net.neck_levels()) save(name, level);
@@ -108,9 +164,12 @@ void add_infer(CLI::App& app) {
   cmd->add_option("--device,--backend", args->backend, "Kernels: auto | cpu | gpu (the GLSL kernels on the GL device, llvmpipe where there is no GPU; also 'gl')")
       ->capture_default_str();
   cmd->add_option("--model", args->model, "Preset: hoplan-r50 | hoplan-r18-small")->capture_default_str();
-  cmd->add_option("--weights", args->weights, "Weights (.safetensors; names in docs/weights.md)");
+  cmd->add_option("--weights", args->weights, "Weights (.safetensors; names in docs/weights.md; default: the trained model that ships, models/<preset>.safetensors)");
   cmd->add_option("--random-weights", args->random_seed, "Random weights from this seed (benchmarking)");
   cmd->add_option("--input", args->input, "Input raster .npy [1, 6, H, W] (default: the demo scene's raster)");
+  cmd->add_option("--dataset", args->dataset, "A nuPlan-format dataset: the input is a frame of one of its scenarios");
+  cmd->add_option("--scenario", args->scenario, "With --dataset: the scenario's token");
+  cmd->add_option("--iteration", args->iteration, "With --dataset: the scenario's iteration (0.1 s each)")->capture_default_str();
   cmd->add_option("--out", args->out, "Output folder")->capture_default_str();
   cmd->add_option("--repeat", args->repeat, "Timed runs (the best is printed)")->capture_default_str();
   cmd->add_flag("--dump", args->dump, "Also write C1..C5 and the neck's levels");
