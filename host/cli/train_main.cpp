@@ -17,8 +17,10 @@ int main(int argc, char** argv) {
   CLI::App app{"hoplan-train: train the hoplan network on a training cache (hoplan cache) with libtorch"};
   hoplan::train::TrainOptions o;
   bool no_perturbation = false, no_heatmap = false;
+  std::string evaluate;
   app.add_option("cache", o.cache, "Training cache (hoplan cache DATASET --out CACHE)")->required();
-  app.add_option("--out", o.out_dir, "Run directory: checkpoint.pt, model.safetensors, train.csv, val.csv, loss.png")->required();
+  app.add_option("--out", o.out_dir, "Run directory: checkpoint.pt, model.safetensors, train.csv, val.csv, loss.png");
+  app.add_option("--evaluate", evaluate, "Instead of training: this model on the cache's val split (--val-frames of them)");
   app.add_option("--preset", o.preset, "Network preset: hoplan-r18-small | hoplan-r50");
   app.add_option("--epochs", o.epochs, "Epochs")->check(CLI::PositiveNumber);
   app.add_option("--batch", o.batch, "Global batch size (split over ranks)")->check(CLI::PositiveNumber);
@@ -43,6 +45,18 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", o.quiet, "No progress lines");
   try {
     app.parse(argc, argv);
+    if (!evaluate.empty()) {
+      const auto e = hoplan::train::evaluate_model(o.cache, evaluate, o.preset, o.val_frames, o.loader_workers);
+      std::printf("%s on %lld val frames of %s\n", evaluate.c_str(), static_cast<long long>(e.frames), o.cache.c_str());
+      std::printf("  loss %.4f (imitation %.4f, heatmap %.4f, occupancy %.5f)\n", e.loss, e.imitation, e.heatmap, e.occupancy);
+      std::printf("  heatmap peak within 1 m of the expert at 1 s: %.1f %%, within 3 m at 3 s: %.1f %%\n",
+                  100 * e.peak_within_1m_at_1s, 100 * e.peak_within_3m_at_3s);
+      std::printf("  median error (m) at 1 / 3 / 8 s: heatmap peak %.2f / %.2f / %.2f, trajectory head %.2f / %.2f / %.2f\n",
+                  e.peak_median_error_m[0], e.peak_median_error_m[1], e.peak_median_error_m[2], e.trajectory_median_error_m[0],
+                  e.trajectory_median_error_m[1], e.trajectory_median_error_m[2]);
+      return 0;
+    }
+    if (o.out_dir.empty()) throw std::invalid_argument("--out is required to train");
     if (no_perturbation) o.perturb_probability = 0.0;
     if (no_heatmap) o.losses.heatmap = 0.0;
     const hoplan::train::TrainResult r = hoplan::train::run_training(o);

@@ -148,6 +148,76 @@ BatchTensors tensors_of(Batch& b, int steps) {
 
 }  // namespace
 
+Evaluation evaluate_model(const std::string& cache_path, const std::string& weights_path, const std::string& preset,
+                          int max_frames, int workers) {
+  const nn::NetworkConfig config = nn::network_preset(preset);
+  std::map<std::string, nn::FloatArray> w;
+  {
+    const nn::SafeTensors st = nn::SafeTensors::open(weights_path);
+    for (const auto& n : st.names())
+      if (!nn::is_ignored_tensor(n)) w.emplace(n, st.read(n));
+  }
+  Model model(config, w);
+  std::vector<FrameInfo> frames;
+  try {
+    frames = Cache(cache_path).frames("val");
+  } catch (const std::exception& e) {
+    throw TrainError(e.what());
+  }
+  if (frames.empty()) throw TrainError(cache_path + ": no val frames");
+  if (max_frames > 0 && static_cast<int>(frames.size()) > max_frames) frames.resize(static_cast<std::size_t>(max_frames));
+  const int batch = 8;
+  std::vector<std::vector<SamplePlan>> plans;
+  for (std::size_t i = 0; i < frames.size(); i += batch) {
+    std::vector<SamplePlan> b;
+    for (std::size_t j = i; j < std::min(frames.size(), i + batch); ++j) b.push_back({frames[j].id, 0, false});
+    plans.push_back(std::move(b));
+  }
+  Loader loader(cache_path, std::move(plans), workers);
+  Evaluation ev;
+  const int steps_at[3] = {1, 5, 15};  // 1 s, 3 s, 8 s
+  std::vector<double> peak_err[3], traj_err[3];
+  const LossWeights lw;
+  const auto& hg = kernels::kHeatmapGrid;
+  for (std::size_t i = 0; i < loader.size(); ++i) {
+    Batch b = loader.next();
+    BatchTensors t = tensors_of(b, config.steps);
+    torch::NoGradGuard ng;
+    const Outputs logits = model.forward(t.input, false);
+    const Losses l = compute_losses(logits, t.trajectory, t.heatmap, t.occupancy, lw);
+    ev.loss += b.size * l.total.item<double>();
+    ev.imitation += b.size * l.imitation.item<double>();
+    ev.heatmap += b.size * l.heatmap.item<double>();
+    ev.occupancy += b.size * l.occupancy.item<double>();
+    const torch::Tensor argmax = logits.heatmap.flatten(2).argmax(2);  // [B, T]
+    for (int s = 0; s < b.size; ++s) {
+      for (int k = 0; k < 3; ++k) {
+        const int st = steps_at[k];
+        const std::int64_t a = argmax[s][st].item<std::int64_t>();
+        const kernels::Vec2 c = hg.pixel_center(static_cast<int>(a / hg.cols), static_cast<int>(a % hg.cols));
+        const float* e = b.trajectory.data() + static_cast<std::size_t>(s * 3 * config.steps + 3 * st);
+        peak_err[k].push_back(std::hypot(c.x - e[0], c.y - e[1]));
+        const auto p = logits.trajectory[s];
+        traj_err[k].push_back(std::hypot(p[3 * st].item<double>() - e[0], p[3 * st + 1].item<double>() - e[1]));
+      }
+    }
+    ev.frames += b.size;
+  }
+  const double n = static_cast<double>(ev.frames);
+  ev.loss /= n, ev.imitation /= n, ev.heatmap /= n, ev.occupancy /= n;
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  for (int k = 0; k < 3; ++k) {
+    ev.peak_median_error_m[k] = median(peak_err[k]);
+    ev.trajectory_median_error_m[k] = median(traj_err[k]);
+  }
+  ev.peak_within_1m_at_1s = static_cast<double>(std::count_if(peak_err[0].begin(), peak_err[0].end(), [](double d) { return d <= 1.0; })) / n;
+  ev.peak_within_3m_at_3s = static_cast<double>(std::count_if(peak_err[1].begin(), peak_err[1].end(), [](double d) { return d <= 3.0; })) / n;
+  return ev;
+}
+
 double scheduled_lr(const TrainOptions& o, int epoch) {
   double lr = o.lr;
   for (double m : o.milestones)

@@ -55,6 +55,18 @@ struct TrainResult {
 // options or checkpoint; nothing half-written (files are replaced atomically).
 TrainResult run_training(const TrainOptions& options);
 
+// A trained model on the cache's val split (unperturbed): mean losses, and how close
+// the heatmap's peak and the trajectory head come to the expert at 1, 3 and 8 s.
+struct Evaluation {
+  std::int64_t frames = 0;
+  double loss = 0, imitation = 0, heatmap = 0, occupancy = 0;
+  double peak_within_1m_at_1s = 0, peak_within_3m_at_3s = 0;  // fractions of frames
+  double peak_median_error_m[3] = {0, 0, 0};        // at 1, 3, 8 s
+  double trajectory_median_error_m[3] = {0, 0, 0};  // at 1, 3, 8 s
+};
+Evaluation evaluate_model(const std::string& cache, const std::string& weights, const std::string& preset, int max_frames,
+                          int workers = 2);
+
 // The multi-step schedule: lr for `epoch` (0-based).
 double scheduled_lr(const TrainOptions& o, int epoch);
 
