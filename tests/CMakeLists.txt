@@ -159,6 +159,10 @@ if(TARGET hoplan-train)
   add_test(NAME cli_train_runs COMMAND hoplan-train ${CMAKE_CURRENT_BINARY_DIR}/cli.cache --out ${CMAKE_CURRENT_BINARY_DIR}/cli_train
            --batch 2 --max-steps 2 --val-frames 2 --threads 2 --overwrite)
   set_tests_properties(cli_train_runs PROPERTIES LABELS cli DEPENDS cli_cache PASS_REGULAR_EXPRESSION "2 steps; loss .*model.safetensors")
+  add_test(NAME cli_train_evaluate COMMAND hoplan-train ${CMAKE_CURRENT_BINARY_DIR}/cli.cache
+           --evaluate ${CMAKE_CURRENT_BINARY_DIR}/cli_train/model.safetensors --val-frames 4 --threads 2)
+  set_tests_properties(cli_train_evaluate PROPERTIES LABELS cli DEPENDS cli_train_runs
+                       PASS_REGULAR_EXPRESSION "on 4 val frames.*heatmap peak within 1 m of the expert at 1 s: [0-9.]+ %")
 endif()
 
 # Simulation from the command line: a run on nuplan-mini, resumed, merged, reported.

@@ -13,19 +13,6 @@
 namespace hoplan::nn {
 namespace {
 
-double relative_l2(const Tensor& ours, const torch::Tensor& theirs_in) {
-  auto theirs = theirs_in.contiguous();
-  EXPECT_EQ(static_cast<std::size_t>(theirs.numel()), ours.size());
-  double num = 0, den = 0;
-  const float* t = theirs.data_ptr<float>();
-  for (std::size_t i = 0; i < ours.size(); ++i) {
-    const double d = static_cast<double>(ours.data()[i]) - t[i];
-    num += d * d;
-    den += static_cast<double>(t[i]) * t[i];
-  }
-  return std::sqrt(num / std::max(den, 1e-30));
-}
-
 void compare(const NetworkConfig& c, ops::ComputeDevice device, int size, double tolerance) {
   const Weights w = random_weights(c, 9);
   Tensor input({1, c.encoder.in_channels, size, size});

@@ -6,6 +6,8 @@
 // (folded_torch_weights), and takes the fastest. Test and benchmark code only.
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -16,6 +18,20 @@ namespace hoplan::nn {
 
 using Weights = std::map<std::string, FloatArray>;
 using TorchWeights = std::map<std::string, torch::Tensor>;
+
+// ||ours - theirs|| / ||theirs|| over every element.
+inline double relative_l2(const Tensor& ours, const torch::Tensor& theirs_in) {
+  const torch::Tensor theirs = theirs_in.contiguous();
+  if (static_cast<std::size_t>(theirs.numel()) != ours.size()) return INFINITY;
+  double num = 0, den = 0;
+  const float* t = theirs.data_ptr<float>();
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    const double d = static_cast<double>(ours.data()[i]) - t[i];
+    num += d * d;
+    den += static_cast<double>(t[i]) * t[i];
+  }
+  return std::sqrt(num / std::max(den, 1e-30));
+}
 
 inline torch::Tensor to_torch(const FloatArray& a) {
   return torch::from_blob(const_cast<float*>(a.data.data()), a.shape).clone();

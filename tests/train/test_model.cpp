@@ -8,22 +8,12 @@
 #include "host/nn/network.h"
 #include "host/train/model.h"
 #include "tests/support/gl_fixture.h"
+#include "tests/support/torch_network.h"
 
 namespace hoplan::train {
 namespace {
 
-double relative_l2(const Tensor& ours, const torch::Tensor& theirs_in) {
-  const torch::Tensor theirs = theirs_in.contiguous();
-  EXPECT_EQ(static_cast<std::size_t>(theirs.numel()), ours.size());
-  double num = 0, den = 0;
-  const float* t = theirs.data_ptr<float>();
-  for (std::size_t i = 0; i < ours.size(); ++i) {
-    const double d = static_cast<double>(ours.data()[i]) - t[i];
-    num += d * d;
-    den += static_cast<double>(t[i]) * t[i];
-  }
-  return std::sqrt(num / std::max(den, 1e-30));
-}
+using nn::relative_l2;
 
 // A model whose BatchNorm running statistics and weights have moved off their initial
 // values (a few training steps on random data), so the fold at load is exercised.

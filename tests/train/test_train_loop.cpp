@@ -20,6 +20,21 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The logged loss of every step of a run (train.csv's fourth column).
+std::vector<double> logged_losses(const TrainOptions& o) {
+  std::ifstream csv(o.out_dir + "/train.csv");
+  std::string line;
+  std::getline(csv, line);
+  std::vector<double> v;
+  while (std::getline(csv, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    for (int i = 0; i < 4; ++i) std::getline(ss, cell, ',');
+    v.push_back(std::stod(cell));
+  }
+  return v;
+}
+
 class Training : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -76,11 +91,7 @@ TEST_F(Training, OneBatchIsOverfit) {
   // What a run leaves behind.
   for (const char* f : {"checkpoint.pt", "model.safetensors", "train.csv", "options.json", "loss.png"})
     EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / f)) << f;
-  std::ifstream csv(o.out_dir + "/train.csv");
-  std::string line;
-  int rows = -1;
-  while (std::getline(csv, line)) ++rows;
-  EXPECT_EQ(rows, 30);
+  EXPECT_EQ(logged_losses(o).size(), 30u);
 }
 
 TEST_F(Training, TheLossFallsOnTheCacheInAFewSteps) {
@@ -93,16 +104,7 @@ TEST_F(Training, TheLossFallsOnTheCacheInAFewSteps) {
   o.max_steps = 10;
   const TrainResult r = run_training(o);
   // The first epoch's loss against the fifth's.
-  std::ifstream csv(o.out_dir + "/train.csv");
-  std::string line;
-  std::getline(csv, line);
-  std::vector<double> losses;
-  while (std::getline(csv, line)) {
-    std::stringstream ss(line);
-    std::string cell;
-    for (int i = 0; i < 4; ++i) std::getline(ss, cell, ',');
-    losses.push_back(std::stod(cell));
-  }
+  const std::vector<double> losses = logged_losses(o);
   ASSERT_EQ(losses.size(), 10u);
   EXPECT_LT(losses[8] + losses[9], 0.9 * (losses[0] + losses[1]));
   EXPECT_EQ(r.last_loss, r.last_loss);  // finite
@@ -127,11 +129,7 @@ TEST_F(Training, AResumedRunEqualsAnUninterruptedOne) {
     EXPECT_EQ(t.data, b.at(name).data) << name;
   }
   // The CSV holds each step once.
-  std::ifstream csv(part.out_dir + "/train.csv");
-  std::string line;
-  int rows = -1;
-  while (std::getline(csv, line)) ++rows;
-  EXPECT_EQ(rows, 6);
+  EXPECT_EQ(logged_losses(part).size(), 6u);
 }
 
 TEST_F(Training, BadInputIsOneClearMessage) {
@@ -179,20 +177,7 @@ TEST_F(Training, TwoGlooRanksAtHalfTheBatchEqualOneRank) {
   ASSERT_EQ(std::system(("bash -c '" + both + "'").c_str()), 0);
   TrainOptions one = options("one"), two = options("two");
   // Every step's loss (the forward with BatchNorm statistics over both ranks) agrees.
-  auto losses = [](const TrainOptions& o) {
-    std::ifstream csv(o.out_dir + "/train.csv");
-    std::string line;
-    std::getline(csv, line);
-    std::vector<double> v;
-    while (std::getline(csv, line)) {
-      std::stringstream ss(line);
-      std::string cell;
-      for (int i = 0; i < 4; ++i) std::getline(ss, cell, ',');
-      v.push_back(std::stod(cell));
-    }
-    return v;
-  };
-  const auto la = losses(one), lb = losses(two);
+  const auto la = logged_losses(one), lb = logged_losses(two);
   ASSERT_EQ(la.size(), 3u);
   ASSERT_EQ(lb.size(), 3u);
   for (std::size_t i = 0; i < la.size(); ++i) EXPECT_NEAR(lb[i], la[i], 1e-5 * la[i]) << "step " << i + 1;
