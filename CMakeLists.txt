@@ -147,7 +147,11 @@ hoplan_set_warnings(hoplan)
 
 # ---- host/train/: the libtorch trainer and hoplan-train (only the trainer links libtorch)
 find_package(Torch QUIET)
-if(Torch_FOUND)
+# The data-parallel trainer includes c10d's Gloo headers (Debian: libgloo-dev).
+find_path(HOPLAN_GLOO_INCLUDE gloo/algorithm.h)
+if(Torch_FOUND AND NOT HOPLAN_GLOO_INCLUDE)
+  message(WARNING "libtorch found but not Gloo's headers (libgloo-dev): hoplan-train and the training tests are not built")
+elseif(Torch_FOUND)
   add_library(hoplan_train STATIC host/train/model.cpp host/train/loader.cpp host/train/trainer.cpp host/train/curves.cpp)
   target_link_libraries(hoplan_train PUBLIC hoplan_host ${TORCH_LIBRARIES})
   get_target_property(hoplan_torch_includes torch INTERFACE_INCLUDE_DIRECTORIES)
