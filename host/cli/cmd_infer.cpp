@@ -100,7 +100,7 @@ void run_infer(const InferArgs& a) {
     const scene::Map map(nuplan::read_map(d.maps_root, s.map_location));
     features::FeatureBuilder builder{ops::ComputeDevice()};
     builder.build(map, features::feature_input(s, a.iteration), input);
-    if (features::has_training_future(s, a.iteration)) expert = features::make_training_frame(map, s, a.iteration).expert;
+    if (features::has_training_future(s, a.iteration)) expert = features::expert_future(s, a.iteration);
     std::cout << "input: scenario " << a.scenario << " (" << s.type << ") iteration " << a.iteration << " "
               << shape_string(input.shape()) << "\n";
   } else if (a.input.empty()) {  // the built-in demo scene's raster

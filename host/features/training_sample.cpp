@@ -31,6 +31,15 @@ bool has_training_future(const scene::Scenario& s, int iteration) {
   return iteration >= 0 && iteration < static_cast<int>(s.frames.size()) && last < s.frames.size() + s.future.size();
 }
 
+std::vector<Pose> expert_future(const scene::Scenario& s, int iteration) {
+  if (!has_training_future(s, iteration)) throw std::invalid_argument("scenario " + s.token + ": no 8 s of log after iteration " + std::to_string(iteration));
+  const Pose ego = s.at(iteration).ego.rear_axle;
+  std::vector<Pose> out;
+  for (int j = 1; j <= kTargetSteps; ++j)
+    out.push_back(scene::to_local(ego, frame_at(s, static_cast<std::size_t>(iteration + j * kLogStepsPerTarget)).ego.rear_axle));
+  return out;
+}
+
 TrainingFrame make_training_frame(const scene::Map& map, const scene::Scenario& s, int iteration) {
   if (!has_training_future(s, iteration)) {
     throw std::invalid_argument("scenario " + s.token + ": iteration " + std::to_string(iteration) +
@@ -46,10 +55,10 @@ TrainingFrame make_training_frame(const scene::Map& map, const scene::Scenario& 
   std::erase_if(f.scene.boxes, [](const kernels::RasterBox& b) { return b.channel == kChannelEgo; });
   const Pose ego = in.current->ego.rear_axle;
   f.speed = static_cast<float>(in.current->ego.speed());
+  f.expert = expert_future(s, iteration);
   const double reach = stored_reach();
   for (int j = 1; j <= kTargetSteps; ++j) {
     const scene::Frame& fr = frame_at(s, static_cast<std::size_t>(iteration + j * kLogStepsPerTarget));
-    f.expert.push_back(scene::to_local(ego, fr.ego.rear_axle));
     std::vector<AgentBox> boxes;
     for (const auto& o : fr.objects) {
       if (!scene::is_agent(o.type)) continue;

@@ -51,6 +51,10 @@ struct TrainingFrame {
 // Whether 8 s of log follow the iteration (near a log's end they may not).
 bool has_training_future(const scene::Scenario& scenario, int iteration);
 
+// The expert's T future rear-axle poses after `iteration`, in its ego frame then
+// (requires has_training_future).
+std::vector<scene::Pose> expert_future(const scene::Scenario& scenario, int iteration);
+
 // The frame at `iteration` of the scenario (its future reaches into scenario.future).
 // Throws std::invalid_argument when fewer than 8 s of log follow the iteration.
 TrainingFrame make_training_frame(const scene::Map& map, const scene::Scenario& scenario, int iteration);

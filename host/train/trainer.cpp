@@ -335,7 +335,7 @@ TrainResult run_training(const TrainOptions& o) {
         kept = line + "\n";
         while (std::getline(f, line)) {
           const std::int64_t row_step = std::stoll(line.substr(0, line.find(',')));
-          if (p == train_csv ? row_step <= step : row_step <= step) kept += line + "\n";
+          if (row_step <= step) kept += line + "\n";
         }
         write_atomically(p.string(), kept);
       }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -107,7 +108,7 @@ TEST_F(Training, TheLossFallsOnTheCacheInAFewSteps) {
   const std::vector<double> losses = logged_losses(o);
   ASSERT_EQ(losses.size(), 10u);
   EXPECT_LT(losses[8] + losses[9], 0.9 * (losses[0] + losses[1]));
-  EXPECT_EQ(r.last_loss, r.last_loss);  // finite
+  EXPECT_TRUE(std::isfinite(r.last_loss));
 }
 
 TEST_F(Training, AResumedRunEqualsAnUninterruptedOne) {
