@@ -99,6 +99,7 @@ add_library(hoplan_host STATIC
   host/nn/resnet.cpp
   host/nn/network.cpp
   host/report/solver_picture.cpp
+  host/report/planner_picture.cpp
   host/scene/geometry.cpp
   host/scene/map.cpp
   host/scene/scenario.cpp
@@ -126,6 +127,7 @@ add_library(hoplan_host STATIC
   host/planners/log_replay.cpp
   host/planners/idm_planner.cpp
   host/planners/pdm_closed.cpp
+  host/planners/hoplan_planner.cpp
   host/planners/registry.cpp
   host/report/html_report.cpp)
 target_include_directories(hoplan_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
@@ -137,12 +139,12 @@ if(HOPLAN_SANITIZE)
 endif()
 target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::Eigen nlohmann_json::nlohmann_json
   PNG::PNG Threads::Threads ${CMAKE_DL_LIBS} PkgConfig::IPOPT SQLite::SQLite3 ZLIB::ZLIB PkgConfig::PROJ)
+# The trained models that ship with the source (models/<preset>.safetensors).
+target_compile_definitions(hoplan_host PRIVATE HOPLAN_MODELS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp host/cli/cmd_cache.cpp)
+add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_plan.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp host/cli/cmd_cache.cpp)
 target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
-# The trained models that ship with the source (models/<preset>.safetensors).
-target_compile_definitions(hoplan PRIVATE HOPLAN_MODELS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 hoplan_set_warnings(hoplan)
 
 # ---- host/train/: the libtorch trainer and hoplan-train (only the trainer links libtorch)

@@ -46,6 +46,7 @@ hoplan_test(test_training_sample LABEL features SOURCES features/test_training_s
 hoplan_test(test_sim_controller LABEL sim SOURCES sim/test_controller.cpp)
 hoplan_test(test_metrics LABEL metrics SOURCES metrics/test_metrics.cpp)
 hoplan_test(test_sim_runs LABEL sim SOURCES sim/test_simulation.cpp)
+hoplan_test(test_hoplan_planner LABEL planners SOURCES planners/test_hoplan_planner.cpp)
 hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
 hoplan_test(test_equivalence_collision LABEL equivalence SOURCES equivalence/test_collision_equivalence.cpp)
 hoplan_test(test_equivalence_conv2d LABEL equivalence SOURCES equivalence/test_conv2d_equivalence.cpp)

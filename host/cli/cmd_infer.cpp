@@ -54,18 +54,6 @@ void print_profile(const std::vector<nn::LayerTiming>& steps) {
   std::printf("%-24s %8.3f (profiled, with per-step timing)\n", "total", total_ms);
 }
 
-// The trained model that ships with hoplan for a preset (models/<preset>.safetensors;
-// HOPLAN_MODELS names another folder).
-std::string shipped_weights(const std::string& preset) {
-  const char* env = std::getenv("HOPLAN_MODELS");
-  const std::string dir = env && *env ? env : HOPLAN_MODELS_DIR;
-  const std::string path = dir + "/" + preset + ".safetensors";
-  if (!std::filesystem::exists(path))
-    throw std::invalid_argument("no trained " + preset + " ships with this hoplan (" + path +
-                                " is missing): give --weights W.safetensors or --random-weights SEED");
-  return path;
-}
-
 void run_infer(const InferArgs& a) {
   if (!a.weights.empty() && a.random_seed >= 0) {
     throw std::invalid_argument("give at most one of --weights W.safetensors and --random-weights SEED");
@@ -73,7 +61,7 @@ void run_infer(const InferArgs& a) {
   if (!a.input.empty() && !a.dataset.empty()) throw std::invalid_argument("give at most one of --input and --dataset");
   if (a.dataset.empty() != a.scenario.empty()) throw std::invalid_argument("--dataset and --scenario go together");
   const nn::NetworkConfig config = nn::network_preset(a.model);
-  const std::string weights = a.weights.empty() && a.random_seed < 0 ? shipped_weights(a.model) : a.weights;
+  const std::string weights = a.weights.empty() && a.random_seed < 0 ? nn::shipped_weights(a.model) : a.weights;
   std::string note;
   const std::string backend = a.backend == "gpu" ? "gl" : a.backend;  // --device gpu
   ops::ComputeDevice device = ops::ComputeDevice::open(ops::parse_backend(backend), a.gl.options(), &note);

@@ -1,5 +1,6 @@
 // hoplan simulate: a planner over a scenario set in OLS / CLS-NR / CLS-R, scored as nuPlan.
 // hoplan merge: the tables of several runs (shards) as one run would give them.
+#include <algorithm>
 #include <iostream>
 #include <sstream>
 
@@ -12,7 +13,8 @@ namespace hoplan::cli {
 namespace {
 
 struct SimulateArgs {
-  std::string planner = "log_replay", challenge = "cls-nr", scenarios, out, shard = "1/1";
+  std::string planner = "log_replay", challenge = "cls-nr", scenarios, out, shard = "1/1", label;
+  sim::PlannerSettings settings;
   std::vector<std::string> types, tokens, logs;
   int workers = 1;
   int per_type = 0;
@@ -22,7 +24,12 @@ struct SimulateArgs {
 void run_simulate(const SimulateArgs& a) {
   sim::RunOptions o;
   o.planner = a.planner;
-  sim::make_planner(a.planner);  // unknown names fail before any work
+  o.planner_settings = a.settings;
+  o.label = a.label;
+  {
+    const auto names = sim::planner_names();
+    if (std::find(names.begin(), names.end(), a.planner) == names.end()) sim::make_planner(a.planner);  // unknown: fails naming them
+  }
   if (a.challenge == "all") o.challenges = {sim::Challenge::OpenLoop, sim::Challenge::ClosedLoopNonReactive, sim::Challenge::ClosedLoopReactive};
   else o.challenges = {sim::parse_challenge(a.challenge)};
   o.scenarios_dir = a.scenarios;
@@ -64,7 +71,11 @@ struct MergeArgs {
 void add_simulate(CLI::App& app) {
   auto* cmd = app.add_subcommand("simulate", "Simulate a planner on nuPlan-format scenarios and score it as nuPlan does");
   auto a = std::make_shared<SimulateArgs>();
-  cmd->add_option("--planner", a->planner, "log_replay (oracle) | idm | pdm_closed");
+  cmd->add_option("--planner", a->planner, "log_replay (oracle) | idm | pdm_closed | hoplan");
+  cmd->add_option("--model", a->settings.model, "hoplan: network preset (hoplan-r18-small | hoplan-r50)")->capture_default_str();
+  cmd->add_option("--weights", a->settings.weights, "hoplan: weights .safetensors (default: the model that ships, models/<preset>.safetensors)");
+  cmd->add_option("--device", a->settings.device, "hoplan: cpu | gpu (the GLSL kernels on the GL device)")->capture_default_str();
+  cmd->add_option("--label", a->label, "The planner's name in the run's files and tables (default: --planner), e.g. hoplan-no-heatmap");
   cmd->add_option("--challenge", a->challenge, "ols | cls-nr | cls-r | all");
   cmd->add_option("--scenarios", a->scenarios, "Dataset directory (maps/ and data/)")->required();
   cmd->add_option("--out", a->out, "Run directory (re-running skips finished scenarios)")->required();

@@ -19,6 +19,7 @@ void add_info(CLI::App& app);
 void add_demo(CLI::App& app);
 void add_solve(CLI::App& app);
 void add_infer(CLI::App& app);
+void add_plan(CLI::App& app);
 void add_synth(CLI::App& app);
 void add_scenarios(CLI::App& app);
 void add_render(CLI::App& app);

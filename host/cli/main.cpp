@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   hoplan::cli::add_demo(app);
   hoplan::cli::add_solve(app);
   hoplan::cli::add_infer(app);
+  hoplan::cli::add_plan(app);
   hoplan::cli::add_synth(app);
   hoplan::cli::add_scenarios(app);
   hoplan::cli::add_render(app);

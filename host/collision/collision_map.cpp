@@ -10,12 +10,12 @@ CollisionMapConfig::CollisionMapConfig() {
 }
 
 void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
-                     Tensor& out) {
+                     Tensor& out, kernels::Coverage coverage) {
   kernels::RasterScene one = scene;
   for (auto& p : one.polygons) p.channel = 0;
   for (auto& l : one.polylines) l.channel = 0;
   for (auto& b : one.boxes) b.channel = 0;
-  raster.run(one, grid, 1, kernels::Coverage::AntiAlias2, out);
+  raster.run(one, grid, 1, coverage, out);
 }
 
 void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, const Tensor& agent,

@@ -39,8 +39,9 @@ void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& confi
                          const std::vector<solver::State>& tau, CollisionMap& out);
 
 // Step 1: drivable-area polygons and static objects (boxes, polygons) as [1, 1, H, W] maps.
+// Anti-aliased by default; Hard (pixel centres) leaves no seam between polygons that share an edge.
 void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
-                     Tensor& out);
+                     Tensor& out, kernels::Coverage coverage = kernels::Coverage::AntiAlias2);
 
 // The selections as the solver's per-step point lists.
 std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s);

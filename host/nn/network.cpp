@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <random>
 #include <stdexcept>
 
@@ -11,6 +13,16 @@ namespace {
 std::vector<std::int64_t> conv_shape(int out, int in, int k) { return {out, in, k, k}; }
 
 }  // namespace
+
+std::string shipped_weights(const std::string& preset) {
+  const char* env = std::getenv("HOPLAN_MODELS");
+  const std::string dir = env && *env ? env : HOPLAN_MODELS_DIR;
+  const std::string path = dir + "/" + preset + ".safetensors";
+  if (!std::filesystem::exists(path))
+    throw std::invalid_argument("no trained " + preset + " ships with this hoplan (" + path +
+                                " is missing): give --weights W.safetensors or --random-weights SEED");
+  return path;
+}
 
 NetworkConfig network_preset(const std::string& name) {
   NetworkConfig c;

@@ -29,6 +29,11 @@ struct NetworkConfig {
 // and tests). Throws std::invalid_argument listing the presets.
 NetworkConfig network_preset(const std::string& name);
 
+// The trained model that ships with hoplan for a preset: models/<preset>.safetensors of
+// the source tree (env HOPLAN_MODELS names another folder). Throws std::invalid_argument
+// naming the missing file.
+std::string shipped_weights(const std::string& preset);
+
 // Every tensor the network's weights file holds, with its shape (encoder + neck + heads).
 TensorShapes network_tensors(const NetworkConfig& c);
 

@@ -1,5 +1,6 @@
 #include "host/report/html_report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -93,6 +94,44 @@ std::string svg_chart(const std::string& title, const std::vector<double>& t, co
   return o.str();
 }
 
+// A statistic as the tables print it; the JSON's +-1e300 stands for an infinity.
+std::string statistic(double v) {
+  if (std::abs(v) >= 1e300) return v > 0 ? "inf" : "-inf";
+  return sim::fixed_decimals(v, 4);
+}
+
+// Each stage of a learned planner's step (median, p90, max over the steps), from the
+// scenario files' "planner_stages_s"; `all` accumulates them for the run's table.
+using StageTimes = std::vector<std::pair<std::string, std::vector<double>>>;
+void add_stages(const nlohmann::json& stages, StageTimes& all) {
+  for (const auto& st : stages) {
+    const std::string name = st.at("stage");
+    auto it = std::find_if(all.begin(), all.end(), [&](const auto& e) { return e.first == name; });
+    if (it == all.end()) it = all.insert(all.end(), {name, {}});
+    for (const auto& x : st.at("seconds")) it->second.push_back(x.get<double>());
+  }
+}
+std::string stage_table(const StageTimes& stages) {
+  auto quantile = [](std::vector<double> v, double q) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+  };
+  std::ostringstream o;
+  o << "<table><tr><th>stage</th><th>median ms</th><th>p90 ms</th><th>max ms</th><th>steps</th></tr>";
+  std::vector<double> total;
+  for (const auto& [name, v] : stages) {
+    o << "<tr><td>" << esc(name) << "</td><td>" << sim::fixed_decimals(1e3 * quantile(v, 0.5), 2) << "</td><td>"
+      << sim::fixed_decimals(1e3 * quantile(v, 0.9), 2) << "</td><td>" << sim::fixed_decimals(1e3 * quantile(v, 1.0), 2) << "</td><td>" << v.size()
+      << "</td></tr>";
+    if (total.empty()) total.assign(v.size(), 0.0);
+    for (std::size_t i = 0; i < v.size() && i < total.size(); ++i) total[i] += v[i];
+  }
+  o << "<tr><th>step</th><th>" << sim::fixed_decimals(1e3 * quantile(total, 0.5), 2) << "</th><th>" << sim::fixed_decimals(1e3 * quantile(total, 0.9), 2)
+    << "</th><th>" << sim::fixed_decimals(1e3 * quantile(total, 1.0), 2) << "</th><th>" << total.size() << "</th></tr></table>";
+  return o.str();
+}
+
 std::vector<double> numbers(const nlohmann::json& a, double null_value) {
   std::vector<double> v;
   for (const auto& x : a) v.push_back(x.is_null() ? null_value : x.get<double>());
@@ -100,8 +139,8 @@ std::vector<double> numbers(const nlohmann::json& a, double null_value) {
 }
 
 const char* kStyle =
-    "<style>body{font-family:sans-serif;margin:20px;max-width:1300px}table{border-collapse:collapse;margin:8px 0}"
-    "td,th{border:1px solid #ccc;padding:3px 7px;font-size:12px;text-align:right}th{background:#f0f0f0}td:first-child{text-align:left}"
+    "<style>body{font-family:sans-serif;margin:20px;max-width:1300px}table{border-collapse:collapse;margin:8px 0;display:block;overflow-x:auto;max-width:100%}"
+    "td,th{border:1px solid #ccc;padding:3px 5px;font-size:11px;text-align:right}th{white-space:normal;max-width:110px}th{background:#f0f0f0}td:first-child{text-align:left}"
     ".fail{color:#c00}</style>";
 
 }  // namespace
@@ -132,6 +171,8 @@ std::string write_html_report(const ReportOptions& o) {
   index << "<h2>Scenario runs</h2><table><tr><th>challenge</th><th>planner</th><th>scenario type</th><th>token</th><th>score</th><th>status</th></tr>";
   std::set<std::string> types_with_playback;
   int playbacks = 0;
+  StageTimes run_stages;
+  int run_fallbacks = 0;
   std::vector<fs::path> files;
   for (const auto& e : fs::recursive_directory_iterator(run / "scenarios"))
     if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path());
@@ -154,10 +195,22 @@ std::string write_html_report(const ReportOptions& o) {
       for (const auto& [name, score] : j["metric_scores"].items()) {
         p << "<tr><td>" << name << "</td><td>" << (score.is_null() ? "-" : sim::fixed_decimals(score.get<double>(), 4)) << "</td><td>";
         if (j["statistics"].contains(name))
-          for (const auto& [k, v] : j["statistics"][name].items()) p << esc(k) << "=" << sim::fixed_decimals(v.get<double>(), 4) << " ";
+          for (const auto& [k, v] : j["statistics"][name].items()) p << esc(k) << "=" << statistic(v.get<double>()) << " ";
         p << "</td></tr>";
       }
       p << "</table>";
+    }
+    if (j.contains("planner_stages_s")) {
+      StageTimes st;
+      add_stages(j["planner_stages_s"], st);
+      add_stages(j["planner_stages_s"], run_stages);
+      p << "<h2>Planner step, by stage</h2>" << stage_table(st);
+      const auto& fb = j["planner_fallbacks"];
+      run_fallbacks += static_cast<int>(fb.size());
+      p << "<p>" << fb.size() << " steps fell back";
+      for (std::size_t q = 0; q < fb.size() && q < 10; ++q)
+        p << (q ? "; " : ": ") << "iteration " << fb[q]["iteration"].get<int>() << " " << esc(fb[q]["reason"].get<std::string>());
+      p << (fb.size() > 10 ? "; ..." : "") << "</p>";
     }
     if (j.contains("series")) {
       const auto& s = j["series"];
@@ -218,7 +271,11 @@ std::string write_html_report(const ReportOptions& o) {
     p << "</body></html>";
     std::ofstream(out / page) << p.str();
   }
-  index << "</table></body></html>";
+  index << "</table>";
+  if (!run_stages.empty())
+    index << "<h2>Planner step, by stage (every step of every run)</h2>" << stage_table(run_stages) << "<p>" << run_fallbacks
+          << " steps fell back (see each scenario's page for why).</p>";
+  index << "</body></html>";
   std::ofstream(out / "index.html") << index.str();
   return (out / "index.html").string();
 }

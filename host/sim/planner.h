@@ -31,6 +31,13 @@ struct PlannerInput {
   const std::vector<scene::TrackedObject>& objects() const { return observation_history.back(); }
 };
 
+// What a planner did in its last step, for the step record: each stage's wall time in
+// order, and the fallback taken (empty when none).
+struct PlannerStepReport {
+  std::vector<std::pair<std::string, double>> stage_seconds;
+  std::string fallback;
+};
+
 class Planner {
  public:
   virtual ~Planner() = default;
@@ -41,10 +48,19 @@ class Planner {
   // Oracles read the scenario itself (the log); they are marked as such in results.
   virtual bool is_oracle() const { return false; }
   virtual void set_scenario(const scene::Scenario*) {}
+  // The last step's stages and fallback; null for planners without stages.
+  virtual const PlannerStepReport* last_step_report() const { return nullptr; }
 };
 
-// The planners hoplan ships, by name: log_replay (oracle), idm, pdm_closed.
-std::unique_ptr<Planner> make_planner(const std::string& name);
+// What a learned planner is built from (the rule-based planners ignore it).
+struct PlannerSettings {
+  std::string model = "hoplan-r18-small";  // network preset
+  std::string weights;                     // .safetensors; empty: the model that ships for the preset
+  std::string device = "cpu";              // cpu | gpu (the GLSL kernels on the GL device)
+};
+
+// The planners hoplan ships, by name: log_replay (oracle), idm, pdm_closed, hoplan.
+std::unique_ptr<Planner> make_planner(const std::string& name, const PlannerSettings& settings = {});
 std::vector<std::string> planner_names();
 
 }  // namespace hoplan::sim

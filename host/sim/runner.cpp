@@ -63,6 +63,21 @@ nlohmann::json result_json(const nuplan::ScenarioRef& r, Challenge c, const std:
   nlohmann::json rt = nlohmann::json::array();
   for (double t : h.planner_runtimes_s) rt.push_back(t);
   j["planner_runtimes_s"] = rt;
+  // The learned planner's step record: each stage's time per step, and every fallback.
+  if (!h.step_reports.empty()) {
+    // Stages in the order they run: [{"stage": name, "seconds": [per step]}, ...].
+    nlohmann::json stages = nlohmann::json::array(), fallbacks = nlohmann::json::array();
+    for (std::size_t i = 0; i < h.step_reports.size(); ++i) {
+      const auto& step = h.step_reports[i];
+      for (std::size_t k = 0; k < step.stage_seconds.size(); ++k) {
+        if (k >= stages.size()) stages.push_back({{"stage", step.stage_seconds[k].first}, {"seconds", nlohmann::json::array()}});
+        stages[k]["seconds"].push_back(step.stage_seconds[k].second);
+      }
+      if (!step.fallback.empty()) fallbacks.push_back({{"iteration", i}, {"reason", step.fallback}});
+    }
+    j["planner_stages_s"] = stages;
+    j["planner_fallbacks"] = fallbacks;
+  }
   if (m && error.empty() && !h.failed) {
     for (const auto& x : m->metrics) {
       j["metric_scores"][x.name] = x.score ? nlohmann::json(*x.score) : nlohmann::json(nullptr);
@@ -100,7 +115,7 @@ RunSummary run_benchmark(const RunOptions& o) {
   RunSummary sum;
   sum.total = static_cast<int>(jobs.size());
   auto path_of = [&](const Job& j) {
-    return fs::path(o.out_dir) / "scenarios" / challenge_name(j.challenge) / o.planner / (refs[j.ref].token + ".json");
+    return fs::path(o.out_dir) / "scenarios" / challenge_name(j.challenge) / o.planner_label() / (refs[j.ref].token + ".json");
   };
   // Maps are loaded once per location, shared read-only by all workers.
   std::mutex map_mu, sum_mu;
@@ -113,8 +128,12 @@ RunSummary run_benchmark(const RunOptions& o) {
   };
   std::atomic<size_t> next{0};
   std::atomic<int> done{0};
-  auto worker = [&] {
-    std::unique_ptr<Planner> planner = make_planner(o.planner);  // one per worker
+  // One planner per worker, all made before any work so that a planner that cannot be
+  // built (a missing model, no GL context) fails the run cleanly.
+  const int workers = std::max(1, std::min(o.workers, static_cast<int>(jobs.size())));
+  std::vector<std::unique_ptr<Planner>> planners;
+  for (int w = 0; w < workers; ++w) planners.push_back(make_planner(o.planner, o.planner_settings));
+  auto worker = [&](Planner* planner) {
     for (size_t k; (k = next++) < jobs.size();) {
       const Job& job = jobs[k];
       const auto& ref = refs[job.ref];
@@ -143,7 +162,7 @@ RunSummary run_benchmark(const RunOptions& o) {
           error = e.what();
         }
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
-        nlohmann::json j = result_json(ref, job.challenge, o.planner, planner->is_oracle(), h, m.get(), error, wall);
+        nlohmann::json j = result_json(ref, job.challenge, o.planner_label(), planner->is_oracle(), h, m.get(), error, wall);
         j["metrics_s"] = metrics_s;
         write_atomic(out, j.dump(1));
         std::lock_guard lock(sum_mu);
@@ -163,11 +182,17 @@ RunSummary run_benchmark(const RunOptions& o) {
     nlohmann::json run;
     run["scenarios_dir"] = fs::absolute(o.scenarios_dir).string();
     run["planner"] = o.planner;
+    run["label"] = o.planner_label();
+    if (o.planner == "hoplan") {
+      run["model"] = o.planner_settings.model;
+      run["weights"] = o.planner_settings.weights.empty() ? "shipped" : o.planner_settings.weights;
+      run["device"] = o.planner_settings.device;
+    }
     run["shard"] = std::to_string(o.shard) + "/" + std::to_string(o.shards);
     write_atomic(fs::path(o.out_dir) / "run.json", run.dump(1));
   }
   std::vector<std::thread> pool;
-  for (int w = 0; w < std::max(1, std::min(o.workers, static_cast<int>(jobs.size()))); ++w) pool.emplace_back(worker);
+  for (int w = 0; w < workers; ++w) pool.emplace_back(worker, planners[static_cast<std::size_t>(w)].get());
   for (auto& t : pool) t.join();
   sum.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;

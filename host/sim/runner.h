@@ -16,6 +16,9 @@ namespace hoplan::sim {
 
 struct RunOptions {
   std::string planner = "log_replay";
+  PlannerSettings planner_settings;  // the learned planner's model, weights, device
+  std::string label;                 // the planner's name in the run's files and tables (default: planner)
+  std::string planner_label() const { return label.empty() ? planner : label; }
   std::vector<Challenge> challenges{Challenge::ClosedLoopNonReactive};
   std::string scenarios_dir;
   nuplan::ScenarioFilter filter = nuplan::ScenarioFilter::challenge();

@@ -89,6 +89,7 @@ SimulationHistory simulate(const scene::Scenario& scenario, const scene::Map& ma
       return h;
     }
     h.planner_runtimes_s.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (const PlannerStepReport* r = planner.last_step_report()) h.step_reports.push_back(*r);
     if (traj.empty() || !traj.covers(now) || traj.end_us() < now + 8'000'000 - 1000) {
       h.failed = true, h.failed_iteration = i;
       h.failure = "iteration " + std::to_string(i) + ": the trajectory " +

@@ -30,6 +30,7 @@ struct Sample {
 struct SimulationHistory {
   std::vector<Sample> samples;      // one per planner call (iterations 0..N-2)
   std::vector<double> planner_runtimes_s;
+  std::vector<PlannerStepReport> step_reports;  // per planner call, where the planner reports stages
   bool failed = false;
   std::string failure;  // why, naming the iteration
   int failed_iteration = -1;

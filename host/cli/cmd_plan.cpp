@@ -1,0 +1,114 @@
+// hoplan plan: one step of the hoplan planner on a logged frame (the log's own history),
+// with its stages' times, tau^ beside the post-solver's plan and the expert, and the
+// paper-style picture of the step.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "host/cli/commands.h"
+#include "host/features/training_sample.h"
+#include "host/nuplan/map_io.h"
+#include "host/nuplan/scenarios.h"
+#include "host/planners/hoplan_planner.h"
+#include "host/report/planner_picture.h"
+
+namespace hoplan::cli {
+namespace {
+
+struct PlanArgs {
+  sim::PlannerSettings settings;
+  std::string dataset, scenario, out = "hoplan-plan";
+  int iteration = 0;
+  int random_seed = -1;
+};
+
+void run_plan(const PlanArgs& a) {
+  const nuplan::Dataset d = nuplan::open_dataset(a.dataset);
+  nuplan::ScenarioFilter f;
+  f.tokens = {a.scenario};
+  f.remove_invalid_goals = false;
+  const auto refs = nuplan::find_scenarios(d, f);
+  if (refs.empty()) throw std::invalid_argument(a.dataset + ": no scenario with token " + a.scenario);
+  const nuplan::LogReader log(refs.front().db_path);
+  const scene::Scenario s = nuplan::load_scenario(log, refs.front());
+  if (a.iteration < 0 || a.iteration + 1 >= static_cast<int>(s.frames.size()))
+    throw std::invalid_argument("--iteration must lie in [0, " + std::to_string(s.frames.size() - 1) + ")");
+  const scene::Map map(nuplan::read_map(d.maps_root, s.map_location));
+
+  planners::HoplanPlannerConfig config;
+  config.settings = a.settings;
+  if (a.random_seed >= 0) config.random_seed = static_cast<std::uint32_t>(a.random_seed);
+  planners::HoplanPlanner planner(config);
+  planner.initialize({s.route_roadblock_ids, s.mission_goal, &map});
+  // The log's history buffer at the iteration: up to 22 samples, 0.1 s apart.
+  std::vector<scene::EgoState> egos;
+  std::vector<std::vector<scene::TrackedObject>> objects;
+  for (int back = 21; back >= 0; --back) {
+    if (a.iteration - back < -static_cast<int>(s.history.size())) continue;
+    const scene::Frame& fr = s.before(a.iteration, back);
+    egos.push_back(fr.ego);
+    objects.push_back(fr.objects);
+  }
+  const scene::Frame& now = s.at(a.iteration);
+  const sim::PlannerInput in{a.iteration, now.timestamp_us, egos, objects, now.lights};
+  planner.compute_trajectory(in);  // once to allocate, then the timed step
+  const sim::Trajectory plan = planner.compute_trajectory(in);
+  const auto& step = planner.last_step();
+
+  std::cout << "scenario " << s.token << " (" << s.type << ") iteration " << a.iteration << ", speed " << now.ego.speed() << " m/s\n";
+  double total = 0;
+  for (const auto& [name, sec] : planner.last_step_report()->stage_seconds) {
+    std::printf("  %-14s %8.2f ms\n", name.c_str(), sec * 1e3);
+    total += sec;
+  }
+  std::printf("  %-14s %8.2f ms\n", "step", total * 1e3);
+  std::cout << "post-solver: " << solver::to_string(step.result.status) << " in " << step.result.iterations << " iterations ("
+            << step.result.message << ")";
+  if (!planner.last_step_report()->fallback.empty()) std::cout << "; fallback: " << planner.last_step_report()->fallback;
+  std::cout << "\n";
+  const std::vector<scene::Pose> expert = features::has_training_future(s, a.iteration) ? features::expert_future(s, a.iteration) : std::vector<scene::Pose>{};
+  std::printf("  time    tau^ (x, y)        plan (x, y, v)            expert (x, y)\n");
+  for (int t : {1, 3, 5, 7, 11, 15}) {
+    if (t >= static_cast<int>(step.tau.size())) continue;
+    const auto& q = step.tau[static_cast<std::size_t>(t)];
+    const auto& z = step.result.trajectory.states[static_cast<std::size_t>(t + 1)];
+    std::printf("  %4.1f s (%7.2f, %6.2f)   (%7.2f, %6.2f, %5.2f)", 0.5 * (t + 1), q.x, q.y, z.x, z.y, z.speed);
+    if (static_cast<std::size_t>(t) < expert.size())
+      std::printf("   (%7.2f, %6.2f)", expert[static_cast<std::size_t>(t)].x, expert[static_cast<std::size_t>(t)].y);
+    std::printf("\n");
+  }
+  std::cout << "trajectory: " << plan.points().size() << " poses at 0.1 s over " << static_cast<double>(plan.end_us() - plan.start_us()) * 1e-6 << " s\n";
+  std::filesystem::create_directories(a.out);
+  report::PlannerStepView v;
+  v.raster = &step.raster;
+  v.raster_grid = kernels::kRasterGrid;
+  v.non_drivable = &step.map.non_drivable;
+  v.overlap = &step.map.overlap;
+  v.collision_grid = planner.config().collision.grid;
+  v.collision_threshold = planner.config().collision.collision_threshold;
+  v.heatmap = &planner.last_outputs().heatmap;
+  v.heatmap_grid = planner.config().collision.heatmap_grid;
+  v.tau = step.tau;
+  v.plan = step.result.trajectory.states;
+  const std::string png = a.out + "/step.png";
+  report::write_png(png, report::planner_step_picture(v));
+  std::cout << "wrote " << png << " (heatmap red, collision map yellow, tau^ grey, plan green)\n";
+}
+
+}  // namespace
+
+void add_plan(CLI::App& app) {
+  auto* cmd = app.add_subcommand("plan", "One step of the hoplan planner on a logged frame: stage times, plan, picture");
+  auto a = std::make_shared<PlanArgs>();
+  cmd->add_option("--dataset", a->dataset, "A nuPlan-format dataset")->required();
+  cmd->add_option("--scenario", a->scenario, "The scenario's token")->required();
+  cmd->add_option("--iteration", a->iteration, "The iteration (0.1 s each)")->capture_default_str();
+  cmd->add_option("--model", a->settings.model, "Network preset")->capture_default_str();
+  cmd->add_option("--weights", a->settings.weights, "Weights .safetensors (default: the model that ships)");
+  cmd->add_option("--random-weights", a->random_seed, "Random weights from this seed");
+  cmd->add_option("--device", a->settings.device, "cpu | gpu")->capture_default_str();
+  cmd->add_option("--out", a->out, "Output folder")->capture_default_str();
+  cmd->callback([a] { run_plan(*a); });
+}
+
+}  // namespace hoplan::cli

@@ -1,0 +1,255 @@
+#include "host/planners/hoplan_planner.h"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "host/planners/planners.h"
+#include "host/planners/route_path.h"
+#include "host/scene/vehicle.h"
+
+namespace hoplan::planners {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr double kKnotDt = 0.5;  // the network's and the solver's step (T = 16 over 8 s)
+
+ops::ComputeDevice open_device(const std::string& device) {
+  if (device == "cpu") return ops::ComputeDevice();
+  if (device == "gpu" || device == "gl") return ops::ComputeDevice::open(ops::Backend::Gl, {});
+  throw std::invalid_argument("hoplan planner: --device '" + device + "': expected cpu or gpu");
+}
+
+nn::Network load_network(const HoplanPlannerConfig& c, const ops::ComputeDevice& device) {
+  const nn::NetworkConfig net = nn::network_preset(c.settings.model);
+  if (c.random_seed) return nn::Network(net, nn::random_weights(net, *c.random_seed), device);
+  return nn::Network::from_file(net, c.settings.weights.empty() ? nn::shipped_weights(c.settings.model) : c.settings.weights, device);
+}
+
+// The view of a grid in its own frame, with a margin, for clipping long map polygons.
+scene::Aabb grid_view(const kernels::GridSpec& g, double margin) {
+  return {g.top_x() - g.rows * g.resolution - margin, g.left_y() - g.cols * g.resolution - margin, g.top_x() + margin,
+          g.left_y() + margin};
+}
+
+// Hermite basis on [0, 1].
+scene::Point hermite(scene::Point p0, scene::Point m0, scene::Point p1, scene::Point m1, double u) {
+  const double u2 = u * u, u3 = u2 * u;
+  const double h00 = 2 * u3 - 3 * u2 + 1, h10 = u3 - 2 * u2 + u, h01 = -2 * u3 + 3 * u2, h11 = u3 - u2;
+  return {h00 * p0.x + h10 * m0.x + h01 * p1.x + h11 * m1.x, h00 * p0.y + h10 * m0.y + h01 * p1.y + h11 * m1.y};
+}
+
+}  // namespace
+
+collision::CollisionMapConfig HoplanPlannerConfig::collision_config() {
+  collision::CollisionMapConfig c;
+  c.grid = kCollisionGrid;
+  return c;
+}
+
+features::FeatureInput history_feature_input(const sim::PlannerInput& in, std::span<const scene::MapId> route,
+                                             std::vector<scene::Frame>& storage) {
+  if (in.ego_history.empty() || in.observation_history.size() != in.ego_history.size())
+    throw std::invalid_argument("hoplan planner: the history buffer is empty or its ego and observation parts differ in length");
+  const int per_step = static_cast<int>(std::lround(features::kHistoryStepS / 0.1));
+  const int newest = static_cast<int>(in.ego_history.size()) - 1;
+  storage.clear();
+  storage.reserve(1 + features::kHistorySteps);  // pointers into it stay valid
+  scene::Frame& now = storage.emplace_back();
+  now.timestamp_us = in.time_us;
+  now.ego = in.ego();
+  now.objects = in.objects();
+  now.lights.assign(in.traffic_lights.begin(), in.traffic_lights.end());
+  features::FeatureInput fi;
+  fi.current = &now;
+  for (int k = 1; k <= features::kHistorySteps && newest - k * per_step >= 0; ++k) {
+    const auto i = static_cast<std::size_t>(newest - k * per_step);
+    scene::Frame& past = storage.emplace_back();
+    past.timestamp_us = in.ego_history[i].timestamp_us;
+    past.ego = in.ego_history[i];
+    past.objects = in.observation_history[i];
+    fi.past.push_back(&past);
+  }
+  fi.route_roadblock_ids = route;
+  return fi;
+}
+
+void drivable_scene(const scene::Map& map, const scene::Pose& ego, const kernels::GridSpec& grid, kernels::RasterScene& out) {
+  out.clear();
+  const scene::Aabb view = grid_view(grid, 2.0);
+  // The map region the grid can see, in the global frame.
+  const double reach = 0.5 * std::hypot(grid.rows * grid.resolution, grid.cols * grid.resolution) + std::hypot(grid.center_x, grid.center_y) + 2.0;
+  const scene::Aabb box{ego.x - reach, ego.y - reach, ego.x + reach, ego.y + reach};
+  for (const auto& ref : map.objects_in_box(box, scene::Layer::DrivableArea)) {
+    const scene::Polygon& poly = map.polygon_of(ref);
+    std::vector<scene::Point> local(poly.size());
+    for (std::size_t i = 0; i < poly.size(); ++i) local[i] = scene::to_local(ego, poly[i]);
+    scene::Polygon clipped = scene::clip_polygon(local, view);
+    if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), 0, 1.0f});
+  }
+}
+
+void static_object_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid,
+                         kernels::RasterScene& out) {
+  out.clear();
+  const scene::Aabb view = grid_view(grid, 5.0);
+  for (const auto& o : objects) {
+    if (scene::is_agent(o.type)) continue;
+    const scene::Point c = scene::to_local(ego, o.center.point());
+    if (c.x < view.x0 || c.x > view.x1 || c.y < view.y0 || c.y > view.y1) continue;
+    out.boxes.push_back({c, scene::wrap_angle(o.center.heading - ego.heading), o.length, o.width, 0, 1.0f});
+  }
+}
+
+void place_on_grid(const Tensor& src, const kernels::GridSpec& sg, const kernels::GridSpec& dg, Tensor& dst) {
+  if (src.shape().size() != 4 || src.shape()[2] != sg.rows || src.shape()[3] != sg.cols)
+    throw std::invalid_argument("place_on_grid: source " + shape_string(src.shape()) + " is not [1, T, " + std::to_string(sg.rows) + ", " +
+                                std::to_string(sg.cols) + "]");
+  if (std::abs(sg.resolution - dg.resolution) > 1e-12) throw std::invalid_argument("place_on_grid: the grids' resolutions differ");
+  const double dr = (dg.top_x() - sg.top_x()) / dg.resolution, dc = (dg.left_y() - sg.left_y()) / dg.resolution;
+  const int row_off = static_cast<int>(std::lround(dr)), col_off = static_cast<int>(std::lround(dc));
+  if (std::abs(dr - row_off) > 1e-9 || std::abs(dc - col_off) > 1e-9)
+    throw std::invalid_argument("place_on_grid: the grids are not a whole number of pixels apart");
+  const int steps = src.shape()[1];
+  dst = Tensor({1, steps, dg.rows, dg.cols}, 0.0f);
+  // Source row r lies at destination row r + row_off.
+  const int r0 = std::max(0, row_off), r1 = std::min(dg.rows, sg.rows + row_off);
+  const int c0 = std::max(0, col_off), c1 = std::min(dg.cols, sg.cols + col_off);
+  if (r0 >= r1 || c0 >= c1) return;
+  auto offset = [](int t, int r, int c, int rows, int cols) {
+    return (static_cast<std::size_t>(t) * static_cast<std::size_t>(rows) + static_cast<std::size_t>(r)) * static_cast<std::size_t>(cols) +
+           static_cast<std::size_t>(c);
+  };
+  for (int t = 0; t < steps; ++t)
+    for (int r = r0; r < r1; ++r) {
+      const float* from = src.data() + offset(t, r - row_off, c0 - col_off, sg.rows, sg.cols);
+      std::copy(from, from + (c1 - c0), dst.data() + offset(t, r, c0, dg.rows, dg.cols));
+    }
+}
+
+std::vector<solver::State> decode_trajectory(const Tensor& trajectory) {
+  const std::size_t n = trajectory.storage().size();
+  if (n == 0 || n % 3 != 0) throw std::invalid_argument("hoplan planner: the trajectory head gave " + std::to_string(n) + " values, not T x 3");
+  std::vector<solver::State> tau(n / 3);
+  for (std::size_t t = 0; t < tau.size(); ++t) {
+    const float* p = trajectory.data() + 3 * t;
+    tau[t] = {p[0], p[1], p[2], 0.0};
+  }
+  return tau;
+}
+
+sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us, const solver::Trajectory& t, double dt, double sample_s) {
+  const auto& s = t.states;
+  if (s.size() < 2) throw std::invalid_argument("to_global_trajectory: fewer than two knots");
+  std::vector<double> heading(s.size());
+  heading[0] = s[0].heading;
+  for (std::size_t k = 1; k < s.size(); ++k) heading[k] = heading[k - 1] + scene::wrap_angle(s[k].heading - heading[k - 1]);
+  const double horizon = dt * static_cast<double>(s.size() - 1);
+  const int samples = static_cast<int>(std::floor(horizon / sample_s + 1e-9));
+  std::vector<sim::TrajectoryPoint> pts;
+  pts.reserve(static_cast<std::size_t>(samples) + 2);
+  auto add = [&](double time) {
+    const double q = std::min(time / dt, static_cast<double>(s.size() - 1));
+    const std::size_t k = std::min(static_cast<std::size_t>(q), s.size() - 2);
+    const double u = q - static_cast<double>(k);
+    const solver::State &a = s[k], &b = s[k + 1];
+    const scene::Point ma{a.speed * dt * std::cos(a.heading), a.speed * dt * std::sin(a.heading)};
+    const scene::Point mb{b.speed * dt * std::cos(b.heading), b.speed * dt * std::sin(b.heading)};
+    const scene::Point local = hermite({a.x, a.y}, ma, {b.x, b.y}, mb, u);
+    const scene::Point g = scene::to_global(ego, local);
+    pts.push_back({now_us + static_cast<std::int64_t>(std::llround(time * 1e6)),
+                   {g.x, g.y, scene::wrap_angle(ego.heading + heading[k] + u * (heading[k + 1] - heading[k]))}});
+  };
+  for (int i = 0; i <= samples; ++i) add(i * sample_s);
+  if (horizon - samples * sample_s > 1e-6) add(horizon);
+  return sim::Trajectory(std::move(pts));
+}
+
+HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
+    : config_(std::move(config)),
+      device_(open_device(config_.settings.device)),
+      features_(device_),
+      network_(load_network(config_, device_)),
+      raster_(device_),
+      collision_ops_(device_) {}
+
+void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
+  if (!init.map) throw std::invalid_argument("hoplan planner: initialize without a map");
+  init_ = init;
+}
+
+sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
+  if (!init_.map) throw std::logic_error("hoplan planner: compute_trajectory before initialize");
+  const scene::Map& map = *init_.map;
+  const scene::EgoState& ego = in.ego();
+  report_ = {};
+  auto last = Clock::now();
+  auto stage = [&](const char* name) {
+    const auto now = Clock::now();
+    report_.stage_seconds.emplace_back(name, std::chrono::duration<double>(now - last).count());
+    last = now;
+  };
+  // 1. features
+  features_.build(map, history_feature_input(in, init_.route_roadblock_ids, frames_), step_.raster);
+  stage("features");
+  // 2. network
+  outputs_ = &network_.forward(step_.raster);
+  step_.tau = decode_trajectory(outputs_->trajectory);
+  stage("network");
+  // 3. the non-drivable map's terms on the collision grid
+  const kernels::GridSpec& grid = config_.collision.grid;
+  drivable_scene(map, ego.rear_axle, grid, scene_);
+  // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
+  collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
+  static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
+  collision::rasterize_plane(raster_, scene_, grid, step_.statics);
+  place_on_grid(outputs_->occupancy, kernels::kRasterGrid, grid, step_.agent);
+  stage("non_drivable");
+  // 4-5. the collision map by the group convolution, and the points
+  collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
+                                 step_.tau, step_.map);
+  stage("collision_map");
+  // 6. post-solver
+  solver::Problem& p = step_.problem;
+  p.dt = kKnotDt;
+  p.initial = {0.0, 0.0, 0.0, std::max(0.0, ego.vx)};
+  p.reference = step_.tau;
+  p.collision = collision::to_solver_points(step_.map.collision);
+  p.heatmap = collision::to_solver_points(step_.map.heatmap);
+  p.weights = config_.weights;
+  // 0 <= v <= the speed limit of the lane the ego is in (or its current speed, if higher:
+  // v_0 is fixed, so a lower bound could not be met).
+  p.bounds.speed = solver::Bounds{}.speed;
+  if (const scene::MapId here = locate(map, ego.rear_axle, init_.route_roadblock_ids); here != 0)
+    if (const auto limit = speed_limit(map, here); limit && *limit > 0.0) p.bounds.speed = std::max(*limit, p.initial.speed);
+  step_.result = solver::solve(p, config_.solver);
+  if (step_.result.status == solver::Status::InvalidInput) {
+    // tau^ itself is unusable (not finite): brake straight ahead.
+    solver::Problem straight = p;
+    for (std::size_t k = 0; k < straight.reference.size(); ++k)
+      straight.reference[k] = {p.initial.speed * kKnotDt * static_cast<double>(k + 1) + 1.0, 0.0, 0.0, 0.0};
+    straight.collision.assign(straight.reference.size(), {});
+    straight.heatmap.assign(straight.reference.size(), {});
+    step_.result.trajectory = solver::braking_fallback(straight);
+    report_.fallback = "invalid problem (" + step_.result.message + "): braking straight ahead";
+  } else if (step_.result.status == solver::Status::Fallback) {
+    report_.fallback = "post-solver failed (" + step_.result.message + "): braking along tau^";
+  } else if (step_.result.status == solver::Status::BestIterate) {
+    report_.fallback = "post-solver stopped early (" + step_.result.message + "): its last feasible iterate";
+  }
+  stage("post_solver");
+  // 7. global frame, 0.1 s
+  sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
+  stage("trajectory");
+  return out;
+}
+
+std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {
+  HoplanPlannerConfig c;
+  c.settings = settings;
+  return std::make_unique<HoplanPlanner>(std::move(c));
+}
+
+}  // namespace hoplan::planners

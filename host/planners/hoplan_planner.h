@@ -1,0 +1,107 @@
+#pragma once
+// The hoplan planner: Fig. 1 of the paper as a closed-loop planner. Each 0.1 s step runs
+//   1. features       the 6-channel raster of the history buffer (the code training uses)
+//   2. network        tau^ [T, 3], ego heatmap [T, 448, 448], agent occupancy [T, 224, 224]
+//   3. non-drivable   the drivable area and static objects around the ego, and the
+//                     predicted occupancy, on the collision grid (eq. 1's three terms)
+//   4. collision map  O^[t] = W(psi^_t) * O_nd[t], the per-timestep group convolution (eq. 2)
+//   5. points         S_o collision points nearest tau^_t, S_h heatmap peaks
+//   6. post-solver    Ipopt on eq. 3-5 (fallback: braking along tau^, named in the step record)
+//   7. trajectory     the solution in the global frame, resampled to 0.1 s over 8 s
+// each one call, timed per step (sim::PlannerStepReport).
+//
+// The collision grid reaches 120 m ahead of the rear axle (the raster's forward half is
+// 56 m, and at 15 m/s an 8 s plan runs 120 m): 0.5 m/px like the raster, 280 x 224 px
+// from 20 m behind the rear axle. The network's occupancy fills the part it sees; beyond
+// it only the map and the static objects count.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "host/collision/collision_map.h"
+#include "host/features/raster_features.h"
+#include "host/nn/network.h"
+#include "host/ops/collision_ops.h"
+#include "host/sim/planner.h"
+#include "host/solver/post_solver.h"
+
+namespace hoplan::planners {
+
+// The collision map's grid (see above).
+inline constexpr kernels::GridSpec kCollisionGrid{280, 224, 0.5, 50.0, 0.0};
+
+struct HoplanPlannerConfig {
+  sim::PlannerSettings settings;
+  std::optional<std::uint32_t> random_seed;  // random weights instead of a file (pipeline tests)
+  collision::CollisionMapConfig collision = collision_config();
+  solver::Weights weights;
+  solver::SolverOptions solver;
+  static collision::CollisionMapConfig collision_config();
+};
+
+// The planner's FeatureInput from the simulation's history buffer: the current frame
+// (ego, objects, lights) and the objects of 0.5, 1.0, 1.5 and 2.0 s ago, as
+// features::feature_input takes them from a scenario. Frames are kept in `storage`.
+features::FeatureInput history_feature_input(const sim::PlannerInput& in, std::span<const scene::MapId> route,
+                                             std::vector<scene::Frame>& storage);
+
+// Step 3's map terms in the ego frame, clipped to the grid: the drivable area (nuPlan's
+// DRIVABLE_AREA: road segments, intersections, generic drivable areas, car parks) and
+// the static objects (every tracked object that is not a vehicle, pedestrian or bicycle).
+void drivable_scene(const scene::Map& map, const scene::Pose& ego, const kernels::GridSpec& grid, kernels::RasterScene& out);
+void static_object_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid,
+                         kernels::RasterScene& out);
+
+// Copies `src` [1, T, H, W] on `src_grid` into `dst` [1, T, dst rows, dst cols] on
+// `dst_grid` (same resolution, offsets a whole number of pixels); zero where src sees nothing.
+void place_on_grid(const Tensor& src, const kernels::GridSpec& src_grid, const kernels::GridSpec& dst_grid, Tensor& dst);
+
+// tau^ from the trajectory head's [1, T * 3, 1, 1] output.
+std::vector<solver::State> decode_trajectory(const Tensor& trajectory);
+
+// A solution (knots at dt, ego frame at t0) as a global trajectory from `now`, sampled
+// every `sample_s`: positions by cubic Hermite interpolation (tangents v (cos psi, sin psi)),
+// headings linearly through the unwrapped angle.
+sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us, const solver::Trajectory& t, double dt,
+                                     double sample_s = 0.1);
+
+class HoplanPlanner : public sim::Planner {
+ public:
+  explicit HoplanPlanner(HoplanPlannerConfig config);
+  std::string name() const override { return "hoplan"; }
+  void initialize(const sim::PlannerInitialization& init) override;
+  sim::Trajectory compute_trajectory(const sim::PlannerInput& input) override;
+  const sim::PlannerStepReport* last_step_report() const override { return &report_; }
+
+  // The last step's intermediate results, for pictures and tests.
+  struct StepState {
+    Tensor raster;                   // [1, 6, 224, 224]
+    std::vector<solver::State> tau;  // tau^
+    Tensor agent, statics, drivable; // on the collision grid
+    collision::CollisionMap map;
+    solver::Problem problem;
+    solver::Result result;
+  };
+  const StepState& last_step() const { return step_; }
+  const nn::NetworkOutputs& last_outputs() const { return *outputs_; }
+  const HoplanPlannerConfig& config() const { return config_; }
+
+ private:
+  HoplanPlannerConfig config_;
+  ops::ComputeDevice device_;
+  features::FeatureBuilder features_;
+  nn::Network network_;
+  ops::RasterOp raster_;
+  ops::CollisionOps collision_ops_;
+  sim::PlannerInitialization init_;
+  std::vector<scene::Frame> frames_;
+  kernels::RasterScene scene_;
+  const nn::NetworkOutputs* outputs_ = nullptr;
+  StepState step_;
+  sim::PlannerStepReport report_;
+};
+
+std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);
+
+}  // namespace hoplan::planners

@@ -1,0 +1,242 @@
+// The hoplan planner: its inputs are the training features, its grids line up, its plan
+// reaches the simulator in the global frame at 0.1 s, its steps are timed and named, and
+// it drives a real-format scenario in closed loop.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "host/features/raster_features.h"
+#include "host/nuplan/map_io.h"
+#include "host/nuplan/scenarios.h"
+#include "host/planners/hoplan_planner.h"
+#include "host/sim/runner.h"
+
+namespace hoplan::planners {
+namespace {
+
+const std::string kMini = HOPLAN_FIXTURES "/nuplan-mini";
+
+struct Mini {
+  nuplan::Dataset d = nuplan::open_dataset(kMini);
+  scene::Map map{nuplan::read_map(d.maps_root, "us-nv-las-vegas-strip")};
+  std::vector<scene::Scenario> scenarios;
+  Mini() {
+    for (const auto& r : nuplan::find_scenarios(d, nuplan::ScenarioFilter::challenge())) {
+      const nuplan::LogReader log(r.db_path);
+      scenarios.push_back(nuplan::load_scenario(log, r));
+    }
+  }
+};
+const Mini& mini() {
+  static const Mini m;
+  return m;
+}
+
+// The log's history buffer at iteration k, as the simulator hands it over in open loop.
+struct LogHistory {
+  std::vector<scene::EgoState> egos;
+  std::vector<std::vector<scene::TrackedObject>> objects;
+  sim::PlannerInput input;
+  LogHistory(const scene::Scenario& s, int k) {
+    for (int back = 21; back >= 0; --back) {
+      if (k - back < -static_cast<int>(s.history.size())) continue;
+      egos.push_back(s.before(k, back).ego);
+      objects.push_back(s.before(k, back).objects);
+    }
+    input = {k, s.at(k).timestamp_us, egos, objects, s.at(k).lights};
+  }
+};
+
+HoplanPlannerConfig random_config() {
+  HoplanPlannerConfig c;
+  c.random_seed = 7;
+  return c;
+}
+
+TEST(HoplanPlanner, FeaturesAreTheTrainingFeatures) {
+  // The raster the planner builds from the history buffer equals the one training builds
+  // from the scenario (features::feature_input), bit for bit.
+  const auto& s = mini().scenarios.front();
+  features::FeatureBuilder builder{ops::ComputeDevice()};
+  for (int k : {0, 7, 60}) {
+    const LogHistory h(s, k);
+    std::vector<scene::Frame> storage;
+    const features::FeatureInput planner_in = history_feature_input(h.input, s.route_roadblock_ids, storage);
+    ASSERT_EQ(planner_in.past.size(), features::feature_input(s, k).past.size());
+    Tensor a, b;
+    builder.build(mini().map, planner_in, a);
+    builder.build(mini().map, features::feature_input(s, k), b);
+    ASSERT_EQ(a.shape(), b.shape());
+    EXPECT_EQ(a.storage(), b.storage()) << "iteration " << k;
+  }
+}
+
+TEST(HoplanPlanner, HistoryInputRejectsMismatchedBuffers) {
+  const auto& s = mini().scenarios.front();
+  LogHistory h(s, 10);
+  h.objects.pop_back();
+  h.input.observation_history = h.objects;
+  std::vector<scene::Frame> storage;
+  EXPECT_THROW(history_feature_input(h.input, s.route_roadblock_ids, storage), std::invalid_argument);
+}
+
+TEST(HoplanPlanner, OccupancyLandsOnTheSameMetres) {
+  // A pixel of the network's grid at (x, y) = (10.25, -3.25) m lands on the collision
+  // grid's pixel of the same point; what the network does not see is zero.
+  const kernels::GridSpec& src = kernels::kRasterGrid;
+  Tensor occ({1, 2, src.rows, src.cols}, 0.0f);
+  int r = 0, c = 0;
+  ASSERT_TRUE(src.pixel_of({10.25, -3.25}, r, c));
+  occ.at(0, 1, r, c) = 0.75f;
+  Tensor out;
+  place_on_grid(occ, src, kCollisionGrid, out);
+  ASSERT_EQ(out.shape(), (Shape{1, 2, kCollisionGrid.rows, kCollisionGrid.cols}));
+  int r2 = 0, c2 = 0;
+  ASSERT_TRUE(kCollisionGrid.pixel_of({10.25, -3.25}, r2, c2));
+  EXPECT_EQ(out.at(0, 1, r2, c2), 0.75f);
+  double sum = 0;
+  for (float v : out.storage()) sum += v;
+  EXPECT_EQ(sum, 0.75);
+  // The collision grid reaches 120 m ahead and 20 m behind; the network 56 m each way.
+  EXPECT_DOUBLE_EQ(kCollisionGrid.top_x(), 120.0);
+  EXPECT_DOUBLE_EQ(kCollisionGrid.top_x() - kCollisionGrid.rows * kCollisionGrid.resolution, -20.0);
+  kernels::GridSpec other = kCollisionGrid;
+  other.resolution = 0.25;
+  EXPECT_THROW(place_on_grid(occ, src, other, out), std::invalid_argument);
+  other = kCollisionGrid;
+  other.center_x += 0.1;
+  EXPECT_THROW(place_on_grid(occ, src, other, out), std::invalid_argument);
+}
+
+TEST(HoplanPlanner, GlobalTrajectoryClosedForm) {
+  // 20 m/s straight ahead for 8 s from an ego at (100, 50) heading 90 degrees: at 2 s it
+  // is 40 m further north, every 0.1 s a pose, 81 in all.
+  solver::Trajectory t;
+  for (int k = 0; k <= 16; ++k) t.states.push_back({20.0 * 0.5 * k, 0.0, 0.0, 20.0});
+  const scene::Pose ego{100.0, 50.0, M_PI / 2};
+  const sim::Trajectory g = to_global_trajectory(ego, 1'000'000, t, 0.5);
+  ASSERT_EQ(g.points().size(), 81u);
+  EXPECT_EQ(g.start_us(), 1'000'000);
+  EXPECT_EQ(g.end_us(), 9'000'000);
+  const scene::Pose at2 = g.at(3'000'000);
+  EXPECT_NEAR(at2.x, 100.0, 1e-9);
+  EXPECT_NEAR(at2.y, 90.0, 1e-9);
+  EXPECT_NEAR(at2.heading, M_PI / 2, 1e-12);
+  const scene::Pose mid = g.points()[3].rear_axle;  // 0.3 s: between knots, on the line
+  EXPECT_NEAR(mid.x, 100.0, 1e-9);
+  EXPECT_NEAR(mid.y, 56.0, 1e-9);
+  // A turn: the knots are kept exactly.
+  for (int k = 1; k <= 16; ++k) t.states[static_cast<std::size_t>(k)].heading = 0.05 * k;
+  const sim::Trajectory turn = to_global_trajectory({}, 0, t, 0.5);
+  for (int k = 0; k <= 16; ++k) {
+    const auto& p = turn.points()[static_cast<std::size_t>(5 * k)].rear_axle;
+    EXPECT_NEAR(p.x, t.states[static_cast<std::size_t>(k)].x, 1e-9);
+    EXPECT_NEAR(p.heading, t.states[static_cast<std::size_t>(k)].heading, 1e-12);
+  }
+}
+
+TEST(HoplanPlanner, DecodeRejectsAWrongHead) {
+  EXPECT_EQ(decode_trajectory(Tensor({1, 48, 1, 1}, 1.0f)).size(), 16u);
+  EXPECT_THROW(decode_trajectory(Tensor({1, 47, 1, 1}, 1.0f)), std::invalid_argument);
+}
+
+TEST(HoplanPlanner, StaticObjectsAreTheNonAgents) {
+  std::vector<scene::TrackedObject> objs(3);
+  objs[0].type = scene::ObjectType::Vehicle;
+  objs[1].type = scene::ObjectType::TrafficCone;
+  objs[2].type = scene::ObjectType::Barrier;
+  objs[2].center = {500.0, 0.0, 0.0};  // beyond the grid
+  for (auto& o : objs) o.length = o.width = 1.0;
+  objs[1].center = {10.0, 20.0, 0.0};
+  kernels::RasterScene out;
+  static_object_scene(objs, {10.0, 10.0, M_PI / 2}, kCollisionGrid, out);
+  ASSERT_EQ(out.boxes.size(), 1u);
+  EXPECT_NEAR(out.boxes[0].center.x, 10.0, 1e-12);  // 10 m ahead of an ego facing north
+  EXPECT_NEAR(out.boxes[0].center.y, 0.0, 1e-12);
+}
+
+TEST(HoplanPlanner, DrivableAreaHasNoSeams) {
+  // Hard coverage: every pixel is either drivable or not, and the ego stands on the road.
+  const auto& s = mini().scenarios.front();
+  kernels::RasterScene scene;
+  drivable_scene(mini().map, s.at(0).ego.rear_axle, kCollisionGrid, scene);
+  ASSERT_FALSE(scene.polygons.empty());
+  ops::RasterOp raster{ops::ComputeDevice()};
+  Tensor d;
+  collision::rasterize_plane(raster, scene, kCollisionGrid, d, kernels::Coverage::Hard);
+  for (float v : d.storage()) ASSERT_TRUE(v == 0.0f || v == 1.0f) << v;
+  int r = 0, c = 0;
+  ASSERT_TRUE(kCollisionGrid.pixel_of({0.0, 0.0}, r, c));
+  EXPECT_EQ(d.at(0, 0, r, c), 1.0f);
+}
+
+TEST(HoplanPlanner, StepIsTimedAndCoversEightSeconds) {
+  const auto& s = mini().scenarios.front();
+  HoplanPlanner planner(random_config());
+  planner.initialize({s.route_roadblock_ids, s.mission_goal, &mini().map});
+  const LogHistory h(s, 20);
+  const sim::Trajectory t = planner.compute_trajectory(h.input);
+  EXPECT_EQ(t.start_us(), h.input.time_us);
+  EXPECT_EQ(t.end_us() - t.start_us(), 8'000'000);
+  EXPECT_EQ(t.points().size(), 81u);
+  EXPECT_NEAR(t.points().front().rear_axle.x, h.input.ego().rear_axle.x, 1e-9);
+  const auto* r = planner.last_step_report();
+  ASSERT_NE(r, nullptr);
+  std::vector<std::string> names;
+  for (const auto& [name, sec] : r->stage_seconds) {
+    names.push_back(name);
+    EXPECT_GE(sec, 0.0);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"features", "network", "non_drivable", "collision_map", "post_solver", "trajectory"}));
+  // The post-solver's problem is the network's tau^ with points from both maps.
+  const auto& step = planner.last_step();
+  EXPECT_EQ(step.problem.reference.size(), 16u);
+  EXPECT_EQ(step.problem.collision.size(), 16u);
+  EXPECT_EQ(step.map.overlap.shape(), (Shape{1, 16, kCollisionGrid.rows, kCollisionGrid.cols}));
+  EXPECT_LE(step.result.max_dynamics_residual, 1e-6);
+}
+
+TEST(HoplanPlanner, SolverFailureFallsBackAndSaysSo) {
+  // No time for Ipopt at all: the step still returns a feasible 8 s plan, and its record
+  // names the fallback.
+  const auto& s = mini().scenarios.front();
+  HoplanPlannerConfig c = random_config();
+  c.solver.max_iterations = 0;
+  HoplanPlanner planner(c);
+  planner.initialize({s.route_roadblock_ids, s.mission_goal, &mini().map});
+  const LogHistory h(s, 20);
+  const sim::Trajectory t = planner.compute_trajectory(h.input);
+  EXPECT_EQ(t.end_us() - t.start_us(), 8'000'000);
+  const auto* r = planner.last_step_report();
+  ASSERT_NE(r, nullptr);
+  EXPECT_NE(planner.last_step().result.status, solver::Status::Solved);
+  EXPECT_FALSE(r->fallback.empty());
+}
+
+TEST(HoplanPlanner, MissingModelFailsNamingIt) {
+  HoplanPlannerConfig c;
+  c.settings.weights = "/nonexistent/model.safetensors";
+  EXPECT_THROW({ HoplanPlanner p(c); }, std::exception);
+  c.settings.weights.clear();
+  c.settings.device = "tpu";
+  try {
+    HoplanPlanner p(c);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("tpu"), std::string::npos);
+  }
+}
+
+TEST(HoplanPlanner, DrivesClosedLoopWithTheShippedModel) {
+  // The shipped model drives a real-format scenario to the end in CLS-NR; every step has
+  // its record.
+  const auto& s = mini().scenarios.front();
+  auto planner = sim::make_planner("hoplan");
+  const sim::SimulationHistory h = sim::simulate(s, mini().map, *planner, sim::Challenge::ClosedLoopNonReactive);
+  ASSERT_FALSE(h.failed) << h.failure;
+  EXPECT_EQ(h.samples.size(), s.frames.size() - 1);
+  EXPECT_EQ(h.step_reports.size(), h.samples.size());
+}
+
+}  // namespace
+}  // namespace hoplan::planners
