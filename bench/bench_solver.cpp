@@ -2,10 +2,15 @@
 // collision-map pipeline (host/solver/synthetic_problems.h): T = 16, S_o = S_h = 40.
 //
 //   bench_solver [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE]
+//                [--first-seed K] [--collision L] [--sigma-o M] [--points-o S] [--heatmap L] [--sigma-h M] [--points-h S]
 //
 // Prints the status counts, the solve-time distribution (median, p90, p99, max), Ipopt
-// iterations, and the collision-map time per problem (steps 1-5 on the CPU kernels).
+// iterations, the collision-map time per problem (steps 1-5 on the CPU kernels), and what
+// the solver does to the plan: of the problems whose tau^ has a knot in collision (the
+// collision map O^ >= theta_o at the knot), how many come out clear, and the collision
+// density and non-drivable clearance along the plan, tau^ -> solution.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -15,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "host/planners/hoplan_planner.h"
 #include "host/solver/problem_json.h"
 #include "host/solver/synthetic_problems.h"
 
@@ -39,12 +45,25 @@ double min_clearance(const solver::Problem& p, const solver::Trajectory& t) {
   return d;
 }
 
+// The largest of sign * v over the knots on the map (NaN: off the map).
+template <typename T>
+double worst(const std::vector<T>& v, double sign) {
+  double w = -1e300;
+  for (T x : v)
+    if (std::isfinite(x)) w = std::max(w, sign * static_cast<double>(x));
+  return w;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int problems = 200;
   double time_limit = solver::SolverOptions{}.time_limit;
   std::string examples, csv;
+  solver::Weights weights;
+  int first_seed = 0;  // problems are seeds first_seed .. first_seed + N - 1 (tune on some, judge on others)
+  collision::CollisionMapConfig config;
+  config.grid = planners::kCollisionGrid;  // the planner's: 120 m ahead
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -58,8 +77,18 @@ int main(int argc, char** argv) {
     else if (a == "--time-limit") time_limit = std::stod(next());
     else if (a == "--write-examples") examples = next();
     else if (a == "--csv") csv = next();
+    else if (a == "--first-seed") first_seed = std::stoi(next());
+    else if (a == "--collision") weights.collision = std::stod(next());
+    else if (a == "--sigma-o") weights.sigma_collision = std::stod(next());
+    else if (a == "--heatmap") weights.heatmap = std::stod(next());
+    else if (a == "--sigma-h") weights.sigma_heatmap = std::stod(next());
+    else if (a == "--imitation") weights.imitation = std::stod(next());
+    else if (a == "--points-o") config.collision_points = std::stoi(next());
+    else if (a == "--points-h") config.heatmap_points = std::stoi(next());
     else {
-      std::fprintf(stderr, "usage: bench_solver [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE]\n");
+      std::fprintf(stderr,
+                   "usage: bench_solver [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE] [--first-seed K] [--collision L] [--sigma-o M]"
+                   " [--points-o S] [--heatmap L] [--sigma-h M] [--points-h S] [--imitation L]\n");
       return 2;
     }
   }
@@ -67,7 +96,8 @@ int main(int argc, char** argv) {
   ops::CollisionOps cops{ops::ComputeDevice()};
   solver::SolverOptions options;
   options.time_limit = time_limit;
-  std::vector<double> solve_ms, map_ms, iterations, clearance_gain;
+  std::vector<double> solve_ms, map_ms, iterations, clearance_gain, density_gain, clearance_before, clearance_after;
+  int in_collision = 0, came_clear = 0, made_collide = 0;
   std::map<std::string, int> statuses;
   int with_collision_points = 0;
   std::ofstream table;
@@ -77,9 +107,25 @@ int main(int argc, char** argv) {
   }
   if (!examples.empty()) std::filesystem::create_directories(examples);
   for (int i = 0; i < problems; ++i) {
-    const auto seed = static_cast<std::uint32_t>(i);
-    const solver::SyntheticCase c = solver::make_synthetic_case(seed, raster, cops);
+    const auto seed = static_cast<std::uint32_t>(first_seed + i);
+    solver::SyntheticCase c = solver::make_synthetic_case(seed, raster, cops, config);
+    c.problem.weights = weights;
     const solver::Result r = solver::solve(c.problem, options);
+    // What the solver did to the plan: collision density and clearance, tau^ -> solution.
+    const auto density_before = collision::collision_density(c.map, config.grid, r.initial_guess.states);
+    const auto density_after = collision::collision_density(c.map, config.grid, r.trajectory.states);
+    const auto clear_before = collision::non_drivable_clearance(c.map, config.grid, r.initial_guess.states);
+    const auto clear_after = collision::non_drivable_clearance(c.map, config.grid, r.trajectory.states);
+    const double worst_before = worst(density_before, 1.0), worst_after = worst(density_after, 1.0);
+    if (worst_before >= config.collision_threshold) {
+      ++in_collision;
+      if (worst_after < config.collision_threshold) ++came_clear;
+      density_gain.push_back(worst_after - worst_before);
+      clearance_before.push_back(-worst(clear_before, -1.0));
+      clearance_after.push_back(-worst(clear_after, -1.0));
+    } else if (worst_after >= config.collision_threshold) {
+      ++made_collide;
+    }
     statuses[solver::to_string(r.status)]++;
     solve_ms.push_back(r.solve_seconds * 1e3);
     map_ms.push_back(c.map_seconds * 1e3);
@@ -103,8 +149,10 @@ int main(int argc, char** argv) {
     }
     if ((i + 1) % 50 == 0) std::fprintf(stderr, "  %d / %d problems\n", i + 1, problems);
   }
-  std::printf("post-solver over %d synthetic problems (T = 16, S_o = S_h = 40, time cap %.0f ms)\n", problems,
-              time_limit * 1e3);
+  std::printf("post-solver over %d synthetic problems (T = 16, S_o = %d, S_h = %d, time cap %.0f ms)\n", problems,
+              config.collision_points, config.heatmap_points, time_limit * 1e3);
+  std::printf("weights: imitation %.3g, collision %.3g (sigma %.2f m), heatmap %.3g (sigma %.2f m)\n", weights.imitation, weights.collision,
+              weights.sigma_collision, weights.heatmap, weights.sigma_heatmap);
   std::printf("status:");
   for (const auto& [k, v] : statuses) std::printf(" %s %d", k.c_str(), v);
   std::printf("\nsolve time ms: median %.2f  p90 %.2f  p99 %.2f  max %.2f  mean %.2f\n", percentile(solve_ms, 0.5),
@@ -116,5 +164,9 @@ int main(int argc, char** argv) {
               percentile(map_ms, 0.99));
   std::printf("problems with collision points: %d; min clearance to them, solution minus tau^: median %+.2f m\n",
               with_collision_points, percentile(clearance_gain, 0.5));
+  std::printf("tau^ in collision (a knot with O^ >= %.2f): %d problems; the solution clear in %d (%.0f %%); clear tau^ made to collide: %d\n",
+              config.collision_threshold, in_collision, came_clear, in_collision ? 100.0 * came_clear / in_collision : 0.0, made_collide);
+  std::printf("  worst knot's collision density, solution minus tau^: median %+.2f; min clearance to non-drivable cells: median %.2f -> %.2f m\n",
+              percentile(density_gain, 0.5), percentile(clearance_before, 0.5), percentile(clearance_after, 0.5));
   return 0;
 }

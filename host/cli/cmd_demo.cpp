@@ -1,5 +1,7 @@
 // hoplan demo: rasterize the built-in demo scene and write it as a PNG (and .npy).
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <iostream>
 
 #include "host/cli/commands.h"
@@ -36,6 +38,27 @@ void run_solve_demo(const DemoArgs& a, const ops::ComputeDevice& device) {
             << c.map_seconds * 1e3 << " ms, " << n_col << " collision points; solver " << solver::to_string(r.status)
             << " in " << r.iterations << " iterations, " << r.solve_seconds * 1e3 << " ms, objective "
             << solver::objective(c.problem, r.initial_guess) << " -> " << r.objective << "\n";
+  // What the solver did to the plan, on the map: O^ at each knot (>= theta_o: in
+  // collision) and the footprint's clearance to non-drivable cells.
+  const auto& grid = collision::CollisionMapConfig{}.grid;
+  auto worst = [](const std::vector<float>& v) {
+    float w = 0.0f;
+    for (float x : v) if (std::isfinite(x)) w = std::max(w, x);
+    return w;
+  };
+  auto least = [](const std::vector<double>& v) {
+    double w = INFINITY;
+    for (double x : v) if (std::isfinite(x)) w = std::min(w, x);
+    return w;
+  };
+  const auto d0 = collision::collision_density(c.map, grid, r.initial_guess.states), d1 = collision::collision_density(c.map, grid, r.trajectory.states);
+  int in0 = 0, in1 = 0;
+  for (float x : d0) in0 += x >= collision::CollisionMapConfig{}.collision_threshold;
+  for (float x : d1) in1 += x >= collision::CollisionMapConfig{}.collision_threshold;
+  std::cout << "plan, tau -> solution: knots in collision (O^ >= " << collision::CollisionMapConfig{}.collision_threshold << ") " << in0 << " -> " << in1
+            << "; worst knot's O^ " << worst(d0) << " -> " << worst(d1) << "; min clearance to non-drivable cells "
+            << least(collision::non_drivable_clearance(c.map, grid, r.initial_guess.states)) << " -> "
+            << least(collision::non_drivable_clearance(c.map, grid, r.trajectory.states)) << " m\n";
   report::write_png(a.solve_png, report::solver_picture(c.problem, r));
   std::cout << "wrote " << a.solve_png << " (heatmap points red, collision points yellow, tau grey, solution green)\n";
 }

@@ -1,4 +1,7 @@
 // hoplan solve: one post-solver problem from a JSON file; the solution as JSON and PNG.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <iostream>
 
 #include "host/cli/commands.h"
@@ -11,6 +14,12 @@ namespace {
 struct SolveArgs {
   std::string problem, out, png;
 };
+
+double sum(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x;
+  return s;
+}
 
 void run_solve(const SolveArgs& a) {
   const solver::ProblemFile pf = solver::read_problem(a.problem);
@@ -27,6 +36,16 @@ void run_solve(const SolveArgs& a) {
             << " (initial guess " << solver::objective(p, r.initial_guess) << ")\n"
             << "feasibility: max dynamics residual " << r.max_dynamics_residual << ", max bound violation "
             << r.max_bound_violation << "\n";
+  {
+    // What the solver did to the plan, from the file's points (the map they came from is not in it).
+    auto worst = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); };
+    auto nearest = [](const std::vector<double>& v) { return v.empty() ? INFINITY : *std::min_element(v.begin(), v.end()); };
+    std::printf("plan, tau^ -> solution: worst knot's collision density D_o %.3f -> %.3f; nearest collision point %.2f -> %.2f m; "
+                "heatmap density D_h, sum over knots %.3f -> %.3f\n",
+                worst(solver::collision_density(p, r.initial_guess)), worst(solver::collision_density(p, r.trajectory)),
+                nearest(solver::nearest_collision_point(p, r.initial_guess)), nearest(solver::nearest_collision_point(p, r.trajectory)),
+                sum(solver::heatmap_density(p, r.initial_guess)), sum(solver::heatmap_density(p, r.trajectory)));
+  }
   if (!a.out.empty()) {
     solver::write_json(a.out, solver::result_to_json(r));
     std::cout << "wrote " << a.out << "\n";

@@ -1,5 +1,8 @@
 #include "host/collision/collision_map.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "host/scene/vehicle.h"
 
 namespace hoplan::collision {
@@ -38,10 +41,51 @@ void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, co
   ops.select_top(heatmap, c.heatmap_grid, c.heatmap_points, out.heatmap);
 }
 
-std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s) {
+std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s, const kernels::GridSpec& grid) {
+  const double area = grid.resolution * grid.resolution;
   std::vector<std::vector<solver::WeightedPoint>> out(static_cast<std::size_t>(s.steps));
   for (int t = 0; t < s.steps; ++t) {
-    for (const auto& p : s.step(t)) out[static_cast<std::size_t>(t)].push_back({p.position.x, p.position.y, p.weight});
+    for (const auto& p : s.step(t)) out[static_cast<std::size_t>(t)].push_back({p.position.x, p.position.y, p.weight * area});
+  }
+  return out;
+}
+
+std::vector<float> collision_density(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots) {
+  std::vector<float> out;
+  const int steps = m.overlap.shape()[1];
+  for (std::size_t k = 1; k < knots.size() && static_cast<int>(k) <= steps; ++k) {
+    int r = 0, c = 0;
+    out.push_back(grid.pixel_of({knots[k].x, knots[k].y}, r, c) ? m.overlap.at(0, static_cast<int>(k) - 1, r, c) : NAN);
+  }
+  return out;
+}
+
+std::vector<double> non_drivable_clearance(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
+                                           double cap) {
+  const auto& v = scene::kPacifica;
+  std::vector<double> out;
+  const int steps = m.non_drivable.shape()[1];
+  const int reach = static_cast<int>(std::ceil((cap + v.front_length + v.width) / grid.resolution));
+  for (std::size_t k = 1; k < knots.size() && static_cast<int>(k) <= steps; ++k) {
+    const solver::State& s = knots[k];
+    const double c = std::cos(s.heading), sn = std::sin(s.heading);
+    int r0 = 0, c0 = 0;
+    double best = cap;
+    if (!grid.pixel_of({s.x, s.y}, r0, c0)) {
+      out.push_back(NAN);
+      continue;
+    }
+    for (int r = std::max(0, r0 - reach); r < std::min(grid.rows, r0 + reach + 1); ++r)
+      for (int col = std::max(0, c0 - reach); col < std::min(grid.cols, c0 + reach + 1); ++col) {
+        if (m.non_drivable.at(0, static_cast<int>(k) - 1, r, col) < 0.5f) continue;
+        // The cell centre in the footprint's frame, then its distance to the rectangle.
+        const kernels::Vec2 q = grid.pixel_center(r, col);
+        const double lx = c * (q.x - s.x) + sn * (q.y - s.y), ly = -sn * (q.x - s.x) + c * (q.y - s.y);
+        const double dx = std::max({-v.rear_length - lx, lx - v.front_length, 0.0});
+        const double dy = std::max(std::abs(ly) - 0.5 * v.width, 0.0);
+        best = std::min(best, std::hypot(dx, dy));
+      }
+    out.push_back(best);
   }
   return out;
 }

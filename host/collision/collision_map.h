@@ -20,8 +20,11 @@ struct CollisionMapConfig {
   kernels::GridSpec heatmap_grid = kernels::kHeatmapGrid;  // heatmap grid (0.25 m/px)
   kernels::FootprintSpec footprint;                        // default: the Pacifica at grid resolution
   float collision_threshold = 0.1f;                        // theta_o: overlap fraction that counts as a collision
-  int collision_points = 40;                               // S_o
-  int heatmap_points = 40;                                 // S_h
+  // S_o: 128 of 0.5 m pixels reach ~3.2 m around tau^_t, past the half-width of a car's
+  // collision region (car + ego footprint, ~4.3 m wide), so a knot inside one sees its
+  // free side; the solver's Gaussians only know the pixels selected (host/solver/problem.h).
+  int collision_points = 128;
+  int heatmap_points = 40;                                 // S_h: the heatmap's peak region
   CollisionMapConfig();
 };
 
@@ -43,7 +46,20 @@ void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& confi
 void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
                      Tensor& out, kernels::Coverage coverage = kernels::Coverage::AntiAlias2);
 
-// The selections as the solver's per-step point lists.
-std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s);
+// The selections as the solver's per-step point lists: weight = the map's value x the
+// pixel's area (m^2) of `grid`, so the solver's sum of normalised Gaussians is the map
+// smoothed (host/solver/problem.h).
+std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s, const kernels::GridSpec& grid);
+
+// How a plan meets the map, knot by knot (knots[1..T] against step t = k - 1; knots[0]
+// is the current state and is skipped):
+//   density:   O^[t] at the knot's pixel: the fraction of the ego footprint there that
+//              is not drivable (>= the collision threshold: in collision)
+//   clearance: the distance from the ego footprint (rear axle at the knot, heading
+//              psi_k) to the nearest cell with O_nd[t] >= 0.5, capped at `cap` metres
+// A knot off the grid gives NaN (the map says nothing there).
+std::vector<float> collision_density(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots);
+std::vector<double> non_drivable_clearance(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
+                                           double cap = 5.0);
 
 }  // namespace hoplan::collision

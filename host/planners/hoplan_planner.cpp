@@ -216,8 +216,8 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   p.dt = kKnotDt;
   p.initial = {0.0, 0.0, 0.0, std::max(0.0, ego.vx)};
   p.reference = step_.tau;
-  p.collision = collision::to_solver_points(step_.map.collision);
-  p.heatmap = collision::to_solver_points(step_.map.heatmap);
+  p.collision = collision::to_solver_points(step_.map.collision, grid);
+  p.heatmap = collision::to_solver_points(step_.map.heatmap, config_.collision.heatmap_grid);
   p.weights = config_.weights;
   // 0 <= v <= the speed limit of the lane the ego is in (or its current speed, if higher:
   // v_0 is fixed, so a lower bound could not be met).

@@ -95,7 +95,8 @@ double cost(const Problem& p, const Layout& l, const double* z, double* grad, He
       const auto& pts = side == 0 ? p.collision[static_cast<std::size_t>(k - 1)] : p.heatmap[static_cast<std::size_t>(k - 1)];
       if (pts.empty()) continue;
       const double sigma = side == 0 ? w.sigma_collision : w.sigma_heatmap;
-      const double lambda = (side == 0 ? w.collision : -w.heatmap) / static_cast<double>(pts.size());
+      // Normalised Gaussians, summed over the step's points (eq. 4-5).
+      const double lambda = (side == 0 ? w.collision : -w.heatmap) / (2.0 * M_PI * sigma * sigma);
       const double inv_s2 = 1.0 / (sigma * sigma);
       for (const WeightedPoint& q : pts) {
         const double ex = z[l.x(k)] - q.x, ey = z[l.y(k)] - q.y;
@@ -410,6 +411,36 @@ Trajectory braking_fallback(const Problem& p) {
                         s.heading + s.speed * kap * p.dt, s.speed + a * p.dt});
   }
   return t;
+}
+
+namespace {
+std::vector<double> density(const Problem& p, const Trajectory& t, bool collision) {
+  const double sigma = collision ? p.weights.sigma_collision : p.weights.sigma_heatmap;
+  std::vector<double> out;
+  for (int k = 1; k <= p.steps() && k < static_cast<int>(t.states.size()); ++k) {
+    double d = 0.0;
+    for (const WeightedPoint& q : (collision ? p.collision : p.heatmap)[static_cast<std::size_t>(k - 1)]) {
+      const double ex = t.states[static_cast<std::size_t>(k)].x - q.x, ey = t.states[static_cast<std::size_t>(k)].y - q.y;
+      d += q.weight * std::exp(-0.5 * (ex * ex + ey * ey) / (sigma * sigma)) / (2.0 * M_PI * sigma * sigma);
+    }
+    out.push_back(d);
+  }
+  return out;
+}
+}  // namespace
+
+std::vector<double> collision_density(const Problem& p, const Trajectory& t) { return density(p, t, true); }
+std::vector<double> heatmap_density(const Problem& p, const Trajectory& t) { return density(p, t, false); }
+
+std::vector<double> nearest_collision_point(const Problem& p, const Trajectory& t) {
+  std::vector<double> out;
+  for (int k = 1; k <= p.steps() && k < static_cast<int>(t.states.size()); ++k) {
+    double d = INFINITY;
+    for (const WeightedPoint& q : p.collision[static_cast<std::size_t>(k - 1)])
+      d = std::min(d, std::hypot(t.states[static_cast<std::size_t>(k)].x - q.x, t.states[static_cast<std::size_t>(k)].y - q.y));
+    out.push_back(d);
+  }
+  return out;
 }
 
 double objective(const Problem& p, const Trajectory& t) {

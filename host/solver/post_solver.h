@@ -29,6 +29,13 @@ Result solve(const Problem& p, const SolverOptions& options = {},
 // exact gradient in the solver's variable order: states (x, y, psi, v) of knots 0..T,
 // then controls (kappa, a) of steps 0..T-1.
 double objective(const Problem& p, const Trajectory& t);
+
+// D_o (collision) or D_h (heatmap) of eq. 4-5 at each knot 1..T: the step's points'
+// normalised Gaussians summed at the knot (the map smoothed, where the points came from one).
+std::vector<double> collision_density(const Problem& p, const Trajectory& t);
+std::vector<double> heatmap_density(const Problem& p, const Trajectory& t);
+// The distance from each knot 1..T to its step's nearest collision point (inf if none).
+std::vector<double> nearest_collision_point(const Problem& p, const Trajectory& t);
 std::vector<double> objective_gradient(const Problem& p, const Trajectory& t);
 
 }  // namespace hoplan::solver

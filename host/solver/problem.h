@@ -12,8 +12,11 @@
 //           + curvature_rate * sum ((kappa_{k+1} - kappa_k) / dt)^2 + acceleration * sum a^2
 //           + lateral_accel * sum (v^2 kappa)^2
 //           + collision * sum_k D_o(p_k) - heatmap * sum_k D_h(p_k)
-//   D(p) = (1 / n_k) sum_i w_i exp(-|p - q_i|^2 / (2 sigma^2)) over step k's n_k points:
-//   Gaussians of peak w_i, averaged over the step so the weights do not scale with S.
+//   D(p) = sum_i w_i N(p; q_i, sigma) over step k's points, N the normalised Gaussian
+//   exp(-|p - q|^2 / (2 sigma^2)) / (2 pi sigma^2) (eq. 4-5). A point from a map carries
+//   w = the map's value x the pixel's area (collision::to_solver_points), so D is that map
+//   smoothed by the Gaussian over the selected pixels: the same numbers at any S or
+//   resolution, up to the area the selection covers.
 #include <string>
 #include <vector>
 
@@ -35,8 +38,14 @@ struct Bounds {
   double lateral_accel = 5.0;   // m/s^2
 };
 
-// Defaults: design.md §4 (a public descendant of the paper's solver) for imitation,
-// heatmap, collision and sigma; the comfort weights are small regularisers.
+// Defaults: design.md §4's starting points for imitation and the comfort regularisers;
+// the collision and heatmap terms chosen with bench_solver on tuning seeds
+// (docs/post-solver.md). D is the map smoothed by a normalised Gaussian: sigma_o = 0.5 m
+// (one pixel) lets a knot feel a collision region from about a metre out, and
+// lambda_o = 20 makes a knot deep in a region (D ~ 1) cost what moving it 14 m off tau^
+// would (lambda_imi d^2 = 0.1 d^2), so it leaves; a wider sigma_o (0.7 m) clears a few
+// more cases but pushes a free plan ~0.7 m off its lane centre from the road's edge.
+// The heatmap pulls with lambda_h = 1 over sigma_h = 0.5 m (two heatmap pixels).
 struct Weights {
   double imitation = 0.1;
   double heading = 1.0;          // relative weight of heading error in the imitation term
@@ -45,10 +54,10 @@ struct Weights {
   double curvature_rate = 1e-2;
   double acceleration = 1e-3;
   double lateral_accel = 1e-3;
-  double collision = 0.5;
-  double heatmap = 0.2;
-  double sigma_collision = 0.2;  // m
-  double sigma_heatmap = 0.2;    // m
+  double collision = 20.0;
+  double heatmap = 1.0;
+  double sigma_collision = 0.5;  // m
+  double sigma_heatmap = 0.5;    // m
 };
 
 struct SolverOptions {

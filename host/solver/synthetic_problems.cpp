@@ -30,19 +30,33 @@ SyntheticCase make_synthetic_case(std::uint32_t seed, ops::RasterOp& raster, ops
                                   const collision::CollisionMapConfig& config) {
   std::mt19937 rng(seed);
   auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  SyntheticScene sc;
+  sc.curvature = uni(-0.01, 0.01);
+  sc.speed = uni(3.0, 15.0);
+  sc.obstacle = uni(0, 1) < 0.6;
+  sc.obstacle_moves = sc.obstacle && uni(0, 1) < 0.4;
+  sc.obstacle_s = uni(15.0, 45.0);
+  sc.obstacle_v = sc.obstacle_moves ? uni(0.5, 3.0) : 0.0;
+  sc.tau_ignores = uni(0, 1) < 0.5;
+  sc.obstacle_lateral = sc.obstacle && !sc.obstacle_moves ? uni(-0.3, 0.3) : 0.0;
+  sc.noise_seed = static_cast<std::uint32_t>(rng());
+  return make_case(sc, raster, ops, config);
+}
+
+SyntheticCase make_case(const SyntheticScene& sc, ops::RasterOp& raster, ops::CollisionOps& ops,
+                        const collision::CollisionMapConfig& config) {
+  std::mt19937 rng(sc.noise_seed);
+  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
   SyntheticCase out;
-  const double curvature = uni(-0.01, 0.01);
-  const double speed = uni(3.0, 15.0);
-  const bool obstacle = uni(0, 1) < 0.6;
-  const bool obstacle_moves = obstacle && uni(0, 1) < 0.4;
-  const double obstacle_s = uni(15.0, 45.0), obstacle_v = obstacle_moves ? uni(0.5, 3.0) : 0.0;
-  const bool tau_ignores = uni(0, 1) < 0.5;
+  const double curvature = sc.curvature, speed = sc.speed;
+  const bool obstacle = sc.obstacle, obstacle_moves = sc.obstacle && sc.obstacle_moves, tau_ignores = sc.tau_ignores;
+  const double obstacle_s = sc.obstacle_s, obstacle_v = obstacle_moves ? sc.obstacle_v : 0.0;
 
   // 1. Drivable area (two lanes: the ego's, and one to its right) and static objects.
   kernels::RasterScene road, statics;
   std::vector<kernels::Vec2> left, right;
-  for (int i = 0; i <= 40; ++i) {
-    const double s = -60.0 + 160.0 * i / 40;
+  for (int i = 0; i <= 60; ++i) {
+    const double s = -60.0 + 240.0 * i / 60;  // beyond an 8 s plan at 15 m/s
     const State a = on_arc(s, curvature, 0.5 * kLane), b = on_arc(s, curvature, -1.5 * kLane);
     left.push_back({a.x, a.y});
     right.push_back({b.x, b.y});
@@ -51,7 +65,7 @@ SyntheticCase make_synthetic_case(std::uint32_t seed, ops::RasterOp& raster, ops
   poly.insert(poly.end(), right.rbegin(), right.rend());
   road.polygons.push_back({poly, 0, 1.0f});
   if (obstacle && !obstacle_moves) {
-    const State o = on_arc(obstacle_s, curvature, uni(-0.3, 0.3));
+    const State o = on_arc(obstacle_s, curvature, sc.obstacle_lateral);
     statics.boxes.push_back({{o.x, o.y}, o.heading, 4.7, 2.0, 0, 1.0f});
   }
   Tensor drivable, static_occupancy;
@@ -81,9 +95,10 @@ SyntheticCase make_synthetic_case(std::uint32_t seed, ops::RasterOp& raster, ops
     const double shift = obstacle ? -kLane / (1 + std::exp(-(s - (obstacle_s - 12.0)) / 3.0)) : 0.0;
     expert.push_back(on_arc(s, curvature, shift));
   }
-  std::normal_distribution<double> noise(0.0, 0.25);
+  std::normal_distribution<double> noise(0.0, std::max(sc.tau_noise, 1e-12));
   for (int t = 0; t < kSteps; ++t) {
-    State s = tau_ignores ? on_arc(speed * kDt * (t + 1), curvature, 0.0) : expert[static_cast<std::size_t>(t)];
+    const double driven = speed * kDt * (t + 1);
+    State s = tau_ignores ? on_arc(driven, curvature, sc.tau_drift * driven) : expert[static_cast<std::size_t>(t)];
     s.x += noise(rng);
     s.y += noise(rng);
     tau.push_back(s);
@@ -113,10 +128,10 @@ SyntheticCase make_synthetic_case(std::uint32_t seed, ops::RasterOp& raster, ops
   p.dt = kDt;
   p.initial = {0.0, 0.0, 0.0, speed};
   p.reference = tau;
-  p.collision = collision::to_solver_points(out.map.collision);
-  p.heatmap = collision::to_solver_points(out.map.heatmap);
+  p.collision = collision::to_solver_points(out.map.collision, config.grid);
+  p.heatmap = collision::to_solver_points(out.map.heatmap, config.heatmap_grid);
   out.description = std::string(obstacle ? (obstacle_moves ? "slow car ahead" : "parked car ahead") : "free road") +
-                    (tau_ignores ? ", tau ignores it" : ", tau follows the expert") + ", " +
+                    (tau_ignores ? ", tau ignores it" : ", tau follows the expert") + (sc.tau_drift > 0 ? ", tau drifts off the road" : "") + ", " +
                     std::to_string(static_cast<int>(speed)) + " m/s";
   return out;
 }

@@ -2,7 +2,10 @@
 // give no points; an obstacle gives points on it; the synthetic problems are sane.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "host/collision/collision_map.h"
+#include "host/planners/hoplan_planner.h"
 #include "host/solver/post_solver.h"
 #include "host/solver/synthetic_problems.h"
 
@@ -40,11 +43,13 @@ TEST(CollisionMap, ObstacleAheadGivesPointsAroundIt) {
   collision::CollisionMap m;
   collision::build_collision_map(ops, c, agent, st, dr, heat, tau, m);
   // Step 7 (tau at x = 20 m) sits in the car: its nearest colliding rear-axle positions
-  // are right there, and all 40 lie within the car grown by the footprint (about 5 m).
-  ASSERT_EQ(m.collision.counts[7], 40);
+  // are right there: the nearest 40 lie within the car grown by the footprint (about
+  // 5 m); the rest of the S_o reach the road's edges (|y| >= 5 - 1.15 m).
+  ASSERT_EQ(m.collision.counts[7], c.collision_points);
+  int i = 0;
   for (const auto& p : m.collision.step(7)) {
     EXPECT_NEAR(p.position.x, 20.0, 6.0);
-    EXPECT_NEAR(p.position.y, 0.0, 3.5);
+    EXPECT_NEAR(p.position.y, 0.0, i++ < 40 ? 3.5 : 5.0);
     EXPECT_GE(p.weight, c.collision_threshold);
   }
   EXPECT_LT(std::hypot(m.collision.step(7)[0].position.x - 20.0, m.collision.step(7)[0].position.y), 0.5);
@@ -67,6 +72,72 @@ TEST(SyntheticProblems, DeterministicAndWellFormed) {
     EXPECT_EQ(a.problem.heatmap[static_cast<std::size_t>(t)].size(), 40u);
   }
   EXPECT_EQ(a.problem.reference[3].x, b.problem.reference[3].x);
+}
+
+}  // namespace
+}  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+// tau^ into trouble, through the real collision map: the post-solver's plan must come
+// out with every knot's collision density below the threshold.
+struct Trouble {
+  solver::SyntheticCase c;
+  solver::Result r;
+  std::vector<float> before, after;
+};
+Trouble solve_trouble(const solver::SyntheticScene& scene) {
+  ops::CollisionOps ops{ops::ComputeDevice()};
+  ops::RasterOp raster{ops::ComputeDevice()};
+  collision::CollisionMapConfig config;
+  config.grid = planners::kCollisionGrid;
+  Trouble t{solver::make_case(scene, raster, ops, config), {}, {}, {}};
+  t.r = solver::solve(t.c.problem);
+  t.before = collision::collision_density(t.c.map, config.grid, t.r.initial_guess.states);
+  t.after = collision::collision_density(t.c.map, config.grid, t.r.trajectory.states);
+  return t;
+}
+float worst(const std::vector<float>& v) { return *std::max_element(v.begin(), v.end()); }
+
+TEST(PostSolverOnTheMap, TauThroughAParkedCarComesOutClear) {
+  solver::SyntheticScene s;
+  s.speed = 8.0, s.obstacle = true, s.obstacle_s = 28.0, s.tau_noise = 0.0;
+  const Trouble t = solve_trouble(s);
+  ASSERT_EQ(t.r.status, solver::Status::Solved) << t.r.message;
+  EXPECT_GE(worst(t.before), 0.5f) << "tau^ should run through the car";
+  EXPECT_LT(worst(t.after), collision::CollisionMapConfig{}.collision_threshold);
+}
+
+TEST(PostSolverOnTheMap, TauOffTheRoadEdgeComesOutClear) {
+  solver::SyntheticScene s;
+  s.speed = 10.0, s.tau_drift = 0.06, s.tau_noise = 0.0;  // 4.8 m left of the lane at 80 m: past the edge
+  const Trouble t = solve_trouble(s);
+  ASSERT_EQ(t.r.status, solver::Status::Solved) << t.r.message;
+  EXPECT_GE(worst(t.before), 0.5f);
+  EXPECT_LT(worst(t.after), collision::CollisionMapConfig{}.collision_threshold);
+}
+
+TEST(PostSolverOnTheMap, TauIntoASlowerLeadComesOutClear) {
+  solver::SyntheticScene s;
+  s.speed = 10.0, s.obstacle = true, s.obstacle_moves = true, s.obstacle_s = 18.0, s.obstacle_v = 2.0, s.tau_noise = 0.0;
+  const Trouble t = solve_trouble(s);
+  ASSERT_EQ(t.r.status, solver::Status::Solved) << t.r.message;
+  EXPECT_GE(worst(t.before), 0.5f);
+  EXPECT_LT(worst(t.after), collision::CollisionMapConfig{}.collision_threshold);
+}
+
+TEST(PostSolverOnTheMap, AClearTauStaysNearlyUnchanged) {
+  // Free road, tau^ in the lane: nothing collides, and the plan stays in its lane. (It
+  // moves up to ~0.4 m away from the road's edge, 0.6 m from the footprint: sigma_o
+  // sees the edge's collision region from there; a margin, by design.)
+  solver::SyntheticScene s;
+  s.speed = 10.0, s.tau_noise = 0.0;
+  const Trouble t = solve_trouble(s);
+  EXPECT_LT(worst(t.before), 0.1f);
+  EXPECT_LT(worst(t.after), 0.1f);
+  for (std::size_t k = 1; k < t.r.trajectory.states.size(); ++k)
+    EXPECT_NEAR(t.r.trajectory.states[k].y, t.r.initial_guess.states[k].y, 0.5) << "knot " << k;
 }
 
 }  // namespace
