@@ -10,7 +10,6 @@
 #include "host/nuplan/map_io.h"
 #include "host/nuplan/scenarios.h"
 #include "host/planners/hoplan_planner.h"
-#include "host/report/planner_picture.h"
 
 namespace hoplan::cli {
 namespace {
@@ -79,19 +78,8 @@ void run_plan(const PlanArgs& a) {
   }
   std::cout << "trajectory: " << plan.points().size() << " poses at 0.1 s over " << static_cast<double>(plan.end_us() - plan.start_us()) * 1e-6 << " s\n";
   std::filesystem::create_directories(a.out);
-  report::PlannerStepView v;
-  v.raster = &step.raster;
-  v.raster_grid = kernels::kRasterGrid;
-  v.non_drivable = &step.map.non_drivable;
-  v.overlap = &step.map.overlap;
-  v.collision_grid = planner.config().collision.grid;
-  v.collision_threshold = planner.config().collision.collision_threshold;
-  v.heatmap = &planner.last_outputs().heatmap;
-  v.heatmap_grid = planner.config().collision.heatmap_grid;
-  v.tau = step.tau;
-  v.plan = step.result.trajectory.states;
   const std::string png = a.out + "/step.png";
-  report::write_png(png, report::planner_step_picture(v));
+  report::write_png(png, planner.step_picture());
   std::cout << "wrote " << png << " (heatmap red, collision map yellow, tau^ grey, plan green)\n";
 }
 

@@ -18,6 +18,7 @@ struct SimulateArgs {
   std::vector<std::string> types, tokens, logs;
   int workers = 1;
   int per_type = 0;
+  int step_pictures = 0;
   bool all_tags = false;
 };
 
@@ -26,6 +27,7 @@ void run_simulate(const SimulateArgs& a) {
   o.planner = a.planner;
   o.planner_settings = a.settings;
   o.label = a.label;
+  o.step_pictures_every = a.step_pictures;
   {
     const auto names = sim::planner_names();
     if (std::find(names.begin(), names.end(), a.planner) == names.end()) sim::make_planner(a.planner);  // unknown: fails naming them
@@ -75,6 +77,8 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--model", a->settings.model, "hoplan: network preset (hoplan-r18-small | hoplan-r50)")->capture_default_str();
   cmd->add_option("--weights", a->settings.weights, "hoplan: weights .safetensors (default: the model that ships, models/<preset>.safetensors)");
   cmd->add_option("--device", a->settings.device, "hoplan: cpu | gpu (the GLSL kernels on the GL device)")->capture_default_str();
+  cmd->add_option("--step-pictures", a->step_pictures, "hoplan: a picture of every N-th step (heatmap, collision map, tau^, plan), for the report")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--label", a->label, "The planner's name in the run's files and tables (default: --planner), e.g. hoplan-no-heatmap");
   cmd->add_option("--challenge", a->challenge, "ols | cls-nr | cls-r | all");
   cmd->add_option("--scenarios", a->scenarios, "Dataset directory (maps/ and data/)")->required();

@@ -24,7 +24,7 @@ struct CollisionMapConfig {
   // collision region (car + ego footprint, ~4.3 m wide), so a knot inside one sees its
   // free side; the solver's Gaussians only know the pixels selected (host/solver/problem.h).
   int collision_points = 128;
-  int heatmap_points = 40;                                 // S_h: the heatmap's peak region
+  int heatmap_points = 20;  // S_h: the heatmap's peak region (40 costs Ipopt iterations: p99 38 ms vs 24 ms)
   CollisionMapConfig();
 };
 

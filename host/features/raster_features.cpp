@@ -49,6 +49,52 @@ struct EgoFrame {
   }
 };
 
+// The frame's light status per lane connector.
+using LightMap = std::unordered_map<scene::MapId, scene::LightStatus>;
+LightMap light_map(const scene::Frame& fr) {
+  LightMap light;
+  for (const auto& l : fr.lights) light[l.lane_connector_id] = l.status;
+  return light;
+}
+bool is_red(const LightMap& light, scene::MapId connector) {
+  const auto it = light.find(connector);
+  return it != light.end() && it->second == scene::LightStatus::Red;
+}
+
+// Channel 4: the route's roadblocks, and its roadblock connectors drawn per lane
+// connector leaving out those whose light is red.
+void add_route(const scene::Map& map, const FeatureInput& in, const EgoFrame& f, const scene::Aabb& box, const LightMap& light,
+               kernels::RasterScene& out) {
+  for (scene::MapId id : in.route_roadblock_ids) {
+    if (const auto* rb = map.roadblock(id)) {
+      if (scene::bounds(rb->polygon).intersects(box)) f.polygon(out, rb->polygon, kChannelRoute, 1.0f);
+    } else if (const auto* rbc = map.roadblock_connector(id)) {
+      if (!scene::bounds(rbc->polygon).intersects(box)) continue;
+      bool any_polygon = false;
+      for (scene::MapId cid : rbc->lane_connectors)
+        if (const auto* c = map.lane_connector(cid); c && c->polygon.size() >= 3) {
+          any_polygon = true;
+          if (!is_red(light, cid)) f.polygon(out, c->polygon, kChannelRoute, 1.0f);
+        }
+      if (!any_polygon) f.polygon(out, rbc->polygon, kChannelRoute, 1.0f);
+    }
+  }
+}
+
+// The ego frame of a grid, and the map box it can see.
+EgoFrame ego_frame(const scene::Pose& ego, const kernels::GridSpec& grid) {
+  const double margin = 2.0;
+  return {ego,
+          {grid.center_x - 0.5 * grid.rows * grid.resolution - margin, grid.center_y - 0.5 * grid.cols * grid.resolution - margin,
+           grid.center_x + 0.5 * grid.rows * grid.resolution + margin, grid.center_y + 0.5 * grid.cols * grid.resolution + margin}};
+}
+scene::Aabb map_box(const scene::Pose& ego, const kernels::GridSpec& grid) {
+  // A square around the ego of the grid's half diagonal (plus its centre's offset).
+  const double reach = 0.5 * std::hypot(grid.rows * grid.resolution, grid.cols * grid.resolution) + std::hypot(grid.center_x, grid.center_y) + 1.0;
+  return {ego.x - reach, ego.y - reach, ego.x + reach, ego.y + reach};
+}
+
+
 }  // namespace
 
 void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out) {
@@ -57,20 +103,9 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
   const scene::EgoState& ego = in.current->ego;
   for (double v : {ego.rear_axle.x, ego.rear_axle.y, ego.rear_axle.heading, ego.vx, ego.vy})
     if (!std::isfinite(v)) throw std::invalid_argument("features: the ego state at t=" + std::to_string(ego.timestamp_us) + " us is not finite");
-  const double margin = 2.0;
-  const EgoFrame f{ego.rear_axle,
-                   {grid.center_x - 0.5 * grid.rows * grid.resolution - margin, grid.center_y - 0.5 * grid.cols * grid.resolution - margin,
-                    grid.center_x + 0.5 * grid.rows * grid.resolution + margin, grid.center_y + 0.5 * grid.cols * grid.resolution + margin}};
-  // The map region the grid can see: a square around the ego of the grid's half diagonal.
-  const double reach = 0.5 * std::hypot(grid.rows * grid.resolution, grid.cols * grid.resolution) +
-                       std::hypot(grid.center_x, grid.center_y) + 1.0;
-  const scene::Aabb box{ego.rear_axle.x - reach, ego.rear_axle.y - reach, ego.rear_axle.x + reach, ego.rear_axle.y + reach};
-  std::unordered_map<scene::MapId, scene::LightStatus> light;
-  for (const auto& l : in.current->lights) light[l.lane_connector_id] = l.status;
-  auto is_red = [&](scene::MapId connector) {
-    const auto it = light.find(connector);
-    return it != light.end() && it->second == scene::LightStatus::Red;
-  };
+  const EgoFrame f = ego_frame(ego.rear_axle, grid);
+  const scene::Aabb box = map_box(ego.rear_axle, grid);
+  const LightMap light = light_map(*in.current);
   const auto& d = map.data();
 
   add_ego_box(out);
@@ -104,26 +139,20 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
     f.polyline(out, d.lanes[static_cast<size_t>(r.index)].baseline, grid.resolution, kChannelBaselines, 1.0f);
   for (const auto& r : map.objects_in_box(box, scene::Layer::LaneConnector)) {
     const auto& c = d.lane_connectors[static_cast<size_t>(r.index)];
-    f.polyline(out, c.baseline, grid.resolution, kChannelBaselines, is_red(c.id) ? 0.5f : 1.0f);
+    f.polyline(out, c.baseline, grid.resolution, kChannelBaselines, is_red(light, c.id) ? 0.5f : 1.0f);
   }
 
   // 4: route, cut at red connectors.
-  for (scene::MapId id : in.route_roadblock_ids) {
-    if (const auto* rb = map.roadblock(id)) {
-      if (scene::bounds(rb->polygon).intersects(box)) f.polygon(out, rb->polygon, kChannelRoute, 1.0f);
-    } else if (const auto* rbc = map.roadblock_connector(id)) {
-      if (!scene::bounds(rbc->polygon).intersects(box)) continue;
-      bool any_polygon = false;
-      for (scene::MapId cid : rbc->lane_connectors)
-        if (const auto* c = map.lane_connector(cid); c && c->polygon.size() >= 3) {
-          any_polygon = true;
-          if (!is_red(cid)) f.polygon(out, c->polygon, kChannelRoute, 1.0f);
-        }
-      if (!any_polygon) f.polygon(out, rbc->polygon, kChannelRoute, 1.0f);
-    }
-  }
+  add_route(map, in, f, box, light, out);
 
   // 5: the speed plane is a constant, filled after rasterization (see speed_value).
+}
+
+void build_route_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out) {
+  out.clear();
+  if (!in.current) throw std::invalid_argument("features: no current frame");
+  const scene::Pose& ego = in.current->ego.rear_axle;
+  add_route(map, in, ego_frame(ego, grid), map_box(ego, grid), light_map(*in.current), out);
 }
 
 void add_ego_box(kernels::RasterScene& out) {

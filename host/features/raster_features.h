@@ -45,6 +45,10 @@ inline constexpr int kHistorySteps = 4;
 // The primitives of channels 0-4, in the ego frame, clipped to the grid's reach.
 void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out);
 
+// Channel 4's primitives alone (the route's roadblocks and the lane connectors of its
+// roadblock connectors whose light is not red), in the ego frame, clipped to `grid`.
+void build_route_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out);
+
 // Channel 0: the ego's footprint at the origin of its frame (rear axle, heading 0).
 void add_ego_box(kernels::RasterScene& out);
 

@@ -1,11 +1,13 @@
 #include "host/planners/hoplan_planner.h"
 
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <stdexcept>
 
 #include "host/planners/planners.h"
 #include "host/planners/route_path.h"
+#include "host/report/planner_picture.h"
 #include "host/scene/vehicle.h"
 
 namespace hoplan::planners {
@@ -15,6 +17,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr double kKnotDt = 0.5;  // the network's and the solver's step (T = 16 over 8 s)
+// Where a plan still in collision stops: this far before its first colliding knot's
+// rear axle (that knot's footprint already overlaps; one knot earlier may not).
+constexpr double kStopMargin = 1.0;
 
 ops::ComputeDevice open_device(const std::string& device) {
   if (device == "cpu") return ops::ComputeDevice();
@@ -76,18 +81,22 @@ features::FeatureInput history_feature_input(const sim::PlannerInput& in, std::s
   return fi;
 }
 
-void drivable_scene(const scene::Map& map, const scene::Pose& ego, const kernels::GridSpec& grid, kernels::RasterScene& out) {
-  out.clear();
-  const scene::Aabb view = grid_view(grid, 2.0);
-  // The map region the grid can see, in the global frame.
-  const double reach = 0.5 * std::hypot(grid.rows * grid.resolution, grid.cols * grid.resolution) + std::hypot(grid.center_x, grid.center_y) + 2.0;
-  const scene::Aabb box{ego.x - reach, ego.y - reach, ego.x + reach, ego.y + reach};
-  for (const auto& ref : map.objects_in_box(box, scene::Layer::DrivableArea)) {
-    const scene::Polygon& poly = map.polygon_of(ref);
-    std::vector<scene::Point> local(poly.size());
-    for (std::size_t i = 0; i < poly.size(); ++i) local[i] = scene::to_local(ego, poly[i]);
-    scene::Polygon clipped = scene::clip_polygon(local, view);
-    if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), 0, 1.0f});
+void drivable_scene(const scene::Map& map, const features::FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out) {
+  features::build_route_scene(map, in, grid, out);
+  // The lane or connector the ego is in, whatever its light says (a red connector the ego
+  // is already in must not trap it) and wherever the route is.
+  const scene::Pose& ego = in.current->ego.rear_axle;
+  const std::vector<scene::MapId> route(in.route_roadblock_ids.begin(), in.route_roadblock_ids.end());
+  if (const scene::MapId here = locate(map, ego, route); here != 0) {
+    const scene::Polygon* poly = nullptr;
+    if (const auto* lane = map.lane(here)) poly = &lane->polygon;
+    else if (const auto* c = map.lane_connector(here); c && c->polygon.size() >= 3) poly = &c->polygon;
+    if (poly) {
+      std::vector<scene::Point> local(poly->size());
+      for (std::size_t i = 0; i < poly->size(); ++i) local[i] = scene::to_local(ego, (*poly)[i]);
+      scene::Polygon clipped = scene::clip_polygon(local, grid_view(grid, 2.0));
+      if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), 0, 1.0f});
+    }
   }
 }
 
@@ -167,6 +176,37 @@ sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us
   return sim::Trajectory(std::move(pts));
 }
 
+solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt) {
+  const auto& k = plan.states;
+  if (k.empty()) throw std::invalid_argument("stop_along: an empty plan");
+  std::vector<double> arc{0.0};
+  for (std::size_t i = 1; i < k.size(); ++i) arc.push_back(arc.back() + std::hypot(k[i].x - k[i - 1].x, k[i].y - k[i - 1].y));
+  // A point at arc length s on the knots' polyline (straight on beyond its end).
+  auto at = [&](double s) {
+    std::size_t i = 1;
+    while (i + 1 < k.size() && arc[i] < s) ++i;
+    if (k.size() < 2 || arc[i] - arc[i - 1] < 1e-9) return solver::State{k[0].x + s * std::cos(k[0].heading), k[0].y + s * std::sin(k[0].heading), k[0].heading, 0.0};
+    const double u = (s - arc[i - 1]) / (arc[i] - arc[i - 1]);
+    const solver::State &a = k[i - 1], &b = k[i];
+    return solver::State{a.x + u * (b.x - a.x), a.y + u * (b.y - a.y), std::atan2(b.y - a.y, b.x - a.x), 0.0};
+  };
+  const double v0 = std::max(0.0, k[0].speed);
+  const double decel = stop_arc > 1e-6 ? std::min(max_decel, v0 * v0 / (2.0 * stop_arc)) : max_decel;
+  solver::Trajectory out;
+  for (std::size_t i = 0; i < k.size(); ++i) {
+    const double t = dt * static_cast<double>(i);
+    const double t_stop = decel > 0 ? v0 / decel : 0.0;
+    const double tt = std::min(t, t_stop);
+    const double s = v0 * tt - 0.5 * decel * tt * tt;
+    solver::State st = i == 0 ? k[0] : at(s);
+    if (i > 0 && s < 1e-9) st.heading = k[0].heading;
+    st.speed = std::max(0.0, v0 - decel * t);
+    out.states.push_back(st);
+    if (i + 1 < k.size()) out.controls.emplace_back(0.0, t < t_stop ? -decel : 0.0);
+  }
+  return out;
+}
+
 HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
     : config_(std::move(config)),
       device_(open_device(config_.settings.device)),
@@ -192,7 +232,8 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     last = now;
   };
   // 1. features
-  features_.build(map, history_feature_input(in, init_.route_roadblock_ids, frames_), step_.raster);
+  const features::FeatureInput fin = history_feature_input(in, init_.route_roadblock_ids, frames_);
+  features_.build(map, fin, step_.raster);
   stage("features");
   // 2. network
   outputs_ = &network_.forward(step_.raster);
@@ -200,12 +241,14 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   stage("network");
   // 3. the non-drivable map's terms on the collision grid
   const kernels::GridSpec& grid = config_.collision.grid;
-  drivable_scene(map, ego.rear_axle, grid, scene_);
+  drivable_scene(map, fin, grid, scene_);
   // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
   collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
   static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
   collision::rasterize_plane(raster_, scene_, grid, step_.statics);
   place_on_grid(outputs_->occupancy, kernels::kRasterGrid, grid, step_.agent);
+  if (config_.occupancy_cut > 0.0f)
+    for (float& v : step_.agent.storage()) v = v >= config_.occupancy_cut ? 1.0f : 0.0f;
   stage("non_drivable");
   // 4-5. the collision map by the group convolution, and the points
   collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
@@ -239,11 +282,45 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   } else if (step_.result.status == solver::Status::BestIterate) {
     report_.fallback = "post-solver stopped early (" + step_.result.message + "): its last feasible iterate";
   }
+  // A solution the collision map still calls a collision: stop short of it.
+  if (report_.fallback.empty()) {
+    const auto density = collision::collision_density(step_.map, grid, step_.result.trajectory.states);
+    for (std::size_t k = 0; k < density.size(); ++k) {
+      if (!(density[k] >= config_.collision.collision_threshold)) continue;
+      const auto& knots = step_.result.trajectory.states;
+      double arc = 0.0;
+      for (std::size_t i = 1; i <= k; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
+      const double stop = std::max(0.0, arc - kStopMargin);
+      step_.result.trajectory = stop_along(step_.result.trajectory, stop, p.bounds.acceleration, kKnotDt);
+      report_.fallback = "solution in collision at " + std::to_string(0.5 * static_cast<double>(k + 1)).substr(0, 3) +
+                         " s: braking to stop " + std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
+      break;
+    }
+  }
   stage("post_solver");
   // 7. global frame, 0.1 s
   sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
   stage("trajectory");
+  if (picture_every_ > 0 && !picture_dir_.empty() && in.iteration % picture_every_ == 0) {  // after the timed stages
+    std::filesystem::create_directories(picture_dir_);
+    report::write_png(picture_dir_ + "/step_" + std::to_string(in.iteration) + ".png", step_picture());
+  }
   return out;
+}
+
+report::RgbImage HoplanPlanner::step_picture() const {
+  report::PlannerStepView v;
+  v.raster = &step_.raster;
+  v.raster_grid = kernels::kRasterGrid;
+  v.non_drivable = &step_.map.non_drivable;
+  v.overlap = &step_.map.overlap;
+  v.collision_grid = config_.collision.grid;
+  v.collision_threshold = config_.collision.collision_threshold;
+  v.heatmap = &outputs_->heatmap;
+  v.heatmap_grid = config_.collision.heatmap_grid;
+  v.tau = step_.tau;
+  v.plan = step_.result.trajectory.states;
+  return report::planner_step_picture(v);
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

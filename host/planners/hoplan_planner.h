@@ -6,7 +6,9 @@
 //                     predicted occupancy, on the collision grid (eq. 1's three terms)
 //   4. collision map  O^[t] = W(psi^_t) * O_nd[t], the per-timestep group convolution (eq. 2)
 //   5. points         S_o collision points nearest tau^_t, S_h heatmap peaks
-//   6. post-solver    Ipopt on eq. 3-5 (fallback: braking along tau^, named in the step record)
+//   6. post-solver    Ipopt on eq. 3-5 (fallback: braking along tau^, named in the step record);
+//                     a solution still in collision (O^ >= theta_o at a knot) is driven to
+//                     a stop short of its first colliding knot instead, also named
 //   7. trajectory     the solution in the global frame, resampled to 0.1 s over 8 s
 // each one call, timed per step (sim::PlannerStepReport).
 //
@@ -23,6 +25,7 @@
 #include "host/features/raster_features.h"
 #include "host/nn/network.h"
 #include "host/ops/collision_ops.h"
+#include "host/report/png.h"
 #include "host/sim/planner.h"
 #include "host/solver/post_solver.h"
 
@@ -37,6 +40,9 @@ struct HoplanPlannerConfig {
   collision::CollisionMapConfig collision = collision_config();
   solver::Weights weights;
   solver::SolverOptions solver;
+  // Predicted occupancy at or above this counts as occupied (1), below as free (0); 0
+  // keeps the network's probabilities as they are.
+  float occupancy_cut = 0.0f;
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -46,10 +52,14 @@ struct HoplanPlannerConfig {
 features::FeatureInput history_feature_input(const sim::PlannerInput& in, std::span<const scene::MapId> route,
                                              std::vector<scene::Frame>& storage);
 
-// Step 3's map terms in the ego frame, clipped to the grid: the drivable area (nuPlan's
-// DRIVABLE_AREA: road segments, intersections, generic drivable areas, car parks) and
-// the static objects (every tracked object that is not a vehicle, pedestrian or bicycle).
-void drivable_scene(const scene::Map& map, const scene::Pose& ego, const kernels::GridSpec& grid, kernels::RasterScene& out);
+// Step 3's map terms in the ego frame, clipped to the grid. Drivable for the post-solver
+// is the route as the raster's route channel draws it (its roadblocks, which in nuPlan
+// hold the lanes of one direction, and its connectors' lane connectors whose light is not
+// red), plus the lane or connector the ego is in: so oncoming lanes, turns off the route
+// and red connectors are non-drivable, and the collision map keeps the plan out of them
+// (the map's whole DRIVABLE_AREA would let it swerve into oncoming traffic). Static
+// objects: every tracked object that is not a vehicle, pedestrian or bicycle.
+void drivable_scene(const scene::Map& map, const features::FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out);
 void static_object_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid,
                          kernels::RasterScene& out);
 
@@ -66,6 +76,11 @@ std::vector<solver::State> decode_trajectory(const Tensor& trajectory);
 sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us, const solver::Trajectory& t, double dt,
                                      double sample_s = 0.1);
 
+// The plan's path driven with a constant deceleration that stops `stop_arc` metres along
+// it (at most `max_decel`; a stop closer than that allows is reached as fast as allowed
+// would, i.e. it overshoots), knots every dt from the plan's first state.
+solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt);
+
 class HoplanPlanner : public sim::Planner {
  public:
   explicit HoplanPlanner(HoplanPlannerConfig config);
@@ -73,6 +88,12 @@ class HoplanPlanner : public sim::Planner {
   void initialize(const sim::PlannerInitialization& init) override;
   sim::Trajectory compute_trajectory(const sim::PlannerInput& input) override;
   const sim::PlannerStepReport* last_step_report() const override { return &report_; }
+  void set_step_pictures(const std::string& dir, int every) override {
+    picture_dir_ = dir;
+    picture_every_ = every;
+  }
+  // The last step as the paper draws it (report::planner_step_picture).
+  report::RgbImage step_picture() const;
 
   // The last step's intermediate results, for pictures and tests.
   struct StepState {
@@ -100,6 +121,8 @@ class HoplanPlanner : public sim::Planner {
   const nn::NetworkOutputs* outputs_ = nullptr;
   StepState step_;
   sim::PlannerStepReport report_;
+  std::string picture_dir_;
+  int picture_every_ = 0;
 };
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

@@ -212,6 +212,25 @@ std::string write_html_report(const ReportOptions& o) {
         p << (q ? "; " : ": ") << "iteration " << fb[q]["iteration"].get<int>() << " " << esc(fb[q]["reason"].get<std::string>());
       p << (fb.size() > 10 ? "; ..." : "") << "</p>";
     }
+    // The planner's own step pictures (hoplan simulate --step-pictures N).
+    if (const fs::path dir = run / "pictures" / challenge / planner / token; fs::is_directory(dir)) {
+      std::vector<std::pair<int, std::string>> steps;
+      for (const auto& e : fs::directory_iterator(dir)) {
+        const std::string n = e.path().filename().string();
+        if (n.rfind("step_", 0) == 0 && e.path().extension() == ".png") steps.emplace_back(std::stoi(n.substr(5)), n);
+      }
+      std::sort(steps.begin(), steps.end());
+      if (!steps.empty()) {
+        const std::string rel = "../pictures/" + challenge + "/" + planner + "/" + token + "/";
+        p << "<h2>Planner steps</h2><p>The planner's view at iteration <span id='pi'>" << steps.front().first
+          << "</span>: drivable route grey, objects blue, ego white, collision map yellow, heatmap red, tau^ grey, final plan green "
+             "(forward up; 20 m behind to 120 m ahead).</p><input type='range' min='0' max='"
+          << steps.size() - 1 << "' value='0' style='width:600px' oninput=\"document.getElementById('pf').src=P[this.value][1];"
+          << "document.getElementById('pi').textContent=P[this.value][0]\"><br><img id='pf' src='" << rel << steps.front().second << "'><script>var P=[";
+        for (std::size_t q = 0; q < steps.size(); ++q) p << (q ? "," : "") << "[" << steps[q].first << ",'" << rel << steps[q].second << "']";
+        p << "];</script>";
+      }
+    }
     if (j.contains("series")) {
       const auto& s = j["series"];
       const auto t = numbers(s["time_s"], 0.0);

@@ -50,6 +50,9 @@ class Planner {
   virtual void set_scenario(const scene::Scenario*) {}
   // The last step's stages and fallback; null for planners without stages.
   virtual const PlannerStepReport* last_step_report() const { return nullptr; }
+  // Write a picture of every `every`-th step into `dir` (step_<iteration>.png), for planners
+  // that have something to draw; every <= 0 stops it.
+  virtual void set_step_pictures(const std::string& /*dir*/, int /*every*/) {}
 };
 
 // What a learned planner is built from (the rule-based planners ignore it).

@@ -151,6 +151,10 @@ RunSummary run_benchmark(const RunOptions& o) {
           const nuplan::LogReader log(ref.db_path);
           const scene::Scenario s = nuplan::load_scenario(log, ref);
           const auto map = map_for(s.map_location);
+          planner->set_step_pictures(o.step_pictures_every > 0 ? (fs::path(o.out_dir) / "pictures" / challenge_name(job.challenge) /
+                                                                  o.planner_label() / ref.token).string()
+                                                             : std::string(),
+                                     o.step_pictures_every);
           h = simulate(s, *map, *planner, job.challenge);
           sim_s = static_cast<double>(s.frames.back().timestamp_us - s.frames.front().timestamp_us) * 1e-6;
           if (!h.failed) {

@@ -19,6 +19,9 @@ struct RunOptions {
   PlannerSettings planner_settings;  // the learned planner's model, weights, device
   std::string label;                 // the planner's name in the run's files and tables (default: planner)
   std::string planner_label() const { return label.empty() ? planner : label; }
+  // Every N-th step's picture of a planner that draws (hoplan) under
+  // <out>/pictures/<challenge>/<label>/<token>/; 0: none.
+  int step_pictures_every = 0;
   std::vector<Challenge> challenges{Challenge::ClosedLoopNonReactive};
   std::string scenarios_dir;
   nuplan::ScenarioFilter filter = nuplan::ScenarioFilter::challenge();

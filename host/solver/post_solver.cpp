@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <map>
 #include <numbers>
 
@@ -533,7 +534,11 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   } else if (!dedicated) {
     app->Options()->SetStringValue("derivative_test", "none");
   }
+  // MUMPS (Debian's sequential build) keeps global state: two solves at once in one
+  // process corrupt it ("PB allocation in DMUMPS_LOAD_INIT"), so solves take turns.
+  static std::mutex mumps;
   if (!initialised) {
+    std::lock_guard lock(mumps);
     initialised = app->Initialize() == Ipopt::Solve_Succeeded;
     if (!dedicated) cached_ready = initialised;
   }
@@ -542,7 +547,11 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
     result.message = "Ipopt failed to initialise; braking fallback";
     result.trajectory = braking_fallback(p);
   } else {
-    const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(nlp);
+    Ipopt::ApplicationReturnStatus st;
+    {
+      std::lock_guard lock(mumps);
+      st = app->OptimizeTNLP(nlp);
+    }
     result.iterations = nlp->iterations_;
     const Layout l{p.steps()};
     const bool have = static_cast<int>(nlp->solution_.size()) == l.variables();

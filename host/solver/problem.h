@@ -45,7 +45,8 @@ struct Bounds {
 // lambda_o = 20 makes a knot deep in a region (D ~ 1) cost what moving it 14 m off tau^
 // would (lambda_imi d^2 = 0.1 d^2), so it leaves; a wider sigma_o (0.7 m) clears a few
 // more cases but pushes a free plan ~0.7 m off its lane centre from the road's edge.
-// The heatmap pulls with lambda_h = 1 over sigma_h = 0.5 m (two heatmap pixels).
+// The heatmap pulls with lambda_h = 3 over sigma_h = 0.5 m (two heatmap pixels): tuned
+// in closed loop on a tuning suite (CLS-NR 0.35 at 0, 0.40 at 1, 0.50 at 3, 0.43-0.47 at 6-12).
 struct Weights {
   double imitation = 0.1;
   double heading = 1.0;          // relative weight of heading error in the imitation term
@@ -55,7 +56,7 @@ struct Weights {
   double acceleration = 1e-3;
   double lateral_accel = 1e-3;
   double collision = 20.0;
-  double heatmap = 1.0;
+  double heatmap = 3.0;
   double sigma_collision = 0.5;  // m
   double sigma_heatmap = 0.5;    // m
 };

@@ -3,6 +3,8 @@
 // result, determinism, time caps and bad input.
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -317,6 +319,41 @@ TEST(ProblemJson, RoundTripAndFieldErrors) {
                        "weights": {"heatmap": null}})"),
             "p.json: weights.heatmap: expected a number, got null");
   EXPECT_THROW(read_problem("/nonexistent/problem.json"), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace hoplan::solver
+
+namespace hoplan::solver {
+namespace {
+
+TEST(PostSolver, ConcurrentSolvesAgreeWithSequentialOnes) {
+  // Workers of one process solve at once (hoplan simulate --workers N): the results
+  // equal one-at-a-time solves, and nothing crashes (MUMPS keeps global state).
+  std::vector<Problem> problems;
+  for (int i = 0; i < 4; ++i) {
+    Problem p;
+    p.initial = {0, 0, 0, 8.0};
+    for (int k = 1; k <= 16; ++k) p.reference.push_back({4.0 * k, 0.1 * i * k, 0.0, 0.0});
+    p.collision.assign(16, {});
+    p.heatmap.assign(16, {});
+    for (int k = 0; k < 16; ++k) p.collision[static_cast<std::size_t>(k)].push_back({4.0 * (k + 1), 0.4, 0.25});
+    problems.push_back(p);
+  }
+  SolverOptions o;
+  o.time_limit = 30.0;  // so that a loaded machine cannot change a result
+  std::vector<Result> sequential, concurrent(problems.size());
+  for (const auto& p : problems) sequential.push_back(solve(p, o));
+  for (int round = 0; round < 5; ++round) {
+    std::vector<std::thread> threads;
+    for (std::size_t i = 0; i < problems.size(); ++i) threads.emplace_back([&, i] { concurrent[i] = solve(problems[i], o); });
+    for (auto& t : threads) t.join();
+    for (std::size_t i = 0; i < problems.size(); ++i) {
+      ASSERT_EQ(concurrent[i].status, sequential[i].status) << "problem " << i << ": " << concurrent[i].message << " / " << sequential[i].message;
+      for (std::size_t k = 0; k < sequential[i].trajectory.states.size(); ++k)
+        EXPECT_NEAR(concurrent[i].trajectory.states[k].y, sequential[i].trajectory.states[k].y, 1e-9);
+    }
+  }
 }
 
 }  // namespace

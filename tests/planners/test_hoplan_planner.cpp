@@ -159,7 +159,7 @@ TEST(HoplanPlanner, DrivableAreaHasNoSeams) {
   // Hard coverage: every pixel is either drivable or not, and the ego stands on the road.
   const auto& s = mini().scenarios.front();
   kernels::RasterScene scene;
-  drivable_scene(mini().map, s.at(0).ego.rear_axle, kCollisionGrid, scene);
+  drivable_scene(mini().map, features::feature_input(s, 0), kCollisionGrid, scene);
   ASSERT_FALSE(scene.polygons.empty());
   ops::RasterOp raster{ops::ComputeDevice()};
   Tensor d;
