@@ -22,8 +22,8 @@ TEST(CollisionMap, AllDrivableAndEmptyGivesNoCollisionPoints) {
   collision::CollisionMap m;
   collision::build_collision_map(ops, c, agent, st, dr, heat, tau, m);
   for (int t = 0; t < 16; ++t) EXPECT_EQ(m.collision.counts[t], 0);
-  // The heatmap selection still returns its 40 (all zero-valued, by index).
-  EXPECT_EQ(m.heatmap.counts[0], 40);
+  // The heatmap selection still returns its S_h (all zero-valued, by index).
+  EXPECT_EQ(m.heatmap.counts[0], c.heatmap_points);
   EXPECT_EQ(m.footprints.shape(), (Shape{1, 16, 19, 19}));
 }
 
@@ -69,7 +69,7 @@ TEST(SyntheticProblems, DeterministicAndWellFormed) {
   EXPECT_EQ(a.description, b.description);
   for (int t = 0; t < 16; ++t) {
     ASSERT_EQ(a.problem.collision[static_cast<std::size_t>(t)].size(), b.problem.collision[static_cast<std::size_t>(t)].size());
-    EXPECT_EQ(a.problem.heatmap[static_cast<std::size_t>(t)].size(), 40u);
+    EXPECT_EQ(a.problem.heatmap[static_cast<std::size_t>(t)].size(), static_cast<std::size_t>(collision::CollisionMapConfig{}.heatmap_points));
   }
   EXPECT_EQ(a.problem.reference[3].x, b.problem.reference[3].x);
 }
