@@ -93,7 +93,9 @@ Trouble solve_trouble(const solver::SyntheticScene& scene) {
   collision::CollisionMapConfig config;
   config.grid = planners::kCollisionGrid;
   Trouble t{solver::make_case(scene, raster, ops, config), {}, {}, {}};
-  t.r = solver::solve(t.c.problem);
+  solver::SolverOptions o;
+  o.time_limit = 10.0;  // sanitizer builds are ~10x slower: the 50 ms cap would stop Ipopt early
+  t.r = solver::solve(t.c.problem, o);
   t.before = collision::collision_density(t.c.map, config.grid, t.r.initial_guess.states);
   t.after = collision::collision_density(t.c.map, config.grid, t.r.trajectory.states);
   return t;
