@@ -76,13 +76,7 @@ void run_infer(const InferArgs& a) {
   std::vector<scene::Pose> expert;  // the log's future, when the input is a logged frame
   if (!a.dataset.empty()) {
     const nuplan::Dataset d = nuplan::open_dataset(a.dataset);
-    nuplan::ScenarioFilter f;
-    f.tokens = {a.scenario};
-    f.remove_invalid_goals = false;
-    const auto refs = nuplan::find_scenarios(d, f);
-    if (refs.empty()) throw std::invalid_argument(a.dataset + ": no scenario with token " + a.scenario);
-    const nuplan::LogReader log(refs.front().db_path);
-    const scene::Scenario s = nuplan::load_scenario(log, refs.front());
+    const scene::Scenario s = nuplan::load_scenario_by_token(d, a.dataset, a.scenario);
     if (a.iteration < 0 || a.iteration >= static_cast<int>(s.frames.size()))
       throw std::invalid_argument("--iteration must lie in [0, " + std::to_string(s.frames.size()) + ")");
     const scene::Map map(nuplan::read_map(d.maps_root, s.map_location));

@@ -23,13 +23,7 @@ struct PlanArgs {
 
 void run_plan(const PlanArgs& a) {
   const nuplan::Dataset d = nuplan::open_dataset(a.dataset);
-  nuplan::ScenarioFilter f;
-  f.tokens = {a.scenario};
-  f.remove_invalid_goals = false;
-  const auto refs = nuplan::find_scenarios(d, f);
-  if (refs.empty()) throw std::invalid_argument(a.dataset + ": no scenario with token " + a.scenario);
-  const nuplan::LogReader log(refs.front().db_path);
-  const scene::Scenario s = nuplan::load_scenario(log, refs.front());
+  const scene::Scenario s = nuplan::load_scenario_by_token(d, a.dataset, a.scenario);
   if (a.iteration < 0 || a.iteration + 1 >= static_cast<int>(s.frames.size()))
     throw std::invalid_argument("--iteration must lie in [0, " + std::to_string(s.frames.size() - 1) + ")");
   const scene::Map map(nuplan::read_map(d.maps_root, s.map_location));

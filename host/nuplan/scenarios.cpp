@@ -143,4 +143,14 @@ std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFi
   return apply_type_filters(std::move(all), filter);
 }
 
+scene::Scenario load_scenario_by_token(const Dataset& dataset, const std::string& root, const std::string& token) {
+  ScenarioFilter f;
+  f.tokens = {token};
+  f.remove_invalid_goals = false;
+  const auto refs = find_scenarios(dataset, f);
+  if (refs.empty()) throw std::invalid_argument(root + ": no scenario with token " + token);
+  const LogReader log(refs.front().db_path);
+  return load_scenario(log, refs.front());
+}
+
 }  // namespace hoplan::nuplan

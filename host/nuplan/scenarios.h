@@ -57,4 +57,8 @@ struct Dataset {
 Dataset open_dataset(const std::string& root);
 std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter);
 
+// The scenario with this token, whatever its goal; throws std::invalid_argument
+// "<dataset root>: no scenario with token <token>" when there is none.
+scene::Scenario load_scenario_by_token(const Dataset& dataset, const std::string& root, const std::string& token);
+
 }  // namespace hoplan::nuplan
