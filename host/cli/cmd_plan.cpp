@@ -30,6 +30,7 @@ void run_plan(const PlanArgs& a) {
 
   planners::HoplanPlannerConfig config;
   config.settings = a.settings;
+  for (const auto& o : a.settings.options) planners::apply_planner_option(config, o);
   if (a.random_seed >= 0) config.random_seed = static_cast<std::uint32_t>(a.random_seed);
   planners::HoplanPlanner planner(config);
   planner.initialize({s.route_roadblock_ids, s.mission_goal, &map});
@@ -60,14 +61,21 @@ void run_plan(const PlanArgs& a) {
   if (!planner.last_step_report()->fallback.empty()) std::cout << "; fallback: " << planner.last_step_report()->fallback;
   std::cout << "\n";
   const std::vector<scene::Pose> expert = features::has_training_future(s, a.iteration) ? features::expert_future(s, a.iteration) : std::vector<scene::Pose>{};
-  std::printf("  time    tau^ (x, y)        plan (x, y, v)            expert (x, y)\n");
-  for (int t : {1, 3, 5, 7, 11, 15}) {
-    if (t >= static_cast<int>(step.tau.size())) continue;
+  // Per knot: the plan's footprint over O_nd at its own pose (what the planner checks) and
+  // O^ at its pixel (the solver's map, built with tau^'s headings).
+  const auto& grid = planner.config().collision.grid;
+  const auto own = collision::footprint_overlap(step.map, grid, step.result.trajectory.states);
+  const auto map_o = collision::collision_density(step.map, grid, step.result.trajectory.states);
+  std::printf("  time    tau^ (x, y)        plan (x, y, v)           overlap  O^     heatmap peak     expert (x, y)\n");
+  for (int t = 0; t < static_cast<int>(step.tau.size()); ++t) {
     const auto& q = step.tau[static_cast<std::size_t>(t)];
     const auto& z = step.result.trajectory.states[static_cast<std::size_t>(t + 1)];
-    std::printf("  %4.1f s (%7.2f, %6.2f)   (%7.2f, %6.2f, %5.2f)", 0.5 * (t + 1), q.x, q.y, z.x, z.y, z.speed);
-    if (static_cast<std::size_t>(t) < expert.size())
-      std::printf("   (%7.2f, %6.2f)", expert[static_cast<std::size_t>(t)].x, expert[static_cast<std::size_t>(t)].y);
+    const std::size_t k = static_cast<std::size_t>(t);
+    std::printf("  %4.1f s (%7.2f, %6.2f)   (%7.2f, %6.2f, %5.2f)   %5.2f  %5.2f", 0.5 * (t + 1), q.x, q.y, z.x, z.y, z.speed,
+                k < own.size() ? own[k] : NAN, k < map_o.size() ? map_o[k] : NAN);
+    const auto peak = t < step.map.heatmap.steps && step.map.heatmap.counts[k] > 0 ? step.map.heatmap.step(t).front().position : kernels::Vec2{NAN, NAN};
+    std::printf("  (%6.2f, %6.2f)", peak.x, peak.y);
+    if (k < expert.size()) std::printf("   (%7.2f, %6.2f)", expert[k].x, expert[k].y);
     std::printf("\n");
   }
   std::cout << "trajectory: " << plan.points().size() << " poses at 0.1 s over " << static_cast<double>(plan.end_us() - plan.start_us()) * 1e-6 << " s\n";
@@ -87,6 +95,7 @@ void add_plan(CLI::App& app) {
   cmd->add_option("--iteration", a->iteration, "The iteration (0.1 s each)")->capture_default_str();
   cmd->add_option("--model", a->settings.model, "Network preset")->capture_default_str();
   cmd->add_option("--weights", a->settings.weights, "Weights .safetensors (default: the model that ships)");
+  cmd->add_option("--planner-option", a->settings.options, "KEY=VALUE overrides (as hoplan simulate's), repeatable");
   cmd->add_option("--random-weights", a->random_seed, "Random weights from this seed");
   cmd->add_option("--device", a->settings.device, "cpu | gpu")->capture_default_str();
   cmd->add_option("--out", a->out, "Output folder")->capture_default_str();

@@ -77,6 +77,8 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--model", a->settings.model, "hoplan: network preset (hoplan-r18-small | hoplan-r50)")->capture_default_str();
   cmd->add_option("--weights", a->settings.weights, "hoplan: weights .safetensors (default: the model that ships, models/<preset>.safetensors)");
   cmd->add_option("--device", a->settings.device, "hoplan: cpu | gpu (the GLSL kernels on the GL device)")->capture_default_str();
+  cmd->add_option("--planner-option", a->settings.options,
+                  "hoplan: KEY=VALUE overrides of the post-solver and collision map (e.g. heatmap=6 sigma_heatmap=1), repeatable");
   cmd->add_option("--step-pictures", a->step_pictures, "hoplan: a picture of every N-th step (heatmap, collision map, tau^, plan), for the report")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--label", a->label, "The planner's name in the run's files and tables (default: --planner), e.g. hoplan-no-heatmap");

@@ -60,6 +60,35 @@ std::vector<float> collision_density(const CollisionMap& m, const kernels::GridS
   return out;
 }
 
+std::vector<float> footprint_overlap(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots) {
+  const auto& v = scene::kPacifica;
+  const int steps = m.non_drivable.shape()[1];
+  const double step = 0.25 * grid.resolution;
+  const int nx = static_cast<int>(std::ceil(v.length() / step)), ny = static_cast<int>(std::ceil(v.width / step));
+  std::vector<float> out;
+  for (std::size_t k = 1; k < knots.size() && static_cast<int>(k) <= steps; ++k) {
+    const solver::State& s = knots[k];
+    int r = 0, c = 0;
+    if (!grid.pixel_of({s.x, s.y}, r, c)) {
+      out.push_back(NAN);
+      continue;
+    }
+    const double cs = std::cos(s.heading), sn = std::sin(s.heading);
+    double sum = 0.0;
+    int count = 0;
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < ny; ++j) {
+        // Lattice cell centres over the rectangle, in the footprint's frame (rear axle origin).
+        const double lx = -v.rear_length + (i + 0.5) * v.length() / nx, ly = -0.5 * v.width + (j + 0.5) * v.width / ny;
+        ++count;
+        if (grid.pixel_of({s.x + cs * lx - sn * ly, s.y + sn * lx + cs * ly}, r, c))
+          sum += m.non_drivable.at(0, static_cast<int>(k) - 1, r, c);
+      }
+    out.push_back(static_cast<float>(sum / count));
+  }
+  return out;
+}
+
 std::vector<double> non_drivable_clearance(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
                                            double cap) {
   const auto& v = scene::kPacifica;

@@ -59,6 +59,12 @@ std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::
 //              psi_k) to the nearest cell with O_nd[t] >= 0.5, capped at `cap` metres
 // A knot off the grid gives NaN (the map says nothing there).
 std::vector<float> collision_density(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots);
+//   footprint_overlap: the fraction of the ego footprint at the knot's own pose (its own
+//              heading, not psi^_t) over O_nd[t], sampled on a lattice of a quarter pixel;
+//              O^ is built with tau^'s headings, so a plan that lags tau^ through a turn
+//              would read a turned footprint on a straight lane there. The planner checks
+//              its final plan with this one. Samples off the grid count as free.
+std::vector<float> footprint_overlap(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots);
 std::vector<double> non_drivable_clearance(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
                                            double cap = 5.0);
 

@@ -284,7 +284,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   }
   // A solution the collision map still calls a collision: stop short of it.
   if (report_.fallback.empty()) {
-    const auto density = collision::collision_density(step_.map, grid, step_.result.trajectory.states);
+    const auto density = collision::footprint_overlap(step_.map, grid, step_.result.trajectory.states);
     for (std::size_t k = 0; k < density.size(); ++k) {
       if (!(density[k] >= config_.collision.collision_threshold)) continue;
       const auto& knots = step_.result.trajectory.states;
@@ -323,9 +323,55 @@ report::RgbImage HoplanPlanner::step_picture() const {
   return report::planner_step_picture(v);
 }
 
+void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
+  const auto eq = option.find('=');
+  if (eq == std::string::npos || eq == 0) throw std::invalid_argument("planner option '" + option + "': expected KEY=VALUE");
+  const std::string key = option.substr(0, eq), text = option.substr(eq + 1);
+  double value = 0.0;
+  std::size_t used = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(value) || value < 0.0)
+    throw std::invalid_argument("planner option '" + key + "': '" + text + "' is not a finite number >= 0");
+  solver::Weights& w = c.weights;
+  const std::pair<const char*, double*> weights[] = {
+      {"imitation", &w.imitation},       {"heading", &w.heading},
+      {"jerk", &w.jerk},                 {"curvature", &w.curvature},
+      {"curvature_rate", &w.curvature_rate}, {"acceleration", &w.acceleration},
+      {"lateral_accel", &w.lateral_accel},   {"collision", &w.collision},
+      {"heatmap", &w.heatmap},           {"sigma_collision", &w.sigma_collision},
+      {"sigma_heatmap", &w.sigma_heatmap}, {"time_limit", &c.solver.time_limit}};
+  for (const auto& [name, field] : weights)
+    if (key == name) {
+      if ((key == "sigma_collision" || key == "sigma_heatmap" || key == "time_limit") && value <= 0.0)
+        throw std::invalid_argument("planner option '" + key + "' must be > 0");
+      *field = value;
+      return;
+    }
+  if (key == "collision_points" || key == "heatmap_points") {
+    if (value != std::floor(value) || value < 1 || value > 4096)
+      throw std::invalid_argument("planner option '" + key + "': a whole number in [1, 4096], got '" + text + "'");
+    (key == "collision_points" ? c.collision.collision_points : c.collision.heatmap_points) = static_cast<int>(value);
+    return;
+  }
+  if (key == "collision_threshold" || key == "occupancy_cut") {
+    if (value > 1.0) throw std::invalid_argument("planner option '" + key + "': a fraction in [0, 1], got '" + text + "'");
+    (key == "collision_threshold" ? c.collision.collision_threshold : c.occupancy_cut) = static_cast<float>(value);
+    return;
+  }
+  throw std::invalid_argument("unknown planner option '" + key +
+                              "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
+                              "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
+                              "occupancy_cut)");
+}
+
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {
   HoplanPlannerConfig c;
   c.settings = settings;
+  for (const auto& o : settings.options) apply_planner_option(c, o);
   return std::make_unique<HoplanPlanner>(std::move(c));
 }
 

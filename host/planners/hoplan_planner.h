@@ -125,6 +125,12 @@ class HoplanPlanner : public sim::Planner {
   int picture_every_ = 0;
 };
 
+// One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
+// (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
+// collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s). An unknown key
+// or a value that is not a finite number in range throws, naming both.
+void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);
 
 }  // namespace hoplan::planners

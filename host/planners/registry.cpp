@@ -7,6 +7,8 @@
 namespace hoplan::sim {
 
 std::unique_ptr<Planner> make_planner(const std::string& name, const PlannerSettings& settings) {
+  if (name != "hoplan" && !settings.options.empty())
+    throw std::invalid_argument("planner '" + name + "' takes no --planner-option (got '" + settings.options.front() + "')");
   if (name == "log_replay") return planners::make_log_replay();
   if (name == "idm") return planners::make_idm();
   if (name == "pdm_closed") return planners::make_pdm_closed();

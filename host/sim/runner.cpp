@@ -191,6 +191,7 @@ RunSummary run_benchmark(const RunOptions& o) {
       run["model"] = o.planner_settings.model;
       run["weights"] = o.planner_settings.weights.empty() ? "shipped" : o.planner_settings.weights;
       run["device"] = o.planner_settings.device;
+      run["planner_options"] = o.planner_settings.options;
     }
     run["shard"] = std::to_string(o.shard) + "/" + std::to_string(o.shards);
     write_atomic(fs::path(o.out_dir) / "run.json", run.dump(1));

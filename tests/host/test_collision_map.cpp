@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "host/collision/collision_map.h"
 #include "host/planners/hoplan_planner.h"
@@ -57,6 +58,32 @@ TEST(CollisionMap, ObstacleAheadGivesPointsAroundIt) {
   int row = 0, col = 0;
   ASSERT_TRUE(c.grid.pixel_of({17.5, 0.0}, row, col));
   EXPECT_GT(m.overlap.at(0, 7, row, col), 0.3f);
+}
+
+// footprint_overlap, closed form: the half-plane y > 0 is non-drivable; pixel edges lie on
+// multiples of 0.5 m, so y = 0 is one. A Pacifica (rear axle -> front 4.049 m, rear 1.127 m,
+// width 2.297 m) at y = -0.5 heading east covers y in [-1.65, 0.65]: 0.65 / 2.297 of it is
+// over the line. Heading north at y = -3 it covers y in [-4.127, 1.049]: 1.049 / 5.176. The
+// lattice holds 19 samples across and 42 along, so half a sample's share is the tolerance.
+TEST(CollisionMap, FootprintOverlapIsThePlansOwnPose) {
+  collision::CollisionMapConfig c;
+  collision::CollisionMap m;
+  m.non_drivable = Tensor({1, 16, c.grid.rows, c.grid.cols}, 0.0f);
+  m.overlap = Tensor({1, 16, c.grid.rows, c.grid.cols}, 0.0f);  // O^ of a tau^ that saw no collision
+  for (int t = 0; t < 16; ++t)
+    for (int r = 0; r < c.grid.rows; ++r)
+      for (int col = 0; col < c.grid.cols; ++col)
+        if (c.grid.pixel_center(r, col).y > 0.0) m.non_drivable.at(0, t, r, col) = 1.0f;
+  const std::vector<solver::State> knots{{0, 0, 0, 0}, {10.0, -0.5, 0.0, 5.0}, {10.0, -3.0, M_PI / 2, 5.0}, {10.0, -6.0, 0.0, 5.0},
+                                         {500.0, 0.0, 0.0, 5.0}};
+  const auto own = collision::footprint_overlap(m, c.grid, knots);
+  ASSERT_EQ(own.size(), 4u);
+  EXPECT_NEAR(own[0], 0.65 / 2.297, 0.5 / 19);
+  EXPECT_NEAR(own[1], 1.049 / 5.176, 0.5 / 42);
+  EXPECT_EQ(own[2], 0.0f);
+  EXPECT_TRUE(std::isnan(own[3]));  // off the grid: the map says nothing
+  // O^ (tau^'s headings) says nothing of the turned knot; its own pose does.
+  EXPECT_EQ(collision::collision_density(m, c.grid, knots)[1], 0.0f);
 }
 
 TEST(SyntheticProblems, DeterministicAndWellFormed) {

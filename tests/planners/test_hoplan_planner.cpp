@@ -240,3 +240,36 @@ TEST(HoplanPlanner, DrivesClosedLoopWithTheShippedModel) {
 
 }  // namespace
 }  // namespace hoplan::planners
+
+namespace hoplan {
+namespace {
+
+TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
+  planners::HoplanPlannerConfig c;
+  planners::apply_planner_option(c, "heatmap=6.5");
+  planners::apply_planner_option(c, "sigma_collision=0.25");
+  planners::apply_planner_option(c, "collision_points=64");
+  planners::apply_planner_option(c, "collision_threshold=0.2");
+  planners::apply_planner_option(c, "time_limit=0.1");
+  EXPECT_EQ(c.weights.heatmap, 6.5);
+  EXPECT_EQ(c.weights.sigma_collision, 0.25);
+  EXPECT_EQ(c.collision.collision_points, 64);
+  EXPECT_FLOAT_EQ(c.collision.collision_threshold, 0.2f);
+  EXPECT_EQ(c.solver.time_limit, 0.1);
+  for (const char* bad : {"heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
+                          "collision_points=2.5", "collision_points=0", "collision_threshold=1.5", "nonsense=1"})
+    EXPECT_THROW(planners::apply_planner_option(c, bad), std::invalid_argument) << bad;
+  try {
+    planners::apply_planner_option(c, "lambda_h=3");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("lambda_h"), std::string::npos);
+  }
+  // The rule-based planners take no options.
+  sim::PlannerSettings s;
+  s.options = {"heatmap=3"};
+  EXPECT_THROW(sim::make_planner("idm", s), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hoplan
