@@ -207,6 +207,29 @@ solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, d
   return out;
 }
 
+std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const std::vector<solver::State>& knots,
+                                                std::span<const scene::TrackedObject> objects, double dt, const ObjectCheck& check) {
+  const auto& v = scene::kPacifica;
+  // The grown footprint as a centre box in the knot's rear-axle frame.
+  const double length = v.length() + check.front, width = v.width + 2.0 * check.side;
+  const double centre = 0.5 * (v.front_length + check.front - v.rear_length);
+  const std::size_t last = std::min(knots.size(), static_cast<std::size_t>(check.horizon) + 1);
+  for (std::size_t k = 1; k < last; ++k) {
+    const scene::Point at = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
+    const scene::Pose knot{at.x, at.y, ego.heading + knots[k].heading};
+    const scene::Point c = scene::to_global(knot, scene::Point{centre, 0.0});
+    const auto ego_box = scene::box_corners(scene::Pose{c.x, c.y, knot.heading}, length, width);
+    const double t = dt * static_cast<double>(k);
+    for (const auto& o : objects) {
+      if (scene::to_local(ego, o.center.point()).x < -v.rear_length) continue;  // behind the ego now
+      const scene::Pose moved{o.center.x + o.vx * t, o.center.y + o.vy * t, o.center.heading};
+      if (scene::to_local(knot, moved.point()).x <= 0.0) continue;  // not ahead of the knot
+      if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o.length, o.width))) return k;
+    }
+  }
+  return std::nullopt;
+}
+
 HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
     : config_(std::move(config)),
       device_(open_device(config_.settings.device)),
@@ -282,19 +305,32 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   } else if (step_.result.status == solver::Status::BestIterate) {
     report_.fallback = "post-solver stopped early (" + step_.result.message + "): its last feasible iterate";
   }
-  // A solution the collision map still calls a collision: stop short of it.
+  // A solution the collision map still calls a collision, or one that meets a tracked
+  // object: stop short of it. A knot collides with the map when its footprint covers
+  // theta_o more of O_nd than the ego's footprint does now: an ego already over a route edge
+  // (a corner cut) would otherwise read every knot as a collision and stay stopped for good.
   if (report_.fallback.empty()) {
-    const auto density = collision::footprint_overlap(step_.map, grid, step_.result.trajectory.states);
-    for (std::size_t k = 0; k < density.size(); ++k) {
-      if (!(density[k] >= config_.collision.collision_threshold)) continue;
-      const auto& knots = step_.result.trajectory.states;
+    const auto& knots = step_.result.trajectory.states;
+    const float now = collision::footprint_overlap(step_.map, grid, {knots.front(), knots.front()}).front();
+    const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
+    const auto density = collision::footprint_overlap(step_.map, grid, knots);
+    std::optional<std::size_t> hit;  // knot index, 1..T
+    for (std::size_t k = 0; k < density.size() && !hit; ++k)
+      if (density[k] >= limit) hit = k + 1;
+    const char* what = "solution in collision";
+    if (config_.object_check)
+      if (const auto o = first_object_contact(ego.rear_axle, knots, in.objects(), kKnotDt, config_.object_check_config); o && (!hit || *o < *hit)) {
+        hit = o;
+        what = "tracked object ahead";
+      }
+    if (hit) {
       double arc = 0.0;
-      for (std::size_t i = 1; i <= k; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
+      for (std::size_t i = 1; i <= *hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
       const double stop = std::max(0.0, arc - kStopMargin);
+      const double at = kKnotDt * static_cast<double>(*hit);
       step_.result.trajectory = stop_along(step_.result.trajectory, stop, p.bounds.acceleration, kKnotDt);
-      report_.fallback = "solution in collision at " + std::to_string(0.5 * static_cast<double>(k + 1)).substr(0, 3) +
-                         " s: braking to stop " + std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
-      break;
+      report_.fallback = std::string(what) + " at " + std::to_string(at).substr(0, 3) + " s: braking to stop " +
+                         std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
     }
   }
   stage("post_solver");
@@ -351,6 +387,11 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
       *field = value;
       return;
     }
+  if (key == "object_check") {
+    if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'object_check': 0 or 1, got '" + text + "'");
+    c.object_check = value == 1.0;
+    return;
+  }
   if (key == "collision_points" || key == "heatmap_points") {
     if (value != std::floor(value) || value < 1 || value > 4096)
       throw std::invalid_argument("planner option '" + key + "': a whole number in [1, 4096], got '" + text + "'");
@@ -365,7 +406,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut)");
+                              "occupancy_cut, object_check)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

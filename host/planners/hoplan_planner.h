@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "host/collision/collision_map.h"
@@ -34,6 +35,20 @@ namespace hoplan::planners {
 // The collision map's grid (see above).
 inline constexpr kernels::GridSpec kCollisionGrid{280, 224, 0.5, 50.0, 0.0};
 
+// The check of the final plan against the tracked objects as they are seen now, each
+// moved at its constant velocity to the knot's time: the first knot k in 1..horizon whose
+// ego footprint, grown by `front` metres ahead and `side` metres each side, overlaps an
+// object that lies ahead of the ego (its centre in front of the knot's rear axle, and not
+// behind the ego's rear bumper now: a car closing from behind is not met by braking).
+// Knots are in the ego frame of `ego` (rear axle), dt apart from knots[0] = now.
+struct ObjectCheck {
+  double front = 0.5, side = 0.2;  // metres
+  int horizon = 8;                 // knots (4 s at 0.5 s): constant velocity is a guess beyond
+};
+std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const std::vector<solver::State>& knots,
+                                                std::span<const scene::TrackedObject> objects, double dt,
+                                                const ObjectCheck& check = {});
+
 struct HoplanPlannerConfig {
   sim::PlannerSettings settings;
   std::optional<std::uint32_t> random_seed;  // random weights instead of a file (pipeline tests)
@@ -43,6 +58,11 @@ struct HoplanPlannerConfig {
   // Predicted occupancy at or above this counts as occupied (1), below as free (0); 0
   // keeps the network's probabilities as they are.
   float occupancy_cut = 0.0f;
+  // The final plan also checked against the tracked objects moved at constant velocity
+  // (first_object_contact); off: the paper's planner, where only the predicted occupancy
+  // in the collision map keeps the plan off other agents.
+  bool object_check = true;
+  ObjectCheck object_check_config;
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -128,7 +148,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s). An unknown key
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check (0 or 1). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

@@ -273,3 +273,54 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
 
 }  // namespace
 }  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+scene::TrackedObject car_at(double x, double y, double vx, double vy = 0.0) {
+  scene::TrackedObject o;
+  o.center = {x, y, 0.0};
+  o.length = 4.5;
+  o.width = 1.8;
+  o.vx = vx;
+  o.vy = vy;
+  return o;
+}
+
+std::vector<solver::State> straight_knots(double speed, int n = 16) {
+  std::vector<solver::State> k;
+  for (int i = 0; i <= n; ++i) k.push_back({speed * 0.5 * i, 0.0, 0.0, speed});
+  return k;
+}
+
+// Closed form: the ego (rear axle at the origin, front bumper 4.049 m ahead, +0.5 m margin)
+// at 5 m/s reaches a stopped car whose rear is at 20 - 2.25 m once x_k >= 13.2 m: knot 6
+// (15 m). The same car driving away at 5 m/s is never met; nor is a car closing from
+// behind, one in the next lane (3.5 m over: 1.35 + 0.9 < 3.5), or one beyond the 4 s horizon.
+TEST(HoplanPlanner, ObjectCheckFindsTheFirstContactAhead) {
+  const scene::Pose ego{100.0, 50.0, 0.0};
+  const auto knots = straight_knots(5.0);
+  auto global = [&](scene::TrackedObject o) {
+    o.center.x += ego.x;
+    o.center.y += ego.y;
+    return o;
+  };
+  std::vector<scene::TrackedObject> stopped{global(car_at(20.0, 0.0, 0.0))};
+  EXPECT_EQ(planners::first_object_contact(ego, knots, stopped, 0.5), std::optional<std::size_t>(6));
+  std::vector<scene::TrackedObject> away{global(car_at(20.0, 0.0, 5.0))};
+  EXPECT_FALSE(planners::first_object_contact(ego, knots, away, 0.5));
+  std::vector<scene::TrackedObject> behind{global(car_at(-8.0, 0.0, 12.0))};
+  EXPECT_FALSE(planners::first_object_contact(ego, knots, behind, 0.5));
+  std::vector<scene::TrackedObject> next_lane{global(car_at(30.0, 3.5, -5.0))};
+  EXPECT_FALSE(planners::first_object_contact(ego, knots, next_lane, 0.5));
+  std::vector<scene::TrackedObject> far{global(car_at(60.0, 0.0, 0.0))};
+  EXPECT_FALSE(planners::first_object_contact(ego, straight_knots(10.0), far, 0.5));
+  // The ego's heading turns the frame: the same stopped car, ego facing north.
+  const scene::Pose north{100.0, 50.0, M_PI / 2};
+  std::vector<scene::TrackedObject> up{car_at(100.0, 70.0, 0.0)};
+  up[0].center.heading = M_PI / 2;
+  EXPECT_EQ(planners::first_object_contact(north, knots, up, 0.5), std::optional<std::size_t>(6));
+}
+
+}  // namespace
+}  // namespace hoplan
