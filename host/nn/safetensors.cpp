@@ -114,12 +114,18 @@ SafeTensors SafeTensors::open(const std::string& path) {
     info.dtype = j.at("dtype").is_string() ? j.at("dtype").get<std::string>() : "";
     const std::size_t elem = dtype_size(info.dtype);
     if (elem == 0) bad("unknown dtype '" + j.at("dtype").dump() + "'");
+    if (!j.at("shape").is_array()) bad("shape must be an array");
+    // The element and byte counts in overflow-checked arithmetic: a shape such as
+    // [2^62, 4] must be refused, not wrapped into a small number that happens to fit.
     std::size_t count = 1;
+    bool overflow = false;
     for (const auto& d : j.at("shape")) {
       if (!d.is_number_integer() || d.get<std::int64_t>() < 0) bad("shape must be non-negative integers");
       info.shape.push_back(d.get<std::int64_t>());
-      count *= static_cast<std::size_t>(info.shape.back());
+      overflow = overflow || __builtin_mul_overflow(count, static_cast<std::size_t>(info.shape.back()), &count);
     }
+    std::size_t needed = 0;
+    if (overflow || __builtin_mul_overflow(count, elem, &needed)) bad("shape " + shape_text(info.shape) + " is too large to address");
     const auto& off = j.at("data_offsets");
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned()) {
       bad("data_offsets must be [begin, end]");
@@ -130,8 +136,8 @@ SafeTensors SafeTensors::open(const std::string& path) {
       bad("data_offsets [" + std::to_string(info.begin) + ", " + std::to_string(info.end) + "] lie outside the " +
           std::to_string(st.data_size_) + "-byte data section (truncated file?)");
     }
-    if (info.end - info.begin != count * elem) {
-      bad("shape " + shape_text(info.shape) + " of " + info.dtype + " needs " + std::to_string(count * elem) +
+    if (info.end - info.begin != needed) {
+      bad("shape " + shape_text(info.shape) + " of " + info.dtype + " needs " + std::to_string(needed) +
           " bytes, data_offsets give " + std::to_string(info.end - info.begin));
     }
     st.tensors_.emplace(name, std::move(info));
@@ -179,7 +185,7 @@ FloatArray SafeTensors::read(const std::string& name, bool check_finite) const {
   const std::size_t bytes = i.end - i.begin;
   if (i.dtype == "F32") {
     out.data.resize(bytes / 4);
-    std::memcpy(out.data.data(), p, bytes);  // little-endian host (x86-64, aarch64)
+    if (bytes > 0) std::memcpy(out.data.data(), p, bytes);  // little-endian host (x86-64, aarch64); an empty vector's data() may be null
   } else if (i.dtype == "F16" || i.dtype == "BF16") {
     out.data.resize(bytes / 2);
     for (std::size_t k = 0; k < out.data.size(); ++k) {

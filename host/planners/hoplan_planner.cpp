@@ -20,6 +20,9 @@ constexpr double kKnotDt = 0.5;  // the network's and the solver's step (T = 16 
 // Where a plan still in collision stops: this far before its first colliding knot's
 // rear axle (that knot's footprint already overlaps; one knot earlier may not).
 constexpr double kStopMargin = 1.0;
+// The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
+// plan to a stop does not by itself fail ego_is_comfortable.
+constexpr double kStopJerk = 3.0;
 
 ops::ComputeDevice open_device(const std::string& device) {
   if (device == "cpu") return ops::ComputeDevice();
@@ -112,6 +115,23 @@ void static_object_scene(std::span<const scene::TrackedObject> objects, const sc
   }
 }
 
+void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid, int steps,
+                         double dt, kernels::RasterScene& out) {
+  out.clear();
+  const scene::Aabb view = grid_view(grid, 5.0);
+  for (const auto& o : objects) {
+    if (!scene::is_agent(o.type)) continue;
+    if (scene::to_local(ego, o.center.point()).x < -scene::kPacifica.rear_length) continue;  // behind the ego now
+    const double heading = scene::wrap_angle(o.center.heading - ego.heading);
+    for (int t = 0; t < steps; ++t) {
+      const double time = dt * (t + 1);
+      const scene::Point c = scene::to_local(ego, scene::Point{o.center.x + o.vx * time, o.center.y + o.vy * time});
+      if (c.x < view.x0 || c.x > view.x1 || c.y < view.y0 || c.y > view.y1) continue;
+      out.boxes.push_back({c, heading, o.length, o.width, t, 1.0f});
+    }
+  }
+}
+
 void place_on_grid(const Tensor& src, const kernels::GridSpec& sg, const kernels::GridSpec& dg, Tensor& dst) {
   if (src.shape().size() != 4 || src.shape()[2] != sg.rows || src.shape()[3] != sg.cols)
     throw std::invalid_argument("place_on_grid: source " + shape_string(src.shape()) + " is not [1, T, " + std::to_string(sg.rows) + ", " +
@@ -176,7 +196,34 @@ sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us
   return sim::Trajectory(std::move(pts));
 }
 
-solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt) {
+namespace {
+
+// Distance and speed along a jerk-limited stop: the acceleration goes from a0 to -decel at
+// max_jerk, then holds until the speed is 0. Sampled every dt for n samples.
+struct StopProfile {
+  std::vector<double> s, v;
+};
+StopProfile stop_profile(double v0, double a0, double decel, double max_jerk, double dt, std::size_t n) {
+  StopProfile p;
+  double s = 0.0, v = v0, a = std::max(a0, -decel);
+  const double h = 0.01;  // integration step, s
+  const int per = static_cast<int>(std::lround(dt / h));
+  for (std::size_t i = 0; i < n; ++i) {
+    p.s.push_back(s);
+    p.v.push_back(v);
+    for (int q = 0; q < per && v > 0.0; ++q) {
+      a = std::isfinite(max_jerk) ? std::max(-decel, a - max_jerk * h) : -decel;
+      const double v1 = std::max(0.0, v + a * h);
+      s += 0.5 * (v + v1) * h;
+      v = v1;
+    }
+  }
+  return p;
+}
+
+}  // namespace
+
+solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt, double a0, double max_jerk) {
   const auto& k = plan.states;
   if (k.empty()) throw std::invalid_argument("stop_along: an empty plan");
   std::vector<double> arc{0.0};
@@ -191,18 +238,32 @@ solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, d
     return solver::State{a.x + u * (b.x - a.x), a.y + u * (b.y - a.y), std::atan2(b.y - a.y, b.x - a.x), 0.0};
   };
   const double v0 = std::max(0.0, k[0].speed);
-  const double decel = stop_arc > 1e-6 ? std::min(max_decel, v0 * v0 / (2.0 * stop_arc)) : max_decel;
+  // The gentlest deceleration whose stop lies within stop_arc (bisection: the distance
+  // falls as the deceleration grows); max_decel when even that overshoots.
+  double decel = max_decel;
+  if (v0 > 0.0 && stop_arc > 1e-6) {
+    if (!std::isfinite(max_jerk)) {
+      decel = std::min(max_decel, v0 * v0 / (2.0 * stop_arc));
+    } else {
+      auto distance = [&](double d) { return stop_profile(v0, a0, d, max_jerk, 1.0, 60).s.back(); };
+      if (distance(max_decel) < stop_arc) {
+        double lo = 1e-3, hi = max_decel;
+        for (int it = 0; it < 40; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (distance(mid) > stop_arc ? lo : hi) = mid;
+        }
+        decel = hi;
+      }
+    }
+  }
+  const StopProfile prof = stop_profile(v0, a0, decel, max_jerk, dt, k.size());
   solver::Trajectory out;
   for (std::size_t i = 0; i < k.size(); ++i) {
-    const double t = dt * static_cast<double>(i);
-    const double t_stop = decel > 0 ? v0 / decel : 0.0;
-    const double tt = std::min(t, t_stop);
-    const double s = v0 * tt - 0.5 * decel * tt * tt;
-    solver::State st = i == 0 ? k[0] : at(s);
-    if (i > 0 && s < 1e-9) st.heading = k[0].heading;
-    st.speed = std::max(0.0, v0 - decel * t);
+    solver::State st = i == 0 ? k[0] : at(prof.s[i]);
+    if (i > 0 && prof.s[i] < 1e-9) st.heading = k[0].heading;
+    st.speed = prof.v[i];
     out.states.push_back(st);
-    if (i + 1 < k.size()) out.controls.emplace_back(0.0, t < t_stop ? -decel : 0.0);
+    if (i + 1 < k.size()) out.controls.emplace_back(0.0, (prof.v[i + 1] - prof.v[i]) / dt);
   }
   return out;
 }
@@ -272,6 +333,14 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   place_on_grid(outputs_->occupancy, kernels::kRasterGrid, grid, step_.agent);
   if (config_.occupancy_cut > 0.0f)
     for (float& v : step_.agent.storage()) v = v >= config_.occupancy_cut ? 1.0f : 0.0f;
+  if (config_.tracked_occupancy) {
+    const int steps = step_.agent.shape()[1];
+    tracked_agent_scene(in.objects(), ego.rear_axle, grid, steps, kKnotDt, scene_);
+    raster_.run(scene_, grid, steps, kernels::Coverage::AntiAlias2, step_.tracked);
+    auto& a = step_.agent.storage();
+    const auto& b = step_.tracked.storage();
+    for (std::size_t i = 0; i < a.size(); ++i) a[i] = std::max(a[i], b[i]);
+  }
   stage("non_drivable");
   // 4-5. the collision map by the group convolution, and the points
   collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
@@ -328,7 +397,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
       for (std::size_t i = 1; i <= *hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
       const double stop = std::max(0.0, arc - kStopMargin);
       const double at = kKnotDt * static_cast<double>(*hit);
-      step_.result.trajectory = stop_along(step_.result.trajectory, stop, p.bounds.acceleration, kKnotDt);
+      step_.result.trajectory = stop_along(step_.result.trajectory, stop, p.bounds.acceleration, kKnotDt, ego.ax, kStopJerk);
       report_.fallback = std::string(what) + " at " + std::to_string(at).substr(0, 3) + " s: braking to stop " +
                          std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
     }
@@ -387,6 +456,11 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
       *field = value;
       return;
     }
+  if (key == "tracked_occupancy") {
+    if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'tracked_occupancy': 0 or 1, got '" + text + "'");
+    c.tracked_occupancy = value == 1.0;
+    return;
+  }
   if (key == "object_check") {
     if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'object_check': 0 or 1, got '" + text + "'");
     c.object_check = value == 1.0;
@@ -406,7 +480,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, object_check)");
+                              "occupancy_cut, object_check, tracked_occupancy)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

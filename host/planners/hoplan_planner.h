@@ -16,6 +16,7 @@
 // 56 m, and at 15 m/s an 8 s plan runs 120 m): 0.5 m/px like the raster, 280 x 224 px
 // from 20 m behind the rear axle. The network's occupancy fills the part it sees; beyond
 // it only the map and the static objects count.
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -63,6 +64,10 @@ struct HoplanPlannerConfig {
   // in the collision map keeps the plan off other agents.
   bool object_check = true;
   ObjectCheck object_check_config;
+  // The tracked agents ahead, moved at constant velocity, drawn into the occupancy beside
+  // the network's prediction (tracked_agent_scene): the solver then slows for a lead it can
+  // see, where a blurred prediction alone leaves it to the stop check. Off: the paper's.
+  bool tracked_occupancy = true;
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -83,6 +88,11 @@ void drivable_scene(const scene::Map& map, const features::FeatureInput& in, con
 void static_object_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid,
                          kernels::RasterScene& out);
 
+// The tracked agents (vehicles, pedestrians, bicycles) not behind the ego, each moved at
+// its constant velocity to t = dt, 2 dt, ..., steps dt, as boxes in channel t (ego frame).
+void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid, int steps,
+                         double dt, kernels::RasterScene& out);
+
 // Copies `src` [1, T, H, W] on `src_grid` into `dst` [1, T, dst rows, dst cols] on
 // `dst_grid` (same resolution, offsets a whole number of pixels); zero where src sees nothing.
 void place_on_grid(const Tensor& src, const kernels::GridSpec& src_grid, const kernels::GridSpec& dst_grid, Tensor& dst);
@@ -96,10 +106,12 @@ std::vector<solver::State> decode_trajectory(const Tensor& trajectory);
 sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us, const solver::Trajectory& t, double dt,
                                      double sample_s = 0.1);
 
-// The plan's path driven with a constant deceleration that stops `stop_arc` metres along
-// it (at most `max_decel`; a stop closer than that allows is reached as fast as allowed
-// would, i.e. it overshoots), knots every dt from the plan's first state.
-solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt);
+// The plan's path driven to a stop `stop_arc` metres along it, knots every dt from the
+// plan's first state: the acceleration goes from a0 to the gentlest deceleration that stops
+// in time (at most `max_decel`; a stop closer than that allows overshoots) at `max_jerk`
+// (infinite: a constant deceleration from the start, v0^2 / (2 stop_arc)).
+solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt, double a0 = 0.0,
+                              double max_jerk = INFINITY);
 
 class HoplanPlanner : public sim::Planner {
  public:
@@ -120,6 +132,7 @@ class HoplanPlanner : public sim::Planner {
     Tensor raster;                   // [1, 6, 224, 224]
     std::vector<solver::State> tau;  // tau^
     Tensor agent, statics, drivable; // on the collision grid
+    Tensor tracked;                  // the tracked agents at constant velocity [1, T, H, W]
     collision::CollisionMap map;
     solver::Problem problem;
     solver::Result result;
@@ -148,7 +161,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check (0 or 1). An unknown key
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check and tracked_occupancy (0 or 1). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

@@ -102,5 +102,24 @@ TEST(Safetensors, BadFilesGetOneClearError) {
   EXPECT_NE(error_of(p).find("cannot open"), std::string::npos);
 }
 
+// Sizes in overflow-checked arithmetic: [2^62, 4] of F32 would wrap to 0 bytes and pass
+// the size check with an empty data section; a zero-element tensor reads as empty.
+TEST(Safetensors, HugeShapesAreRefusedAndEmptyTensorsRead) {
+  const std::string p = temp_path("huge.safetensors");
+  write_raw(p, R"({"a":{"dtype":"F32","shape":[4611686018427387904,4],"data_offsets":[0,0]}})", {});
+  EXPECT_NE(error_of(p).find("tensor 'a': shape [4611686018427387904, 4] is too large to address"), std::string::npos) << error_of(p);
+  write_raw(p, R"({"a":{"dtype":"F32","shape":[4611686018427387904],"data_offsets":[0,0]}})", {});  // x 4 bytes wraps
+  EXPECT_NE(error_of(p).find("too large to address"), std::string::npos) << error_of(p);
+  write_raw(p, R"({"a":{"dtype":"F32","shape":"big","data_offsets":[0,0]}})", {});
+  EXPECT_NE(error_of(p).find("shape must be an array"), std::string::npos) << error_of(p);
+  write_raw(p, R"({"a":{"dtype":"F32","shape":[0,4],"data_offsets":[0,0]}})", {});
+  EXPECT_EQ(error_of(p, [](const SafeTensors& s) {
+              const FloatArray a = s.read("a");
+              if (!a.data.empty() || a.shape != std::vector<std::int64_t>{0, 4}) throw SafetensorsError("wrong empty tensor");
+            }),
+            "no error");
+  std::filesystem::remove(p);
+}
+
 }  // namespace
 }  // namespace hoplan::nn

@@ -324,3 +324,70 @@ TEST(HoplanPlanner, ObjectCheckFindsTheFirstContactAhead) {
 
 }  // namespace
 }  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+// stop_along, closed form without a jerk limit: 10 m/s stopping in 25 m is 2 m/s^2, at
+// rest after 5 s, 9 m along at 1 s. With 3 m/s^3 from a0 = 0 the stop still lies within
+// 25 m (to the integration's few centimetres), its deceleration is larger to make up for
+// the ramp, and until the car is at rest no 0.5 s control step changes the acceleration by
+// more than 3 m/s^3.
+TEST(HoplanPlanner, StopAlongClosedFormAndJerkLimited) {
+  solver::Trajectory plan;
+  for (int i = 0; i <= 16; ++i) plan.states.push_back({5.0 * i, 0.0, 0.0, 10.0});
+  const auto hard = planners::stop_along(plan, 25.0, 5.0, 0.5);
+  EXPECT_NEAR(hard.states[2].x, 9.0, 1e-3);
+  EXPECT_NEAR(hard.states[2].speed, 8.0, 1e-3);
+  EXPECT_NEAR(hard.states[10].x, 25.0, 1e-3);
+  EXPECT_NEAR(hard.states[16].x, 25.0, 1e-3);
+  EXPECT_NEAR(hard.controls[0].second, -2.0, 1e-3);
+
+  const auto soft = planners::stop_along(plan, 25.0, 5.0, 0.5, 0.0, 3.0);
+  EXPECT_LE(soft.states.back().x, 25.0 + 0.05);
+  EXPECT_GE(soft.states.back().x, 25.0 - 0.05);
+  EXPECT_EQ(soft.states.back().speed, 0.0);
+  EXPECT_LT(soft.controls[2].second, -2.0);  // harder than 2 m/s^2 once ramped
+  for (std::size_t i = 1; i < soft.states.size(); ++i) EXPECT_LE(soft.states[i].speed, soft.states[i - 1].speed);
+  EXPECT_GT(soft.controls[0].second, -1.0);  // the ramp: at most 3 m/s^3 x 0.5 s = -1.5 at its end, -0.75 on average
+  // (The ramp is on the way in; the step in which the car comes to rest ends the braking at once.)
+  for (std::size_t i = 1; i < soft.controls.size() && soft.states[i + 1].speed > 0.0; ++i)
+    EXPECT_LE(std::abs(soft.controls[i].second - soft.controls[i - 1].second) / 0.5, 3.0 + 1e-6) << i;
+  // A stop already closer than max_decel allows overshoots at max_decel.
+  const auto close = planners::stop_along(plan, 2.0, 5.0, 0.5, 0.0, 3.0);
+  EXPECT_GT(close.states.back().x, 2.0);
+}
+
+}  // namespace
+}  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+// The tracked agents at constant velocity, closed form: a car 10 m ahead at 4 m/s east is
+// at 10 + 4 (t + 1) 0.5 m in channel t. A car behind the ego and a static object are left
+// out. For an ego facing north, a car 10 m ahead driving east at 4 m/s is 8 m to its right
+// at 2 s, heading -90 degrees in the ego frame.
+TEST(HoplanPlanner, TrackedAgentsMoveAtConstantVelocity) {
+  const scene::Pose ego{100.0, 50.0, 0.0};
+  std::vector<scene::TrackedObject> objects{car_at(110.0, 50.0, 4.0), car_at(90.0, 50.0, 10.0), car_at(120.0, 52.0, 0.0)};
+  objects[2].type = scene::ObjectType::Barrier;
+  kernels::RasterScene scene;
+  planners::tracked_agent_scene(objects, ego, planners::kCollisionGrid, 16, 0.5, scene);
+  ASSERT_EQ(scene.boxes.size(), 16u);
+  for (int t = 0; t < 16; ++t) {
+    EXPECT_EQ(scene.boxes[t].channel, t);
+    EXPECT_NEAR(scene.boxes[t].center.x, 10.0 + 4.0 * 0.5 * (t + 1), 1e-9);
+    EXPECT_NEAR(scene.boxes[t].center.y, 0.0, 1e-9);
+  }
+  const scene::Pose north{100.0, 50.0, M_PI / 2};
+  std::vector<scene::TrackedObject> crossing{car_at(100.0, 60.0, 4.0)};  // 10 m ahead of it, driving east
+  planners::tracked_agent_scene(crossing, north, planners::kCollisionGrid, 16, 0.5, scene);
+  ASSERT_EQ(scene.boxes.size(), 16u);
+  EXPECT_NEAR(scene.boxes[3].center.x, 10.0, 1e-9);
+  EXPECT_NEAR(scene.boxes[3].center.y, -8.0, 1e-9);  // east is the ego's right
+  EXPECT_NEAR(scene.boxes[3].heading, -M_PI / 2, 1e-9);
+}
+
+}  // namespace
+}  // namespace hoplan
