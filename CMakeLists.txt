@@ -78,6 +78,7 @@ add_library(hoplan_host STATIC
   host/gl/timer.cpp
   host/gl/runtime.cpp
   host/tensor/tensor.cpp
+  host/io/atomic_file.cpp
   host/tensor/npy.cpp
   host/ops/device.cpp
   host/ops/raster_op.cpp

@@ -1,4 +1,5 @@
 #include "host/nn/safetensors.h"
+#include "host/io/atomic_file.h"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -241,19 +242,16 @@ void write_safetensors(const std::string& path, const std::map<std::string, Floa
   if (!metadata.empty()) header["__metadata__"] = metadata;
   std::string text = header.dump();
   while ((8 + text.size()) % 8 != 0) text += ' ';  // align the data section
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw SafetensorsError(path + ": cannot open for writing");
-    std::uint64_t n = text.size();
-    for (int i = 0; i < 8; ++i) f.put(static_cast<char>((n >> (8 * i)) & 0xff));
-    f.write(text.data(), static_cast<std::streamsize>(text.size()));
-    for (const auto& [name, t] : tensors) {
-      f.write(reinterpret_cast<const char*>(t.data.data()), static_cast<std::streamsize>(t.data.size() * 4));
-    }
-    if (!f) throw SafetensorsError(path + ": write failed");
+  std::string bytes;
+  const std::uint64_t n = text.size();
+  for (int i = 0; i < 8; ++i) bytes += static_cast<char>((n >> (8 * i)) & 0xff);
+  bytes += text;
+  for (const auto& [name, t] : tensors) bytes.append(reinterpret_cast<const char*>(t.data.data()), t.data.size() * 4);
+  try {
+    io::write_file_atomic(path, bytes);
+  } catch (const std::runtime_error& e) {
+    throw SafetensorsError(e.what());
   }
-  std::filesystem::rename(tmp, path);
 }
 
 }  // namespace hoplan::nn

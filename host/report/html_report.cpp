@@ -1,5 +1,7 @@
 #include "host/report/html_report.h"
 
+#include "host/io/atomic_file.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -288,14 +290,14 @@ std::string write_html_report(const ReportOptions& o) {
       }
     }
     p << "</body></html>";
-    std::ofstream(out / page) << p.str();
+    io::write_file_atomic(out / page, p.str());
   }
   index << "</table>";
   if (!run_stages.empty())
     index << "<h2>Planner step, by stage (every step of every run)</h2>" << stage_table(run_stages) << "<p>" << run_fallbacks
           << " steps fell back (see each scenario's page for why).</p>";
   index << "</body></html>";
-  std::ofstream(out / "index.html") << index.str();
+  io::write_file_atomic(out / "index.html", index.str());
   return (out / "index.html").string();
 }
 

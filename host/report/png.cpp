@@ -2,26 +2,33 @@
 
 #include <png.h>
 
+#include "host/io/atomic_file.h"
+
 #include <cstdio>
+#include <string>
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
 
 namespace hoplan::report {
 
+namespace {
+void append_bytes(png_structp png, png_bytep data, png_size_t n) {
+  static_cast<std::string*>(png_get_io_ptr(png))->append(reinterpret_cast<const char*>(data), n);
+}
+void no_flush(png_structp) {}
+}  // namespace
+
 void write_png(const std::string& path, const RgbImage& image) {
-  const std::string tmp = path + ".tmp";
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  // Encoded in memory, then written whole (io::write_file_atomic).
+  std::string bytes;
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
   if (!png || !info || setjmp(png_jmpbuf(png))) {
     png_destroy_write_struct(&png, &info);
-    std::fclose(f);
-    std::filesystem::remove(tmp);
     throw std::runtime_error(path + ": PNG encoding failed");
   }
-  png_init_io(png, f);
+  png_set_write_fn(png, &bytes, append_bytes, no_flush);
   png_set_IHDR(png, info, static_cast<png_uint_32>(image.width), static_cast<png_uint_32>(image.height), 8,
                PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
@@ -30,8 +37,7 @@ void write_png(const std::string& path, const RgbImage& image) {
   }
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  if (std::fclose(f) != 0) throw std::runtime_error(path + ": write failed");
-  std::filesystem::rename(tmp, path);
+  io::write_file_atomic(path, bytes);
 }
 
 RgbImage read_png(const std::string& path) {

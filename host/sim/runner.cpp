@@ -1,4 +1,5 @@
 #include "host/sim/runner.h"
+#include "host/io/atomic_file.h"
 
 #include <atomic>
 #include <chrono>
@@ -94,9 +95,7 @@ nlohmann::json result_json(const nuplan::ScenarioRef& r, Challenge c, const std:
 
 void write_atomic(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());
-  const fs::path tmp = p.string() + ".tmp";
-  std::ofstream(tmp) << text;
-  fs::rename(tmp, p);
+  io::write_file_atomic(p, text);
 }
 
 }  // namespace
@@ -258,7 +257,7 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
     const auto& [challenge, planner] = key;
     const bool ols = challenge == "open_loop_boxes";
     const auto& cols = ols ? ols_columns() : cls_columns();
-    std::ofstream csv(fs::path(out_dir) / (challenge + "_" + planner + ".csv"));
+    std::ostringstream csv;
     csv << "scenario_type,token,log_name,succeeded,score";
     for (const auto& c : cols) csv << "," << c;
     csv << ",failure\n";
@@ -277,6 +276,7 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
       }
       csv << ",\"" << j.at("failure").get<std::string>() << "\"\n";
     }
+    write_atomic(fs::path(out_dir) / (challenge + "_" + planner + ".csv"), csv.str());
     const double final_score = rows.empty() ? 0.0 : total / static_cast<double>(rows.size());
     finals[planner][challenge] = final_score;
     md << "## " << challenge << ", planner " << planner << (rows.begin()->second.value("oracle", false) ? " (oracle)" : "") << "\n\n";
@@ -328,7 +328,7 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
   }
   const std::string text = "# hoplan simulation results\n\nFinal scores (x100, plain mean over all scenarios):\n\n" + head.str() + "\n" +
                            md.str().substr(std::string("# hoplan simulation results\n\n").size());
-  std::ofstream(fs::path(out_dir) / "summary.md") << text;
+  write_atomic(fs::path(out_dir) / "summary.md", text);
   return text;
 }
 

@@ -1,4 +1,5 @@
 #include "host/solver/problem_json.h"
+#include "host/io/atomic_file.h"
 
 #include <filesystem>
 #include <fstream>
@@ -163,15 +164,6 @@ nlohmann::json result_to_json(const Result& r) {
   return j;
 }
 
-void write_json(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw std::runtime_error(path + ": cannot open for writing");
-    f << j.dump(2) << "\n";
-    if (!f) throw std::runtime_error(path + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);
-}
+void write_json(const std::string& path, const nlohmann::json& j) { io::write_file_atomic(path, j.dump(2) + "\n"); }
 
 }  // namespace hoplan::solver

@@ -1,4 +1,5 @@
 #include "host/tensor/npy.h"
+#include "host/io/atomic_file.h"
 
 #include <cstdint>
 #include <cstdio>
@@ -17,20 +18,13 @@ void save_npy(const std::string& path, const Tensor& t) {
   const std::size_t preamble = 10;
   while ((preamble + header.size() + 1) % 64 != 0) header += ' ';
   header += '\n';
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw std::runtime_error(path + ": cannot open for writing");
-    const char magic[] = "\x93NUMPY\x01\x00";
-    f.write(magic, 8);
-    const std::uint16_t len = static_cast<std::uint16_t>(header.size());
-    f.put(static_cast<char>(len & 0xff));
-    f.put(static_cast<char>(len >> 8));
-    f.write(header.data(), static_cast<std::streamsize>(header.size()));
-    f.write(reinterpret_cast<const char*>(t.data()), static_cast<std::streamsize>(t.size() * sizeof(float)));
-    if (!f) throw std::runtime_error(path + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);
+  std::string bytes("\x93NUMPY\x01\x00", 8);
+  const std::uint16_t len = static_cast<std::uint16_t>(header.size());
+  bytes += static_cast<char>(len & 0xff);
+  bytes += static_cast<char>(len >> 8);
+  bytes += header;
+  bytes.append(reinterpret_cast<const char*>(t.data()), t.size() * sizeof(float));
+  io::write_file_atomic(path, bytes);
 }
 
 Tensor load_npy(const std::string& path) {

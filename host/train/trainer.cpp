@@ -1,4 +1,5 @@
 #include "host/train/trainer.h"
+#include "host/io/atomic_file.h"
 
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
@@ -95,13 +96,11 @@ Distributed init_distributed() {
 // ---- files ----
 
 void write_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    if (!f) throw TrainError("cannot write " + tmp);
+  try {
+    io::write_file_atomic(path, text);
+  } catch (const std::runtime_error& e) {
+    throw TrainError(e.what());
   }
-  fs::rename(tmp, path);
 }
 
 // The options that must match for a resume to continue the same run.
