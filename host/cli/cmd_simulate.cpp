@@ -20,6 +20,7 @@ struct SimulateArgs {
   int per_type = 0;
   int step_pictures = 0;
   bool all_tags = false;
+  bool retry_failed = false;
 };
 
 void run_simulate(const SimulateArgs& a) {
@@ -28,6 +29,7 @@ void run_simulate(const SimulateArgs& a) {
   o.planner_settings = a.settings;
   o.label = a.label;
   o.step_pictures_every = a.step_pictures;
+  o.retry_failed = a.retry_failed;
   {
     const auto names = sim::planner_names();
     if (std::find(names.begin(), names.end(), a.planner) == names.end()) sim::make_planner(a.planner);  // unknown: fails naming them
@@ -55,7 +57,8 @@ void run_simulate(const SimulateArgs& a) {
   ProgressBar bar("scenario runs");
   o.progress = [&](int d, int t) { bar.update(d, t); };
   const sim::RunSummary s = sim::run_benchmark(o);
-  std::cout << s.total << " scenario runs (" << s.skipped << " already done, skipped; " << s.failed << " failed) in " << s.wall_s << " s wall, "
+  for (const auto& e : s.write_errors) std::cerr << "not written: " << e << "\n";
+  std::cout << s.total << " scenario runs (" << s.skipped << " already done, skipped; " << (s.rerun_damaged ? std::to_string(s.rerun_damaged) + " damaged results run again; " : std::string()) << s.failed << " failed) in " << s.wall_s << " s wall, "
             << a.workers << " workers\n";
   if (s.wall_s > 0.0 && s.simulated_s > 0.0)
     std::cout << "  " << s.simulated_s << " s simulated: " << s.simulated_s / s.wall_s / std::max(1, a.workers)
@@ -90,6 +93,7 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--logs", a->logs, "Log names")->delimiter(',');
   cmd->add_option("--per-type", a->per_type, "At most N scenarios per type (equisampled)");
   cmd->add_flag("--all-tags", a->all_tags, "Every tagged type, not only the 14 challenge types");
+  cmd->add_flag("--retry-failed", a->retry_failed, "Run again the scenarios that failed in an earlier run into --out");
   cmd->add_option("--workers", a->workers, "Parallel workers (one planner each)")->check(CLI::PositiveNumber);
   cmd->add_option("--shard", a->shard, "Run the K-th of N deterministic slices (K/N)");
   cmd->callback([a] { run_simulate(*a); });

@@ -1,5 +1,9 @@
 #include "host/sim/runner.h"
-#include "host/io/atomic_file.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 
 #include <atomic>
 #include <chrono>
@@ -9,9 +13,12 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <cerrno>
+#include <cstring>
 #include <sstream>
 #include <thread>
 
+#include "host/io/atomic_file.h"
 #include "host/metrics/metrics.h"
 #include "host/nuplan/map_io.h"
 
@@ -100,8 +107,53 @@ void write_atomic(const fs::path& p, const std::string& text) {
 
 }  // namespace
 
+namespace {
+
+// An exclusive flock on a file in the run directory, held for the run's life.
+enum class ResultOnDisk { Missing, Damaged, Failed, Done };
+
+// What a rerun finds at a result's path: a whole result (of this token, with its score)
+// is done or failed; anything else is run again.
+ResultOnDisk read_result_state(const fs::path& path, const std::string& token) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return ResultOnDisk::Missing;
+  try {
+    std::ifstream f(path);
+    const nlohmann::json j = nlohmann::json::parse(f);
+    if (!j.is_object() || j.value("token", std::string()) != token || !j.contains("score") || !j.at("score").is_number() ||
+        !j.contains("succeeded") || !j.at("succeeded").is_boolean())
+      return ResultOnDisk::Damaged;
+    return j.at("succeeded").get<bool>() ? ResultOnDisk::Done : ResultOnDisk::Failed;
+  } catch (const std::exception&) {
+    return ResultOnDisk::Damaged;
+  }
+}
+
+class RunLock {
+ public:
+  explicit RunLock(const fs::path& path) {
+    fs::create_directories(path.parent_path());
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error(path.string() + ": cannot open the run lock: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw std::runtime_error(path.parent_path().string() + ": another hoplan simulate of this shard is writing into this run directory (" +
+                               path.filename().string() + " is locked); wait for it to finish or use another --out");
+    }
+  }
+  ~RunLock() { ::close(fd_); }
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+}  // namespace
+
 RunSummary run_benchmark(const RunOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
+  const RunLock run_lock(fs::path(o.out_dir) / (".lock-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards)));
   const nuplan::Dataset d = nuplan::open_dataset(o.scenarios_dir);
   const auto refs = shard_slice(nuplan::find_scenarios(d, o.filter), o.shard, o.shards);
   struct Job {
@@ -137,10 +189,15 @@ RunSummary run_benchmark(const RunOptions& o) {
       const Job& job = jobs[k];
       const auto& ref = refs[job.ref];
       const fs::path out = path_of(job);
-      if (fs::exists(out)) {
+      const ResultOnDisk existing = read_result_state(out, ref.token);
+      if (existing == ResultOnDisk::Done || (existing == ResultOnDisk::Failed && !o.retry_failed)) {
         std::lock_guard lock(sum_mu);
         ++sum.skipped;
       } else {
+        if (existing == ResultOnDisk::Damaged) {
+          std::lock_guard lock(sum_mu);
+          ++sum.rerun_damaged;
+        }
         const auto s0 = std::chrono::steady_clock::now();
         SimulationHistory h;
         std::unique_ptr<metrics::ScenarioMetrics> m;
@@ -167,9 +224,15 @@ RunSummary run_benchmark(const RunOptions& o) {
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
         nlohmann::json j = result_json(ref, job.challenge, o.planner_label(), planner->is_oracle(), h, m.get(), error, wall);
         j["metrics_s"] = metrics_s;
-        write_atomic(out, j.dump(1));
+        std::string write_error;
+        try {
+          write_atomic(out, j.dump(1));
+        } catch (const std::exception& e) {  // a worker must not terminate the run: count it, name it
+          write_error = e.what();
+        }
         std::lock_guard lock(sum_mu);
-        if (!error.empty() || h.failed) ++sum.failed;
+        if (!write_error.empty()) sum.write_errors.push_back(write_error);
+        if (!error.empty() || h.failed || !write_error.empty()) ++sum.failed;
         sum.simulated_s += sim_s;
         sum.metrics_s += metrics_s;
         for (double t : h.planner_runtimes_s) sum.planner_s += t;

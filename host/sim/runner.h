@@ -28,15 +28,22 @@ struct RunOptions {
   int workers = 1;
   int shard = 1, shards = 1;  // 1-based K of N
   std::string out_dir;
+  // A rerun skips the scenarios whose result file reads back as a whole result (a
+  // truncated or foreign file is run again); with retry_failed also those that failed.
+  bool retry_failed = false;
   std::function<void(int done, int total)> progress;
 };
 
 struct RunSummary {
-  int total = 0, skipped = 0, failed = 0;
+  int total = 0, skipped = 0, failed = 0, rerun_damaged = 0;  // rerun_damaged: result files that did not read back
+  std::vector<std::string> write_errors;  // results that could not be written (each also counted in failed)
   double wall_s = 0.0, simulated_s = 0.0, planner_s = 0.0, metrics_s = 0.0;
 };
 
 // Runs (or resumes) the benchmark; writes <out>/scenarios/<challenge>/<planner>/<token>.json.
+// A run holds <out>/.lock-<shard>-of-<shards> while it writes: a second run of the same
+// shard into the same directory is refused (other shards may share it: every file is
+// written whole, io::write_file_atomic).
 RunSummary run_benchmark(const RunOptions& options);
 
 // The scenario slice a shard runs: sorted by (log, token), every N-th from K-1.

@@ -1,6 +1,9 @@
 // Simulation against nuplan-devkit's own scores on nuplan-mini, determinism, failing
 // planners, and the runner (resume, shards that merge into one run's tables).
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -148,6 +151,25 @@ TEST(Runner, ResumesAndShardsMergeIntoTheTablesOfOneRun) {
   EXPECT_EQ(first.total, 6);
   EXPECT_EQ(first.failed, 0);
   EXPECT_EQ(run_benchmark(o).skipped, 6);  // re-running skips what is done
+  {
+    // ... but not a result that does not read back whole (a truncated write of an older
+    // hoplan, a foreign file), nor, with retry_failed, one that failed.
+    const fs::path dir = fs::path(o.out_dir) / "scenarios" / "closed_loop_nonreactive_agents" / "idm";
+    const fs::path victim = fs::directory_iterator(dir)->path();
+    fs::resize_file(victim, fs::file_size(victim) / 2);
+    const RunSummary again = run_benchmark(o);
+    EXPECT_EQ(again.skipped, 5);
+    EXPECT_EQ(again.rerun_damaged, 1);
+    std::ifstream f(victim);
+    nlohmann::json j = nlohmann::json::parse(f);
+    j["succeeded"] = false;
+    std::ofstream(victim) << j.dump();
+    EXPECT_EQ(run_benchmark(o).skipped, 6);  // a failure stays done unless asked
+    o.retry_failed = true;
+    EXPECT_EQ(run_benchmark(o).skipped, 5);
+    o.retry_failed = false;
+    EXPECT_EQ(run_benchmark(o).skipped, 6);  // and it succeeded this time
+  }
   const std::string whole = write_tables({o.out_dir}, (base / "whole_tables").string());
   std::vector<std::string> shards;
   for (int k = 1; k <= 2; ++k) {
@@ -171,6 +193,42 @@ TEST(Runner, ResumesAndShardsMergeIntoTheTablesOfOneRun) {
     EXPECT_NE(with_failure.find("over 4 scenarios (1 failed, counted as 0)"), std::string::npos) << with_failure;
     EXPECT_NE(with_failure.find("00000000000000ff (following_lane_with_lead): planner threw at iteration 7: boom"), std::string::npos);
   }
+  fs::remove_all(base);
+}
+
+// Two runs of one shard into one directory: the second is refused by name. A result that
+// cannot be written (the challenge's folder is a regular file) is a counted, named failure
+// of that scenario, not the end of the process.
+TEST(Runner, ASecondRunIntoTheSameDirectoryIsRefusedAndWriteErrorsAreCounted) {
+  const fs::path base = fs::temp_directory_path() / ("hoplan_runner_lock_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base / "run");
+  RunOptions o;
+  o.planner = "idm";
+  o.challenges = {Challenge::ClosedLoopNonReactive};
+  o.scenarios_dir = kMini;
+  o.workers = 2;
+  o.out_dir = (base / "run").string();
+  {
+    const int fd = ::open((base / "run" / ".lock-1-of-1").c_str(), O_RDWR | O_CREAT, 0644);
+    ASSERT_GE(fd, 0);
+    ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+    try {
+      run_benchmark(o);
+      ADD_FAILURE() << "a second run was let in";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("another hoplan simulate of this shard is writing into this run directory"), std::string::npos)
+          << e.what();
+    }
+    ::close(fd);
+  }
+  fs::create_directories(base / "run" / "scenarios");
+  std::ofstream(base / "run" / "scenarios" / "closed_loop_nonreactive_agents") << "not a directory";
+  const RunSummary s = run_benchmark(o);
+  EXPECT_EQ(s.total, 3);
+  EXPECT_EQ(s.failed, 3);
+  ASSERT_EQ(s.write_errors.size(), 3u);
+  EXPECT_NE(s.write_errors[0].find("closed_loop_nonreactive_agents"), std::string::npos) << s.write_errors[0];
   fs::remove_all(base);
 }
 
