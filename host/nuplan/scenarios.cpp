@@ -133,12 +133,20 @@ Dataset open_dataset(const std::string& root) {
   return d;
 }
 
-std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter) {
+std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter, std::vector<std::string>* unreadable) {
   std::vector<ScenarioRef> all;
   for (const std::string& path : dataset.logs) {
-    LogReader log(path);
-    auto refs = tagged_scenarios(log, filter);
-    all.insert(all.end(), refs.begin(), refs.end());
+    if (!filter.log_names.empty() &&
+        std::find(filter.log_names.begin(), filter.log_names.end(), std::filesystem::path(path).stem().string()) == filter.log_names.end())
+      continue;
+    try {
+      LogReader log(path);
+      auto refs = tagged_scenarios(log, filter);
+      all.insert(all.end(), refs.begin(), refs.end());
+    } catch (const std::exception& e) {
+      if (!unreadable) throw;
+      unreadable->push_back(e.what());
+    }
   }
   return apply_type_filters(std::move(all), filter);
 }

@@ -55,7 +55,11 @@ struct Dataset {
   std::vector<std::string> logs;
 };
 Dataset open_dataset(const std::string& root);
-std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter);
+// Logs the filter's log_names leave out are not opened. A log that cannot be opened or read
+// (truncated, not SQLite, a missing table...) throws, or, given `unreadable`, is listed there
+// ("path: why") and the others are searched.
+std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter,
+                                        std::vector<std::string>* unreadable = nullptr);
 
 // The scenario with this token, whatever its goal; throws std::invalid_argument
 // "<dataset root>: no scenario with token <token>" when there is none.

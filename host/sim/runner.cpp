@@ -155,7 +155,8 @@ RunSummary run_benchmark(const RunOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const RunLock run_lock(fs::path(o.out_dir) / (".lock-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards)));
   const nuplan::Dataset d = nuplan::open_dataset(o.scenarios_dir);
-  const auto refs = shard_slice(nuplan::find_scenarios(d, o.filter), o.shard, o.shards);
+  RunSummary sum;
+  const auto refs = shard_slice(nuplan::find_scenarios(d, o.filter, &sum.unreadable_logs), o.shard, o.shards);
   struct Job {
     size_t ref;
     Challenge challenge;
@@ -163,7 +164,6 @@ RunSummary run_benchmark(const RunOptions& o) {
   std::vector<Job> jobs;
   for (size_t i = 0; i < refs.size(); ++i)
     for (Challenge c : o.challenges) jobs.push_back({i, c});
-  RunSummary sum;
   sum.total = static_cast<int>(jobs.size());
   auto path_of = [&](const Job& j) {
     return fs::path(o.out_dir) / "scenarios" / challenge_name(j.challenge) / o.planner_label() / (refs[j.ref].token + ".json");

@@ -232,5 +232,35 @@ TEST(Runner, ASecondRunIntoTheSameDirectoryIsRefusedAndWriteErrorsAreCounted) {
   fs::remove_all(base);
 }
 
+// A log that cannot be read is named and its scenarios left out; the others are scored.
+// With --logs naming only good logs the bad one is not even opened.
+TEST(Runner, AnUnreadableLogIsNamedAndTheRestScored) {
+  const fs::path base = fs::temp_directory_path() / ("hoplan_runner_badlog_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  fs::create_directories(base);
+  fs::copy(kMini, base / "data_set", fs::copy_options::recursive);
+  fs::path some_log;
+  for (const auto& e : fs::recursive_directory_iterator(base / "data_set" / "data"))
+    if (e.path().extension() == ".db") some_log = e.path();
+  ASSERT_FALSE(some_log.empty());
+  std::ofstream(some_log.parent_path() / "0000.broken.db") << "this is not SQLite";
+  RunOptions o;
+  o.planner = "log_replay";
+  o.challenges = {Challenge::OpenLoop};
+  o.scenarios_dir = (base / "data_set").string();
+  o.out_dir = (base / "run").string();
+  const RunSummary s = run_benchmark(o);
+  EXPECT_EQ(s.total, 3);
+  EXPECT_EQ(s.failed, 0);
+  ASSERT_EQ(s.unreadable_logs.size(), 1u);
+  EXPECT_NE(s.unreadable_logs[0].find("0000.broken.db"), std::string::npos) << s.unreadable_logs[0];
+  o.filter.log_names = {some_log.stem().string()};
+  o.out_dir = (base / "run2").string();
+  const RunSummary only = run_benchmark(o);
+  EXPECT_TRUE(only.unreadable_logs.empty());
+  EXPECT_GE(only.total, 1);
+  fs::remove_all(base);
+}
+
 }  // namespace
 }  // namespace hoplan::sim
