@@ -184,5 +184,13 @@ add_test(NAME cli_report COMMAND hoplan report ${HOPLAN_CLI_RUN} --playbacks 2)
 set_tests_properties(cli_report PROPERTIES DEPENDS cli_simulate PASS_REGULAR_EXPRESSION "report/index.html")
 add_test(NAME cli_simulate_bad_planner COMMAND hoplan simulate --planner nope --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
 set_tests_properties(cli_simulate_bad_planner PROPERTIES WILL_FAIL TRUE)
+# A dataset with one log that is not SQLite: the others are scored, the bad one named, exit 2.
+set(HOPLAN_CLI_BADLOG ${CMAKE_CURRENT_BINARY_DIR}/cli_badlog)
+add_test(NAME cli_simulate_bad_log COMMAND sh -c
+         "rm -rf '${HOPLAN_CLI_BADLOG}' && cp -r '${HOPLAN_FIXTURES_DIR}/nuplan-mini' '${HOPLAN_CLI_BADLOG}' && echo junk > '${HOPLAN_CLI_BADLOG}/data/0000.broken.db' && \
+          $<TARGET_FILE:hoplan> simulate --planner log_replay --challenge ols --scenarios '${HOPLAN_CLI_BADLOG}' --out '${HOPLAN_CLI_BADLOG}-run'; \
+          code=$?; echo exit=$code; test $code -eq 2")
+set_tests_properties(cli_simulate_bad_log PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}"
+                     PASS_REGULAR_EXPRESSION "log skipped: .*0000.broken.db.*exit=2")
 set_tests_properties(cli_simulate_clean cli_simulate cli_simulate_resumes cli_merge cli_report cli_simulate_bad_planner
                      PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")

@@ -66,6 +66,10 @@ void run_simulate(const SimulateArgs& a) {
     std::cout << "  " << s.simulated_s << " s simulated: " << s.simulated_s / s.wall_s / std::max(1, a.workers)
               << "x real time per worker; planner " << s.planner_s << " s, metrics " << s.metrics_s << " s\n";
   std::cout << sim::write_tables({a.out}, a.out) << "tables: " << a.out << "/summary.md and " << a.out << "/<challenge>_<planner>.csv\n";
+  if (s.failed > 0 || !s.unreadable_logs.empty())
+    throw PartialFailure(std::to_string(s.failed) + " of " + std::to_string(s.total) + " scenario runs failed" +
+                         (s.unreadable_logs.empty() ? std::string() : ", " + std::to_string(s.unreadable_logs.size()) + " log(s) unreadable") +
+                         " (named above and in summary.md; counted as 0): exit code 2");
 }
 
 struct MergeArgs {

@@ -1,4 +1,5 @@
 #pragma once
+#include <stdexcept>
 // Subcommands of the `hoplan` command line: thin layers over the library.
 #include <CLI/CLI.hpp>
 #include <string>
@@ -6,6 +7,13 @@
 #include "host/gl/context.h"
 
 namespace hoplan::cli {
+
+// A command that finished its work but some of it failed (a scenario that could not be
+// simulated or written, a log that could not be read): hoplan prints it and exits 2.
+struct PartialFailure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 
 // --gl and --device, defaulting to HOPLAN_GL / HOPLAN_DEVICE.
 struct GlFlags {

@@ -1,4 +1,5 @@
 // hoplan: the planner runtime's command line.
+#include <csignal>
 #include <iostream>
 
 #include "host/cli/commands.h"
@@ -32,10 +33,16 @@ int main(int argc, char** argv) {
   hoplan::cli::add_render(app);
   hoplan::cli::add_simulate(app);
   hoplan::cli::add_cache(app);
+  // A file-size limit then fails the write that meets it (and names it) instead of
+  // killing the process half-way through a run.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const hoplan::cli::PartialFailure& e) {
+    std::cerr << "hoplan: " << e.what() << "\n";
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "hoplan: error: " << e.what() << "\n";
     return 1;
