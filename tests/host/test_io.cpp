@@ -50,6 +50,52 @@ TEST(Npy, BadFilesNameTheProblem) {
   EXPECT_NE(message().find("cannot open"), std::string::npos);
 }
 
+// A .npy with this header (version 1) and `data_bytes` zero bytes of data.
+void write_npy_raw(const std::string& path, const std::string& dict, std::size_t data_bytes) {
+  std::string header = dict;
+  while ((10 + header.size() + 1) % 64 != 0) header += ' ';
+  header += '\n';
+  std::ofstream f(path, std::ios::binary);
+  f.write("\x93NUMPY\x01\x00", 8);
+  f.put(static_cast<char>(header.size() & 0xff));
+  f.put(static_cast<char>(header.size() >> 8));
+  f << header << std::string(data_bytes, '\0');
+}
+
+// The header is parsed as the dict it is, and sizes are checked against the file before
+// anything is allocated.
+TEST(Npy, HeadersAreParsedNotSearched) {
+  const std::string p = temp_path("hdr.npy");
+  auto message = [&] {
+    try {
+      load_npy(p);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  write_npy_raw(p, "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }", 24);
+  EXPECT_EQ(message(), "no error");
+  EXPECT_EQ(load_npy(p).shape(), (Shape{1, 1, 2, 3}));
+  write_npy_raw(p, "{'descr': '<f4', 'fortran_order': False, 'shape': (-2, 3), }", 24);
+  EXPECT_NE(message().find("'shape' must hold non-negative integers"), std::string::npos) << message();
+  write_npy_raw(p, "{'descr': '<f8', 'note': \"'descr': '<f4'\", 'fortran_order': False, 'shape': (2,), }", 16);
+  EXPECT_NE(message().find("unknown field 'note'"), std::string::npos) << message();
+  write_npy_raw(p, "{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }", 16);
+  EXPECT_NE(message().find("'descr' must be '<f4'"), std::string::npos) << message();
+  write_npy_raw(p, "{'descr': '<f4', 'fortran_order': True, 'shape': (2,), }", 8);
+  EXPECT_NE(message().find("'fortran_order' must be False"), std::string::npos) << message();
+  write_npy_raw(p, "{'descr': '<f4', 'fortran_order': False, 'shape': (99999999999,), }", 8);
+  EXPECT_NE(message().find("exceeds 2^31 - 1"), std::string::npos) << message();
+  // A small file claiming 4 GB: refused before a byte is allocated.
+  write_npy_raw(p, "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000,), }", 4);
+  EXPECT_NE(message().find("needs more bytes than the file holds"), std::string::npos) << message();
+  EXPECT_NE(message().find(p), std::string::npos);
+  write_npy_raw(p, "{'descr': '<f4', 'fortran_order': False, 'shape': (65536, 65536, 65536, 65536), }", 4);
+  EXPECT_NE(message().find("needs more bytes than the file holds"), std::string::npos) << message();
+  std::filesystem::remove(p);
+}
+
 TEST(Png, DemoPictureIsWrittenAndReadable) {
   Tensor raster;
   ops::RasterOp op{ops::ComputeDevice()};
