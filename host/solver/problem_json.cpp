@@ -1,9 +1,11 @@
 #include "host/solver/problem_json.h"
-#include "host/io/atomic_file.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+
+#include "host/io/atomic_file.h"
 
 namespace hoplan::solver {
 namespace {
@@ -21,6 +23,24 @@ void optional_number(const nlohmann::json& obj, const char* key, double& out, co
                      const std::string& prefix) {
   if (obj.contains(key)) out = number(obj.at(key), file, prefix + "." + key);
 }
+
+// An object of known keys: a misspelt one ("weigths", "sigma_colision") is an error, not a default.
+void only_keys(const nlohmann::json& obj, std::initializer_list<const char*> keys, const std::string& file, const std::string& where) {
+  if (!obj.is_object()) bad(file, where, "expected an object");
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    bool known = false;
+    for (const char* k : keys) known = known || it.key() == k;
+    if (!known) {
+      std::string list;
+      for (const char* k : keys) list += std::string(list.empty() ? "" : ", ") + k;
+      bad(file, where.empty() ? it.key() : where + "." + it.key(), "unknown field (known: " + list + ")");
+    }
+  }
+}
+
+// The largest problem hoplan solves: 16 steps is the planner's; a file may hold more, but
+// not so many that setup alone blows through any time limit.
+constexpr std::size_t kMaxReferenceSteps = 400;
 
 std::vector<std::vector<WeightedPoint>> points(const nlohmann::json& j, const char* key, int steps,
                                                const std::string& file) {
@@ -51,6 +71,10 @@ ProblemFile parse_problem(const nlohmann::json& j, const std::string& file) {
   ProblemFile pf;
   Problem& p = pf.problem;
   if (!j.is_object()) bad(file, "(top level)", "expected an object");
+  only_keys(j, {"dt", "state", "reference", "collision_points", "heatmap_points", "bounds", "weights", "options", "solution", "initial_guess",
+                "state_columns", "control_columns", "status", "message", "iterations", "objective", "solve_ms", "max_dynamics_residual",
+                "max_bound_violation", "comment"},
+            file, "");
   if (j.contains("dt")) p.dt = number(j.at("dt"), file, "dt");
   if (!j.contains("state")) bad(file, "state", "missing");
   const auto& s = j.at("state");
@@ -63,6 +87,8 @@ ProblemFile parse_problem(const nlohmann::json& j, const std::string& file) {
     bad(file, "reference", "expected a non-empty array of [x, y, heading]");
   }
   const auto& ref = j.at("reference");
+  if (ref.size() > kMaxReferenceSteps)
+    bad(file, "reference", std::to_string(ref.size()) + " steps; at most " + std::to_string(kMaxReferenceSteps));
   for (std::size_t k = 0; k < ref.size(); ++k) {
     const std::string at = "reference[" + std::to_string(k) + "]";
     if (!ref[k].is_array() || ref[k].size() != 3) bad(file, at, "expected [x, y, heading]");
@@ -73,6 +99,7 @@ ProblemFile parse_problem(const nlohmann::json& j, const std::string& file) {
   p.heatmap = points(j, "heatmap_points", p.steps(), file);
   if (j.contains("bounds")) {
     const auto& b = j.at("bounds");
+    only_keys(b, {"curvature", "acceleration", "speed", "yaw_rate", "lateral_accel"}, file, "bounds");
     optional_number(b, "curvature", p.bounds.curvature, file, "bounds");
     optional_number(b, "acceleration", p.bounds.acceleration, file, "bounds");
     optional_number(b, "speed", p.bounds.speed, file, "bounds");
@@ -81,6 +108,9 @@ ProblemFile parse_problem(const nlohmann::json& j, const std::string& file) {
   }
   if (j.contains("weights")) {
     const auto& w = j.at("weights");
+    only_keys(w, {"imitation", "heading", "jerk", "curvature", "curvature_rate", "acceleration", "lateral_accel", "collision", "heatmap",
+                  "sigma_collision", "sigma_heatmap"},
+              file, "weights");
     Weights& x = p.weights;
     optional_number(w, "imitation", x.imitation, file, "weights");
     optional_number(w, "heading", x.heading, file, "weights");
@@ -96,10 +126,18 @@ ProblemFile parse_problem(const nlohmann::json& j, const std::string& file) {
   }
   if (j.contains("options")) {
     const auto& o = j.at("options");
+    only_keys(o, {"time_limit", "tolerance", "max_iterations"}, file, "options");
     optional_number(o, "time_limit", pf.options.time_limit, file, "options");
     optional_number(o, "tolerance", pf.options.tolerance, file, "options");
-    if (o.contains("max_iterations")) pf.options.max_iterations = static_cast<int>(number(o.at("max_iterations"), file, "options.max_iterations"));
+    if (!(pf.options.time_limit > 0.0) || !std::isfinite(pf.options.time_limit)) bad(file, "options.time_limit", "must be a positive number of seconds");
+    if (!(pf.options.tolerance > 0.0) || !std::isfinite(pf.options.tolerance)) bad(file, "options.tolerance", "must be positive");
+    if (o.contains("max_iterations")) {
+      const double m = number(o.at("max_iterations"), file, "options.max_iterations");
+      if (!(m >= 1.0 && m <= 100000.0) || m != std::floor(m)) bad(file, "options.max_iterations", "must be a whole number in [1, 100000]");
+      pf.options.max_iterations = static_cast<int>(m);
+    }
   }
+  if (!(p.dt > 0.0) || !std::isfinite(p.dt)) bad(file, "dt", "must be a positive number of seconds");
   return pf;
 }
 
@@ -109,7 +147,7 @@ ProblemFile read_problem(const std::string& path) {
   nlohmann::json j;
   try {
     f >> j;
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse errors and out-of-range numbers (1e999)
     throw std::runtime_error(path + ": not valid JSON: " + e.what());
   }
   return parse_problem(j, path);

@@ -319,6 +319,35 @@ TEST(ProblemJson, RoundTripAndFieldErrors) {
                        "weights": {"heatmap": null}})"),
             "p.json: weights.heatmap: expected a number, got null");
   EXPECT_THROW(read_problem("/nonexistent/problem.json"), std::runtime_error);
+  // Misspelt keys and out-of-range options are named, not ignored.
+  const std::string base = R"("state": {"x": 0, "y": 0, "heading": 0, "speed": 1}, "reference": [[1, 0, 0]])";
+  auto with = [&](const std::string& extra) { return message(("{" + base + ", " + extra + "}").c_str()); };
+  EXPECT_NE(with(R"("weigths": {"heatmap": 1})").find("p.json: weigths: unknown field"), std::string::npos) << with(R"("weigths": {})");
+  EXPECT_NE(with(R"("weights": {"sigma_colision": 1})").find("p.json: weights.sigma_colision: unknown field"), std::string::npos);
+  EXPECT_EQ(with(R"("options": {"max_iterations": 1e20})"), "p.json: options.max_iterations: must be a whole number in [1, 100000]");
+  EXPECT_EQ(with(R"("options": {"max_iterations": -5})"), "p.json: options.max_iterations: must be a whole number in [1, 100000]");
+  EXPECT_EQ(with(R"("options": {"time_limit": 0})"), "p.json: options.time_limit: must be a positive number of seconds");
+  EXPECT_EQ(with(R"("options": {"tolerance": -1e-6})"), "p.json: options.tolerance: must be positive");
+  EXPECT_EQ(with(R"("dt": 0)"), "p.json: dt: must be a positive number of seconds");
+  nlohmann::json big = nlohmann::json::parse("{" + base + "}");
+  big["reference"] = nlohmann::json::array();
+  for (int k = 0; k < 100000; ++k) big["reference"].push_back({k, 0, 0});
+  try {
+    parse_problem(big, "p.json");
+    ADD_FAILURE() << "100 k steps accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "p.json: reference: 100000 steps; at most 400");
+  }
+  // A number beyond double (1e999) is a named JSON error of the file.
+  const std::string path = (std::filesystem::temp_directory_path() / ("hoplan_p_" + std::to_string(::getpid()) + ".json")).string();
+  std::ofstream(path) << "{" << base << R"(, "dt": 1e999})";
+  try {
+    read_problem(path);
+    ADD_FAILURE() << "1e999 accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": not valid JSON"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
 }
 
 }  // namespace
