@@ -184,6 +184,13 @@ add_test(NAME cli_report COMMAND hoplan report ${HOPLAN_CLI_RUN} --playbacks 2)
 set_tests_properties(cli_report PROPERTIES DEPENDS cli_simulate PASS_REGULAR_EXPRESSION "report/index.html")
 add_test(NAME cli_simulate_bad_planner COMMAND hoplan simulate --planner nope --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
 set_tests_properties(cli_simulate_bad_planner PROPERTIES WILL_FAIL TRUE)
+# Arguments that used to be half-read: each is refused with its name.
+add_test(NAME cli_bad_shard COMMAND hoplan simulate --planner idm --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x --shard 1/2/3)
+set_tests_properties(cli_bad_shard PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--shard '1/2/3': expected K/N")
+add_test(NAME cli_bad_seed COMMAND hoplan synth --seed -1 --out x)
+set_tests_properties(cli_bad_seed PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--seed: a seed is a whole number")
+add_test(NAME cli_bad_workers COMMAND hoplan simulate --planner idm --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x --workers 0)
+set_tests_properties(cli_bad_workers PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--workers: Value 0 not in range 1 to 1024")
 # A dataset with one log that is not SQLite: the others are scored, the bad one named, exit 2.
 set(HOPLAN_CLI_BADLOG ${CMAKE_CURRENT_BINARY_DIR}/cli_badlog)
 add_test(NAME cli_simulate_bad_log COMMAND sh -c

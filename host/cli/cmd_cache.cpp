@@ -43,11 +43,11 @@ void add_cache(CLI::App& app) {
   auto a = std::make_shared<CacheArgs>();
   cmd->add_option("dataset", a->options.dataset, "Dataset directory (maps/ and data/)")->required();
   cmd->add_option("--out", a->options.out, "The cache file to write (SQLite)")->required();
-  cmd->add_option("--per-type", a->options.per_type, "At most this many frames per scenario type")->check(CLI::PositiveNumber);
-  cmd->add_option("--every", a->options.every, "Sample every K-th iteration (0.1 s) of each scenario")->check(CLI::PositiveNumber);
+  cmd->add_option("--per-type", a->options.per_type, "At most this many frames per scenario type")->check(CLI::Range(1, 100000000));
+  cmd->add_option("--every", a->options.every, "Sample every K-th iteration (0.1 s) of each scenario")->check(CLI::Range(1, 100000));
   cmd->add_option("--split", a->split, "Logs held out for validation, as val=FRACTION");
-  cmd->add_option("--seed", a->options.seed, "Seed of the split and of the per-type sampling");
-  cmd->add_option("--threads", a->options.threads, "Worker threads (0: all cores)");
+  cmd->add_option("--seed", a->options.seed, "Seed of the split and of the per-type sampling")->check(seed_validator());
+  cmd->add_option("--threads", a->options.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 1024));
   cmd->add_flag("--overwrite", a->options.overwrite, "Replace an existing cache");
   cmd->callback([a] { run_cache(*a); });
 }

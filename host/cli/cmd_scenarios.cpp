@@ -86,15 +86,16 @@ void add_synth(CLI::App& app) {
   auto* cmd = app.add_subcommand("synth", "Generate synthetic nuPlan-format scenarios (logs + map) with an expert driver");
   auto a = std::make_shared<SynthArgs>();
   cmd->add_option("--types", a->types, "Scenario types, or 'all' for the 14 Val14 types")->delimiter(',');
-  cmd->add_option("--per-type", a->per_type, "Scenarios per type")->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", a->seed, "Scenario seed: the same seeds give byte-identical files");
-  cmd->add_option("--town-seed", a->town_seed, "First town: towns are town-seed, town-seed + 1, ... (hold out towns by seed)");
-  cmd->add_option("--towns", a->towns, "Number of procedural towns the scenarios are dealt over")->check(CLI::PositiveNumber);
+  cmd->add_option("--per-type", a->per_type, "Scenarios per type")->check(CLI::Range(1, 1000000));
+  cmd->add_option("--seed", a->seed, "Scenario seed: the same seeds give byte-identical files")->check(seed_validator());
+  cmd->add_option("--town-seed", a->town_seed, "First town: towns are town-seed, town-seed + 1, ... (hold out towns by seed)")
+      ->check(seed_validator());
+  cmd->add_option("--towns", a->towns, "Number of procedural towns the scenarios are dealt over")->check(CLI::Range(1, 10000));
   cmd->add_option("--density", a->density, "Traffic density (1: about one vehicle per 24 m of lane)")->check(CLI::Range(0.05, 4.0));
   cmd->add_option("--obstructions", a->obstructions, "Double-parked cars and work zones per km of the ego route's kerb lanes")
       ->check(CLI::Range(0.0, 20.0));
   cmd->add_option("--out", a->out, "Output directory (data/ and maps/ in nuPlan's layout)")->required();
-  cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)");
+  cmd->add_option("--threads", a->threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 1024));
   cmd->add_flag("--overwrite", a->overwrite, "Replace an existing output directory");
   cmd->add_flag("--stats", a->stats, "Print what the suite holds: towns, agents in view, the expert's signals and decisions");
   cmd->callback([a] { run_synth(*a); });

@@ -1,6 +1,7 @@
 // hoplan simulate: a planner over a scenario set in OLS / CLS-NR / CLS-R, scored as nuPlan.
 // hoplan merge: the tables of several runs (shards) as one run would give them.
 #include <algorithm>
+#include <charconv>
 #include <iostream>
 #include <sstream>
 
@@ -45,14 +46,16 @@ void run_simulate(const SimulateArgs& a) {
   o.workers = a.workers;
   o.out_dir = a.out;
   {
+    // K/N exactly: two whole numbers, nothing else ("1/2/3" and "1x/2" are refused).
     const auto slash = a.shard.find('/');
-    try {
-      if (slash == std::string::npos) throw std::invalid_argument("");
-      o.shard = std::stoi(a.shard.substr(0, slash));
-      o.shards = std::stoi(a.shard.substr(slash + 1));
-    } catch (...) {
-      throw std::invalid_argument("--shard '" + a.shard + "': expected K/N, e.g. 3/8");
-    }
+    auto whole = [](std::string_view t, int& out) {
+      const auto r = std::from_chars(t.data(), t.data() + t.size(), out);
+      return !t.empty() && r.ec == std::errc() && r.ptr == t.data() + t.size();
+    };
+    const std::string_view text(a.shard);
+    if (slash == std::string::npos || !whole(text.substr(0, slash), o.shard) || !whole(text.substr(slash + 1), o.shards) ||
+        o.shards < 1 || o.shard < 1 || o.shard > o.shards)
+      throw std::invalid_argument("--shard '" + a.shard + "': expected K/N with 1 <= K <= N, e.g. 3/8");
   }
   ProgressBar bar("scenario runs");
   o.progress = [&](int d, int t) { bar.update(d, t); };
@@ -97,10 +100,10 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--types", a->types, "Scenario types")->delimiter(',');
   cmd->add_option("--tokens", a->tokens, "Scenario tokens")->delimiter(',');
   cmd->add_option("--logs", a->logs, "Log names")->delimiter(',');
-  cmd->add_option("--per-type", a->per_type, "At most N scenarios per type (equisampled)");
+  cmd->add_option("--per-type", a->per_type, "At most N scenarios per type (equisampled)")->check(CLI::Range(1, 1000000));
   cmd->add_flag("--all-tags", a->all_tags, "Every tagged type, not only the 14 challenge types");
   cmd->add_flag("--retry-failed", a->retry_failed, "Run again the scenarios that failed in an earlier run into --out");
-  cmd->add_option("--workers", a->workers, "Parallel workers (one planner each)")->check(CLI::PositiveNumber);
+  cmd->add_option("--workers", a->workers, "Parallel workers (one planner each)")->check(CLI::Range(1, 1024));
   cmd->add_option("--shard", a->shard, "Run the K-th of N deterministic slices (K/N)");
   cmd->callback([a] { run_simulate(*a); });
 

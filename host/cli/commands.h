@@ -14,6 +14,18 @@ struct PartialFailure : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A seed: digits only (CLI11's NonNegativeNumber would let "-1" wrap into a uint64 and
+// print its range as a 309-digit number).
+inline CLI::Validator seed_validator() {
+  return CLI::Validator(
+      [](std::string& s) {
+        if (s.empty() || s.size() > 19 || s.find_first_not_of("0123456789") != std::string::npos)
+          return "a seed is a whole number from 0 to 9999999999999999999, got '" + s + "'";
+        return std::string();
+      },
+      "SEED");
+}
+
 
 // --gl and --device, defaulting to HOPLAN_GL / HOPLAN_DEVICE.
 struct GlFlags {

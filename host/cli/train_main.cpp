@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "host/cli/commands.h"
 #include "host/train/trainer.h"
 
 int main(int argc, char** argv) {
@@ -22,8 +23,8 @@ int main(int argc, char** argv) {
   app.add_option("--out", o.out_dir, "Run directory: checkpoint.pt, model.safetensors, train.csv, val.csv, loss.png");
   app.add_option("--evaluate", evaluate, "Instead of training: this model on the cache's val split (--val-frames of them)");
   app.add_option("--preset", o.preset, "Network preset: hoplan-r18-small | hoplan-r50");
-  app.add_option("--epochs", o.epochs, "Epochs")->check(CLI::PositiveNumber);
-  app.add_option("--batch", o.batch, "Global batch size (split over ranks)")->check(CLI::PositiveNumber);
+  app.add_option("--epochs", o.epochs, "Epochs")->check(CLI::Range(1, 100000));
+  app.add_option("--batch", o.batch, "Global batch size (split over ranks)")->check(CLI::Range(1, 65536));
   app.add_option("--lr", o.lr, "Adam learning rate")->check(CLI::PositiveNumber);
   app.add_option("--weight-decay", o.weight_decay, "Adam weight decay (L2)")->check(CLI::NonNegativeNumber);
   app.add_option("--milestones", o.milestones, "Fractions of the epochs where the learning rate drops by --gamma")->delimiter(',');
@@ -33,9 +34,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-heatmap", no_heatmap, "Ablation: lambda_hm = 0 (paper Table 1)");
   app.add_option("--lambda-occupancy", o.losses.occupancy, "lambda_occ");
   app.add_option("--imitation-alpha", o.losses.imitation_alpha, "alpha of the imitation loss's weights exp(t / (alpha T))");
-  app.add_option("--seed", o.seed, "Seed: initialisation, order, perturbations");
-  app.add_option("--workers", o.loader_workers, "Loader threads")->check(CLI::PositiveNumber);
-  app.add_option("--threads", o.threads, "Torch threads (0: torch's default)");
+  app.add_option("--seed", o.seed, "Seed: initialisation, order, perturbations")->check(hoplan::cli::seed_validator());
+  app.add_option("--workers", o.loader_workers, "Loader threads")->check(CLI::Range(1, 1024));
+  app.add_option("--threads", o.threads, "Torch threads (0: torch's default)")->check(CLI::Range(0, 1024));
   app.add_option("--checkpoint-minutes", o.checkpoint_minutes, "Minutes between checkpoints")->check(CLI::PositiveNumber);
   app.add_option("--val-frames", o.val_frames, "Validation frames per epoch");
   app.add_option("--max-steps", o.max_steps, "Stop after this many steps in all (0: run every epoch)");
