@@ -118,6 +118,19 @@ GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::st
                            std::to_string(kMaxDraws) + " draws: " + last_reason);
 }
 
+namespace {
+// What --overwrite may delete: a directory holding only data/ and maps/ (what a suite is),
+// or nothing at all; a home directory or a source tree passed by mistake is not that.
+bool looks_like_a_suite(const fs::path& dir) {
+  if (!fs::is_directory(dir)) return false;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (!(e.is_directory() && (name == "data" || name == "maps"))) return false;
+  }
+  return true;
+}
+}  // namespace
+
 SuiteSummary generate_suite(const SuiteOptions& opt) {
   if (opt.out_dir.empty()) throw std::invalid_argument("synth: no output directory");
   if (opt.per_type < 1) throw std::invalid_argument("synth: --per-type must be at least 1");
@@ -126,6 +139,9 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
   const fs::path out(opt.out_dir);
   if (fs::exists(out) && !opt.overwrite)
     throw std::invalid_argument(opt.out_dir + ": already exists (pass --overwrite to replace it)");
+  if (fs::exists(out) && !looks_like_a_suite(out))
+    throw std::invalid_argument(opt.out_dir + ": --overwrite replaces only a dataset hoplan synth wrote (data/ and maps/ and nothing else); "
+                                "this directory holds other files, so it is left alone");
   fs::path tmp = out;
   tmp += ".partial-" + std::to_string(::getpid());
   fs::remove_all(tmp);

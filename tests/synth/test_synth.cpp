@@ -478,6 +478,16 @@ TEST(Suite, RefusesToOverwriteAndLeavesNothingHalfWritten) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("already exists"), std::string::npos);
   }
+  // --overwrite replaces a suite, never a directory holding anything else.
+  std::ofstream(out / "thesis.tex") << "years of work";
+  o.overwrite = true;
+  try {
+    generate_suite(o);
+    ADD_FAILURE() << "--overwrite deleted a directory that was not a suite";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("this directory holds other files"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::exists(out / "thesis.tex"));
   for (const auto& e : fs::directory_iterator(fs::temp_directory_path()))
     EXPECT_EQ(e.path().filename().string().find(out.filename().string() + ".partial"), std::string::npos);
   fs::remove_all(out);
