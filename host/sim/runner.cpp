@@ -339,7 +339,6 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
       }
       csv << ",\"" << j.at("failure").get<std::string>() << "\"\n";
     }
-    write_atomic(fs::path(out_dir) / (challenge + "_" + planner + ".csv"), csv.str());
     const double final_score = rows.empty() ? 0.0 : total / static_cast<double>(rows.size());
     finals[planner][challenge] = final_score;
     md << "## " << challenge << ", planner " << planner << (rows.begin()->second.value("oracle", false) ? " (oracle)" : "") << "\n\n";
@@ -372,6 +371,7 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
       all.insert(all.end(), js.begin(), js.end());
     }
     row("final_score", all);
+    write_atomic(fs::path(out_dir) / (challenge + "_" + planner + ".csv"), csv.str());
     md << "\n";
     std::vector<std::string> failures;
     for (const auto& [token, j] : rows)

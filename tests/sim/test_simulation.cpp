@@ -180,6 +180,15 @@ TEST(Runner, ResumesAndShardsMergeIntoTheTablesOfOneRun) {
   }
   const std::string merged = write_tables(shards, (base / "merged_tables").string());
   EXPECT_EQ(merged, whole);
+  {
+    // The CSV: a header, a row per scenario, per type, and the final score last.
+    std::ifstream csv(base / "whole_tables" / "closed_loop_nonreactive_agents_idm.csv");
+    std::string line, last;
+    int lines = 0;
+    while (std::getline(csv, line)) last = line, ++lines;
+    EXPECT_EQ(last.rfind("final_score,", 0), 0u) << last;
+    EXPECT_GE(lines, 1 + 3 + 1 + 1);
+  }
   EXPECT_NE(whole.find("| idm |"), std::string::npos);
   // A failed scenario counts as 0 in the mean and is named, never dropped.
   {
