@@ -456,6 +456,17 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
       *field = value;
       return;
     }
+  if (key == "object_horizon") {
+    if (value != std::floor(value) || value < 1 || value > 16)
+      throw std::invalid_argument("planner option 'object_horizon': knots in [1, 16], got '" + text + "'");
+    c.object_check_config.horizon = static_cast<int>(value);
+    return;
+  }
+  if (key == "object_front" || key == "object_side") {
+    if (value > 5.0) throw std::invalid_argument("planner option '" + key + "': metres in [0, 5], got '" + text + "'");
+    (key == "object_front" ? c.object_check_config.front : c.object_check_config.side) = value;
+    return;
+  }
   if (key == "tracked_occupancy") {
     if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'tracked_occupancy': 0 or 1, got '" + text + "'");
     c.tracked_occupancy = value == 1.0;
@@ -480,7 +491,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, object_check, tracked_occupancy)");
+                              "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

@@ -3,6 +3,8 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -313,8 +315,23 @@ class PostSolverNlp : public Ipopt::TNLP {
   bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number, Number, Number, Number,
                              Number, Index, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     iterations_ = iter;
+    // The time limit on this thread's CPU time: Ipopt's own max_cpu_time is the whole
+    // process's, so with several workers (each planner on its own thread) the other
+    // workers' network threads used up this solve's budget (a third of the judging suite's
+    // steps fell back at --workers 2).
+    if (thread_cpu_seconds() > cpu_deadline_) {
+      timed_out_ = true;
+      return false;
+    }
     return true;
   }
+  static double thread_cpu_seconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+  double cpu_deadline_ = INFINITY;
+  bool timed_out_ = false;
 
   Ipopt::SolverReturn status_ = Ipopt::INTERNAL_ERROR;
   std::vector<double> solution_;
@@ -523,7 +540,9 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   // Solutions must satisfy the dynamics to 1e-6 (what "feasible" means in Result).
   app->Options()->SetNumericValue("constr_viol_tol", 1e-8);
   app->Options()->SetIntegerValue("max_iter", options.max_iterations);
-  app->Options()->SetNumericValue("max_cpu_time", options.time_limit);
+  // The time limit is checked per iteration on this thread's CPU clock (intermediate_callback);
+  // Ipopt's process-wide max_cpu_time stays as a far backstop.
+  app->Options()->SetNumericValue("max_cpu_time", std::max(1.0, 100.0 * options.time_limit));
   // Monotone barrier updates: ~20% faster here than the adaptive quality-function
   // oracle, whose extra linear solves cost more than the iterations they save.
   app->Options()->SetStringValue("mu_strategy", "monotone");
@@ -550,8 +569,10 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
     Ipopt::ApplicationReturnStatus st;
     {
       std::lock_guard lock(mumps);
+      nlp->cpu_deadline_ = PostSolverNlp::thread_cpu_seconds() + options.time_limit;
       st = app->OptimizeTNLP(nlp);
     }
+    if (st == Ipopt::User_Requested_Stop && nlp->timed_out_) st = Ipopt::Maximum_CpuTime_Exceeded;
     result.iterations = nlp->iterations_;
     const Layout l{p.steps()};
     const bool have = static_cast<int>(nlp->solution_.size()) == l.variables();
