@@ -62,7 +62,7 @@ struct Weights {
 };
 
 struct SolverOptions {
-  double time_limit = 0.05;  // seconds of Ipopt CPU time
+  double time_limit = 0.05;  // seconds of the solving thread's CPU time (checked every Ipopt iteration)
   int max_iterations = 100;
   double tolerance = 1e-6;
   bool derivative_check = false;  // Ipopt's second-order derivative test (slow; for tests)
