@@ -308,7 +308,15 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
       } catch (const std::exception& ex) {
         throw std::invalid_argument(e.path().string() + ": not valid JSON: " + ex.what());
       }
-      results[{j.at("challenge").get<std::string>(), j.at("planner").get<std::string>()}].emplace(j.at("token").get<std::string>(), j);
+      // A stray or foreign JSON is named with the field it lacks.
+      for (const char* key : {"challenge", "planner", "token", "scenario_type", "log_name", "succeeded", "score", "failure"})
+        if (!j.is_object() || !j.contains(key))
+          throw std::invalid_argument(e.path().string() + ": not a scenario result (no field '" + key + "')");
+      try {
+        results[{j.at("challenge").get<std::string>(), j.at("planner").get<std::string>()}].emplace(j.at("token").get<std::string>(), j);
+      } catch (const nlohmann::json::exception& ex) {
+        throw std::invalid_argument(e.path().string() + ": not a scenario result: " + ex.what());
+      }
     }
   }
   fs::create_directories(out_dir);

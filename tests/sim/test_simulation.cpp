@@ -199,6 +199,15 @@ TEST(Runner, ResumesAndShardsMergeIntoTheTablesOfOneRun) {
                      {"failure", "planner threw at iteration 7: boom"}, {"score", 0.0}};
     std::ofstream(failed / "00000000000000ff.json") << j.dump();
     const std::string with_failure = write_tables({(base / "whole").string(), (base / "failed").string()}, (base / "failed_tables").string());
+    // A stray JSON among the results is named with what it lacks.
+    std::ofstream(failed / "notes.json") << R"({"todo": "check these"})";
+    try {
+      write_tables({(base / "failed").string()}, (base / "stray_tables").string());
+      ADD_FAILURE() << "a stray JSON was read as a result";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("notes.json: not a scenario result (no field 'challenge')"), std::string::npos) << e.what();
+    }
+    fs::remove(failed / "notes.json");
     EXPECT_NE(with_failure.find("over 4 scenarios (1 failed, counted as 0)"), std::string::npos) << with_failure;
     EXPECT_NE(with_failure.find("00000000000000ff (following_lane_with_lead): planner threw at iteration 7: boom"), std::string::npos);
   }
