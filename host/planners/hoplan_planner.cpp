@@ -275,17 +275,20 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
   const double length = v.length() + check.front, width = v.width + 2.0 * check.side;
   const double centre = 0.5 * (v.front_length + check.front - v.rear_length);
   const std::size_t last = std::min(knots.size(), static_cast<std::size_t>(check.horizon) + 1);
+  // Objects behind the ego now are left out once, not at every knot.
+  std::vector<const scene::TrackedObject*> ahead;
+  for (const auto& o : objects)
+    if (scene::to_local(ego, o.center.point()).x >= -v.rear_length) ahead.push_back(&o);
   for (std::size_t k = 1; k < last; ++k) {
     const scene::Point at = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
     const scene::Pose knot{at.x, at.y, ego.heading + knots[k].heading};
     const scene::Point c = scene::to_global(knot, scene::Point{centre, 0.0});
     const auto ego_box = scene::box_corners(scene::Pose{c.x, c.y, knot.heading}, length, width);
     const double t = dt * static_cast<double>(k);
-    for (const auto& o : objects) {
-      if (scene::to_local(ego, o.center.point()).x < -v.rear_length) continue;  // behind the ego now
-      const scene::Pose moved{o.center.x + o.vx * t, o.center.y + o.vy * t, o.center.heading};
+    for (const scene::TrackedObject* o : ahead) {
+      const scene::Pose moved{o->center.x + o->vx * t, o->center.y + o->vy * t, o->center.heading};
       if (scene::to_local(knot, moved.point()).x <= 0.0) continue;  // not ahead of the knot
-      if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o.length, o.width))) return k;
+      if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o->length, o->width))) return k;
     }
   }
   return std::nullopt;

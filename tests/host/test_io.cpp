@@ -17,6 +17,16 @@ std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("hoplan_test_" + std::to_string(::getpid()) + "_" + name)).string();
 }
 
+// load_npy's error message for the file, or "no error".
+std::string npy_error(const std::string& path) {
+  try {
+    load_npy(path);
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
 TEST(Npy, RoundTrip) {
   Tensor t({1, 2, 3, 4});
   for (std::size_t i = 0; i < t.size(); ++i) t.data()[i] = static_cast<float>(i) - 3.5f;
@@ -31,14 +41,7 @@ TEST(Npy, RoundTrip) {
 
 TEST(Npy, BadFilesNameTheProblem) {
   const std::string p = temp_path("bad.npy");
-  auto message = [&] {
-    try {
-      load_npy(p);
-    } catch (const std::runtime_error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  auto message = [&] { return npy_error(p); };
   { std::ofstream(p) << "not numpy"; }
   EXPECT_NE(message().find("bad magic"), std::string::npos);
   Tensor t({1, 1, 2, 2});
@@ -66,14 +69,7 @@ void write_npy_raw(const std::string& path, const std::string& dict, std::size_t
 // anything is allocated.
 TEST(Npy, HeadersAreParsedNotSearched) {
   const std::string p = temp_path("hdr.npy");
-  auto message = [&] {
-    try {
-      load_npy(p);
-    } catch (const std::runtime_error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  auto message = [&] { return npy_error(p); };
   write_npy_raw(p, "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }", 24);
   EXPECT_EQ(message(), "no error");
   EXPECT_EQ(load_npy(p).shape(), (Shape{1, 1, 2, 3}));
