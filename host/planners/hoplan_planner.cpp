@@ -115,13 +115,21 @@ void static_object_scene(std::span<const scene::TrackedObject> objects, const sc
   }
 }
 
+namespace {
+// Behind the ego's rear bumper now: braking does not avoid such an object, so neither the
+// tracked occupancy nor the object check considers it.
+bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o) {
+  return scene::to_local(ego, o.center.point()).x < -scene::kPacifica.rear_length;
+}
+}  // namespace
+
 void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid, int steps,
                          double dt, kernels::RasterScene& out) {
   out.clear();
   const scene::Aabb view = grid_view(grid, 5.0);
   for (const auto& o : objects) {
     if (!scene::is_agent(o.type)) continue;
-    if (scene::to_local(ego, o.center.point()).x < -scene::kPacifica.rear_length) continue;  // behind the ego now
+    if (behind_ego(ego, o)) continue;
     const double heading = scene::wrap_angle(o.center.heading - ego.heading);
     for (int t = 0; t < steps; ++t) {
       const double time = dt * (t + 1);
@@ -278,7 +286,7 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
   // Objects behind the ego now are left out once, not at every knot.
   std::vector<const scene::TrackedObject*> ahead;
   for (const auto& o : objects)
-    if (scene::to_local(ego, o.center.point()).x >= -v.rear_length) ahead.push_back(&o);
+    if (!behind_ego(ego, o)) ahead.push_back(&o);
   for (std::size_t k = 1; k < last; ++k) {
     const scene::Point at = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
     const scene::Pose knot{at.x, at.y, ego.heading + knots[k].heading};
