@@ -231,20 +231,66 @@ StopProfile stop_profile(double v0, double a0, double decel, double max_jerk, do
 
 }  // namespace
 
+namespace {
+
+// The knots' polyline, by arc length: where a plan's path goes, whatever its speed.
+class KnotPath {
+ public:
+  explicit KnotPath(const std::vector<solver::State>& k) : k_(k), arc_{0.0} {
+    for (std::size_t i = 1; i < k.size(); ++i) arc_.push_back(arc_.back() + std::hypot(k[i].x - k[i - 1].x, k[i].y - k[i - 1].y));
+  }
+  double arc(std::size_t i) const { return arc_[i]; }
+  double length() const { return arc_.back(); }
+  // The point at arc s (straight on beyond the end; along the first heading if the knots
+  // do not move), its heading the segment's.
+  solver::State at(double s) const {
+    std::size_t i = 1;
+    while (i + 1 < k_.size() && arc_[i] < s) ++i;
+    if (k_.size() < 2 || arc_[i] - arc_[i - 1] < 1e-9)
+      return solver::State{k_[0].x + s * std::cos(k_[0].heading), k_[0].y + s * std::sin(k_[0].heading), k_[0].heading, 0.0};
+    const double u = (s - arc_[i - 1]) / (arc_[i] - arc_[i - 1]);
+    const solver::State &a = k_[i - 1], &b = k_[i];
+    return solver::State{a.x + u * (b.x - a.x), a.y + u * (b.y - a.y), std::atan2(b.y - a.y, b.x - a.x), 0.0};
+  }
+  // The nearest point of the polyline to p: its arc, signed lateral offset (left +) and
+  // the segment's heading. Before the start and beyond the end the first and last
+  // segments run on straight, so a point ahead of a short plan still projects.
+  struct Projection {
+    double arc, lateral, heading;
+  };
+  std::optional<Projection> project(scene::Point p) const {
+    std::optional<Projection> best;
+    double best_d = INFINITY;
+    for (std::size_t i = 1; i < k_.size(); ++i) {
+      const double len = arc_[i] - arc_[i - 1];
+      if (len < 1e-9) continue;
+      const double tx = (k_[i].x - k_[i - 1].x) / len, ty = (k_[i].y - k_[i - 1].y) / len;
+      double u = (p.x - k_[i - 1].x) * tx + (p.y - k_[i - 1].y) * ty;
+      const bool first = !best, last = i + 1 == k_.size();
+      u = std::min(last ? INFINITY : len, std::max(first ? -INFINITY : 0.0, u));
+      const double lat = -(p.x - k_[i - 1].x) * ty + (p.y - k_[i - 1].y) * tx;
+      const double dx = p.x - (k_[i - 1].x + u * tx), dy = p.y - (k_[i - 1].y + u * ty);
+      const double d = std::hypot(dx, dy);
+      if (d < best_d) {
+        best_d = d;
+        best = Projection{arc_[i - 1] + u, lat, std::atan2(ty, tx)};
+      }
+    }
+    return best;
+  }
+
+ private:
+  const std::vector<solver::State>& k_;
+  std::vector<double> arc_;
+};
+
+}  // namespace
+
 solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt, double a0, double max_jerk) {
   const auto& k = plan.states;
   if (k.empty()) throw std::invalid_argument("stop_along: an empty plan");
-  std::vector<double> arc{0.0};
-  for (std::size_t i = 1; i < k.size(); ++i) arc.push_back(arc.back() + std::hypot(k[i].x - k[i - 1].x, k[i].y - k[i - 1].y));
-  // A point at arc length s on the knots' polyline (straight on beyond its end).
-  auto at = [&](double s) {
-    std::size_t i = 1;
-    while (i + 1 < k.size() && arc[i] < s) ++i;
-    if (k.size() < 2 || arc[i] - arc[i - 1] < 1e-9) return solver::State{k[0].x + s * std::cos(k[0].heading), k[0].y + s * std::sin(k[0].heading), k[0].heading, 0.0};
-    const double u = (s - arc[i - 1]) / (arc[i] - arc[i - 1]);
-    const solver::State &a = k[i - 1], &b = k[i];
-    return solver::State{a.x + u * (b.x - a.x), a.y + u * (b.y - a.y), std::atan2(b.y - a.y, b.x - a.x), 0.0};
-  };
+  const KnotPath path(k);
+  auto at = [&](double s) { return path.at(s); };
   const double v0 = std::max(0.0, k[0].speed);
   // The gentlest deceleration whose stop lies within stop_arc (bisection: the distance
   // falls as the deceleration grows); max_decel when even that overshoots.
@@ -272,6 +318,70 @@ solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, d
     st.speed = prof.v[i];
     out.states.push_back(st);
     if (i + 1 < k.size()) out.controls.emplace_back(0.0, (prof.v[i + 1] - prof.v[i]) / dt);
+  }
+  return out;
+}
+
+std::optional<PathLead> lead_on_plan(const scene::Pose& ego, const std::vector<solver::State>& knots,
+                                    std::span<const scene::TrackedObject> objects, const LeadRule& rule) {
+  if (knots.size() < 2) return std::nullopt;
+  const KnotPath path(knots);
+  const double half_width = 0.5 * scene::kPacifica.width;
+  std::optional<PathLead> best;
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const scene::TrackedObject& o = objects[i];
+    if (o.type != scene::ObjectType::Vehicle && o.type != scene::ObjectType::Bicycle) continue;
+    const scene::Point c = scene::to_local(ego, o.center.point());
+    const auto proj = path.project(c);
+    if (!proj || proj->arc <= 0.0 || proj->arc > path.length() + rule.beyond) continue;
+    if (std::abs(proj->lateral) > half_width + 0.5 * o.width + rule.lateral_margin) continue;
+    const double rel = scene::wrap_angle(o.center.heading - ego.heading - proj->heading);
+    if (std::abs(rel) > rule.max_heading) continue;
+    // Its velocity along the path there (a car backing towards the ego counts as 0).
+    const double heading = ego.heading + proj->heading;
+    const double along = std::max(0.0, o.vx * std::cos(heading) + o.vy * std::sin(heading));
+    if (!best || proj->arc < best->arc) best = PathLead{proj->arc, along, 0.5 * o.length, i};
+  }
+  return best;
+}
+
+solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& lead, const IdmParameters& idm, double dt, double a0,
+                               double max_jerk) {
+  const auto& k = plan.states;
+  if (k.size() < 2) throw std::invalid_argument("follow_lead: a plan of fewer than 2 knots");
+  const KnotPath path(k);
+  const IdmParameters& p = idm;
+  const double front = scene::kPacifica.front_length;
+  const double h = 0.1;  // integration step, s
+  const int per = std::max(1, static_cast<int>(std::lround(dt / h)));
+  solver::Trajectory out;
+  out.states.push_back(k[0]);
+  double s = 0.0, v = std::max(0.0, k[0].speed), a = a0;
+  for (std::size_t i = 1; i < k.size(); ++i) {
+    for (int q = 1; q <= per; ++q) {
+      const double t = dt * static_cast<double>(i - 1) + h * q;
+      const double gap = lead.arc + lead.speed * t - lead.half_length - (s + front);
+      const double target = idm_acceleration(p, v, gap, lead.speed);
+      a = std::isfinite(max_jerk) ? std::clamp(target, a - max_jerk * h, a + max_jerk * h) : target;
+      a = std::max(a, -p.decel_max);
+      const double v1 = std::max(0.0, v + a * h);
+      s += 0.5 * (v + v1) * h;
+      v = v1;
+      // Never ahead of the plan: the plan's arc and speed at t, linear between its knots.
+      const double u = static_cast<double>(q) / per;
+      const double plan_s = path.arc(i - 1) + u * (path.arc(i) - path.arc(i - 1));
+      if (s > plan_s) {
+        s = plan_s;
+        v = std::min(v, k[i - 1].speed + u * (k[i].speed - k[i - 1].speed));
+        a = std::min(a, (k[i].speed - k[i - 1].speed) / dt);
+      }
+    }
+    solver::State st = path.at(s);
+    if (s < 1e-9) st.heading = k[0].heading;
+    if (s >= path.arc(i) - 1e-9) st = k[i];  // on the plan: its own knot
+    st.speed = v;
+    out.controls.emplace_back(0.0, (v - out.states.back().speed) / dt);
+    out.states.push_back(st);
   }
   return out;
 }
@@ -385,6 +495,13 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   } else if (step_.result.status == solver::Status::BestIterate) {
     report_.fallback = "post-solver stopped early (" + step_.result.message + "): its last feasible iterate";
   }
+  // Behind a lead on the solution's path, its speed as the IDM's.
+  if (report_.fallback.empty() && config_.follow_leads)
+    if (const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule)) {
+      IdmParameters idm = config_.idm;
+      idm.target_velocity = p.bounds.speed;  // free road: the speed limit; the plan caps it
+      step_.result.trajectory = follow_lead(step_.result.trajectory, *lead, idm, kKnotDt, ego.ax, config_.follow_jerk);
+    }
   // A solution the collision map still calls a collision, or one that meets a tracked
   // object: stop short of it. A knot collides with the map when its footprint covers
   // theta_o more of O_nd than the ego's footprint does now: an ego already over a route edge
@@ -483,6 +600,16 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
     c.tracked_occupancy = value == 1.0;
     return;
   }
+  if (key == "follow_leads") {
+    if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'follow_leads': 0 or 1, got '" + text + "'");
+    c.follow_leads = value == 1.0;
+    return;
+  }
+  if (key == "idm_headway" || key == "idm_min_gap" || key == "follow_jerk") {
+    if (value > 100.0) throw std::invalid_argument("planner option '" + key + "': in [0, 100], got '" + text + "'");
+    (key == "idm_headway" ? c.idm.headway : key == "idm_min_gap" ? c.idm.min_gap : c.follow_jerk) = value == 0.0 && key == "follow_jerk" ? INFINITY : value;
+    return;
+  }
   if (key == "object_check") {
     if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'object_check': 0 or 1, got '" + text + "'");
     c.object_check = value == 1.0;
@@ -502,7 +629,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy)");
+                              "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, idm_headway, "
+                              "idm_min_gap, follow_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

@@ -27,6 +27,7 @@
 #include "host/features/raster_features.h"
 #include "host/nn/network.h"
 #include "host/ops/collision_ops.h"
+#include "host/planners/route_path.h"
 #include "host/report/png.h"
 #include "host/sim/planner.h"
 #include "host/solver/post_solver.h"
@@ -50,6 +51,29 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
                                                 std::span<const scene::TrackedObject> objects, double dt,
                                                 const ObjectCheck& check = {});
 
+// The lead on a plan's path: the nearest vehicle or bicycle ahead of the ego whose centre
+// lies on the knots' polyline (laterally within the two half widths plus `lateral_margin`,
+// at most `beyond` metres past its end) and heads along it (within `max_heading`). Its
+// centre's arc on the polyline now, its speed along it, half its length; ego frame of `ego`.
+struct LeadRule {
+  double lateral_margin = 0.3, beyond = 30.0, max_heading = 0.8;  // m, m, rad
+};
+struct PathLead {
+  double arc = 0.0, speed = 0.0, half_length = 0.0;
+  std::size_t object = 0;  // index into the objects
+};
+std::optional<PathLead> lead_on_plan(const scene::Pose& ego, const std::vector<solver::State>& knots,
+                                     std::span<const scene::TrackedObject> objects, const LeadRule& rule = {});
+
+// The plan's path driven behind `lead` as nuPlan's IDM drives (idm_acceleration every 0.1 s,
+// towards idm.target_velocity on a free road,
+// the lead going on along the path at its speed; the acceleration from a0 changes at most
+// max_jerk), and never ahead of the plan itself: at each time the nearer of the two.
+// Following a moving lead this way keeps one consistent plan from step to step, where a
+// stop short of where the plan meets it brakes, frees the plan and brakes again.
+solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& lead, const IdmParameters& idm, double dt, double a0 = 0.0,
+                               double max_jerk = INFINITY);
+
 struct HoplanPlannerConfig {
   sim::PlannerSettings settings;
   std::optional<std::uint32_t> random_seed;  // random weights instead of a file (pipeline tests)
@@ -68,6 +92,12 @@ struct HoplanPlannerConfig {
   // the network's prediction (tracked_agent_scene): the solver then slows for a lead it can
   // see, where a blurred prediction alone leaves it to the stop check. Off: the paper's.
   bool tracked_occupancy = true;
+  // The solution's speed along its path behind the lead on it (lead_on_plan, follow_lead),
+  // before the checks. Off: the paper's.
+  bool follow_leads = true;
+  LeadRule lead_rule;
+  IdmParameters idm;
+  double follow_jerk = INFINITY;  // m/s^3 (option follow_jerk, 0 = none)
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -161,8 +191,8 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check and tracked_occupancy (0 or 1), object_horizon (knots), object_front and
-// object_side (m). An unknown key
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy and follow_leads (0 or 1), object_horizon (knots), object_front and
+// object_side (m), idm_headway (s), idm_min_gap (m), follow_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

@@ -391,3 +391,108 @@ TEST(HoplanPlanner, TrackedAgentsMoveAtConstantVelocity) {
 
 }  // namespace
 }  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+scene::TrackedObject lead_car(double x, double y, double heading, double speed, scene::ObjectType type = scene::ObjectType::Vehicle) {
+  scene::TrackedObject o;
+  o.type = type;
+  o.center = {x, y, heading};
+  o.length = 4.5;
+  o.width = 1.8;
+  o.vx = speed * std::cos(heading);
+  o.vy = speed * std::sin(heading);
+  return o;
+}
+
+// The lead on a straight plan: the car 30 m ahead in the ego's lane going 5 m/s its way is
+// the lead (arc 30, 5 m/s, half length 2.25); of two, the nearer. Not a lead: a car in the
+// next lane (3.5 m over: 1.15 + 0.9 + 0.3 < 3.5), an oncoming car on the path, a
+// pedestrian, a car behind. On a quarter circle of radius 20 m to the left, a car on the
+// arc at 45 degrees heading along it is at arc 20 pi / 4; the ego frame follows the ego.
+TEST(HoplanPlanner, LeadOnPlanIsTheNearestCarOnThePathGoingItsWay) {
+  const scene::Pose ego{100.0, 50.0, 0.3};
+  auto global = [&](double x, double y, double heading, double speed, scene::ObjectType type = scene::ObjectType::Vehicle) {
+    const scene::Point p = scene::to_global(ego, scene::Point{x, y});
+    return lead_car(p.x, p.y, ego.heading + heading, speed, type);
+  };
+  const auto knots = straight_knots(10.0);
+  const std::vector<scene::TrackedObject> one{global(30.0, 0.0, 0.0, 5.0)};
+  const auto lead = planners::lead_on_plan(ego, knots, one);
+  ASSERT_TRUE(lead);
+  EXPECT_NEAR(lead->arc, 30.0, 1e-9);
+  EXPECT_NEAR(lead->speed, 5.0, 1e-9);
+  EXPECT_DOUBLE_EQ(lead->half_length, 2.25);
+  const std::vector<scene::TrackedObject> two{global(50.0, 0.2, 0.1, 8.0), global(25.0, -0.4, 0.0, 3.0)};
+  ASSERT_TRUE(planners::lead_on_plan(ego, knots, two));
+  EXPECT_EQ(planners::lead_on_plan(ego, knots, two)->object, 1u);
+  EXPECT_FALSE(planners::lead_on_plan(ego, knots, std::vector{global(30.0, 3.5, 0.0, 5.0)}));
+  EXPECT_FALSE(planners::lead_on_plan(ego, knots, std::vector{global(30.0, 0.0, M_PI, 5.0)}));
+  EXPECT_FALSE(planners::lead_on_plan(ego, knots, std::vector{global(30.0, 0.0, 0.0, 1.0, scene::ObjectType::Pedestrian)}));
+  EXPECT_FALSE(planners::lead_on_plan(ego, knots, std::vector{global(-8.0, 0.0, 0.0, 12.0)}));
+  // A quarter circle, radius 20 m, centre (0, 20): knots every 5 degrees.
+  std::vector<solver::State> turn;
+  for (int i = 0; i <= 18; ++i) {
+    const double a = M_PI / 36 * i;
+    turn.push_back({20.0 * std::sin(a), 20.0 - 20.0 * std::cos(a), a, 5.0});
+  }
+  const double a45 = M_PI / 4;
+  const auto on_arc = planners::lead_on_plan(ego, turn, std::vector{global(20.0 * std::sin(a45), 20.0 - 20.0 * std::cos(a45), a45, 4.0)});
+  ASSERT_TRUE(on_arc);
+  EXPECT_NEAR(on_arc->arc, 20.0 * a45, 0.05);  // the chord polyline is 0.03 % shorter than the arc
+  EXPECT_NEAR(on_arc->speed, 4.0, 0.005);  // along a chord 2.5 degrees off the tangent: 4 cos 2.5 deg
+}
+
+solver::Trajectory straight_plan(double speed) {
+  solver::Trajectory plan;
+  plan.states = straight_knots(speed);
+  for (int i = 0; i < 16; ++i) plan.controls.emplace_back(0.0, 0.0);
+  return plan;
+}
+
+// follow_lead against closed forms. A plan slower than the IDM would go is the plan,
+// exactly. A lead far ahead at the plan's speed leaves it (within 0.1 m over 8 s: the
+// IDM's interaction term is (16 / 500)^2 of 1 m/s^2). Behind a stopped car whose rear is
+// 40 - 2.25 m ahead, at 10 m/s, the ego comes to rest with its front at least the IDM's
+// 1 m minimum gap short of it. Behind a car 20 m ahead at 5 m/s the ego, at 10 m/s, falls
+// to about 5 m/s with the gap never under 1 m. With a jerk limit of 3 m/s^3 no 0.5 s step
+// changes the acceleration by more than 1.5 m/s^2.
+TEST(HoplanPlanner, FollowLeadDrivesTheIdmBehindTheLeadNeverAheadOfThePlan) {
+  planners::IdmParameters idm;
+  idm.target_velocity = 15.0;
+  const double front = scene::kPacifica.front_length;
+  const auto slow = straight_plan(5.0);
+  const auto same = planners::follow_lead(slow, {500.0, 10.0, 2.25, 0}, idm, 0.5);
+  for (std::size_t i = 0; i < slow.states.size(); ++i) {
+    EXPECT_NEAR(same.states[i].x, slow.states[i].x, 1e-9) << i;
+    EXPECT_NEAR(same.states[i].speed, 5.0, 1e-9) << i;
+  }
+  idm.target_velocity = 10.0;
+  const auto plan = straight_plan(10.0);
+  const auto far = planners::follow_lead(plan, {500.0, 10.0, 2.25, 0}, idm, 0.5);
+  EXPECT_NEAR(far.states.back().x, 80.0, 0.1);
+
+  const auto stop = planners::follow_lead(plan, {40.0, 0.0, 2.25, 0}, idm, 0.5);
+  EXPECT_LT(stop.states.back().speed, 0.2);
+  const double rest_gap = 40.0 - 2.25 - (stop.states.back().x + front);
+  EXPECT_GE(rest_gap, 1.0 - 0.05);
+  EXPECT_LE(rest_gap, 4.0);
+  for (std::size_t i = 1; i < stop.states.size(); ++i) EXPECT_LE(stop.states[i].speed, stop.states[i - 1].speed + 1e-9) << i;
+
+  const auto behind = planners::follow_lead(plan, {20.0 + front + 2.25, 5.0, 2.25, 0}, idm, 0.5);
+  for (std::size_t i = 0; i < behind.states.size(); ++i) {
+    const double gap = 20.0 + front + 5.0 * 0.5 * static_cast<double>(i) - (behind.states[i].x + front);
+    EXPECT_GE(gap, 1.0) << i;
+  }
+  EXPECT_NEAR(behind.states.back().speed, 5.0, 1.0);
+
+  const auto smooth = planners::follow_lead(plan, {40.0, 0.0, 2.25, 0}, idm, 0.5, 0.0, 3.0);
+  EXPECT_GE(smooth.controls[0].second, -0.9 - 1e-9);  // the ramp in 0.1 s steps: -0.3, ..., -1.5, mean -0.9
+  for (std::size_t i = 1; i < smooth.controls.size(); ++i)
+    EXPECT_LE(std::abs(smooth.controls[i].second - smooth.controls[i - 1].second), 1.5 + 1e-6) << i;
+  EXPECT_LT(smooth.states.back().x + front, 40.0 - 2.25);  // still short of the car
+}
+
+}  // namespace
+}  // namespace hoplan
