@@ -61,6 +61,9 @@ void run_simulate(const SimulateArgs& a) {
   o.progress = [&](int d, int t) { bar.update(d, t); };
   const sim::RunSummary s = sim::run_benchmark(o);
   for (const auto& e : s.write_errors) std::cerr << "not written: " << e << "\n";
+  for (const auto& e : s.dropped_scenarios) std::cerr << "scenario " << e << "\n";
+  if (!s.dropped_scenarios.empty())
+    std::cerr << s.dropped_scenarios.size() << " scenario(s) of the selected types dropped by the scenario filter's rules (named above)\n";
   for (const auto& e : s.unreadable_logs) std::cerr << "log skipped: " << e << "\n";
   if (!s.unreadable_logs.empty()) std::cerr << s.unreadable_logs.size() << " log(s) could not be read; their scenarios were not run\n";
   std::cout << s.total << " scenario runs (" << s.skipped << " already done, skipped; " << (s.rerun_damaged ? std::to_string(s.rerun_damaged) + " damaged results run again; " : std::string()) << s.failed << " failed) in " << s.wall_s << " s wall, "

@@ -76,6 +76,8 @@ LogReader::LogReader(const std::string& path) : db_(path, Database::Mode::ReadOn
       r.roadblock_ids = parse_route(s.text(3), path + ": scene '" + r.name + "' roadblock_ids");
       if (!s.is_null(4)) {
         const double x = s.real(4), y = s.real(5);
+        for (int c = 4; c <= 9; ++c)
+          if (!s.is_number(c)) throw DataError(path + ": scene '" + r.name + "' goal ego_pose holds a value that is not a number");
         if (!std::isfinite(x) || !std::isfinite(y)) throw DataError(path + ": scene '" + r.name + "' goal ego_pose is not finite");
         r.goal = scene::Pose{x, y, quaternion_yaw(s.real(6), s.real(7), s.real(8), s.real(9))};
       }
@@ -114,11 +116,11 @@ scene::EgoState LogReader::read_ego(const std::string& ego_token, std::int64_t t
   const auto blob = token_blob(ego_token);
   s.bind_blob(1, blob.data(), 8);
   if (!s.step()) throw DataError(where + ": ego_pose " + ego_token + " is missing");
-  // SQLite stores a NaN as NULL: both are a bad pose.
+  // SQLite stores a NaN as NULL: both are a bad pose, and so is text ('nan' reads as 0.0).
   static const char* names[] = {"x", "y", "qw", "qx", "qy", "qz", "vx", "vy", "acceleration_x", "acceleration_y", "angular_rate_z"};
   for (int c = 0; c < 11; ++c)
-    if (s.is_null(c) || !std::isfinite(s.real(c)))
-      throw DataError(where + ": ego_pose " + ego_token + " field '" + names[c] + "' is NaN, infinite or NULL");
+    if (!s.is_number(c) || !std::isfinite(s.real(c)))
+      throw DataError(where + ": ego_pose " + ego_token + " field '" + names[c] + "' is NaN, infinite, NULL or not a number");
   scene::EgoState e;
   e.timestamp_us = timestamp;  // the lidar_pc time, as the devkit uses
   e.rear_axle = {s.real(0), s.real(1), quaternion_yaw(s.real(2), s.real(3), s.real(4), s.real(5))};
@@ -145,7 +147,11 @@ Frame LogReader::read_frame(int index) const {
     o.type = type ? *type : scene::ObjectType::GenericObject;
     o.center = {b.real(1), b.real(2), b.real(3)};
     for (int col = 1; col <= 5; ++col)
-      if (b.is_null(col)) throw DataError(where + ": a lidar_box of track " + token_hex(b.blob(9)) + " has a NULL (or NaN) pose or size");
+      if (!b.is_number(col))
+        throw DataError(where + ": a lidar_box of track " + token_hex(b.blob(9)) + " has a NULL (or NaN) or non-numeric pose or size");
+    for (int col = 7; col <= 8; ++col)
+      if (!b.is_null(col) && !b.is_number(col))
+        throw DataError(where + ": a lidar_box of track " + token_hex(b.blob(9)) + " has a non-numeric velocity");
     o.width = b.real(4), o.length = b.real(5), o.height = b.real(6);
     o.vx = b.is_null(7) ? 0.0 : b.real(7), o.vy = b.is_null(8) ? 0.0 : b.real(8);
     o.track_token = token_hex(b.blob(9));

@@ -20,7 +20,7 @@ bool allowed(const std::vector<std::string>& set, const std::string& v) {
 }
 }  // namespace
 
-std::vector<ScenarioRef> tagged_scenarios(const LogReader& log, const ScenarioFilter& filter) {
+std::vector<ScenarioRef> tagged_scenarios(const LogReader& log, const ScenarioFilter& filter, std::vector<std::string>* dropped) {
   std::vector<ScenarioRef> out;
   const std::string log_name = std::filesystem::path(log.path()).stem().string();
   if (!allowed(filter.log_names, log_name) || !allowed(filter.map_names, log.info().map_version)) return out;
@@ -28,16 +28,19 @@ std::vector<ScenarioRef> tagged_scenarios(const LogReader& log, const ScenarioFi
   const int n = static_cast<int>(log.scenes().size());
   auto valid_scene = [&](int s) { return s >= 2 && s + 1 < n - 1; };
   // One scenario per tagged lidar_pc; several allowed tags: the largest type name (SQL MAX).
-  std::map<int, std::string> by_frame;
+  std::map<int, std::string> by_frame, no_goal;
   for (const TagRecord& t : log.tags()) {
     if (!allowed(filter.types, t.type)) continue;
     const ClockEntry& c = log.clock()[static_cast<size_t>(t.frame)];
     if (c.scene < 0 || !valid_scene(c.scene)) continue;
     if (!allowed(filter.tokens, c.token)) continue;
-    if (filter.remove_invalid_goals && !log.scenes()[static_cast<size_t>(c.scene)].goal) continue;
-    auto& type = by_frame[t.frame];
+    auto& type = (filter.remove_invalid_goals && !log.scenes()[static_cast<size_t>(c.scene)].goal ? no_goal : by_frame)[t.frame];
     type = std::max(type, t.type);
   }
+  if (dropped)
+    for (const auto& [frame, type] : no_goal)
+      dropped->push_back(log_name + ": " + log.clock()[static_cast<size_t>(frame)].token + " (" + type +
+                         "): dropped, its scene's goal ego_pose is missing (remove_invalid_goals)");
   for (const auto& [frame, type] : by_frame) {
     const ClockEntry& c = log.clock()[static_cast<size_t>(frame)];
     out.push_back({log.path(), log_name, c.token, type, log.info().map_version, frame, c.timestamp_us});
@@ -133,7 +136,8 @@ Dataset open_dataset(const std::string& root) {
   return d;
 }
 
-std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter, std::vector<std::string>* unreadable) {
+std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter, std::vector<std::string>* unreadable,
+                                        std::vector<std::string>* dropped) {
   std::vector<ScenarioRef> all;
   for (const std::string& path : dataset.logs) {
     if (!filter.log_names.empty() &&
@@ -141,13 +145,19 @@ std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFi
       continue;
     try {
       LogReader log(path);
-      auto refs = tagged_scenarios(log, filter);
+      auto refs = tagged_scenarios(log, filter, dropped);
       all.insert(all.end(), refs.begin(), refs.end());
     } catch (const std::exception& e) {
       if (!unreadable) throw;
       unreadable->push_back(e.what());
     }
   }
+  // One token, one scenario: which copy would win would depend on the directory order.
+  std::map<std::string, const ScenarioRef*> seen;
+  for (const ScenarioRef& r : all)
+    if (const auto [it, fresh] = seen.emplace(r.token, &r); !fresh)
+      throw DataError("scenario token " + r.token + " is in two logs, " + it->second->db_path + " and " + r.db_path +
+                      " (a log copied under a second name?)");
   return apply_type_filters(std::move(all), filter);
 }
 

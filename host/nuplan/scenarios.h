@@ -41,7 +41,7 @@ inline constexpr int kHistorySamples = 21;      // before iteration 0 (buffer of
 inline constexpr int kFutureSamples = 80;       // log beyond the window kept for the expert (8 s)
 
 // Candidate scenarios of one log in timestamp order, before the per-type filters.
-std::vector<ScenarioRef> tagged_scenarios(const LogReader& log, const ScenarioFilter& filter);
+std::vector<ScenarioRef> tagged_scenarios(const LogReader& log, const ScenarioFilter& filter, std::vector<std::string>* dropped = nullptr);
 // The per-type filters (num_scenarios_per_type, timestamp_threshold_s) over all logs.
 std::vector<ScenarioRef> apply_type_filters(std::vector<ScenarioRef> all, const ScenarioFilter& filter);
 // Loads the scenario's frames (history, 10 Hz window, future), route and goal.
@@ -57,9 +57,12 @@ struct Dataset {
 Dataset open_dataset(const std::string& root);
 // Logs the filter's log_names leave out are not opened. A log that cannot be opened or read
 // (truncated, not SQLite, a missing table...) throws, or, given `unreadable`, is listed there
-// ("path: why") and the others are searched.
+// ("path: why") and the others are searched. Given `dropped`, each scenario the filter's
+// rules leave out that it would otherwise hold is named there with the rule ("log: token
+// (type): why"; today remove_invalid_goals: the scene's goal ego_pose is missing). A token
+// found in two logs (a log copied under a second name) throws, naming both.
 std::vector<ScenarioRef> find_scenarios(const Dataset& dataset, const ScenarioFilter& filter,
-                                        std::vector<std::string>* unreadable = nullptr);
+                                        std::vector<std::string>* unreadable = nullptr, std::vector<std::string>* dropped = nullptr);
 
 // The scenario with this token, whatever its goal; throws std::invalid_argument
 // "<dataset root>: no scenario with token <token>" when there is none.

@@ -33,6 +33,11 @@ class Statement {
   void reset();
 
   bool is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+  // Stored as a number (REAL or INTEGER): a TEXT 'nan' in a REAL column would read as 0.0.
+  bool is_number(int col) const {
+    const int t = sqlite3_column_type(stmt_, col);
+    return t == SQLITE_FLOAT || t == SQLITE_INTEGER;
+  }
   std::int64_t int64(int col) const { return sqlite3_column_int64(stmt_, col); }
   double real(int col) const { return sqlite3_column_double(stmt_, col); }
   std::string text(int col) const;

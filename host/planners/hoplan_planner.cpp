@@ -20,9 +20,6 @@ constexpr double kKnotDt = 0.5;  // the network's and the solver's step (T = 16 
 // Where a plan still in collision stops: this far before its first colliding knot's
 // rear axle (that knot's footprint already overlaps; one knot earlier may not).
 constexpr double kStopMargin = 1.0;
-// The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
-// plan to a stop does not by itself fail ego_is_comfortable.
-constexpr double kStopJerk = 3.0;
 
 ops::ComputeDevice open_device(const std::string& device) {
   if (device == "cpu") return ops::ComputeDevice();
@@ -49,7 +46,38 @@ scene::Point hermite(scene::Point p0, scene::Point m0, scene::Point p1, scene::P
   return {h00 * p0.x + h10 * m0.x + h01 * p1.x + h11 * m1.x, h00 * p0.y + h10 * m0.y + h01 * p1.y + h11 * m1.y};
 }
 
+// "4.0 s"
+std::string seconds_text(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f s", s);
+  return buf;
+}
+
+// 0 <= v <= the speed limit of the lane the ego is in (or its current speed, if higher:
+// v_0 is fixed, so a lower bound could not be met); Bounds' default where none is known.
+double lane_speed_bound(const scene::Map& map, const scene::EgoState& ego, const std::vector<scene::MapId>& route) {
+  const double v0 = std::max(0.0, ego.vx);
+  if (const scene::MapId here = locate(map, ego.rear_axle, route); here != 0)
+    if (const auto limit = speed_limit(map, here); limit && *limit > 0.0) return std::max(*limit, v0);
+  return std::max(solver::Bounds{}.speed, v0);
+}
+
 }  // namespace
+
+std::vector<solver::State> snap_to_path(const scene::Path& path, double s0, const scene::Pose& ego, const std::vector<solver::State>& tau) {
+  std::vector<solver::State> out;
+  out.reserve(tau.size());
+  double arc = 0.0;
+  scene::Point prev{0.0, 0.0};
+  for (const auto& k : tau) {
+    arc += std::hypot(k.x - prev.x, k.y - prev.y);
+    prev = {k.x, k.y};
+    const scene::Pose at = path.pose(std::min(s0 + arc, path.length()));
+    const scene::Point local = scene::to_local(ego, at.point());
+    out.push_back({local.x, local.y, scene::wrap_angle(at.heading - ego.heading), k.speed});
+  }
+  return out;
+}
 
 collision::CollisionMapConfig HoplanPlannerConfig::collision_config() {
   collision::CollisionMapConfig c;
@@ -423,6 +451,51 @@ HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
 void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   if (!init.map) throw std::invalid_argument("hoplan planner: initialize without a map");
   init_ = init;
+  route_.reset();
+}
+
+std::string HoplanPlanner::solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound) {
+  solver::Problem& p = step_.problem;
+  p.dt = kKnotDt;
+  p.initial = {0.0, 0.0, 0.0, std::max(0.0, ego.vx)};
+  p.reference = reference;
+  p.collision = collision::to_solver_points(step_.map.collision, config_.collision.grid);
+  p.heatmap = collision::to_solver_points(step_.map.heatmap, config_.collision.heatmap_grid);
+  p.weights = config_.weights;
+  p.bounds.speed = speed_bound;
+  step_.result = solver::solve(p, config_.solver);
+  switch (step_.result.status) {
+    case solver::Status::InvalidInput: {
+      // The reference itself is unusable (not finite): brake straight ahead.
+      solver::Problem straight = p;
+      for (std::size_t k = 0; k < straight.reference.size(); ++k)
+        straight.reference[k] = {p.initial.speed * kKnotDt * static_cast<double>(k + 1) + 1.0, 0.0, 0.0, 0.0};
+      straight.collision.assign(straight.reference.size(), {});
+      straight.heatmap.assign(straight.reference.size(), {});
+      step_.result.trajectory = solver::braking_fallback(straight);
+      return "invalid problem (" + step_.result.message + "): braking straight ahead";
+    }
+    case solver::Status::Fallback:
+      return "post-solver failed (" + step_.result.message + "): braking along tau^";
+    case solver::Status::BestIterate:
+      return "post-solver stopped early (" + step_.result.message + "): its last feasible iterate";
+    case solver::Status::Solved:
+    case solver::Status::Acceptable:
+      break;
+  }
+  return {};
+}
+
+std::optional<std::vector<solver::State>> HoplanPlanner::lane_reference(const scene::Map& map, const scene::Pose& ego,
+                                                                        const std::vector<solver::State>& tau) {
+  double s0 = 0.0;
+  try {
+    s0 = route_.update(map, init_.route_roadblock_ids, ego, {150.0, 120.0, 30.0, 60.0}, "hoplan");
+  } catch (const std::runtime_error&) {
+    route_.reset();
+    return std::nullopt;  // on no lane: nothing to snap to
+  }
+  return snap_to_path(route_.path(), s0, ego, tau);
 }
 
 sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
@@ -468,52 +541,59 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
                                  step_.tau, step_.map);
   stage("collision_map");
   // 6. post-solver
-  solver::Problem& p = step_.problem;
-  p.dt = kKnotDt;
-  p.initial = {0.0, 0.0, 0.0, std::max(0.0, ego.vx)};
-  p.reference = step_.tau;
-  p.collision = collision::to_solver_points(step_.map.collision, grid);
-  p.heatmap = collision::to_solver_points(step_.map.heatmap, config_.collision.heatmap_grid);
-  p.weights = config_.weights;
-  // 0 <= v <= the speed limit of the lane the ego is in (or its current speed, if higher:
-  // v_0 is fixed, so a lower bound could not be met).
-  p.bounds.speed = solver::Bounds{}.speed;
-  if (const scene::MapId here = locate(map, ego.rear_axle, init_.route_roadblock_ids); here != 0)
-    if (const auto limit = speed_limit(map, here); limit && *limit > 0.0) p.bounds.speed = std::max(*limit, p.initial.speed);
-  step_.result = solver::solve(p, config_.solver);
-  if (step_.result.status == solver::Status::InvalidInput) {
-    // tau^ itself is unusable (not finite): brake straight ahead.
-    solver::Problem straight = p;
-    for (std::size_t k = 0; k < straight.reference.size(); ++k)
-      straight.reference[k] = {p.initial.speed * kKnotDt * static_cast<double>(k + 1) + 1.0, 0.0, 0.0, 0.0};
-    straight.collision.assign(straight.reference.size(), {});
-    straight.heatmap.assign(straight.reference.size(), {});
-    step_.result.trajectory = solver::braking_fallback(straight);
-    report_.fallback = "invalid problem (" + step_.result.message + "): braking straight ahead";
-  } else if (step_.result.status == solver::Status::Fallback) {
-    report_.fallback = "post-solver failed (" + step_.result.message + "): braking along tau^";
-  } else if (step_.result.status == solver::Status::BestIterate) {
-    report_.fallback = "post-solver stopped early (" + step_.result.message + "): its last feasible iterate";
-  }
-  // Behind a lead on the solution's path, its speed as the IDM's.
-  if (report_.fallback.empty() && config_.follow_leads)
-    if (const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule)) {
-      IdmParameters idm = config_.idm;
-      idm.target_velocity = p.bounds.speed;  // free road: the speed limit; the plan caps it
-      step_.result.trajectory = follow_lead(step_.result.trajectory, *lead, idm, kKnotDt, ego.ax, config_.follow_jerk);
-    }
-  // A solution the collision map still calls a collision, or one that meets a tracked
-  // object: stop short of it. A knot collides with the map when its footprint covers
-  // theta_o more of O_nd than the ego's footprint does now: an ego already over a route edge
-  // (a corner cut) would otherwise read every knot as a collision and stay stopped for good.
-  if (report_.fallback.empty()) {
+  const double speed_bound = lane_speed_bound(map, ego, init_.route_roadblock_ids);
+  std::string fallback = solve_along(step_.tau, ego, speed_bound);
+  // The first knot at which the solution collides with the map (1..T). A knot collides
+  // when its footprint covers theta_o more of O_nd than the ego's footprint does now: an
+  // ego already over a route edge (a corner cut) would otherwise read every knot as a
+  // collision and stay stopped for good.
+  auto map_hit = [&]() -> std::optional<std::size_t> {
     const auto& knots = step_.result.trajectory.states;
     const float now = collision::footprint_overlap(step_.map, grid, {knots.front(), knots.front()}).front();
     const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
     const auto density = collision::footprint_overlap(step_.map, grid, knots);
-    std::optional<std::size_t> hit;  // knot index, 1..T
-    for (std::size_t k = 0; k < density.size() && !hit; ++k)
-      if (density[k] >= limit) hit = k + 1;
+    for (std::size_t k = 0; k < density.size(); ++k)
+      if (density[k] >= limit) return k + 1;
+    return std::nullopt;
+  };
+  std::optional<std::size_t> hit = fallback.empty() ? map_hit() : std::nullopt;
+  std::string lane_note;
+  // tau^ leaving the drivable area (a turn it cuts or misses): solve again along the route's
+  // lane at tau^'s own progress, and keep that solution if it collides later or not at all.
+  if (hit && config_.route_reference) {
+    if (const auto lane_ref = lane_reference(map, ego.rear_axle, step_.tau)) {
+      // The first solve is kept aside (its map swapped out, not copied) in case it stays.
+      std::swap(step_.map, spare_map_);
+      solver::Problem first_problem = std::move(step_.problem);
+      solver::Result first_result = std::move(step_.result);
+      const std::string first_fallback = fallback;
+      collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
+                                     *lane_ref, step_.map);
+      fallback = solve_along(*lane_ref, ego, speed_bound);
+      const auto lane_hit = fallback.empty() ? map_hit() : std::optional<std::size_t>(0);
+      if (fallback.empty() && (!lane_hit || *lane_hit > *hit)) {
+        lane_note = "tau^ off the drivable area at " + seconds_text(kKnotDt * static_cast<double>(*hit)) + ": solved along the route's lane";
+        hit = lane_hit;
+      } else {
+        std::swap(step_.map, spare_map_);
+        step_.problem = std::move(first_problem);
+        step_.result = std::move(first_result);
+        fallback = first_fallback;
+      }
+    }
+  }
+  // Behind a lead on the solution's path, its speed as the IDM's.
+  if (fallback.empty() && config_.follow_leads)
+    if (const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule)) {
+      IdmParameters idm = config_.idm;
+      idm.target_velocity = speed_bound;  // free road: the speed limit; the plan caps it
+      step_.result.trajectory = follow_lead(step_.result.trajectory, *lead, idm, kKnotDt, ego.ax, config_.follow_jerk);
+      hit = map_hit();
+    }
+  // A solution the collision map still calls a collision, or one that meets a tracked
+  // object: stop short of it.
+  if (fallback.empty()) {
+    const auto& knots = step_.result.trajectory.states;
     const char* what = "solution in collision";
     if (config_.object_check)
       if (const auto o = first_object_contact(ego.rear_axle, knots, in.objects(), kKnotDt, config_.object_check_config); o && (!hit || *o < *hit)) {
@@ -524,12 +604,12 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
       double arc = 0.0;
       for (std::size_t i = 1; i <= *hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
       const double stop = std::max(0.0, arc - kStopMargin);
-      const double at = kKnotDt * static_cast<double>(*hit);
-      step_.result.trajectory = stop_along(step_.result.trajectory, stop, p.bounds.acceleration, kKnotDt, ego.ax, kStopJerk);
-      report_.fallback = std::string(what) + " at " + std::to_string(at).substr(0, 3) + " s: braking to stop " +
+      step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
+      fallback = std::string(what) + " at " + seconds_text(kKnotDt * static_cast<double>(*hit)) + ": braking to stop " +
                          std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
     }
   }
+  report_.fallback = lane_note.empty() ? fallback : fallback.empty() ? lane_note : lane_note + "; " + fallback;
   stage("post_solver");
   // 7. global frame, 0.1 s
   sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
@@ -595,24 +675,21 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
     (key == "object_front" ? c.object_check_config.front : c.object_check_config.side) = value;
     return;
   }
-  if (key == "tracked_occupancy") {
-    if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'tracked_occupancy': 0 or 1, got '" + text + "'");
-    c.tracked_occupancy = value == 1.0;
-    return;
-  }
-  if (key == "follow_leads") {
-    if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'follow_leads': 0 or 1, got '" + text + "'");
-    c.follow_leads = value == 1.0;
-    return;
-  }
-  if (key == "idm_headway" || key == "idm_min_gap" || key == "follow_jerk") {
+  const std::pair<const char*, bool*> switches[] = {{"follow_leads", &c.follow_leads},
+                                                     {"route_reference", &c.route_reference},
+                                                     {"tracked_occupancy", &c.tracked_occupancy},
+                                                     {"object_check", &c.object_check}};
+  for (const auto& [name, field] : switches)
+    if (key == name) {
+      if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option '" + key + "': 0 or 1, got '" + text + "'");
+      *field = value == 1.0;
+      return;
+    }
+  if (key == "idm_headway" || key == "idm_min_gap" || key == "follow_jerk" || key == "stop_jerk") {
     if (value > 100.0) throw std::invalid_argument("planner option '" + key + "': in [0, 100], got '" + text + "'");
-    (key == "idm_headway" ? c.idm.headway : key == "idm_min_gap" ? c.idm.min_gap : c.follow_jerk) = value == 0.0 && key == "follow_jerk" ? INFINITY : value;
-    return;
-  }
-  if (key == "object_check") {
-    if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option 'object_check': 0 or 1, got '" + text + "'");
-    c.object_check = value == 1.0;
+    const bool jerk = key == "follow_jerk" || key == "stop_jerk";
+    (key == "idm_headway" ? c.idm.headway : key == "idm_min_gap" ? c.idm.min_gap : key == "follow_jerk" ? c.follow_jerk : c.stop_jerk) =
+        jerk && value == 0.0 ? INFINITY : value;
     return;
   }
   if (key == "collision_points" || key == "heatmap_points") {
@@ -629,8 +706,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, idm_headway, "
-                              "idm_min_gap, follow_jerk)");
+                              "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
+                              "idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

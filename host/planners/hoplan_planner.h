@@ -98,6 +98,13 @@ struct HoplanPlannerConfig {
   LeadRule lead_rule;
   IdmParameters idm;
   double follow_jerk = INFINITY;  // m/s^3 (option follow_jerk, 0 = none)
+  // The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
+  // plan to a stop does not by itself fail ego_is_comfortable (option stop_jerk, 0 = none).
+  double stop_jerk = 3.0;
+  // A solution that leaves the drivable area is solved again along the route's lane
+  // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
+  // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
+  bool route_reference = true;
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -143,6 +150,11 @@ sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us
 solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt, double a0 = 0.0,
                               double max_jerk = INFINITY);
 
+// tau^'s knots moved onto a path: knot k at arc s0 + (tau^'s polyline length from the
+// ego to knot k), with the path's heading there and tau^'s speed; ego frame of `ego`
+// (s0: the ego's arc on the path). Past the path's end, its end.
+std::vector<solver::State> snap_to_path(const scene::Path& path, double s0, const scene::Pose& ego, const std::vector<solver::State>& tau);
+
 class HoplanPlanner : public sim::Planner {
  public:
   explicit HoplanPlanner(HoplanPlannerConfig config);
@@ -172,6 +184,13 @@ class HoplanPlanner : public sim::Planner {
   const HoplanPlannerConfig& config() const { return config_; }
 
  private:
+  // Step 6 on a reference: fills step_.problem and step_.result; the fallback's reason, or
+  // empty when the solver solved it.
+  std::string solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound);
+  // tau^ along the route's lane (nullopt when the ego is on no lane).
+  std::optional<std::vector<solver::State>> lane_reference(const scene::Map& map, const scene::Pose& ego,
+                                                           const std::vector<solver::State>& tau);
+
   HoplanPlannerConfig config_;
   ops::ComputeDevice device_;
   features::FeatureBuilder features_;
@@ -183,6 +202,8 @@ class HoplanPlanner : public sim::Planner {
   kernels::RasterScene scene_;
   const nn::NetworkOutputs* outputs_ = nullptr;
   StepState step_;
+  collision::CollisionMap spare_map_;  // the first solve's map while the lane's is tried
+  RouteFollower route_;
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;
@@ -191,8 +212,8 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy and follow_leads (0 or 1), object_horizon (knots), object_front and
-// object_side (m), idm_headway (s), idm_min_gap (m), follow_jerk (m/s^3, 0 = unlimited). An unknown key
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads and route_reference (0 or 1), object_horizon (knots), object_front and
+// object_side (m), idm_headway (s), idm_min_gap (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

@@ -156,7 +156,7 @@ RunSummary run_benchmark(const RunOptions& o) {
   const RunLock run_lock(fs::path(o.out_dir) / (".lock-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards)));
   const nuplan::Dataset d = nuplan::open_dataset(o.scenarios_dir);
   RunSummary sum;
-  const auto refs = shard_slice(nuplan::find_scenarios(d, o.filter, &sum.unreadable_logs), o.shard, o.shards);
+  const auto refs = shard_slice(nuplan::find_scenarios(d, o.filter, &sum.unreadable_logs, &sum.dropped_scenarios), o.shard, o.shards);
   struct Job {
     size_t ref;
     Challenge challenge;

@@ -38,6 +38,7 @@ struct RunSummary {
   int total = 0, skipped = 0, failed = 0, rerun_damaged = 0;  // rerun_damaged: result files that did not read back
   std::vector<std::string> write_errors;  // results that could not be written (each also counted in failed)
   std::vector<std::string> unreadable_logs;  // "path: why" of each log that could not be read (its scenarios not run)
+  std::vector<std::string> dropped_scenarios;  // "log: token (type): why" of each left out by the filter's rules
   double wall_s = 0.0, simulated_s = 0.0, planner_s = 0.0, metrics_s = 0.0;
 };
 

@@ -247,11 +247,45 @@ TEST(BadInput, EachNamesTheFileAndTheProblem) {
     Database(p, Database::Mode::Create).exec("UPDATE ego_pose SET x = NULL WHERE rowid = 10; UPDATE ego_pose SET vx = 1e999 WHERE rowid = 12");
     const LogReader r(p);
     const std::string e = error_of([&] { r.read_frame(9); });
-    EXPECT_NE(e.find("field 'x' is NaN, infinite or NULL"), std::string::npos) << e;
+    EXPECT_NE(e.find("field 'x' is NaN, infinite, NULL or not a number"), std::string::npos) << e;
     EXPECT_NE(e.find("nan.db"), std::string::npos) << e;
     const std::string e2 = error_of([&] { r.read_frame(11); });
-    EXPECT_NE(e2.find("field 'vx' is NaN, infinite or NULL"), std::string::npos) << e2;
+    EXPECT_NE(e2.find("field 'vx' is NaN, infinite, NULL or not a number"), std::string::npos) << e2;
     EXPECT_EQ(error_of([&] { r.read_frame(10); }), "");
+  }
+  // A TEXT 'nan' in a REAL column (sqlite would read it as 0.0).
+  {
+    const std::string p = (dir / "text_nan.db").string();
+    fs::copy_file(good, p);
+    Database(p, Database::Mode::Create).exec("UPDATE ego_pose SET y = 'nan' WHERE rowid = 14");
+    const LogReader r(p);
+    const std::string e = error_of([&] { r.read_frame(13); });
+    EXPECT_NE(e.find("field 'y' is NaN, infinite, NULL or not a number"), std::string::npos) << e;
+  }
+  // Goal poses deleted: the scenario is dropped by remove_invalid_goals, and named.
+  {
+    const std::string p = (dir / "no_goal.db").string();
+    fs::copy_file(good, p);
+    Database(p, Database::Mode::Create).exec("DELETE FROM ego_pose WHERE token IN (SELECT goal_ego_pose_token FROM scene)");
+    const LogReader r(p);
+    std::vector<std::string> dropped;
+    EXPECT_TRUE(tagged_scenarios(r, ScenarioFilter::challenge(), &dropped).empty());
+    ASSERT_EQ(dropped.size(), 1u);
+    EXPECT_NE(dropped[0].find("no_goal: "), std::string::npos) << dropped[0];
+    EXPECT_NE(dropped[0].find("goal ego_pose is missing"), std::string::npos) << dropped[0];
+    ScenarioFilter keep = ScenarioFilter::challenge();
+    keep.remove_invalid_goals = false;
+    EXPECT_EQ(tagged_scenarios(r, keep).size(), 1u);
+  }
+  // A log copied under a second name: its tokens are in two logs, an error naming both.
+  {
+    const std::string copy = (dir / "copy.db").string();
+    fs::copy_file(good, copy);
+    const Dataset d{dir.string(), (dir / "maps").string(), {good, copy}};
+    const std::string e = error_of([&] { find_scenarios(d, ScenarioFilter::challenge()); });
+    EXPECT_NE(e.find("is in two logs"), std::string::npos) << e;
+    EXPECT_NE(e.find("good.db"), std::string::npos) << e;
+    EXPECT_NE(e.find("copy.db"), std::string::npos) << e;
   }
   // An empty route.
   {

@@ -256,7 +256,15 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   EXPECT_EQ(c.collision.collision_points, 64);
   EXPECT_FLOAT_EQ(c.collision.collision_threshold, 0.2f);
   EXPECT_EQ(c.solver.time_limit, 0.1);
-  for (const char* bad : {"heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
+  planners::apply_planner_option(c, "follow_leads=0");
+  planners::apply_planner_option(c, "route_reference=0");
+  planners::apply_planner_option(c, "idm_headway=2");
+  planners::apply_planner_option(c, "follow_jerk=0");
+  EXPECT_FALSE(c.follow_leads);
+  EXPECT_FALSE(c.route_reference);
+  EXPECT_EQ(c.idm.headway, 2.0);
+  EXPECT_TRUE(std::isinf(c.follow_jerk));
+  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
                           "collision_points=2.5", "collision_points=0", "collision_threshold=1.5", "nonsense=1"})
     EXPECT_THROW(planners::apply_planner_option(c, bad), std::invalid_argument) << bad;
   try {
@@ -492,6 +500,47 @@ TEST(HoplanPlanner, FollowLeadDrivesTheIdmBehindTheLeadNeverAheadOfThePlan) {
   for (std::size_t i = 1; i < smooth.controls.size(); ++i)
     EXPECT_LE(std::abs(smooth.controls[i].second - smooth.controls[i - 1].second), 1.5 + 1e-6) << i;
   EXPECT_LT(smooth.states.back().x + front, 40.0 - 2.25);  // still short of the car
+}
+
+}  // namespace
+}  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+// snap_to_path on a quarter circle of radius 20 m turning left (a lane at (500, 300)):
+// tau^ straight ahead at 5 m/s from the ego at arc 10 m lands knot k at arc 10 + 2.5 k,
+// on the circle, heading along it, at tau^'s speed; in the ego frame. Past the lane's end
+// (31.4 m), its end.
+TEST(HoplanPlanner, SnapToPathKeepsTauProgressOnTheLane) {
+  scene::MapData m;
+  scene::Lane l;
+  l.id = 5;
+  l.roadblock_id = 6;
+  const scene::Point o{500.0, 300.0};
+  for (int d = 0; d <= 90; ++d) {
+    const double a = d * M_PI / 180.0;
+    l.baseline.push_back(o + scene::Point{20.0 * std::sin(a), 20.0 - 20.0 * std::cos(a)});
+  }
+  l.polygon = {o + scene::Point{0, -2}, o + scene::Point{22, -2}, o + scene::Point{22, 22}, o + scene::Point{0, 22}};
+  m.lanes.push_back(l);
+  const scene::Map map(std::move(m));
+  const scene::Path path(map, {5});
+  const double s0 = 10.0;
+  const scene::Pose ego = path.pose(s0);
+  const auto snapped = planners::snap_to_path(path, s0, ego, straight_knots(5.0, 16));
+  ASSERT_EQ(snapped.size(), 17u);
+  for (int k = 0; k <= 8; ++k) {
+    const double a = (s0 + 2.5 * k) / 20.0;
+    const scene::Point want = scene::to_local(ego, o + scene::Point{20.0 * std::sin(a), 20.0 - 20.0 * std::cos(a)});
+    EXPECT_NEAR(snapped[k].x, want.x, 0.02) << k;
+    EXPECT_NEAR(snapped[k].y, want.y, 0.02) << k;
+    EXPECT_NEAR(snapped[k].heading, a - ego.heading, 0.02) << k;
+    EXPECT_EQ(snapped[k].speed, 5.0);
+  }
+  const scene::Point end = scene::to_local(ego, o + scene::Point{20.0, 20.0});
+  EXPECT_NEAR(snapped.back().x, end.x, 0.02);
+  EXPECT_NEAR(snapped.back().y, end.y, 0.02);
 }
 
 }  // namespace
