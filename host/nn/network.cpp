@@ -141,8 +141,12 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
     Conv c;
     c.name = conv_name;
     std::vector<float> w = weights.at(conv_name + ".weight").data;
-    fold_batchnorm(w, c.bias, weights.at(bn + ".weight").data, weights.at(bn + ".bias").data,
-                   weights.at(bn + ".running_mean").data, weights.at(bn + ".running_var").data);
+    try {
+      fold_batchnorm(w, c.bias, weights.at(bn + ".weight").data, weights.at(bn + ".bias").data,
+                     weights.at(bn + ".running_mean").data, weights.at(bn + ".running_var").data);
+    } catch (const std::invalid_argument& e) {
+      throw SafetensorsError("tensor '" + bn + ".running_var' (or its BatchNorm's others): " + e.what());
+    }
     c.weight = to_tensor(weights.at(conv_name + ".weight"));
     c.weight.storage() = w;
     c.params.stride_h = c.params.stride_w = stride;

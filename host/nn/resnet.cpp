@@ -86,7 +86,8 @@ void fold_batchnorm(std::vector<float>& weight, std::vector<float>& bias, const 
   const std::size_t per = weight.size() / out;
   if (bias.empty()) bias.assign(out, 0.0f);
   for (std::size_t o = 0; o < out; ++o) {
-    if (!(var[o] >= 0.0f)) throw std::invalid_argument("fold_batchnorm: running_var must be >= 0");
+    if (!(var[o] >= 0.0f))
+      throw std::invalid_argument("fold_batchnorm: running_var must be >= 0, channel " + std::to_string(o) + " is " + std::to_string(var[o]));
     // In double: the scale is applied to hundreds of weights, round it once.
     const double scale = static_cast<double>(gamma[o]) / std::sqrt(static_cast<double>(var[o]) + eps);
     for (std::size_t i = 0; i < per; ++i) weight[o * per + i] = static_cast<float>(weight[o * per + i] * scale);

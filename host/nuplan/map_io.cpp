@@ -243,7 +243,12 @@ std::vector<MapId> parse_id_list(const std::string& s) {
 
 // ---------------------------------------------------------------- read
 scene::MapData read_map_gpkg(const std::string& path) {
+  // SQLite opens an empty file as an empty database; say what it is instead of a missing layer.
+  if (std::error_code ec; std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) == 0)
+    throw DataError(path + ": an empty file (0 bytes), not a GeoPackage");
   Database db(path, Database::Mode::ReadOnly);
+  if (!db.has_table("meta") && !db.has_table("gpkg_contents"))
+    throw DataError(path + ": not a GeoPackage (no table 'gpkg_contents' or 'meta')");
   MapData m;
   std::map<std::string, std::string> meta;
   if (db.has_table("meta")) {

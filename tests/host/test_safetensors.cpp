@@ -6,6 +6,7 @@
 #include <fstream>
 #include <functional>
 
+#include "host/nn/network.h"
 #include "host/nn/safetensors.h"
 
 namespace hoplan::nn {
@@ -118,6 +119,27 @@ TEST(Safetensors, HugeShapesAreRefusedAndEmptyTensorsRead) {
               if (!a.data.empty() || a.shape != std::vector<std::int64_t>{0, 4}) throw SafetensorsError("wrong empty tensor");
             }),
             "no error");
+  std::filesystem::remove(p);
+}
+
+// A BatchNorm with a negative running variance: the message names the file, the tensor and
+// the channel (it named neither before).
+TEST(Safetensors, NegativeRunningVarNamesFileAndTensor) {
+  const NetworkConfig net = network_preset("hoplan-r18-small");
+  auto w = random_weights(net, 3);
+  ASSERT_TRUE(w.count("bn1.running_var"));
+  w["bn1.running_var"].data[5] = -0.5f;
+  const std::string p = temp_path("negvar.safetensors");
+  write_safetensors(p, w);
+  try {
+    (void)Network::from_file(net, p, ops::ComputeDevice());
+    FAIL() << "loaded";
+  } catch (const SafetensorsError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(p), std::string::npos) << m;
+    EXPECT_NE(m.find("tensor 'bn1.running_var'"), std::string::npos) << m;
+    EXPECT_NE(m.find("channel 5"), std::string::npos) << m;
+  }
   std::filesystem::remove(p);
 }
 

@@ -318,6 +318,10 @@ TEST(BadInput, EachNamesTheFileAndTheProblem) {
     Database(q, Database::Mode::Create).exec("UPDATE lanes_polygons SET geom = X'4750000300000000' WHERE fid = 100001");
     const std::string e = error_of([&] { read_map_gpkg(q); });
     EXPECT_NE(e.find("bad_geom.gpkg: layer 'lanes_polygons' fid 100001"), std::string::npos) << e;
+    const std::string empty = (dir / "empty.gpkg").string();
+    std::ofstream{empty};
+    const std::string e0 = error_of([&] { read_map_gpkg(empty); });
+    EXPECT_NE(e0.find("empty.gpkg: an empty file (0 bytes), not a GeoPackage"), std::string::npos) << e0;
     Database(p, Database::Mode::Create).exec("DELETE FROM meta WHERE key = 'projectedCoordSystem'");
     const std::string e2 = error_of([&] { read_map_gpkg(p); });
     EXPECT_NE(e2.find("projectedCoordSystem"), std::string::npos) << e2;
