@@ -350,6 +350,34 @@ solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, d
   return out;
 }
 
+solver::Trajectory retime_along(const solver::Trajectory& plan, const scene::Path& lane, const scene::Pose& ego, const IdmProfile& prof,
+                                double dt) {
+  const auto& k = plan.states;
+  if (k.size() < 2 || prof.arc.size() != k.size()) throw std::invalid_argument("retime_along: the profile's knots are not the plan's");
+  const KnotPath path(k);
+  // Where the plan's end lies on the lane: beyond it, the lane goes on from there.
+  const scene::Point end = scene::to_global(ego, scene::Point{k.back().x, k.back().y});
+  const double lane_end = lane.project_near(end, 0.5 * lane.length(), lane.length(), lane.length()).arc;
+  solver::Trajectory out;
+  out.states.push_back(k[0]);
+  for (std::size_t i = 1; i < k.size(); ++i) {
+    const double s = prof.arc[i];
+    solver::State st;
+    if (s <= path.length()) {
+      st = path.at(s);
+      if (s < 1e-9) st.heading = k[0].heading;
+    } else {
+      const scene::Pose at = lane.pose(std::min(lane_end + (s - path.length()), lane.length()));
+      const scene::Point local = scene::to_local(ego, at.point());
+      st = {local.x, local.y, scene::wrap_angle(at.heading - ego.heading), 0.0};
+    }
+    st.speed = prof.speed[i];
+    out.controls.emplace_back(0.0, (st.speed - out.states.back().speed) / dt);
+    out.states.push_back(st);
+  }
+  return out;
+}
+
 std::optional<PathLead> lead_on_plan(const scene::Pose& ego, const std::vector<solver::State>& knots,
                                     std::span<const scene::TrackedObject> objects, const LeadRule& rule) {
   if (knots.size() < 2) return std::nullopt;
@@ -486,16 +514,13 @@ std::string HoplanPlanner::solve_along(const std::vector<solver::State>& referen
   return {};
 }
 
-std::optional<std::vector<solver::State>> HoplanPlanner::lane_reference(const scene::Map& map, const scene::Pose& ego,
-                                                                        const std::vector<solver::State>& tau) {
-  double s0 = 0.0;
+std::optional<double> HoplanPlanner::route_arc(const scene::Map& map, const scene::Pose& ego) {
   try {
-    s0 = route_.update(map, init_.route_roadblock_ids, ego, {150.0, 120.0, 30.0, 60.0}, "hoplan");
+    return route_.update(map, init_.route_roadblock_ids, ego, {150.0, 120.0, 30.0, 60.0}, "hoplan");
   } catch (const std::runtime_error&) {
     route_.reset();
-    return std::nullopt;  // on no lane: nothing to snap to
+    return std::nullopt;  // on no lane: no lane to snap to or to drive the IDM along
   }
-  return snap_to_path(route_.path(), s0, ego, tau);
 }
 
 sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
@@ -547,32 +572,37 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   // when its footprint covers theta_o more of O_nd than the ego's footprint does now: an
   // ego already over a route edge (a corner cut) would otherwise read every knot as a
   // collision and stay stopped for good.
-  auto map_hit = [&]() -> std::optional<std::size_t> {
+  // 0: none.
+  auto map_hit = [&]() -> std::size_t {
     const auto& knots = step_.result.trajectory.states;
     const float now = collision::footprint_overlap(step_.map, grid, {knots.front(), knots.front()}).front();
     const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
     const auto density = collision::footprint_overlap(step_.map, grid, knots);
     for (std::size_t k = 0; k < density.size(); ++k)
       if (density[k] >= limit) return k + 1;
-    return std::nullopt;
+    return 0;
   };
-  std::optional<std::size_t> hit = fallback.empty() ? map_hit() : std::nullopt;
+  std::size_t hit = fallback.empty() ? map_hit() : 0;
+  const std::optional<double> lane_arc = route_arc(map, ego.rear_axle);
   std::string lane_note;
   // tau^ leaving the drivable area (a turn it cuts or misses): solve again along the route's
   // lane at tau^'s own progress, and keep that solution if it collides later or not at all.
-  if (hit && config_.route_reference) {
-    if (const auto lane_ref = lane_reference(map, ego.rear_axle, step_.tau)) {
+  if (hit > 0 && config_.route_reference && lane_arc) {
+    const std::size_t first_hit = hit;
+    {
+      const std::vector<solver::State> lane_ref = snap_to_path(route_.path(), *lane_arc, ego.rear_axle, step_.tau);
       // The first solve is kept aside (its map swapped out, not copied) in case it stays.
       std::swap(step_.map, spare_map_);
       solver::Problem first_problem = std::move(step_.problem);
       solver::Result first_result = std::move(step_.result);
       const std::string first_fallback = fallback;
       collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                     *lane_ref, step_.map);
-      fallback = solve_along(*lane_ref, ego, speed_bound);
-      const auto lane_hit = fallback.empty() ? map_hit() : std::optional<std::size_t>(0);
-      if (fallback.empty() && (!lane_hit || *lane_hit > *hit)) {
-        lane_note = "tau^ off the drivable area at " + seconds_text(kKnotDt * static_cast<double>(*hit)) + ": solved along the route's lane";
+                                     lane_ref, step_.map);
+      fallback = solve_along(lane_ref, ego, speed_bound);
+      // The lane solution's first colliding knot, none counting as beyond the horizon.
+      const std::size_t lane_hit = fallback.empty() ? map_hit() : 0;
+      if (fallback.empty() && (lane_hit == 0 || lane_hit > first_hit)) {
+        lane_note = "tau^ off the drivable area at " + seconds_text(kKnotDt * static_cast<double>(first_hit)) + ": solved along the route's lane";
         hit = lane_hit;
       } else {
         std::swap(step_.map, spare_map_);
@@ -580,6 +610,26 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
         step_.result = std::move(first_result);
         fallback = first_fallback;
       }
+    }
+  }
+  // A solution slower than the IDM would drive along the route's lane: its path at the IDM's
+  // speed (retime_along). The checks below still stop it for what the IDM does not see.
+  std::string speed_note;
+  if (fallback.empty() && config_.idm_speed && lane_arc) {
+    IdmParameters idm = config_.idm;
+    idm.target_velocity = speed_bound;
+    const scene::Path& lane = route_.path();
+    const IdmProfile prof = idm_profile(lane, *lane_arc, std::max(0.0, ego.vx), objects_within(in.objects(), ego.rear_axle.point(), 40.0),
+                                        red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt,
+                                        static_cast<int>(step_.result.trajectory.states.size()) - 1);
+    const auto& knots = step_.result.trajectory.states;
+    double length = 0.0;
+    for (std::size_t i = 1; i < knots.size(); ++i) length += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
+    if (prof.arc.back() > length + config_.idm_speed_margin) {
+      step_.result.trajectory = retime_along(step_.result.trajectory, lane, ego.rear_axle, prof, kKnotDt);
+      hit = map_hit();
+      speed_note = "slower than the IDM (" + std::to_string(static_cast<int>(std::lround(length))) + " m vs " +
+                   std::to_string(static_cast<int>(std::lround(prof.arc.back()))) + " m in 8 s): its path at the IDM's speed";
     }
   }
   // Behind a lead on the solution's path, its speed as the IDM's.
@@ -596,20 +646,22 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     const auto& knots = step_.result.trajectory.states;
     const char* what = "solution in collision";
     if (config_.object_check)
-      if (const auto o = first_object_contact(ego.rear_axle, knots, in.objects(), kKnotDt, config_.object_check_config); o && (!hit || *o < *hit)) {
-        hit = o;
+      if (const auto o = first_object_contact(ego.rear_axle, knots, in.objects(), kKnotDt, config_.object_check_config); o && (hit == 0 || *o < hit)) {
+        hit = *o;
         what = "tracked object ahead";
       }
-    if (hit) {
+    if (hit > 0) {
       double arc = 0.0;
-      for (std::size_t i = 1; i <= *hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
+      for (std::size_t i = 1; i <= hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
       const double stop = std::max(0.0, arc - kStopMargin);
       step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
-      fallback = std::string(what) + " at " + seconds_text(kKnotDt * static_cast<double>(*hit)) + ": braking to stop " +
+      fallback = std::string(what) + " at " + seconds_text(kKnotDt * static_cast<double>(hit)) + ": braking to stop " +
                          std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
     }
   }
-  report_.fallback = lane_note.empty() ? fallback : fallback.empty() ? lane_note : lane_note + "; " + fallback;
+  for (const std::string* part : {&speed_note, &fallback})
+    if (!part->empty()) lane_note += (lane_note.empty() ? "" : "; ") + *part;
+  report_.fallback = lane_note;
   stage("post_solver");
   // 7. global frame, 0.1 s
   sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
@@ -677,6 +729,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   }
   const std::pair<const char*, bool*> switches[] = {{"follow_leads", &c.follow_leads},
                                                      {"route_reference", &c.route_reference},
+                                                     {"idm_speed", &c.idm_speed},
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check}};
   for (const auto& [name, field] : switches)
@@ -685,6 +738,11 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
       *field = value == 1.0;
       return;
     }
+  if (key == "idm_speed_margin") {
+    if (value > 100.0) throw std::invalid_argument("planner option 'idm_speed_margin': metres in [0, 100], got '" + text + "'");
+    c.idm_speed_margin = value;
+    return;
+  }
   if (key == "idm_headway" || key == "idm_min_gap" || key == "follow_jerk" || key == "stop_jerk") {
     if (value > 100.0) throw std::invalid_argument("planner option '" + key + "': in [0, 100], got '" + text + "'");
     const bool jerk = key == "follow_jerk" || key == "stop_jerk";
@@ -707,7 +765,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
-                              "idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
+                              "idm_speed, idm_speed_margin, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

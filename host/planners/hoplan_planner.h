@@ -105,6 +105,12 @@ struct HoplanPlannerConfig {
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
   bool route_reference = true;
+  // A solution whose 8 s path is more than idm_speed_margin metres shorter than the IDM
+  // would drive along the route's lane (leads, red lights, the speed limit) is driven at the
+  // IDM's speed along its own path, then the lane (retime_along): hoplan's addition, as the
+  // shipped network drives slower than the expert. Off: the paper's (the network's speed).
+  bool idm_speed = true;
+  double idm_speed_margin = 1.0;  // m
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -150,6 +156,12 @@ sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us
 solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt, double a0 = 0.0,
                               double max_jerk = INFINITY);
 
+// A plan's path at the IDM's arcs and speeds (prof, knots dt apart like the plan's): knot k
+// at arc prof.arc[k] on the plan's polyline, or, beyond its end, on along `lane` from where
+// the plan's end projects onto it; ego frame of `ego`.
+solver::Trajectory retime_along(const solver::Trajectory& plan, const scene::Path& lane, const scene::Pose& ego, const IdmProfile& prof,
+                                double dt);
+
 // tau^'s knots moved onto a path: knot k at arc s0 + (tau^'s polyline length from the
 // ego to knot k), with the path's heading there and tau^'s speed; ego frame of `ego`
 // (s0: the ego's arc on the path). Past the path's end, its end.
@@ -187,9 +199,9 @@ class HoplanPlanner : public sim::Planner {
   // Step 6 on a reference: fills step_.problem and step_.result; the fallback's reason, or
   // empty when the solver solved it.
   std::string solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound);
-  // tau^ along the route's lane (nullopt when the ego is on no lane).
-  std::optional<std::vector<solver::State>> lane_reference(const scene::Map& map, const scene::Pose& ego,
-                                                           const std::vector<solver::State>& tau);
+  // The ego's arc on the route's lane path (route_), planned again as it leaves it; nullopt
+  // when the ego is on no lane.
+  std::optional<double> route_arc(const scene::Map& map, const scene::Pose& ego);
 
   HoplanPlannerConfig config_;
   ops::ComputeDevice device_;
@@ -212,8 +224,8 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads and route_reference (0 or 1), object_horizon (knots), object_front and
-// object_side (m), idm_headway (s), idm_min_gap (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference and idm_speed (0 or 1), object_horizon (knots), object_front and
+// object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

@@ -38,20 +38,9 @@ class IdmPlanner : public sim::Planner {
     }
     IdmParameters p;
     p.target_velocity = *target_;
+    const IdmProfile prof = idm_profile(path, s, ego.vx, nearby, stops, p, 0.5, 16);
     std::vector<sim::TrajectoryPoint> pts{{in.time_us, ego.rear_axle}};
-    double v = ego.vx, arc = s;
-    const double dt = 0.5;
-    for (int k = 1; k <= 16; ++k) {
-      // Agents move on at their current velocity over the horizon.
-      std::vector<scene::TrackedObject> moved = nearby;
-      for (auto& o : moved) o.center.x += o.vx * dt * (k - 1), o.center.y += o.vy * dt * (k - 1);
-      const Leader lead = leader_on_path(path, arc, scene::kPacifica.front_length, 0.5 * scene::kPacifica.width, moved, stops);
-      const double a = idm_acceleration(p, v, lead.gap, lead.speed);
-      // Forward Euler, as the devkit's IDMPolicy.
-      arc = std::min(arc + v * dt, path.length());
-      v = std::max(0.0, v + a * dt);
-      pts.push_back({in.time_us + static_cast<std::int64_t>(k) * 500'000, path.pose(arc)});
-    }
+    for (int k = 1; k <= 16; ++k) pts.push_back({in.time_us + static_cast<std::int64_t>(k) * 500'000, path.pose(s + prof.arc[k])});
     return sim::Trajectory(std::move(pts));
   }
 

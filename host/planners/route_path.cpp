@@ -1,5 +1,7 @@
 #include "host/planners/route_path.h"
 
+#include "host/scene/vehicle.h"
+
 #include <algorithm>
 #include <cmath>
 #include <set>
@@ -163,6 +165,30 @@ Leader leader_on_path(const scene::Path& path, double s, double front, double ha
     if (gap > -0.5 && gap < best.gap) best = {std::max(gap, 0.0), 0.0};
   }
   return best;
+}
+
+IdmProfile idm_profile(const scene::Path& path, double s0, double v0, const std::vector<scene::TrackedObject>& objects,
+                       const std::vector<double>& stop_arcs, const IdmParameters& p, double dt, int n) {
+  IdmProfile out;
+  double arc = s0, v = v0;
+  out.arc.push_back(0.0);
+  out.speed.push_back(v);
+  std::vector<scene::TrackedObject> moved = objects;
+  for (int k = 1; k <= n; ++k) {
+    // Agents move on at their current velocity over the horizon.
+    for (std::size_t i = 0; i < moved.size(); ++i) {
+      const double t = dt * (k - 1);
+      moved[i].center.x = objects[i].center.x + objects[i].vx * t;
+      moved[i].center.y = objects[i].center.y + objects[i].vy * t;
+    }
+    const Leader lead = leader_on_path(path, arc, scene::kPacifica.front_length, 0.5 * scene::kPacifica.width, moved, stop_arcs);
+    const double a = idm_acceleration(p, v, lead.gap, lead.speed);
+    arc = std::min(arc + v * dt, path.length());
+    v = std::max(0.0, v + a * dt);
+    out.arc.push_back(arc - s0);
+    out.speed.push_back(v);
+  }
+  return out;
 }
 
 }  // namespace hoplan::planners

@@ -70,4 +70,14 @@ struct Leader {
 Leader leader_on_path(const scene::Path& path, double s, double front, double half_width, const std::vector<scene::TrackedObject>& objects,
                       const std::vector<double>& stop_arcs, double horizon = 80.0);
 
+// The IDM driven along a path from arc s0 at speed v0, as nuPlan's IDM planner drives:
+// every dt the leader on the path (the objects moved on at their constant velocity to that
+// time, the stop arcs), the acceleration, then forward Euler. Arcs (from s0, capped at the
+// path's end) and speeds of the n + 1 knots 0, dt, ..., n dt.
+struct IdmProfile {
+  std::vector<double> arc, speed;
+};
+IdmProfile idm_profile(const scene::Path& path, double s0, double v0, const std::vector<scene::TrackedObject>& objects,
+                       const std::vector<double>& stop_arcs, const IdmParameters& p, double dt, int n);
+
 }  // namespace hoplan::planners

@@ -545,3 +545,67 @@ TEST(HoplanPlanner, SnapToPathKeepsTauProgressOnTheLane) {
 
 }  // namespace
 }  // namespace hoplan
+
+namespace hoplan {
+namespace {
+
+// A straight lane along +x through (1000, 2000) + (0, 0.5), from x = -20 to 300.
+scene::Map offset_lane_map() {
+  scene::MapData m;
+  scene::Lane l;
+  l.id = 8;
+  l.roadblock_id = 9;
+  const scene::Point o{1000.0, 2000.5};
+  l.baseline = {o + scene::Point{-20, 0}, o + scene::Point{300, 0}};
+  l.polygon = {o + scene::Point{-20, -1.75}, o + scene::Point{300, -1.75}, o + scene::Point{300, 1.75}, o + scene::Point{-20, 1.75}};
+  m.lanes.push_back(l);
+  return scene::Map(std::move(m));
+}
+
+// idm_profile, closed forms: at its target speed on a free lane the IDM holds it (a = 0),
+// knot k at 10 k dt; before a red stop line 40 m on it comes to rest with its front short
+// of the line.
+TEST(HoplanPlanner, IdmProfileHoldsItsSpeedAndStopsAtAStopLine) {
+  const scene::Map map = offset_lane_map();
+  const scene::Path lane(map, {8});
+  planners::IdmParameters p;
+  p.target_velocity = 10.0;
+  const auto free = planners::idm_profile(lane, 20.0, 10.0, {}, {}, p, 0.5, 16);
+  ASSERT_EQ(free.arc.size(), 17u);
+  for (int k = 0; k <= 16; ++k) {
+    EXPECT_NEAR(free.arc[k], 5.0 * k, 1e-9) << k;
+    EXPECT_NEAR(free.speed[k], 10.0, 1e-9) << k;
+  }
+  const auto red = planners::idm_profile(lane, 20.0, 10.0, {}, {60.0}, p, 0.5, 16);
+  EXPECT_LT(red.speed.back(), 0.5);
+  EXPECT_LE(red.arc.back() + scene::kPacifica.front_length, 40.0 + 0.5);
+}
+
+// retime_along: a 10 m straight plan in the ego frame (ego at (1000, 2000), heading 0)
+// driven at 5 m/s: the knots within its 10 m on its own polyline (y = 0), beyond it on
+// along the lane 0.5 m to the left (y = 0.5), every knot at the profile's speed.
+TEST(HoplanPlanner, RetimeAlongGoesOnAlongTheLaneBeyondThePlan) {
+  const scene::Map map = offset_lane_map();
+  const scene::Path lane(map, {8});
+  const scene::Pose ego{1000.0, 2000.0, 0.0};
+  solver::Trajectory plan;
+  for (int i = 0; i <= 16; ++i) plan.states.push_back({0.625 * i, 0.0, 0.0, 1.25});
+  for (int i = 0; i < 16; ++i) plan.controls.emplace_back(0.0, 0.0);
+  planners::IdmProfile prof;
+  for (int k = 0; k <= 16; ++k) {
+    prof.arc.push_back(2.5 * k);
+    prof.speed.push_back(5.0);
+  }
+  const auto out = planners::retime_along(plan, lane, ego, prof, 0.5);
+  ASSERT_EQ(out.states.size(), 17u);
+  for (int k = 1; k <= 16; ++k) {
+    EXPECT_NEAR(out.states[k].x, 2.5 * k, 1e-6) << k;
+    EXPECT_NEAR(out.states[k].y, 2.5 * k <= 10.0 ? 0.0 : 0.5, 1e-6) << k;
+    EXPECT_EQ(out.states[k].speed, 5.0);
+  }
+  prof.arc.pop_back();
+  EXPECT_THROW(planners::retime_along(plan, lane, ego, prof, 0.5), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hoplan
