@@ -61,8 +61,16 @@ std::vector<float> collision_density(const CollisionMap& m, const kernels::GridS
 }
 
 std::vector<float> footprint_overlap(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots) {
+  return footprint_overlap(m.non_drivable, grid, knots, m.non_drivable.shape()[1]);
+}
+
+std::vector<float> footprint_overlap(const Tensor& non_drivable, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
+                                     int steps) {
   const auto& v = scene::kPacifica;
-  const int steps = m.non_drivable.shape()[1];
+  const int channels = non_drivable.shape()[1];
+  if (channels != 1 && channels != steps)
+    throw std::invalid_argument("footprint_overlap: the map has " + std::to_string(channels) + " channels for " + std::to_string(steps) +
+                                " steps");
   const double step = 0.25 * grid.resolution;
   const int nx = static_cast<int>(std::ceil(v.length() / step)), ny = static_cast<int>(std::ceil(v.width / step));
   std::vector<float> out;
@@ -82,7 +90,7 @@ std::vector<float> footprint_overlap(const CollisionMap& m, const kernels::GridS
         const double lx = -v.rear_length + (i + 0.5) * v.length() / nx, ly = -0.5 * v.width + (j + 0.5) * v.width / ny;
         ++count;
         if (grid.pixel_of({s.x + cs * lx - sn * ly, s.y + sn * lx + cs * ly}, r, c))
-          sum += m.non_drivable.at(0, static_cast<int>(k) - 1, r, c);
+          sum += non_drivable.at(0, channels == 1 ? 0 : static_cast<int>(k) - 1, r, c);
       }
     out.push_back(static_cast<float>(sum / count));
   }

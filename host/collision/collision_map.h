@@ -65,6 +65,9 @@ std::vector<float> collision_density(const CollisionMap& m, const kernels::GridS
 //              would read a turned footprint on a straight lane there. The planner checks
 //              its final plan with this one. Samples off the grid count as free.
 std::vector<float> footprint_overlap(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots);
+// The same over any non-drivable map [1, T, H, W]; with T = 1 every knot reads that one.
+std::vector<float> footprint_overlap(const Tensor& non_drivable, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
+                                     int steps);
 std::vector<double> non_drivable_clearance(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
                                            double cap = 5.0);
 

@@ -573,11 +573,22 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   // ego already over a route edge (a corner cut) would otherwise read every knot as a
   // collision and stay stopped for good.
   // 0: none.
+  // Without map_check_agents the check reads only the map's static part (not drivable,
+  // static objects): the tracked agents are the object check's, and the network's blurred
+  // occupancy stays a cost in the solver instead of a wall (a queue's gaps read as occupied).
+  const int steps = step_.map.non_drivable.shape()[1];
+  if (!config_.map_check_agents) {
+    static_nd_ = step_.drivable;
+    auto& nd = static_nd_.storage();
+    const auto& st = step_.statics.storage();
+    for (std::size_t i = 0; i < nd.size(); ++i) nd[i] = std::max(1.0f - nd[i], st[i]);
+  }
+  const Tensor& checked = config_.map_check_agents ? step_.map.non_drivable : static_nd_;
   auto map_hit = [&]() -> std::size_t {
     const auto& knots = step_.result.trajectory.states;
-    const float now = collision::footprint_overlap(step_.map, grid, {knots.front(), knots.front()}).front();
+    const float now = collision::footprint_overlap(checked, grid, {knots.front(), knots.front()}, steps).front();
     const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
-    const auto density = collision::footprint_overlap(step_.map, grid, knots);
+    const auto density = collision::footprint_overlap(checked, grid, knots, steps);
     for (std::size_t k = 0; k < density.size(); ++k)
       if (density[k] >= limit) return k + 1;
     return 0;
@@ -730,6 +741,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   const std::pair<const char*, bool*> switches[] = {{"follow_leads", &c.follow_leads},
                                                      {"route_reference", &c.route_reference},
                                                      {"idm_speed", &c.idm_speed},
+                                                     {"map_check_agents", &c.map_check_agents},
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check}};
   for (const auto& [name, field] : switches)
@@ -765,7 +777,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
-                              "idm_speed, idm_speed_margin, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
+                              "idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

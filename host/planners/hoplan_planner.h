@@ -111,6 +111,9 @@ struct HoplanPlannerConfig {
   // shipped network drives slower than the expert. Off: the paper's (the network's speed).
   bool idm_speed = true;
   double idm_speed_margin = 1.0;  // m
+  // The stop check against the map reads the agents' occupancy too (the paper's O_nd, all
+  // of it); off: only the route and the static objects, the agents left to the object check.
+  bool map_check_agents = true;
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -215,6 +218,7 @@ class HoplanPlanner : public sim::Planner {
   const nn::NetworkOutputs* outputs_ = nullptr;
   StepState step_;
   collision::CollisionMap spare_map_;  // the first solve's map while the lane's is tried
+  Tensor static_nd_;                   // the map's static part for the stop check
   RouteFollower route_;
   sim::PlannerStepReport report_;
   std::string picture_dir_;
@@ -224,7 +228,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference and idm_speed (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);

@@ -84,6 +84,15 @@ TEST(CollisionMap, FootprintOverlapIsThePlansOwnPose) {
   EXPECT_TRUE(std::isnan(own[3]));  // off the grid: the map says nothing
   // O^ (tau^'s headings) says nothing of the turned knot; its own pose does.
   EXPECT_EQ(collision::collision_density(m, c.grid, knots)[1], 0.0f);
+  // One channel for every step reads the same as sixteen equal ones; a channel count that
+  // is neither 1 nor the steps is refused.
+  Tensor one({1, 1, c.grid.rows, c.grid.cols}, 0.0f);
+  for (int r = 0; r < c.grid.rows; ++r)
+    for (int col = 0; col < c.grid.cols; ++col) one.at(0, 0, r, col) = m.non_drivable.at(0, 3, r, col);
+  const auto broadcast = collision::footprint_overlap(one, c.grid, knots, 16);
+  ASSERT_EQ(broadcast.size(), own.size());
+  for (std::size_t k = 0; k + 1 < own.size(); ++k) EXPECT_EQ(broadcast[k], own[k]) << k;
+  EXPECT_THROW(collision::footprint_overlap(Tensor({1, 3, c.grid.rows, c.grid.cols}, 0.0f), c.grid, knots, 16), std::invalid_argument);
 }
 
 TEST(SyntheticProblems, DeterministicAndWellFormed) {
