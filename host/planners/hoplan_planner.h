@@ -113,7 +113,7 @@ struct HoplanPlannerConfig {
   double idm_speed_margin = 1.0;  // m
   // The stop check against the map reads the agents' occupancy too (the paper's O_nd, all
   // of it); off: only the route and the static objects, the agents left to the object check.
-  bool map_check_agents = true;
+  bool map_check_agents = false;
   static collision::CollisionMapConfig collision_config();
 };
 

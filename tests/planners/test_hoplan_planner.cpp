@@ -260,6 +260,10 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   planners::apply_planner_option(c, "route_reference=0");
   planners::apply_planner_option(c, "idm_headway=2");
   planners::apply_planner_option(c, "follow_jerk=0");
+  planners::apply_planner_option(c, "map_check_agents=1");
+  planners::apply_planner_option(c, "idm_speed=0");
+  EXPECT_TRUE(c.map_check_agents);
+  EXPECT_FALSE(c.idm_speed);
   EXPECT_FALSE(c.follow_leads);
   EXPECT_FALSE(c.route_reference);
   EXPECT_EQ(c.idm.headway, 2.0);
