@@ -16,6 +16,7 @@ option(HOPLAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitiz
 option(HOPLAN_WERROR "Treat warnings as errors" OFF)
 option(HOPLAN_BUILD_TESTS "Build the test suite" ON)
 option(HOPLAN_BUILD_BENCH "Build the benchmarks" ON)
+option(HOPLAN_FUZZ "Build the libFuzzer targets (clang; with HOPLAN_SANITIZE)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(Warnings)
@@ -144,12 +145,20 @@ target_link_libraries(hoplan_host PUBLIC hoplan_kernels hoplan_shaders Eigen3::E
 target_compile_definitions(hoplan_host PRIVATE HOPLAN_MODELS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
 hoplan_set_warnings(hoplan_host)
 
-add_executable(hoplan host/cli/main.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp host/cli/cmd_infer.cpp host/cli/cmd_plan.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp host/cli/cmd_cache.cpp)
-target_link_libraries(hoplan PRIVATE hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
+# The subcommands as a library: the hoplan executable and the CLI's fuzz target share them.
+add_library(hoplan_cli STATIC host/cli/commands.cpp host/cli/cmd_info.cpp host/cli/cmd_demo.cpp host/cli/cmd_solve.cpp
+  host/cli/cmd_infer.cpp host/cli/cmd_plan.cpp host/cli/cmd_scenarios.cpp host/cli/cmd_render.cpp host/cli/cmd_simulate.cpp
+  host/cli/cmd_cache.cpp)
+target_link_libraries(hoplan_cli PUBLIC hoplan_host CLI11::CLI11 nlohmann_json::nlohmann_json)
+hoplan_set_warnings(hoplan_cli)
+add_executable(hoplan host/cli/main.cpp)
+target_link_libraries(hoplan PRIVATE hoplan_cli)
 hoplan_set_warnings(hoplan)
 
 # ---- host/train/: the libtorch trainer and hoplan-train (only the trainer links libtorch)
-find_package(Torch QUIET)
+if(NOT HOPLAN_FUZZ)  # the fuzz build (clang) needs no trainer
+  find_package(Torch QUIET)
+endif()
 # The data-parallel trainer includes c10d's Gloo headers (Debian: libgloo-dev).
 find_path(HOPLAN_GLOO_INCLUDE gloo/algorithm.h)
 if(Torch_FOUND AND NOT HOPLAN_GLOO_INCLUDE)
@@ -171,6 +180,9 @@ endif()
 if(HOPLAN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(HOPLAN_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(HOPLAN_BUILD_BENCH)
   add_subdirectory(bench)

@@ -289,7 +289,12 @@ void conv2d_pointwise(ConstTensorViewF in, const Conv2dPackedWeights& packed, st
   if (scratch.panels.size() < block_floats * static_cast<std::size_t>(chunks)) scratch.panels.resize(block_floats * chunks);
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
-      const auto [src, c, res, b] = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
+      // Named, not a structured binding: clang before 16 cannot capture bindings in a lambda.
+      const GroupSlice slice = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
+      const float* src = slice.src;
+      float* c = slice.out;
+      const float* res = slice.residual;
+      const float* b = slice.bias;
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
       parallel_for(chunks, chunks, [&](int t) {
         float* panels = scratch.panels.data() + block_floats * static_cast<std::size_t>(t);
@@ -509,7 +514,12 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
   const int m_panels = (cg_out + kDirectMr - 1) / kDirectMr;
   for (int n = 0; n < in.n(); ++n) {
     for (int g = 0; g < p.groups; ++g) {
-      const auto [src, c, res, b] = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
+      // Named, not a structured binding: clang before 16 cannot capture bindings in a lambda.
+      const GroupSlice slice = group_slice(in, out, residual, bias, n, g, cg_in, cg_out);
+      const float* src = slice.src;
+      float* c = slice.out;
+      const float* res = slice.residual;
+      const float* b = slice.bias;
       const detail::DirectA& a = packed.direct_per_group[static_cast<std::size_t>(g)];
       parallel_for(chunks, chunks, [&](int t) {
         float* edge = scratch.panels.data() + chunk_floats * static_cast<std::size_t>(t);

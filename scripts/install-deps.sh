@@ -18,6 +18,8 @@ packages=(
   # training (hoplan-train): libtorch, zlib for the cache's records, Gloo's headers for
   # data-parallel training; PyTorch's Python API as the training step's benchmark peer
   libtorch-dev zlib1g-dev libgloo-dev python3-torch
+  # fuzzing (scripts/fuzz.sh, the `fuzz` preset): clang and its libFuzzer runtime
+  clang-14 libclang-rt-14-dev
 )
 
 missing=()

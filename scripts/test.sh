@@ -27,4 +27,9 @@ run_suite() {
 
 run_suite release
 [ $quick -eq 1 ] || run_suite asan
+if [ $quick -eq 0 ]; then
+  # A short smoke run of every libFuzzer target on its seed corpus (docs/reliability.md).
+  echo "== [fuzz] build and smoke run"
+  scripts/fuzz.sh "${HOPLAN_FUZZ_SECONDS:-15}"
+fi
 echo "== all tests passed"
