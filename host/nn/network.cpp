@@ -71,7 +71,10 @@ TensorShapes network_tensors(const NetworkConfig& c) {
 std::map<std::string, FloatArray> random_weights(const NetworkConfig& c, std::uint32_t seed) {
   std::mt19937 rng(seed);
   std::map<std::string, FloatArray> w;
-  for (const auto& [name, shape] : network_tensors(c)) {
+  for (const auto& entry : network_tensors(c)) {
+    // Named, not a structured binding: clang before 16 cannot capture bindings in a lambda.
+    const std::string& name = entry.first;
+    const auto& shape = entry.second;
     FloatArray a;
     a.shape = shape;
     std::size_t n = 1;
