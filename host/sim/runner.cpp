@@ -392,7 +392,8 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
   }
   std::ostringstream head;
   head << "| planner | OLS | CLS-NR | CLS-R |\n|---|---|---|---|\n";
-  for (const auto& [planner, ch] : finals) {
+  for (const auto& [planner, by_challenge] : finals) {
+    const auto& ch = by_challenge;  // a reference, not a binding: clang before 16 cannot capture bindings
     auto get = [&](const char* c) { return ch.count(c) ? fmt(100.0 * ch.at(c), 2) : std::string("-"); };
     head << "| " << planner << " | " << get("open_loop_boxes") << " | " << get("closed_loop_nonreactive_agents") << " | "
          << get("closed_loop_reactive_agents") << " |\n";
