@@ -30,8 +30,8 @@ for t in "${targets[@]}"; do
     -artifact_prefix="$out/findings/$t/" > "$log" 2>&1
   rc=$?
   set -e
-  execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | awk '{print $2}' | tail -1)
-  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | awk '{print $2}')
+  execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | awk '{print $2}' | tail -1 || true)
+  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | awk '{print $2}' || true)
   found=$(find "$out/findings/$t" -type f ! -name log.txt | wc -l)
   line="fuzz_$t: ${execs:-0} executions in ${seconds} s, coverage ${cov:-?} edges, ${found} finding(s), exit ${rc}"
   echo "$line" | tee -a "$out/summary.txt"

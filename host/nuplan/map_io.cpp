@@ -209,7 +209,13 @@ struct LayerReader {
           std::vector<double> xs(r.size()), ys(r.size());
           for (size_t i = 0; i < r.size(); ++i) xs[i] = r[i].x, ys[i] = r[i].y;
           transform->to_utm(xs.data(), ys.data(), r.size());
-          for (size_t i = 0; i < r.size(); ++i) r[i] = {xs[i], ys[i]};
+          for (size_t i = 0; i < r.size(); ++i) {
+            // PROJ gives inf for a latitude or longitude it cannot project (found by fuzz_map_gpkg).
+            if (!std::isfinite(xs[i]) || !std::isfinite(ys[i]))
+              throw DataError(where + ": coordinate (" + std::to_string(r[i].x) + ", " + std::to_string(r[i].y) +
+                              ") does not project to the map's UTM zone");
+            r[i] = {xs[i], ys[i]};
+          }
         }
       }
       f(fid, g, s, where);

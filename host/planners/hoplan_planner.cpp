@@ -523,6 +523,88 @@ std::optional<double> HoplanPlanner::route_arc(const scene::Map& map, const scen
   }
 }
 
+std::size_t HoplanPlanner::map_hit() const {
+  // Without map_check_agents only the map's static part: the tracked agents are the object
+  // check's, and the network's blurred occupancy stays a cost in the solver instead of a
+  // wall (a queue's gaps read as occupied).
+  const Tensor& checked = config_.map_check_agents ? step_.map.non_drivable : static_nd_;
+  const int steps = step_.map.non_drivable.shape()[1];
+  const kernels::GridSpec& grid = config_.collision.grid;
+  const auto& knots = step_.result.trajectory.states;
+  // More than the ego covers now: an ego already over a route edge (a corner cut) would
+  // otherwise read every knot as a collision and stay stopped for good.
+  const float now = collision::footprint_overlap(checked, grid, {knots.front(), knots.front()}, steps).front();
+  const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
+  const auto density = collision::footprint_overlap(checked, grid, knots, steps);
+  for (std::size_t k = 0; k < density.size(); ++k)
+    if (density[k] >= limit) return k + 1;
+  return 0;
+}
+
+std::string HoplanPlanner::solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc) {
+  const std::size_t first_hit = map_hit();
+  if (first_hit == 0) return {};
+  const std::vector<solver::State> lane_ref = snap_to_path(route_.path(), lane_arc, ego.rear_axle, step_.tau);
+  // The first solve is kept aside (its map swapped out, not copied) in case it stays.
+  std::swap(step_.map, spare_map_);
+  solver::Problem first_problem = std::move(step_.problem);
+  solver::Result first_result = std::move(step_.result);
+  collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
+                                 lane_ref, step_.map);
+  const std::string lane_fallback = solve_along(lane_ref, ego, speed_bound);
+  // Kept if it solved and collides later than the first, or not at all.
+  const std::size_t lane_hit = lane_fallback.empty() ? map_hit() : 0;
+  if (lane_fallback.empty() && (lane_hit == 0 || lane_hit > first_hit))
+    return "tau^ off the drivable area at " + seconds_text(kKnotDt * static_cast<double>(first_hit)) + ": solved along the route's lane";
+  std::swap(step_.map, spare_map_);
+  step_.problem = std::move(first_problem);
+  step_.result = std::move(first_result);
+  return {};
+}
+
+std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc) {
+  const scene::EgoState& ego = in.ego();
+  IdmParameters idm = config_.idm;
+  idm.target_velocity = speed_bound;
+  const scene::Path& lane = route_.path();
+  const auto& knots = step_.result.trajectory.states;
+  const IdmProfile prof = idm_profile(lane, lane_arc, std::max(0.0, ego.vx), objects_within(in.objects(), ego.rear_axle.point(), 40.0),
+                                      red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt, static_cast<int>(knots.size()) - 1);
+  double length = 0.0;
+  for (std::size_t i = 1; i < knots.size(); ++i) length += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
+  if (prof.arc.back() <= length + config_.idm_speed_margin) return {};
+  step_.result.trajectory = retime_along(step_.result.trajectory, lane, ego.rear_axle, prof, kKnotDt);
+  return "slower than the IDM (" + std::to_string(static_cast<int>(std::lround(length))) + " m vs " +
+         std::to_string(static_cast<int>(std::lround(prof.arc.back()))) + " m in 8 s): its path at the IDM's speed";
+}
+
+void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bound) {
+  const auto lead = lead_on_plan(in.ego().rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule);
+  if (!lead) return;
+  IdmParameters idm = config_.idm;
+  idm.target_velocity = speed_bound;  // free road: the speed limit; the plan caps it
+  step_.result.trajectory = follow_lead(step_.result.trajectory, *lead, idm, kKnotDt, in.ego().ax, config_.follow_jerk);
+}
+
+std::string HoplanPlanner::stop_short_of_collision(const sim::PlannerInput& in) {
+  const scene::EgoState& ego = in.ego();
+  const auto& knots = step_.result.trajectory.states;
+  std::size_t hit = map_hit();
+  const char* what = "solution in collision";
+  if (config_.object_check)
+    if (const auto o = first_object_contact(ego.rear_axle, knots, in.objects(), kKnotDt, config_.object_check_config); o && (hit == 0 || *o < hit)) {
+      hit = *o;
+      what = "tracked object ahead";
+    }
+  if (hit == 0) return {};
+  double arc = 0.0;
+  for (std::size_t i = 1; i <= hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
+  const double stop = std::max(0.0, arc - kStopMargin);
+  step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
+  return std::string(what) + " at " + seconds_text(kKnotDt * static_cast<double>(hit)) + ": braking to stop " +
+         std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
+}
+
 sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (!init_.map) throw std::logic_error("hoplan planner: compute_trajectory before initialize");
   const scene::Map& map = *init_.map;
@@ -560,119 +642,28 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     const auto& b = step_.tracked.storage();
     for (std::size_t i = 0; i < a.size(); ++i) a[i] = std::max(a[i], b[i]);
   }
+  // The map's static part (not drivable, static objects), for the stop check without the agents.
+  static_nd_ = step_.drivable;
+  for (std::size_t i = 0; i < static_nd_.storage().size(); ++i)
+    static_nd_.storage()[i] = std::max(1.0f - static_nd_.storage()[i], step_.statics.storage()[i]);
   stage("non_drivable");
   // 4-5. the collision map by the group convolution, and the points
   collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
                                  step_.tau, step_.map);
   stage("collision_map");
-  // 6. post-solver
+  // 6. post-solver, then hoplan's longitudinal rules (each named in the step record when it
+  // acts) and the stop checks
   const double speed_bound = lane_speed_bound(map, ego, init_.route_roadblock_ids);
   std::string fallback = solve_along(step_.tau, ego, speed_bound);
-  // The first knot at which the solution collides with the map (1..T). A knot collides
-  // when its footprint covers theta_o more of O_nd than the ego's footprint does now: an
-  // ego already over a route edge (a corner cut) would otherwise read every knot as a
-  // collision and stay stopped for good.
-  // 0: none.
-  // Without map_check_agents the check reads only the map's static part (not drivable,
-  // static objects): the tracked agents are the object check's, and the network's blurred
-  // occupancy stays a cost in the solver instead of a wall (a queue's gaps read as occupied).
-  const int steps = step_.map.non_drivable.shape()[1];
-  if (!config_.map_check_agents) {
-    static_nd_ = step_.drivable;
-    auto& nd = static_nd_.storage();
-    const auto& st = step_.statics.storage();
-    for (std::size_t i = 0; i < nd.size(); ++i) nd[i] = std::max(1.0f - nd[i], st[i]);
-  }
-  const Tensor& checked = config_.map_check_agents ? step_.map.non_drivable : static_nd_;
-  auto map_hit = [&]() -> std::size_t {
-    const auto& knots = step_.result.trajectory.states;
-    const float now = collision::footprint_overlap(checked, grid, {knots.front(), knots.front()}, steps).front();
-    const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
-    const auto density = collision::footprint_overlap(checked, grid, knots, steps);
-    for (std::size_t k = 0; k < density.size(); ++k)
-      if (density[k] >= limit) return k + 1;
-    return 0;
-  };
-  std::size_t hit = fallback.empty() ? map_hit() : 0;
   const std::optional<double> lane_arc = route_arc(map, ego.rear_axle);
-  std::string lane_note;
-  // tau^ leaving the drivable area (a turn it cuts or misses): solve again along the route's
-  // lane at tau^'s own progress, and keep that solution if it collides later or not at all.
-  if (hit > 0 && config_.route_reference && lane_arc) {
-    const std::size_t first_hit = hit;
-    {
-      const std::vector<solver::State> lane_ref = snap_to_path(route_.path(), *lane_arc, ego.rear_axle, step_.tau);
-      // The first solve is kept aside (its map swapped out, not copied) in case it stays.
-      std::swap(step_.map, spare_map_);
-      solver::Problem first_problem = std::move(step_.problem);
-      solver::Result first_result = std::move(step_.result);
-      const std::string first_fallback = fallback;
-      collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                     lane_ref, step_.map);
-      fallback = solve_along(lane_ref, ego, speed_bound);
-      // The lane solution's first colliding knot, none counting as beyond the horizon.
-      const std::size_t lane_hit = fallback.empty() ? map_hit() : 0;
-      if (fallback.empty() && (lane_hit == 0 || lane_hit > first_hit)) {
-        lane_note = "tau^ off the drivable area at " + seconds_text(kKnotDt * static_cast<double>(first_hit)) + ": solved along the route's lane";
-        hit = lane_hit;
-      } else {
-        std::swap(step_.map, spare_map_);
-        step_.problem = std::move(first_problem);
-        step_.result = std::move(first_result);
-        fallback = first_fallback;
-      }
-    }
-  }
-  // A solution slower than the IDM would drive along the route's lane: its path at the IDM's
-  // speed (retime_along). The checks below still stop it for what the IDM does not see.
-  std::string speed_note;
-  if (fallback.empty() && config_.idm_speed && lane_arc) {
-    IdmParameters idm = config_.idm;
-    idm.target_velocity = speed_bound;
-    const scene::Path& lane = route_.path();
-    const IdmProfile prof = idm_profile(lane, *lane_arc, std::max(0.0, ego.vx), objects_within(in.objects(), ego.rear_axle.point(), 40.0),
-                                        red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt,
-                                        static_cast<int>(step_.result.trajectory.states.size()) - 1);
-    const auto& knots = step_.result.trajectory.states;
-    double length = 0.0;
-    for (std::size_t i = 1; i < knots.size(); ++i) length += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
-    if (prof.arc.back() > length + config_.idm_speed_margin) {
-      step_.result.trajectory = retime_along(step_.result.trajectory, lane, ego.rear_axle, prof, kKnotDt);
-      hit = map_hit();
-      speed_note = "slower than the IDM (" + std::to_string(static_cast<int>(std::lround(length))) + " m vs " +
-                   std::to_string(static_cast<int>(std::lround(prof.arc.back()))) + " m in 8 s): its path at the IDM's speed";
-    }
-  }
-  // Behind a lead on the solution's path, its speed as the IDM's.
-  if (fallback.empty() && config_.follow_leads)
-    if (const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule)) {
-      IdmParameters idm = config_.idm;
-      idm.target_velocity = speed_bound;  // free road: the speed limit; the plan caps it
-      step_.result.trajectory = follow_lead(step_.result.trajectory, *lead, idm, kKnotDt, ego.ax, config_.follow_jerk);
-      hit = map_hit();
-    }
-  // A solution the collision map still calls a collision, or one that meets a tracked
-  // object: stop short of it.
-  if (fallback.empty()) {
-    const auto& knots = step_.result.trajectory.states;
-    const char* what = "solution in collision";
-    if (config_.object_check)
-      if (const auto o = first_object_contact(ego.rear_axle, knots, in.objects(), kKnotDt, config_.object_check_config); o && (hit == 0 || *o < hit)) {
-        hit = *o;
-        what = "tracked object ahead";
-      }
-    if (hit > 0) {
-      double arc = 0.0;
-      for (std::size_t i = 1; i <= hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
-      const double stop = std::max(0.0, arc - kStopMargin);
-      step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
-      fallback = std::string(what) + " at " + seconds_text(kKnotDt * static_cast<double>(hit)) + ": braking to stop " +
-                         std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
-    }
-  }
-  for (const std::string* part : {&speed_note, &fallback})
-    if (!part->empty()) lane_note += (lane_note.empty() ? "" : "; ") + *part;
-  report_.fallback = lane_note;
+  std::vector<std::string> notes;
+  if (fallback.empty() && config_.route_reference && lane_arc) notes.push_back(solve_on_lane(ego, speed_bound, *lane_arc));
+  if (fallback.empty() && config_.idm_speed && lane_arc) notes.push_back(drive_at_idm_speed(in, speed_bound, *lane_arc));
+  if (fallback.empty() && config_.follow_leads) follow_the_lead(in, speed_bound);
+  if (fallback.empty()) fallback = stop_short_of_collision(in);
+  notes.push_back(fallback);
+  for (const std::string& n : notes)
+    if (!n.empty()) report_.fallback += (report_.fallback.empty() ? "" : "; ") + n;
   stage("post_solver");
   // 7. global frame, 0.1 s
   sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);

@@ -205,6 +205,19 @@ class HoplanPlanner : public sim::Planner {
   // The ego's arc on the route's lane path (route_), planned again as it leaves it; nullopt
   // when the ego is on no lane.
   std::optional<double> route_arc(const scene::Map& map, const scene::Pose& ego);
+  // The first knot (1..T) at which the current solution collides with the map (its static
+  // part, or all of O_nd with map_check_agents); 0: none.
+  std::size_t map_hit() const;
+  // hoplan's rules on the current solution, in the order they run; each returns what it
+  // did for the step record (empty: nothing). solve_on_lane: a solution off the drivable
+  // area solved again along the route's lane (route_reference); drive_at_idm_speed: a
+  // solution slower than the IDM on the lane retimed to it (idm_speed); follow_the_lead: its
+  // speed behind the lead on its path (follow_leads); stop_short_of_collision: the stop
+  // checks (map, tracked objects).
+  std::string solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc);
+  std::string drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc);
+  void follow_the_lead(const sim::PlannerInput& in, double speed_bound);
+  std::string stop_short_of_collision(const sim::PlannerInput& in);
 
   HoplanPlannerConfig config_;
   ops::ComputeDevice device_;

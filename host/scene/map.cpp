@@ -1,6 +1,7 @@
 #include "host/scene/map.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace hoplan::scene {
@@ -38,6 +39,8 @@ Map::Map(MapData data) : data_(std::move(data)) {
   for (const LaneConnector& c : data_.lane_connectors) grow(c.polygon), grow(c.baseline);
   for (const Polygon* p : drivable_) grow(*p);
   if (extent_.empty()) extent_ = Aabb{0, 0, 1, 1};
+  if (!std::isfinite(extent_.x0) || !std::isfinite(extent_.y0) || !std::isfinite(extent_.x1) || !std::isfinite(extent_.y1))
+    throw std::invalid_argument("map: a lane, connector or drivable area has a non-finite coordinate");
   extent_.x0 -= 1, extent_.y0 -= 1, extent_.x1 += 1, extent_.y1 += 1;
   nx_ = std::max(1, static_cast<int>(std::ceil((extent_.x1 - extent_.x0) / cell_)));
   ny_ = std::max(1, static_cast<int>(std::ceil((extent_.y1 - extent_.y0) / cell_)));

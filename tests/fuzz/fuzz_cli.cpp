@@ -1,6 +1,8 @@
 // libFuzzer target: the command line's argument parsing. The input is split into
-// arguments at NUL bytes; every subcommand is registered as hoplan registers it, with its
-// work replaced by nothing, so only parsing and the options' validators run.
+// arguments at NUL bytes; every subcommand is registered as hoplan registers it, and the
+// top level's parse-complete callback (run after every option is parsed, validated and
+// assigned, before any subcommand's work) throws, so no command runs. (Replacing the
+// subcommands' callbacks instead would free the state their options write into.)
 #include <CLI/CLI.hpp>
 #include <string>
 #include <vector>
@@ -23,11 +25,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   CLI::App app{"hoplan"};
   app.require_subcommand(1);
   hoplan::cli::add_all(app);
-  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) sub->callback([] {});
+  struct Parsed {};
+  app.parse_complete_callback([] { throw Parsed{}; });
   std::vector<const char*> argv;
   for (const auto& a : args) argv.push_back(a.c_str());
   try {
     app.parse(static_cast<int>(argv.size()), argv.data());
+  } catch (const Parsed&) {
   } catch (const CLI::Error&) {
   } catch (const std::exception&) {
   }

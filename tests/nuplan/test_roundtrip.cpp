@@ -326,6 +326,13 @@ TEST(BadInput, EachNamesTheFileAndTheProblem) {
     const std::string e2 = error_of([&] { read_map_gpkg(p); });
     EXPECT_NE(e2.find("projectedCoordSystem"), std::string::npos) << e2;
   }
+  // fuzz_map_gpkg's first finding: a latitude PROJ cannot project gave inf coordinates
+  // (and undefined behaviour sizing the map's grid); now an error naming layer and fid.
+  {
+    const std::string e = error_of([] { read_map_gpkg(std::string(HOPLAN_FIXTURES) + "/../fuzz/corpus/map_gpkg/regression-unprojectable-latitude.gpkg"); });
+    EXPECT_NE(e.find("does not project to the map's UTM zone"), std::string::npos) << e;
+    EXPECT_NE(e.find("fid"), std::string::npos) << e;
+  }
   EXPECT_NE(error_of([] { token_blob("abc"); }).find("expected 16 hex characters"), std::string::npos);
   EXPECT_NE(error_of([] { open_dataset("/nonexistent/dir"); }).find("no such directory"), std::string::npos);
 }
