@@ -28,8 +28,9 @@ run_suite() {
 run_suite release
 [ $quick -eq 1 ] || run_suite asan
 if [ $quick -eq 0 ]; then
-  # A short smoke run of every libFuzzer target on its seed corpus (docs/reliability.md).
+  # A short smoke run of every libFuzzer target on its seed corpus, the same inputs on
+  # every machine (a fixed seed and count; docs/reliability.md).
   echo "== [fuzz] build and smoke run"
-  scripts/fuzz.sh "${HOPLAN_FUZZ_SECONDS:-15}"
+  HOPLAN_FUZZ_RUNS="${HOPLAN_FUZZ_RUNS:-400}" scripts/fuzz.sh
 fi
 echo "== all tests passed"
