@@ -7,8 +7,11 @@
 //   4. collision map  O^[t] = W(psi^_t) * O_nd[t], the per-timestep group convolution (eq. 2)
 //   5. points         S_o collision points nearest tau^_t, S_h heatmap peaks
 //   6. post-solver    Ipopt on eq. 3-5 (fallback: braking along tau^, named in the step record);
-//                     a solution still in collision (O^ >= theta_o at a knot) is driven to
-//                     a stop short of its first colliding knot instead, also named
+//                     then hoplan's rules, each an option, all off = the paper's planner:
+//                     the route's lane as the reference when the solution leaves the road,
+//                     the IDM's speed when the solution is slower, the lead followed; and
+//                     a solution still in collision (the map's static part, or a tracked
+//                     object) is driven to a stop short of its first colliding knot, named
 //   7. trajectory     the solution in the global frame, resampled to 0.1 s over 8 s
 // each one call, timed per step (sim::PlannerStepReport).
 //
