@@ -161,7 +161,9 @@ if(NOT HOPLAN_FUZZ)  # the fuzz build (clang) needs no trainer
 endif()
 # The data-parallel trainer includes c10d's Gloo headers (Debian: libgloo-dev).
 find_path(HOPLAN_GLOO_INCLUDE gloo/algorithm.h)
-if(Torch_FOUND AND NOT HOPLAN_GLOO_INCLUDE)
+if(HOPLAN_FUZZ)
+  # no trainer in the fuzz build
+elseif(Torch_FOUND AND NOT HOPLAN_GLOO_INCLUDE)
   message(WARNING "libtorch found but not Gloo's headers (libgloo-dev): hoplan-train and the training tests are not built")
 elseif(Torch_FOUND)
   add_library(hoplan_train STATIC host/train/model.cpp host/train/loader.cpp host/train/trainer.cpp host/train/curves.cpp)
