@@ -4,8 +4,10 @@
 #include <filesystem>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 #include "host/planners/planners.h"
+#include "kernels/merge_occupancy.h"
 #include "host/planners/route_path.h"
 #include "host/report/planner_picture.h"
 #include "host/scene/vehicle.h"
@@ -570,8 +572,7 @@ std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, doubl
   const auto& knots = step_.result.trajectory.states;
   const IdmProfile prof = idm_profile(lane, lane_arc, std::max(0.0, ego.vx), objects_within(in.objects(), ego.rear_axle.point(), 40.0),
                                       red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt, static_cast<int>(knots.size()) - 1);
-  double length = 0.0;
-  for (std::size_t i = 1; i < knots.size(); ++i) length += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
+  const double length = KnotPath(knots).length();
   if (prof.arc.back() <= length + config_.idm_speed_margin) return {};
   step_.result.trajectory = retime_along(step_.result.trajectory, lane, ego.rear_axle, prof, kKnotDt);
   return "slower than the IDM (" + std::to_string(static_cast<int>(std::lround(length))) + " m vs " +
@@ -597,9 +598,7 @@ std::string HoplanPlanner::stop_short_of_collision(const sim::PlannerInput& in) 
       what = "tracked object ahead";
     }
   if (hit == 0) return {};
-  double arc = 0.0;
-  for (std::size_t i = 1; i <= hit; ++i) arc += std::hypot(knots[i].x - knots[i - 1].x, knots[i].y - knots[i - 1].y);
-  const double stop = std::max(0.0, arc - kStopMargin);
+  const double stop = std::max(0.0, KnotPath(knots).arc(hit) - kStopMargin);
   step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
   return std::string(what) + " at " + seconds_text(kKnotDt * static_cast<double>(hit)) + ": braking to stop " +
          std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
@@ -642,10 +641,13 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     const auto& b = step_.tracked.storage();
     for (std::size_t i = 0; i < a.size(); ++i) a[i] = std::max(a[i], b[i]);
   }
-  // The map's static part (not drivable, static objects), for the stop check without the agents.
-  static_nd_ = step_.drivable;
-  for (std::size_t i = 0; i < static_nd_.storage().size(); ++i)
-    static_nd_.storage()[i] = std::max(1.0f - static_nd_.storage()[i], step_.statics.storage()[i]);
+  // The map's static part (not drivable, static objects), for the stop check without the
+  // agents: eq. 1's merge with no agent term.
+  if (!config_.map_check_agents) {
+    if (static_nd_.shape() != step_.drivable.shape()) no_agents_ = static_nd_ = Tensor(step_.drivable.shape(), 0.0f);
+    const Tensor& none = no_agents_;
+    kernels::merge_occupancy_cpu(none.view(), std::as_const(step_.statics).view(), std::as_const(step_.drivable).view(), static_nd_.view());
+  }
   stage("non_drivable");
   // 4-5. the collision map by the group convolution, and the points
   collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,

@@ -235,6 +235,7 @@ class HoplanPlanner : public sim::Planner {
   StepState step_;
   collision::CollisionMap spare_map_;  // the first solve's map while the lane's is tried
   Tensor static_nd_;                   // the map's static part for the stop check
+  Tensor no_agents_;                   // zeros: the agent term of that merge
   RouteFollower route_;
   sim::PlannerStepReport report_;
   std::string picture_dir_;
