@@ -22,7 +22,7 @@
 
 #include "host/planners/hoplan_planner.h"
 #include "host/solver/problem_json.h"
-#include "host/solver/synthetic_problems.h"
+#include "host/eval/synthetic_problems.h"
 
 using namespace hoplan;
 
@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
   if (!examples.empty()) std::filesystem::create_directories(examples);
   for (int i = 0; i < problems; ++i) {
     const auto seed = static_cast<std::uint32_t>(first_seed + i);
-    solver::SyntheticCase c = solver::make_synthetic_case(seed, raster, cops, config);
+    eval::SyntheticCase c = eval::make_synthetic_case(seed, raster, cops, config);
     c.problem.weights = weights;
     const solver::Result r = solver::solve(c.problem, options);
     // What the solver did to the plan: collision density and clearance, tau^ -> solution.

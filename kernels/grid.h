@@ -7,7 +7,7 @@
 // pixel (row r, col c) has its centre at
 //     x = center_x + rows/2 * res - (r + 0.5) * res
 //     y = center_y + cols/2 * res - (c + 0.5) * res
-// which for the default 224 x 224 at 0.5 m/px is design.md's x = 56 - (r + 0.5) res.
+// which for the default 224 x 224 at 0.5 m/px is x = 56 - (r + 0.5) res (docs/conventions.md).
 //
 // "Pixel space" (u, v) is continuous with u along columns and v along rows, so pixel
 // (r, c) spans u in [c, c + 1), v in [r, r + 1) and its centre is (c + 0.5, r + 0.5).
@@ -54,7 +54,7 @@ struct GridSpec {
   }
 };
 
-// The defaults of design.md §3: the 6-channel input raster and the heatmap grid.
+// The defaults of docs/conventions.md: the 6-channel input raster and the heatmap grid.
 inline constexpr GridSpec kRasterGrid{224, 224, 0.5, 0.0, 0.0};
 inline constexpr GridSpec kHeatmapGrid{448, 448, 0.25, 0.0, 0.0};
 

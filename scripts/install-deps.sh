@@ -20,6 +20,8 @@ packages=(
   libtorch-dev zlib1g-dev libgloo-dev python3-torch
   # fuzzing (scripts/fuzz.sh, the `fuzz` preset): clang and its libFuzzer runtime
   clang-14 libclang-rt-14-dev
+  # the Python module (python/) and its tests: pybind11, Debian's python3 with numpy and pytest
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 
 missing=()

@@ -48,6 +48,7 @@ hoplan_test(test_sim_controller LABEL sim SOURCES sim/test_controller.cpp)
 hoplan_test(test_metrics LABEL metrics SOURCES metrics/test_metrics.cpp)
 hoplan_test(test_sim_runs LABEL sim SOURCES sim/test_simulation.cpp)
 hoplan_test(test_hoplan_planner LABEL planners SOURCES planners/test_hoplan_planner.cpp)
+hoplan_test(test_idm_planner LABEL planners SOURCES planners/test_idm_planner.cpp)
 hoplan_test(test_equivalence_raster LABEL equivalence SOURCES equivalence/test_raster_equivalence.cpp)
 hoplan_test(test_equivalence_collision LABEL equivalence SOURCES equivalence/test_collision_equivalence.cpp)
 hoplan_test(test_equivalence_conv2d LABEL equivalence SOURCES equivalence/test_conv2d_equivalence.cpp)
@@ -201,3 +202,10 @@ set_tests_properties(cli_simulate_bad_log PROPERTIES LABELS cli ENVIRONMENT "${H
                      PASS_REGULAR_EXPRESSION "log skipped: .*0000.broken.db.*exit=2")
 set_tests_properties(cli_simulate_clean cli_simulate cli_simulate_resumes cli_merge cli_report cli_simulate_bad_planner
                      PROPERTIES LABELS cli ENVIRONMENT "${HOPLAN_TEST_ENV}")
+
+# The Python module (python/): pytest from Debian, against the module built here.
+if(TARGET _hoplan)
+  add_test(NAME python_bindings COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_bindings PROPERTIES LABELS python
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HOPLAN_FIXTURES=${HOPLAN_FIXTURES_DIR};OMP_NUM_THREADS=2")
+endif()

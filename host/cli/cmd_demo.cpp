@@ -9,7 +9,7 @@
 #include "host/ops/collision_ops.h"
 #include "host/ops/raster_op.h"
 #include "host/report/solver_picture.h"
-#include "host/solver/synthetic_problems.h"
+#include "host/eval/synthetic_problems.h"
 #include "host/report/raster_image.h"
 #include "host/tensor/npy.h"
 
@@ -30,7 +30,7 @@ struct DemoArgs {
 void run_solve_demo(const DemoArgs& a, const ops::ComputeDevice& device) {
   ops::RasterOp raster(device);
   ops::CollisionOps cops(device);
-  const solver::SyntheticCase c = solver::make_synthetic_case(1, raster, cops);
+  const eval::SyntheticCase c = eval::make_synthetic_case(1, raster, cops);
   std::size_t n_col = 0;
   for (const auto& l : c.problem.collision) n_col += l.size();
   const solver::Result r = solver::solve(c.problem);

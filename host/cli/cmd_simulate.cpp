@@ -1,14 +1,13 @@
 // hoplan simulate: a planner over a scenario set in OLS / CLS-NR / CLS-R, scored as nuPlan.
-// hoplan merge: the tables of several runs (shards) as one run would give them.
 #include <algorithm>
 #include <charconv>
 #include <iostream>
 #include <sstream>
 
+#include "host/planners/registry.h"
 #include "host/cli/commands.h"
 #include "host/cli/progress.h"
-#include "host/report/html_report.h"
-#include "host/sim/runner.h"
+#include "host/eval/runner.h"
 
 namespace hoplan::cli {
 namespace {
@@ -25,15 +24,15 @@ struct SimulateArgs {
 };
 
 void run_simulate(const SimulateArgs& a) {
-  sim::RunOptions o;
+  eval::RunOptions o;
   o.planner = a.planner;
   o.planner_settings = a.settings;
   o.label = a.label;
   o.step_pictures_every = a.step_pictures;
   o.retry_failed = a.retry_failed;
   {
-    const auto names = sim::planner_names();
-    if (std::find(names.begin(), names.end(), a.planner) == names.end()) sim::make_planner(a.planner);  // unknown: fails naming them
+    const auto names = planners::planner_names();
+    if (std::find(names.begin(), names.end(), a.planner) == names.end()) planners::make_planner(a.planner);  // unknown: fails naming them
   }
   if (a.challenge == "all") o.challenges = {sim::Challenge::OpenLoop, sim::Challenge::ClosedLoopNonReactive, sim::Challenge::ClosedLoopReactive};
   else o.challenges = {sim::parse_challenge(a.challenge)};
@@ -59,7 +58,7 @@ void run_simulate(const SimulateArgs& a) {
   }
   ProgressBar bar("scenario runs");
   o.progress = [&](int d, int t) { bar.update(d, t); };
-  const sim::RunSummary s = sim::run_benchmark(o);
+  const eval::RunSummary s = eval::run_benchmark(o);
   for (const auto& e : s.write_errors) std::cerr << "not written: " << e << "\n";
   for (const auto& e : s.dropped_scenarios) std::cerr << "scenario " << e << "\n";
   if (!s.dropped_scenarios.empty())
@@ -71,24 +70,19 @@ void run_simulate(const SimulateArgs& a) {
   if (s.wall_s > 0.0 && s.simulated_s > 0.0)
     std::cout << "  " << s.simulated_s << " s simulated: " << s.simulated_s / s.wall_s / std::max(1, a.workers)
               << "x real time per worker; planner " << s.planner_s << " s, metrics " << s.metrics_s << " s\n";
-  std::cout << sim::write_tables({a.out}, a.out) << "tables: " << a.out << "/summary.md and " << a.out << "/<challenge>_<planner>.csv\n";
+  std::cout << eval::write_tables({a.out}, a.out) << "tables: " << a.out << "/summary.md and " << a.out << "/<challenge>_<planner>.csv\n";
   if (s.failed > 0 || !s.unreadable_logs.empty())
     throw PartialFailure(std::to_string(s.failed) + " of " + std::to_string(s.total) + " scenario runs failed" +
                          (s.unreadable_logs.empty() ? std::string() : ", " + std::to_string(s.unreadable_logs.size()) + " log(s) unreadable") +
                          " (named above and in summary.md; counted as 0): exit code 2");
 }
 
-struct MergeArgs {
-  std::vector<std::string> runs;
-  std::string out;
-};
-
 }  // namespace
 
 void add_simulate(CLI::App& app) {
   auto* cmd = app.add_subcommand("simulate", "Simulate a planner on nuPlan-format scenarios and score it as nuPlan does");
   auto a = std::make_shared<SimulateArgs>();
-  cmd->add_option("--planner", a->planner, "log_replay (oracle) | idm | pdm_closed | hoplan");
+  cmd->add_option("--planner", a->planner, "log_replay (oracle) | idm (the devkit's, ported) | idm_lane (hoplan's own) | pdm_closed | hoplan");
   cmd->add_option("--model", a->settings.model, "hoplan: network preset (hoplan-r18-small | hoplan-r50)")->capture_default_str();
   cmd->add_option("--weights", a->settings.weights, "hoplan: weights .safetensors (default: the model that ships, models/<preset>.safetensors)");
   cmd->add_option("--device", a->settings.device, "hoplan: cpu | gpu (the GLSL kernels on the GL device)")->capture_default_str();
@@ -109,18 +103,6 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--workers", a->workers, "Parallel workers (one planner each)")->check(CLI::Range(1, 1024));
   cmd->add_option("--shard", a->shard, "Run the K-th of N deterministic slices (K/N)");
   cmd->callback([a] { run_simulate(*a); });
-
-  auto* merge = app.add_subcommand("merge", "Aggregate the scenario results of several runs (shards) into one set of tables");
-  auto m = std::make_shared<MergeArgs>();
-  merge->add_option("runs", m->runs, "Run directories")->required();
-  merge->add_option("--out", m->out, "Where to write the tables (default: the first run)");
-  merge->callback([m] { std::cout << sim::write_tables(m->runs, m->out.empty() ? m->runs.front() : m->out); });
-
-  auto* report = app.add_subcommand("report", "Write an HTML report of a run: tables, per-scenario time series and BEV playback");
-  auto r = std::make_shared<report::ReportOptions>();
-  report->add_option("run", r->run_dir, "Run directory")->required();
-  report->add_option("--playbacks", r->max_playbacks, "How many scenario runs get BEV frames (one per type and challenge first)");
-  report->callback([r] { std::cout << "wrote " << report::write_html_report(*r) << "\n"; });
 }
 
 }  // namespace hoplan::cli

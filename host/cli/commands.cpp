@@ -25,6 +25,8 @@ void add_all(CLI::App& app) {
   add_scenarios(app);
   add_render(app);
   add_simulate(app);
+  add_merge(app);
+  add_report(app);
   add_cache(app);
 }
 

@@ -43,7 +43,9 @@ void add_plan(CLI::App& app);
 void add_synth(CLI::App& app);
 void add_scenarios(CLI::App& app);
 void add_render(CLI::App& app);
-void add_simulate(CLI::App& app);  // and merge
+void add_simulate(CLI::App& app);
+void add_merge(CLI::App& app);
+void add_report(CLI::App& app);
 void add_cache(CLI::App& app);
 // All of the above, in hoplan's order (main and the CLI fuzz target).
 void add_all(CLI::App& app);

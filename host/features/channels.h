@@ -2,7 +2,7 @@
 // The raster channels: one place for their indices and the speed normaliser.
 namespace hoplan::features {
 
-// Raster channels (design.md §3).
+// Raster channels (docs/conventions.md).
 enum RasterChannel : int {
   kChannelEgo = 0,
   kChannelAgents = 1,

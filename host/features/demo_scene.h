@@ -1,6 +1,6 @@
 #pragma once
 // Built-in scenes for the raster: a demo intersection drawn with the channel
-// conventions of design.md §3, and the benchmark scene of the raster issue.
+// conventions of docs/conventions.md, and the benchmark scene of the raster issue.
 #include <cstdint>
 
 #include "host/features/channels.h"

@@ -1,6 +1,6 @@
 #pragma once
 // Step 1 of the paper: the 6-channel bird's-eye raster of a scene at one instant, in
-// the ego frame (design.md §3), built from the scene model through the raster kernel
+// the ego frame (docs/conventions.md), built from the scene model through the raster kernel
 // (CPU or GLSL). The same code serves training and planning.
 //
 // Channels, as rasterized (max-combined):
@@ -8,7 +8,7 @@
 //   1 other objects' boxes: agents with 2 s of history at 0.5 s steps, current 1.0 and
 //     each older sample 0.2 dimmer (0.8, 0.6, 0.4, 0.2); static objects 1.0
 //   2 road map: lanes, lane connectors and intersections 0.5; pick-up/drop-off areas
-//     0.75; crosswalks and stop lines 1.0. (design.md lists road 1.0 and crosswalks 0.5;
+//     0.75; crosswalks and stop lines 1.0. (road 1.0 and crosswalks 0.5 were the first plan;
 //     under max-combination that would erase every crosswalk lying on a lane, so the
 //     values are swapped; a pick-up area lies on its lane, so it sits between them.)
 //   3 baseline paths, 1 px wide: lanes and lane connectors 1.0, lane connectors whose

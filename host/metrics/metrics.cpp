@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 #include <set>
+#include <span>
 #include <stdexcept>
 
 #include "host/metrics/route_detail.h"
@@ -54,7 +55,7 @@ Frames frames_of(const sim::SimulationHistory& h) {
 }
 
 
-// ---------------------------------------------------------------- comfort (§2.4)
+// ---------------------------------------------------------------- comfort
 struct Bounded {
   const char* name;
   const char* stat;
@@ -103,13 +104,13 @@ std::vector<MetricResult> comfort(const Frames& f) {
   out.push_back(within_bound({"ego_lat_acceleration", "ego_lat_acceleration", a_lat, -4.89, 4.89}));
   out.push_back(within_bound({"ego_lon_acceleration", "ego_lon_acceleration", a_lon, -4.05, 2.40}));
   out.push_back(within_bound({"ego_lon_jerk", "ego_lon_jerk", deriv(a_lon, 15, 2, 1), -4.13, 4.13}));
-  // The yaw signals use approximate_derivatives' default window of 5 (§7.9).
+  // The yaw signals use the devkit's approximate_derivatives default window of 5.
   out.push_back(within_bound({"ego_yaw_acceleration", "ego_yaw_acceleration", deriv(heading, 5, 3, 2), -1.93, 1.93}));
   out.push_back(within_bound({"ego_yaw_rate", "ego_yaw_rate", deriv(heading, 5, 2, 1), -0.95, 0.95}));
   return out;
 }
 
-// ---------------------------------------------------------------- collisions (§2.3)
+// ---------------------------------------------------------------- collisions
 enum class CollisionType { StoppedEgo, StoppedTrack, ActiveFront, ActiveRear, ActiveLateral };
 
 bool segment_hits_box(Point a, Point b, const std::array<Point, 4>& box) {
@@ -170,7 +171,7 @@ Collisions collisions(const Frames& f, const std::set<std::int64_t>& in_common) 
   return c;
 }
 
-// ---------------------------------------------------------------- TTC (§2.4)
+// ---------------------------------------------------------------- TTC
 std::array<Point, 4> moved(const std::array<Point, 4>& b, Point d) {
   return {b[0] + d, b[1] + d, b[2] + d, b[3] + d};
 }
@@ -233,7 +234,7 @@ std::vector<double> time_to_collision(const scene::Map& map, const Frames& f, co
   return ttc;
 }
 
-// ---------------------------------------------------------------- drivable area (§2.3)
+// ---------------------------------------------------------------- drivable area
 std::vector<double> corners_off_drivable(const scene::Map& map, const Frames& f, const std::vector<RouteObjects>& ego_route) {
   std::vector<double> far(f.ego.size(), 0.0);
   for (size_t k = 0; k < f.ego.size(); ++k) {
@@ -248,7 +249,7 @@ std::vector<double> corners_off_drivable(const scene::Map& map, const Frames& f,
   return far;
 }
 
-// ---------------------------------------------------------------- driving direction (§2.3)
+// ---------------------------------------------------------------- driving direction
 double worst_backward_progress(const scene::Map& map, const Frames& f, const std::vector<RouteObjects>& ego_route) {
   const size_t n = f.ego.size();
   std::vector<double> progress(n, 0.0);
@@ -278,7 +279,7 @@ double worst_backward_progress(const scene::Map& map, const Frames& f, const std
   return worst;
 }
 
-// ---------------------------------------------------------------- speed limit (§2.4)
+// ---------------------------------------------------------------- speed limit
 std::vector<double> speed_limits(const scene::Map& map, const std::vector<RouteObjects>& ego_route) {
   std::vector<double> out(ego_route.size(), NAN);
   for (size_t k = 0; k < ego_route.size(); ++k) {
@@ -313,28 +314,22 @@ std::vector<Point> centers_of(const std::vector<scene::Frame>& frames) {
 
 }  // namespace
 
-ScenarioMetrics closed_loop_metrics(const scene::Scenario& s, const scene::Map& map, const sim::SimulationHistory& h) {
-  if (h.samples.size() < 2) throw std::invalid_argument("metrics: the history has fewer than 2 samples");
-  const Frames f = frames_of(h);
-  const size_t n = f.ego.size();
-  ScenarioMetrics out;
-  const auto ego_route = get_route(map, f.centers);
-  const auto common = common_or_connected(map, f.corners);
-  std::set<std::int64_t> in_common;
-  for (size_t k = 0; k < n; ++k)
-    if (common[k] && !common[k]->empty()) in_common.insert(f.t_us[k]);
+namespace {
 
-  // Low level: lane change (not scored), comfort signals.
-  {
-    int changes = 0;
-    for (size_t k = 1; k < n; ++k)
-      if (common[k - 1] && !common[k]) ++changes;
-    out.metrics.push_back({"ego_lane_change", std::nullopt, {{"number_of_ego_lane_change", static_cast<double>(changes)}}});
-  }
-  const auto comfort_metrics = comfort(f);
-  for (const auto& m : comfort_metrics) out.metrics.push_back(m);
+// ---------------------------------------------------------------- the scored metrics
+// Each of nuPlan's closed-loop scored metrics as its own function, its thresholds named
+// beside it (the devkit's metric configs), and how the aggregator counts it (ScoreRole).
+struct ScoreRole {
+  const char* name;
+  bool multiplier;  // multiplies the scenario score; else a weighted term
+  double weight;    // of the weighted average (multipliers: unused)
+};
 
-  // Progress along the expert route.
+// ego_progress_along_expert_route: the ego's progress along the expert's route over the
+// expert's, each at least kMinProgressM, 0 once the ego has gone more than that backwards.
+constexpr double kMinProgressM = 2.0;
+constexpr ScoreRole kProgressRole{"ego_progress_along_expert_route", false, 5.0};
+MetricResult progress_metric(const scene::Map& map, const scene::Scenario& s, const Frames& f) {
   const auto expert_centers = centers_of(s.frames);
   const auto expert_route = get_route(map, expert_centers);
   std::vector<RouteObjects> simplified;
@@ -354,40 +349,53 @@ ScenarioMetrics closed_loop_metrics(const scene::Scenario& s, const scene::Map& 
     const auto exp_p = progress_along_route(map, simplified, expert_centers);
     ego_total = std::accumulate(ego_p.begin(), ego_p.end(), 0.0);
     expert_total = std::accumulate(exp_p.begin(), exp_p.end(), 0.0);
-    ratio = ego_total < -2.0 ? 0.0 : std::min(1.0, std::max(ego_total, 2.0) / std::max(expert_total, 2.0));
+    ratio = ego_total < -kMinProgressM ? 0.0 : std::min(1.0, std::max(ego_total, kMinProgressM) / std::max(expert_total, kMinProgressM));
   }
-  out.metrics.push_back({"ego_progress_along_expert_route",
-                         ratio,
-                         {{"expert_total_progress_along_route", expert_total},
-                          {"ego_total_progress_along_route", ego_total},
-                          {"ego_expert_progress_along_route_ratio", ratio}}});
+  return {kProgressRole.name,
+          ratio,
+          {{"expert_total_progress_along_route", expert_total},
+           {"ego_total_progress_along_route", ego_total},
+           {"ego_expert_progress_along_route_ratio", ratio}}};
+}
 
-  // Drivable area.
-  const auto far = corners_off_drivable(map, f, ego_route);
+// drivable_area_compliance: no corner farther off the drivable area than its tolerance.
+constexpr ScoreRole kDrivableRole{"drivable_area_compliance", true, 0.0};
+MetricResult drivable_metric(const std::vector<double>& far) {
   const bool drivable = std::all_of(far.begin(), far.end(), [](double v) { return v == 0.0; });
-  out.metrics.push_back({"drivable_area_compliance", drivable ? 1.0 : 0.0, {{"drivable_area_compliance", drivable ? 1.0 : 0.0}}});
+  return {kDrivableRole.name, drivable ? 1.0 : 0.0, {{"drivable_area_compliance", drivable ? 1.0 : 0.0}}};
+}
 
-  // Collisions.
-  const Collisions col = collisions(f, in_common);
-  const double c_score = std::max(0.0, 1.0 - col.vru / 1.0) * std::max(0.0, 1.0 - col.vehicle / 1.0) * std::max(0.0, 1.0 - col.object / 2.0);
-  out.metrics.push_back({"no_ego_at_fault_collisions",
-                         c_score,
-                         {{"no_ego_at_fault_collisions", c_score},
-                          {"number_of_all_at_fault_collisions", static_cast<double>(col.vru + col.vehicle + col.object)},
-                          {"number_of_at_fault_collisions_with_VRUs", static_cast<double>(col.vru)},
-                          {"number_of_at_fault_collisions_with_vehicles", static_cast<double>(col.vehicle)},
-                          {"number_of_at_fault_collisions_with_objects", static_cast<double>(col.object)}}});
+// no_ego_at_fault_collisions: 1 - n / (allowed + 1) per class, multiplied.
+constexpr double kAllowedVruCollisions = 0.0, kAllowedVehicleCollisions = 0.0, kAllowedObjectCollisions = 1.0;
+constexpr ScoreRole kCollisionRole{"no_ego_at_fault_collisions", true, 0.0};
+MetricResult collision_metric(const Collisions& col) {
+  auto term = [](int n, double allowed) { return std::max(0.0, 1.0 - n / (allowed + 1.0)); };
+  const double score = term(col.vru, kAllowedVruCollisions) * term(col.vehicle, kAllowedVehicleCollisions) *
+                       term(col.object, kAllowedObjectCollisions);
+  return {kCollisionRole.name,
+          score,
+          {{"no_ego_at_fault_collisions", score},
+           {"number_of_all_at_fault_collisions", static_cast<double>(col.vru + col.vehicle + col.object)},
+           {"number_of_at_fault_collisions_with_VRUs", static_cast<double>(col.vru)},
+           {"number_of_at_fault_collisions_with_vehicles", static_cast<double>(col.vehicle)},
+           {"number_of_at_fault_collisions_with_objects", static_cast<double>(col.object)}}};
+}
 
-  // TTC.
-  const auto ttc = time_to_collision(map, f, col, in_common);
+// time_to_collision_within_bound: every step's TTC above kMinTtcS.
+constexpr double kMinTtcS = 0.95;
+constexpr ScoreRole kTtcRole{"time_to_collision_within_bound", false, 5.0};
+MetricResult ttc_metric(const std::vector<double>& ttc) {
   const double min_ttc = *std::min_element(ttc.begin(), ttc.end());
-  const bool ttc_ok = std::all_of(ttc.begin(), ttc.end(), [](double v) { return v > 0.95; });
-  out.metrics.push_back({"time_to_collision_within_bound",
-                         ttc_ok ? 1.0 : 0.0,
-                         {{"min_time_to_collision", min_ttc}, {"time_to_collision_within_bound", ttc_ok ? 1.0 : 0.0}}});
+  const bool ok = std::all_of(ttc.begin(), ttc.end(), [](double v) { return v > kMinTtcS; });
+  return {kTtcRole.name, ok ? 1.0 : 0.0, {{"min_time_to_collision", min_ttc}, {"time_to_collision_within_bound", ok ? 1.0 : 0.0}}};
+}
 
-  // Speed limit.
-  const auto limits = speed_limits(map, ego_route);
+// speed_limit_compliance: 1 - the overspeed integrated over time, over kMaxOverspeedMps
+// (5 mph) for the whole duration.
+constexpr double kMaxOverspeedMps = 2.23;
+constexpr ScoreRole kSpeedLimitRole{"speed_limit_compliance", false, 4.0};
+MetricResult speed_limit_metric(const Frames& f, const std::vector<double>& limits) {
+  const size_t n = f.ego.size();
   double violation = 0.0;
   bool any = false;
   for (size_t k = 0; k < n; ++k)
@@ -398,21 +406,84 @@ ScenarioMetrics closed_loop_metrics(const scene::Scenario& s, const scene::Map& 
     }
   const double duration = f.t.back() - f.t.front();
   const double mean_dt = duration / static_cast<double>(n - 1);
-  const double sl = any ? std::max(0.0, 1.0 - violation * mean_dt / (2.23 * duration)) : 1.0;
-  out.metrics.push_back({"speed_limit_compliance", sl, {{"speed_limit_compliance", sl}}});
+  const double sl = any ? std::max(0.0, 1.0 - violation * mean_dt / (kMaxOverspeedMps * duration)) : 1.0;
+  return {kSpeedLimitRole.name, sl, {{"speed_limit_compliance", sl}}};
+}
 
-  // Comfort, making progress, driving direction.
+// ego_is_comfortable: every comfort signal within its bounds.
+constexpr ScoreRole kComfortRole{"ego_is_comfortable", false, 2.0};
+MetricResult comfort_metric(const std::vector<MetricResult>& comfort_signals) {
   bool comfortable = true;
-  for (const auto& m : comfort_metrics) comfortable = comfortable && m.statistics.back().second == 1.0;
-  out.metrics.push_back({"ego_is_comfortable", comfortable ? 1.0 : 0.0, {{"ego_is_comfortable", comfortable ? 1.0 : 0.0}}});
-  const bool progressing = ratio >= 0.2;
-  out.metrics.push_back({"ego_is_making_progress", progressing ? 1.0 : 0.0, {{"ego_is_making_progress", progressing ? 1.0 : 0.0}}});
-  const double worst = worst_backward_progress(map, f, ego_route);
-  const double m_back = std::abs(worst);
-  const double dd = m_back < 2.0 ? 1.0 : m_back < 6.0 ? 0.5 : 0.0;
-  out.metrics.push_back({"driving_direction_compliance",
-                         dd,
-                         {{"driving_direction_compliance_score", dd}, {"min_progress_along_driving_direction_in_1_second_interval", worst}}});
+  for (const auto& m : comfort_signals) comfortable = comfortable && m.statistics.back().second == 1.0;
+  return {kComfortRole.name, comfortable ? 1.0 : 0.0, {{"ego_is_comfortable", comfortable ? 1.0 : 0.0}}};
+}
+
+// ego_is_making_progress: the progress ratio at least kMinProgressRatio.
+constexpr double kMinProgressRatio = 0.2;
+constexpr ScoreRole kMakingProgressRole{"ego_is_making_progress", true, 0.0};
+MetricResult making_progress_metric(double progress_ratio) {
+  const bool progressing = progress_ratio >= kMinProgressRatio;
+  return {kMakingProgressRole.name, progressing ? 1.0 : 0.0, {{"ego_is_making_progress", progressing ? 1.0 : 0.0}}};
+}
+
+// driving_direction_compliance: the worst progress against the lane's direction in any
+// 1 s window: 1 below kCompliantBackM, 0.5 below kViolationBackM, else 0.
+constexpr double kCompliantBackM = 2.0, kViolationBackM = 6.0;
+constexpr ScoreRole kDrivingDirectionRole{"driving_direction_compliance", true, 0.0};
+MetricResult driving_direction_metric(double worst) {
+  const double back = std::abs(worst);
+  const double dd = back < kCompliantBackM ? 1.0 : back < kViolationBackM ? 0.5 : 0.0;
+  return {kDrivingDirectionRole.name,
+          dd,
+          {{"driving_direction_compliance_score", dd}, {"min_progress_along_driving_direction_in_1_second_interval", worst}}};
+}
+
+// The closed-loop aggregation: the multipliers times the weighted average of the rest.
+constexpr ScoreRole kClosedLoopRoles[] = {kProgressRole, kTtcRole,       kSpeedLimitRole,      kComfortRole,
+                                          kCollisionRole, kDrivableRole, kMakingProgressRole, kDrivingDirectionRole};
+// OLS (open_loop.cpp's metrics): the miss rate multiplies; displacement 1, heading 2.
+constexpr ScoreRole kOpenLoopRoles[] = {{"planner_expert_average_l2_error_within_bound", false, 1.0},
+                                        {"planner_expert_final_l2_error_within_bound", false, 1.0},
+                                        {"planner_expert_average_heading_error_within_bound", false, 2.0},
+                                        {"planner_expert_final_heading_error_within_bound", false, 2.0},
+                                        {"planner_miss_rate_within_bound", true, 0.0}};
+
+}  // namespace
+
+ScenarioMetrics closed_loop_metrics(const scene::Scenario& s, const scene::Map& map, const sim::SimulationHistory& h) {
+  if (h.samples.size() < 2) throw std::invalid_argument("metrics: the history has fewer than 2 samples");
+  const Frames f = frames_of(h);
+  const size_t n = f.ego.size();
+  ScenarioMetrics out;
+  const auto ego_route = get_route(map, f.centers);
+  const auto common = common_or_connected(map, f.corners);
+  std::set<std::int64_t> in_common;
+  for (size_t k = 0; k < n; ++k)
+    if (common[k] && !common[k]->empty()) in_common.insert(f.t_us[k]);
+
+  // Low level: lane change (not scored), comfort signals.
+  {
+    int changes = 0;
+    for (size_t k = 1; k < n; ++k)
+      if (common[k - 1] && !common[k]) ++changes;
+    out.metrics.push_back({"ego_lane_change", std::nullopt, {{"number_of_ego_lane_change", static_cast<double>(changes)}}});
+  }
+  const auto comfort_signals = comfort(f);
+  for (const auto& m : comfort_signals) out.metrics.push_back(m);
+
+  const MetricResult progress = progress_metric(map, s, f);
+  out.metrics.push_back(progress);
+  const auto far = corners_off_drivable(map, f, ego_route);
+  out.metrics.push_back(drivable_metric(far));
+  const Collisions col = collisions(f, in_common);
+  out.metrics.push_back(collision_metric(col));
+  const auto ttc = time_to_collision(map, f, col, in_common);
+  out.metrics.push_back(ttc_metric(ttc));
+  const auto limits = speed_limits(map, ego_route);
+  out.metrics.push_back(speed_limit_metric(f, limits));
+  out.metrics.push_back(comfort_metric(comfort_signals));
+  out.metrics.push_back(making_progress_metric(*progress.score));
+  out.metrics.push_back(driving_direction_metric(worst_backward_progress(map, f, ego_route)));
 
   out.score = aggregate_scenario(sim::Challenge::ClosedLoopNonReactive, out.metrics);
   // Series for reports.
@@ -423,27 +494,16 @@ ScenarioMetrics closed_loop_metrics(const scene::Scenario& s, const scene::Map& 
 }
 
 double aggregate_scenario(sim::Challenge c, const std::vector<MetricResult>& metrics) {
-  std::map<std::string, double> weights;
-  std::set<std::string> multipliers;
-  if (c == sim::Challenge::OpenLoop) {
-    weights = {{"planner_expert_average_l2_error_within_bound", 1.0},
-               {"planner_expert_final_l2_error_within_bound", 1.0},
-               {"planner_expert_average_heading_error_within_bound", 2.0},
-               {"planner_expert_final_heading_error_within_bound", 2.0}};
-    multipliers = {"planner_miss_rate_within_bound"};
-  } else {
-    weights = {{"ego_progress_along_expert_route", 5.0}, {"time_to_collision_within_bound", 5.0}, {"speed_limit_compliance", 4.0},
-               {"ego_is_comfortable", 2.0}};
-    multipliers = {"no_ego_at_fault_collisions", "drivable_area_compliance", "ego_is_making_progress", "driving_direction_compliance"};
-  }
+  const std::span<const ScoreRole> roles = c == sim::Challenge::OpenLoop ? std::span<const ScoreRole>(kOpenLoopRoles)
+                                                                         : std::span<const ScoreRole>(kClosedLoopRoles);
   double factor = 1.0, num = 0.0, den = 0.0;
   for (const auto& m : metrics) {
     if (!m.score) continue;
-    if (multipliers.count(m.name)) {
+    const auto it = std::find_if(roles.begin(), roles.end(), [&](const ScoreRole& r) { return m.name == r.name; });
+    if (it != roles.end() && it->multiplier) {
       factor *= *m.score;
     } else {
-      const auto it = weights.find(m.name);
-      const double w = it == weights.end() ? 1.0 : it->second;
+      const double w = it == roles.end() ? 1.0 : it->weight;
       num += w * *m.score;
       den += w;
     }

@@ -1,5 +1,5 @@
 #pragma once
-// nuPlan's scenario metrics (reference §2), computed from a simulation history, the
+// nuPlan's scenario metrics (docs/simulation.md, Metrics), computed from a simulation history, the
 // scenario (the expert) and the map, with the devkit's thresholds and mechanics, and
 // aggregated into the scenario score as the weighted-average aggregator does.
 #include <limits>

@@ -1,4 +1,4 @@
-// OLS metrics (reference §2.5): planner vs expert at 1 Hz for 3, 5 and 8 s horizons,
+// OLS metrics (docs/simulation.md, Metrics): planner vs expert at 1 Hz for 3, 5 and 8 s horizons,
 // from geometric-centre poses.
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// Lane / route association (reference §2.2), after nuPlan's metrics/utils/route_extractor.py.
+// Lane / route association (docs/simulation.md, Metrics), after nuPlan's metrics/utils/route_extractor.py.
 #include <algorithm>
 #include <set>
 

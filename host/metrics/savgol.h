@@ -4,7 +4,7 @@
 // the evaluation point sits half a sample between the two middle samples, and
 // ndimage.convolve1d centres the kernel as scipy does), zero padding in the interior
 // convolution, and the first and last window_length/2 samples replaced by a polynomial
-// fitted to the first and last window. nuPlan's comfort metrics use it (reference §2.4).
+// fitted to the first and last window. nuPlan's comfort metrics use it (docs/simulation.md, Metrics).
 #include <vector>
 
 namespace hoplan::metrics {

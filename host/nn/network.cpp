@@ -126,13 +126,18 @@ Network::Network(const NetworkConfig& config, const std::map<std::string, FloatA
   // Names and shapes first, every problem in one message.
   {
     std::string missing, unexpected, shapes;
+    auto text = [](const std::vector<std::int64_t>& shape) {
+      std::string t = "[";
+      for (std::size_t i = 0; i < shape.size(); ++i) t += (i ? ", " : "") + std::to_string(shape[i]);
+      return t + "]";
+    };
     for (const auto& [name, shape] : expected) {
       auto it = weights.find(name);
-      if (it == weights.end()) missing += "\n  " + name;
-      else if (it->second.shape != shape) shapes += "\n  " + name;
+      if (it == weights.end()) missing += "\n  " + name + " " + text(shape);
+      else if (it->second.shape != shape) shapes += "\n  " + name + ": " + text(it->second.shape) + ", expected " + text(shape);
     }
     for (const auto& [name, a] : weights)
-      if (!expected.count(name) && !is_ignored_tensor(name)) unexpected += "\n  " + name;
+      if (!expected.count(name) && !is_ignored_tensor(name)) unexpected += "\n  " + name + " " + text(a.shape);
     if (!missing.empty() || !unexpected.empty() || !shapes.empty()) {
       throw SafetensorsError("the weights do not match the network:" +
                              (missing.empty() ? "" : "\nmissing tensors:" + missing) +

@@ -1,5 +1,5 @@
 #pragma once
-// The hoplan network (design.md §4): a torchvision-named ResNet encoder on the 6-channel
+// The hoplan network (docs/conventions.md): a torchvision-named ResNet encoder on the 6-channel
 // raster (C1..C5), a thin UNet neck (1x1 lateral convolutions, x2 bilinear upsampling,
 // concatenation, 3x3 convolutions) up to the input resolution and once more for the
 // heatmap, and three heads: trajectory (global average of C5, two fully connected

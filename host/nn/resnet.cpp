@@ -71,6 +71,9 @@ std::vector<int> resnet_stage_channels(const EncoderConfig& cfg) {
 }
 
 bool is_ignored_tensor(const std::string& name) {
+  // torchvision's classifier (`fc`) is not part of the encoder: a ResNet's state_dict loads
+  // with it in.
+  if (name == "fc.weight" || name == "fc.bias") return true;
   const std::string suffix = ".num_batches_tracked";
   return name.size() >= suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
 }

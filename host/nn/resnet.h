@@ -35,7 +35,8 @@ ResnetPlan resnet_plan(int depth);  // throws std::invalid_argument for another 
 // Channels of C1..C5 (e.g. 64, 256, 512, 1024, 2048 for ResNet-50 at width 1).
 std::vector<int> resnet_stage_channels(const EncoderConfig& config);
 
-// Buffers PyTorch writes that hoplan does not use ("*.num_batches_tracked").
+// Tensors of a torchvision state_dict that hoplan does not use: "*.num_batches_tracked"
+// and the classifier "fc.weight" / "fc.bias".
 bool is_ignored_tensor(const std::string& name);
 
 // Folds y = gamma * (conv(x) + b - mean) / sqrt(var + eps) + beta into the convolution:

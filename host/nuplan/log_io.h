@@ -1,5 +1,5 @@
 #pragma once
-// nuPlan logs: one SQLite .db per log with the tables of the reference (§3.2). The
+// nuPlan logs: one SQLite .db per log with nuPlan's tables (docs/scenario-world.md). The
 // reader indexes the lidar_pc clock (20 Hz) once and reads frames on demand, so a
 // 20-minute log costs only what a scenario needs.
 #include <cstdint>

@@ -587,7 +587,12 @@ void write_map_gpkg(const std::string& path, const scene::MapData& m) {
 
   for (const Layer& l : layers) {
     Statement s = db.prepare("INSERT INTO gpkg_contents VALUES (?, 'features', ?, '', '2021-09-01T00:00:00.000Z', ?, ?, ?, ?, 4326)");
-    s.bind(1, l.name).bind(2, l.name).bind(3, all.x0).bind(4, all.y0).bind(5, all.x1).bind(6, all.y1);
+    s.bind(1, l.name).bind(2, l.name);
+    if (all.empty()) {  // a map without features (a placeholder location): no extent
+      for (int i = 3; i <= 6; ++i) s.bind_null(i);
+    } else {
+      s.bind(3, all.x0).bind(4, all.y0).bind(5, all.x1).bind(6, all.y1);
+    }
     s.step();
   }
   db.exec(

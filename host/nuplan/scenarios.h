@@ -1,6 +1,6 @@
 #pragma once
-// Scenario extraction exactly as nuPlan's scenario builder does it (reference §1.1,
-// §4.1): tagged lidar_pcs of valid scenes, the filter chain in its order, the 15 s
+// Scenario extraction exactly as nuPlan's scenario builder does it (docs/scenario-world.md,
+// "nuPlan reader"): tagged lidar_pcs of valid scenes, the filter chain in its order, the 15 s
 // window at 10 Hz from 3 s before the tag, the 21-sample history before iteration 0.
 #include <optional>
 #include <string>

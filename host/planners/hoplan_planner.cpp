@@ -8,7 +8,7 @@
 
 #include "host/planners/planners.h"
 #include "kernels/merge_occupancy.h"
-#include "host/planners/route_path.h"
+#include "host/drive/route_path.h"
 #include "host/report/planner_picture.h"
 #include "host/scene/vehicle.h"
 
@@ -59,8 +59,8 @@ std::string seconds_text(double s) {
 // v_0 is fixed, so a lower bound could not be met); Bounds' default where none is known.
 double lane_speed_bound(const scene::Map& map, const scene::EgoState& ego, const std::vector<scene::MapId>& route) {
   const double v0 = std::max(0.0, ego.vx);
-  if (const scene::MapId here = locate(map, ego.rear_axle, route); here != 0)
-    if (const auto limit = speed_limit(map, here); limit && *limit > 0.0) return std::max(*limit, v0);
+  if (const scene::MapId here = drive::locate(map, ego.rear_axle, route); here != 0)
+    if (const auto limit = drive::speed_limit(map, here); limit && *limit > 0.0) return std::max(*limit, v0);
   return std::max(solver::Bounds{}.speed, v0);
 }
 
@@ -120,7 +120,7 @@ void drivable_scene(const scene::Map& map, const features::FeatureInput& in, con
   // is already in must not trap it) and wherever the route is.
   const scene::Pose& ego = in.current->ego.rear_axle;
   const std::vector<scene::MapId> route(in.route_roadblock_ids.begin(), in.route_roadblock_ids.end());
-  if (const scene::MapId here = locate(map, ego, route); here != 0) {
+  if (const scene::MapId here = drive::locate(map, ego, route); here != 0) {
     const scene::Polygon* poly = nullptr;
     if (const auto* lane = map.lane(here)) poly = &lane->polygon;
     else if (const auto* c = map.lane_connector(here); c && c->polygon.size() >= 3) poly = &c->polygon;
@@ -352,7 +352,7 @@ solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, d
   return out;
 }
 
-solver::Trajectory retime_along(const solver::Trajectory& plan, const scene::Path& lane, const scene::Pose& ego, const IdmProfile& prof,
+solver::Trajectory retime_along(const solver::Trajectory& plan, const scene::Path& lane, const scene::Pose& ego, const drive::IdmProfile& prof,
                                 double dt) {
   const auto& k = plan.states;
   if (k.size() < 2 || prof.arc.size() != k.size()) throw std::invalid_argument("retime_along: the profile's knots are not the plan's");
@@ -403,12 +403,12 @@ std::optional<PathLead> lead_on_plan(const scene::Pose& ego, const std::vector<s
   return best;
 }
 
-solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& lead, const IdmParameters& idm, double dt, double a0,
+solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& lead, const drive::IdmParameters& idm, double dt, double a0,
                                double max_jerk) {
   const auto& k = plan.states;
   if (k.size() < 2) throw std::invalid_argument("follow_lead: a plan of fewer than 2 knots");
   const KnotPath path(k);
-  const IdmParameters& p = idm;
+  const drive::IdmParameters& p = idm;
   const double front = scene::kPacifica.front_length;
   const double h = 0.1;  // integration step, s
   const int per = std::max(1, static_cast<int>(std::lround(dt / h)));
@@ -419,7 +419,7 @@ solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& l
     for (int q = 1; q <= per; ++q) {
       const double t = dt * static_cast<double>(i - 1) + h * q;
       const double gap = lead.arc + lead.speed * t - lead.half_length - (s + front);
-      const double target = idm_acceleration(p, v, gap, lead.speed);
+      const double target = drive::idm_acceleration(p, v, gap, lead.speed);
       a = std::isfinite(max_jerk) ? std::clamp(target, a - max_jerk * h, a + max_jerk * h) : target;
       a = std::max(a, -p.decel_max);
       const double v1 = std::max(0.0, v + a * h);
@@ -566,12 +566,12 @@ std::string HoplanPlanner::solve_on_lane(const scene::EgoState& ego, double spee
 
 std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc) {
   const scene::EgoState& ego = in.ego();
-  IdmParameters idm = config_.idm;
+  drive::IdmParameters idm = config_.idm;
   idm.target_velocity = speed_bound;
   const scene::Path& lane = route_.path();
   const auto& knots = step_.result.trajectory.states;
-  const IdmProfile prof = idm_profile(lane, lane_arc, std::max(0.0, ego.vx), objects_within(in.objects(), ego.rear_axle.point(), 40.0),
-                                      red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt, static_cast<int>(knots.size()) - 1);
+  const drive::IdmProfile prof = drive::idm_profile(lane, lane_arc, std::max(0.0, ego.vx), drive::objects_within(in.objects(), ego.rear_axle.point(), 40.0),
+                                      drive::red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt, static_cast<int>(knots.size()) - 1);
   const double length = KnotPath(knots).length();
   if (prof.arc.back() <= length + config_.idm_speed_margin) return {};
   step_.result.trajectory = retime_along(step_.result.trajectory, lane, ego.rear_axle, prof, kKnotDt);
@@ -582,7 +582,7 @@ std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, doubl
 void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bound) {
   const auto lead = lead_on_plan(in.ego().rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule);
   if (!lead) return;
-  IdmParameters idm = config_.idm;
+  drive::IdmParameters idm = config_.idm;
   idm.target_velocity = speed_bound;  // free road: the speed limit; the plan caps it
   step_.result.trajectory = follow_lead(step_.result.trajectory, *lead, idm, kKnotDt, in.ego().ax, config_.follow_jerk);
 }

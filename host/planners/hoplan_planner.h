@@ -30,7 +30,7 @@
 #include "host/features/raster_features.h"
 #include "host/nn/network.h"
 #include "host/ops/collision_ops.h"
-#include "host/planners/route_path.h"
+#include "host/drive/route_path.h"
 #include "host/report/png.h"
 #include "host/sim/planner.h"
 #include "host/solver/post_solver.h"
@@ -74,7 +74,7 @@ std::optional<PathLead> lead_on_plan(const scene::Pose& ego, const std::vector<s
 // max_jerk), and never ahead of the plan itself: at each time the nearer of the two.
 // Following a moving lead this way keeps one consistent plan from step to step, where a
 // stop short of where the plan meets it brakes, frees the plan and brakes again.
-solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& lead, const IdmParameters& idm, double dt, double a0 = 0.0,
+solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& lead, const drive::IdmParameters& idm, double dt, double a0 = 0.0,
                                double max_jerk = INFINITY);
 
 struct HoplanPlannerConfig {
@@ -99,7 +99,7 @@ struct HoplanPlannerConfig {
   // before the checks. Off: the paper's.
   bool follow_leads = true;
   LeadRule lead_rule;
-  IdmParameters idm;
+  drive::IdmParameters idm;
   double follow_jerk = INFINITY;  // m/s^3 (option follow_jerk, 0 = none)
   // The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
   // plan to a stop does not by itself fail ego_is_comfortable (option stop_jerk, 0 = none).
@@ -165,7 +165,7 @@ solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, d
 // A plan's path at the IDM's arcs and speeds (prof, knots dt apart like the plan's): knot k
 // at arc prof.arc[k] on the plan's polyline, or, beyond its end, on along `lane` from where
 // the plan's end projects onto it; ego frame of `ego`.
-solver::Trajectory retime_along(const solver::Trajectory& plan, const scene::Path& lane, const scene::Pose& ego, const IdmProfile& prof,
+solver::Trajectory retime_along(const solver::Trajectory& plan, const scene::Path& lane, const scene::Pose& ego, const drive::IdmProfile& prof,
                                 double dt);
 
 // tau^'s knots moved onto a path: knot k at arc s0 + (tau^'s polyline length from the
@@ -236,7 +236,7 @@ class HoplanPlanner : public sim::Planner {
   collision::CollisionMap spare_map_;  // the first solve's map while the lane's is tried
   Tensor static_nd_;                   // the map's static part for the stop check
   Tensor no_agents_;                   // zeros: the agent term of that merge
-  RouteFollower route_;
+  drive::RouteFollower route_;
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;

@@ -10,7 +10,7 @@
 #include <cmath>
 
 #include "host/planners/planners.h"
-#include "host/planners/route_path.h"
+#include "host/drive/route_path.h"
 #include "host/scene/vehicle.h"
 
 namespace hoplan::planners {
@@ -41,10 +41,10 @@ class PdmClosedPlanner : public sim::Planner {
     const scene::EgoState& ego = in.ego();
     const double s0 = follower_.update(map, init_.route_roadblock_ids, ego.rear_axle, {200.0, 150.0, 20.0, 40.0}, "pdm_closed");
     const scene::MapId here = follower_.element();
-    const std::vector<double> stops = red_stop_arcs(path(), in.traffic_lights);
-    const auto nearby = objects_within(in.objects(), ego.rear_axle.point(), 60.0);
+    const std::vector<double> stops = drive::red_stop_arcs(path(), in.traffic_lights);
+    const auto nearby = drive::objects_within(in.objects(), ego.rear_axle.point(), 60.0);
     double limit = 15.0;
-    if (const auto lim = speed_limit(map, here); lim && *lim > 0.0) limit = *lim;
+    if (const auto lim = drive::speed_limit(map, here); lim && *lim > 0.0) limit = *lim;
 
     // Constant-velocity predictions of the agents every 0.1 s over the proposal horizon
     // and the 1 s TTC look-ahead, shared by all proposals.
@@ -94,7 +94,7 @@ class PdmClosedPlanner : public sim::Planner {
  private:
   Rollout rollout(const scene::EgoState& ego, double s0, double target, double offset, const std::vector<double>& stops) const {
     Rollout r;
-    IdmParameters p;
+    drive::IdmParameters p;
     p.target_velocity = std::max(target, 0.1);
     p.decel_max = 3.0;
     p.accel_max = 1.5;
@@ -107,8 +107,8 @@ class PdmClosedPlanner : public sim::Planner {
       const double lat = lat0 + (offset - lat0) * blend;
       r.poses.push_back(path().pose(arc, lat));
       r.speed.push_back(v);
-      const Leader lead = leader(projected_[static_cast<size_t>(k)], arc, lat, stops);
-      const double a = idm_acceleration(p, v, lead.gap, lead.speed);
+      const drive::Leader lead = leader(projected_[static_cast<size_t>(k)], arc, lat, stops);
+      const double a = drive::idm_acceleration(p, v, lead.gap, lead.speed);
       r.accel.push_back(a);
       const double v_next = std::max(0.0, v + a * kStep);
       arc = std::min(arc + 0.5 * (v + v_next) * kStep, path().length());
@@ -125,9 +125,9 @@ class PdmClosedPlanner : public sim::Planner {
     double half_length, half_width, speed;
   };
   // The nearest projected obstacle ahead of arc s in the corridor of a proposal at lateral offset lat.
-  static Leader leader(const std::vector<Projected>& objects, double s, double lat, const std::vector<double>& stops) {
+  static drive::Leader leader(const std::vector<Projected>& objects, double s, double lat, const std::vector<double>& stops) {
     const double front = scene::kPacifica.front_length, hw = 0.5 * scene::kPacifica.width;
-    Leader best;
+    drive::Leader best;
     for (const auto& o : objects) {
       double nearest = INFINITY;
       for (int c = 0; c < 4; ++c)
@@ -196,7 +196,7 @@ class PdmClosedPlanner : public sim::Planner {
 
   sim::PlannerInitialization init_;
   const scene::Path& path() const { return follower_.path(); }  // the route centreline
-  RouteFollower follower_;
+  drive::RouteFollower follower_;
   std::vector<std::vector<scene::TrackedObject>> predictions_;
   std::vector<std::vector<Projected>> projected_;
 };

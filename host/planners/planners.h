@@ -8,7 +8,8 @@
 namespace hoplan::planners {
 
 std::unique_ptr<sim::Planner> make_log_replay();
-std::unique_ptr<sim::Planner> make_idm();
+std::unique_ptr<sim::Planner> make_idm();       // the devkit's IDMPlanner, ported
+std::unique_ptr<sim::Planner> make_idm_lane();  // hoplan's earlier IDM planner (for comparison)
 std::unique_ptr<sim::Planner> make_pdm_closed();
 
 }  // namespace hoplan::planners

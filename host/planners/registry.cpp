@@ -3,19 +3,21 @@
 
 #include "host/planners/hoplan_planner.h"
 #include "host/planners/planners.h"
+#include "host/planners/registry.h"
 
-namespace hoplan::sim {
+namespace hoplan::planners {
 
-std::unique_ptr<Planner> make_planner(const std::string& name, const PlannerSettings& settings) {
+std::unique_ptr<sim::Planner> make_planner(const std::string& name, const sim::PlannerSettings& settings) {
   if (name != "hoplan" && !settings.options.empty())
     throw std::invalid_argument("planner '" + name + "' takes no --planner-option (got '" + settings.options.front() + "')");
-  if (name == "log_replay") return planners::make_log_replay();
-  if (name == "idm") return planners::make_idm();
-  if (name == "pdm_closed") return planners::make_pdm_closed();
-  if (name == "hoplan") return planners::make_hoplan(settings);
-  throw std::invalid_argument("unknown planner '" + name + "' (log_replay, idm, pdm_closed, hoplan)");
+  if (name == "log_replay") return make_log_replay();
+  if (name == "idm") return make_idm();
+  if (name == "idm_lane") return make_idm_lane();
+  if (name == "pdm_closed") return make_pdm_closed();
+  if (name == "hoplan") return make_hoplan(settings);
+  throw std::invalid_argument("unknown planner '" + name + "' (log_replay, idm, idm_lane, pdm_closed, hoplan)");
 }
 
-std::vector<std::string> planner_names() { return {"log_replay", "idm", "pdm_closed", "hoplan"}; }
+std::vector<std::string> planner_names() { return {"log_replay", "idm", "idm_lane", "pdm_closed", "hoplan"}; }
 
-}  // namespace hoplan::sim
+}  // namespace hoplan::planners

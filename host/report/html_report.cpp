@@ -18,7 +18,7 @@
 #include "host/report/png.h"
 #include "host/report/raster_image.h"
 #include "host/scene/vehicle.h"
-#include "host/sim/runner.h"
+#include "host/eval/runner.h"
 
 namespace hoplan::report {
 
@@ -78,7 +78,7 @@ std::string svg_chart(const std::string& title, const std::vector<double>& t, co
   auto X = [&](double v) { return L + (W - L - 10) * (v - t0) / (t1 - t0); };
   auto Y = [&](double v) { return 20 + (H - B) * (1.0 - (std::clamp(v, y_lo, y_hi) - y_lo) / (y_hi - y_lo)); };
   for (double g : {y_lo, 0.5 * (y_lo + y_hi), y_hi})
-    o << "<text x='2' y='" << Y(g) + 4 << "' font-size='10'>" << sim::fixed_decimals(g, 1) << "</text><line x1='" << L << "' x2='" << W - 10 << "' y1='" << Y(g)
+    o << "<text x='2' y='" << Y(g) + 4 << "' font-size='10'>" << eval::fixed_decimals(g, 1) << "</text><line x1='" << L << "' x2='" << W - 10 << "' y1='" << Y(g)
       << "' y2='" << Y(g) << "' stroke='#eee'/>";
   for (const auto& [name, v] : bounds)
     o << "<line x1='" << L << "' x2='" << W - 10 << "' y1='" << Y(v) << "' y2='" << Y(v) << "' stroke='#d33' stroke-dasharray='4 3'/><text x='" << W - 120
@@ -99,7 +99,7 @@ std::string svg_chart(const std::string& title, const std::vector<double>& t, co
 // A statistic as the tables print it; the JSON's +-1e300 stands for an infinity.
 std::string statistic(double v) {
   if (std::abs(v) >= 1e300) return v > 0 ? "inf" : "-inf";
-  return sim::fixed_decimals(v, 4);
+  return eval::fixed_decimals(v, 4);
 }
 
 // Each stage of a learned planner's step (median, p90, max over the steps), from the
@@ -123,14 +123,14 @@ std::string stage_table(const StageTimes& stages) {
   o << "<table><tr><th>stage</th><th>median ms</th><th>p90 ms</th><th>max ms</th><th>steps</th></tr>";
   std::vector<double> total;
   for (const auto& [name, v] : stages) {
-    o << "<tr><td>" << esc(name) << "</td><td>" << sim::fixed_decimals(1e3 * quantile(v, 0.5), 2) << "</td><td>"
-      << sim::fixed_decimals(1e3 * quantile(v, 0.9), 2) << "</td><td>" << sim::fixed_decimals(1e3 * quantile(v, 1.0), 2) << "</td><td>" << v.size()
+    o << "<tr><td>" << esc(name) << "</td><td>" << eval::fixed_decimals(1e3 * quantile(v, 0.5), 2) << "</td><td>"
+      << eval::fixed_decimals(1e3 * quantile(v, 0.9), 2) << "</td><td>" << eval::fixed_decimals(1e3 * quantile(v, 1.0), 2) << "</td><td>" << v.size()
       << "</td></tr>";
     if (total.empty()) total.assign(v.size(), 0.0);
     for (std::size_t i = 0; i < v.size() && i < total.size(); ++i) total[i] += v[i];
   }
-  o << "<tr><th>step</th><th>" << sim::fixed_decimals(1e3 * quantile(total, 0.5), 2) << "</th><th>" << sim::fixed_decimals(1e3 * quantile(total, 0.9), 2)
-    << "</th><th>" << sim::fixed_decimals(1e3 * quantile(total, 1.0), 2) << "</th><th>" << total.size() << "</th></tr></table>";
+  o << "<tr><th>step</th><th>" << eval::fixed_decimals(1e3 * quantile(total, 0.5), 2) << "</th><th>" << eval::fixed_decimals(1e3 * quantile(total, 0.9), 2)
+    << "</th><th>" << eval::fixed_decimals(1e3 * quantile(total, 1.0), 2) << "</th><th>" << total.size() << "</th></tr></table>";
   return o.str();
 }
 
@@ -151,7 +151,7 @@ std::string write_html_report(const ReportOptions& o) {
   const fs::path run(o.run_dir);
   const fs::path out = run / "report";
   fs::create_directories(out);
-  const std::string summary = sim::write_tables({o.run_dir}, o.run_dir);
+  const std::string summary = eval::write_tables({o.run_dir}, o.run_dir);
   std::string scenarios_dir;
   if (std::ifstream rj(run / "run.json"); rj) {
     nlohmann::json j;
@@ -186,16 +186,16 @@ std::string write_html_report(const ReportOptions& o) {
     const std::string page = challenge + "_" + planner + "_" + token + ".html";
     const bool ok = j["succeeded"];
     index << "<tr><td>" << challenge << "</td><td>" << planner << "</td><td>" << type << "</td><td><a href='" << page << "'>" << token << "</a></td><td>"
-          << sim::fixed_decimals(j["score"].get<double>(), 4) << "</td><td" << (ok ? ">ok" : " class='fail'>" + esc(j["failure"].get<std::string>())) << "</td></tr>\n";
+          << eval::fixed_decimals(j["score"].get<double>(), 4) << "</td><td" << (ok ? ">ok" : " class='fail'>" + esc(j["failure"].get<std::string>())) << "</td></tr>\n";
     std::ostringstream p;
     p << "<html><head><meta charset='utf-8'><title>" << token << "</title>" << kStyle << "</head><body><p><a href='index.html'>back</a></p>";
     p << "<h1>" << esc(type) << " — " << token << "</h1><p>" << challenge << ", planner " << planner << ", log " << esc(j["log_name"].get<std::string>())
-      << ", score <b>" << sim::fixed_decimals(j["score"].get<double>(), 4) << "</b>" << (ok ? "" : " — <span class='fail'>" + esc(j["failure"].get<std::string>()) + "</span>")
+      << ", score <b>" << eval::fixed_decimals(j["score"].get<double>(), 4) << "</b>" << (ok ? "" : " — <span class='fail'>" + esc(j["failure"].get<std::string>()) + "</span>")
       << "</p>";
     if (j.contains("metric_scores")) {
       p << "<table><tr><th>metric</th><th>score</th><th>statistics</th></tr>";
       for (const auto& [name, score] : j["metric_scores"].items()) {
-        p << "<tr><td>" << name << "</td><td>" << (score.is_null() ? "-" : sim::fixed_decimals(score.get<double>(), 4)) << "</td><td>";
+        p << "<tr><td>" << name << "</td><td>" << (score.is_null() ? "-" : eval::fixed_decimals(score.get<double>(), 4)) << "</td><td>";
         if (j["statistics"].contains(name))
           for (const auto& [k, v] : j["statistics"][name].items()) p << esc(k) << "=" << statistic(v.get<double>()) << " ";
         p << "</td></tr>";

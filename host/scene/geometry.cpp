@@ -100,6 +100,22 @@ double convex_distance(std::span<const Point> a, std::span<const Point> b) {
   return best;
 }
 
+double polyline_polygon_distance(std::span<const Point> line, std::span<const Point> polygon) {
+  const size_t nl = line.size(), np = polygon.size();
+  if (nl == 0 || np == 0) return INFINITY;
+  for (size_t i = 0; i + 1 < nl; ++i)
+    for (size_t j = 0; j < np; ++j)
+      if (segments_intersect(line[i], line[i + 1], polygon[j], polygon[(j + 1) % np])) return 0.0;
+  // No crossing: the line lies wholly inside or wholly outside.
+  if (np >= 3 && contains(polygon, line[0])) return 0.0;
+  double best = INFINITY;
+  for (size_t i = 0; i < nl; ++i)
+    for (size_t j = 0; j < np; ++j) best = std::min(best, distance_to_segment(line[i], polygon[j], polygon[(j + 1) % np]));
+  for (size_t i = 0; i + 1 < nl; ++i)
+    for (size_t j = 0; j < np; ++j) best = std::min(best, distance_to_segment(polygon[j], line[i], line[i + 1]));
+  return best;
+}
+
 Polygon clip_polygon(std::span<const Point> polygon, const Aabb& box) {
   Polygon cur(polygon.begin(), polygon.end()), next;
   // Clip against x >= x0, x <= x1, y >= y0, y <= y1 in turn.

@@ -86,8 +86,11 @@ double signed_area(std::span<const Point> polygon);  // > 0 counter-clockwise
 // Oriented boxes: centre pose, length along the heading, width across.
 std::array<Point, 4> box_corners(const Pose& center, double length, double width);
 bool boxes_overlap(const std::array<Point, 4>& a, const std::array<Point, 4>& b);
-// Smallest distance between two convex polygons (0 when they overlap).
+// Smallest distance between two polygons (0 when they overlap or one holds the other).
+// Exact for any simple polygons, convex or not.
 double convex_distance(std::span<const Point> a, std::span<const Point> b);
+// Smallest distance between an open polyline and a polygon (0 when they meet).
+double polyline_polygon_distance(std::span<const Point> line, std::span<const Point> polygon);
 
 // Sutherland-Hodgman clip of a polygon to a box (the result may be empty).
 Polygon clip_polygon(std::span<const Point> polygon, const Aabb& box);

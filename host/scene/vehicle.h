@@ -27,6 +27,11 @@ inline Pose center_pose(const Pose& rear_axle, const VehicleParameters& v = kPac
   const Point c = center_of(rear_axle, v);
   return {c.x, c.y, rear_axle.heading};
 }
+// The rear-axle pose of a vehicle whose geometric centre is at `center` (center_pose's inverse).
+inline Pose rear_axle_pose(const Pose& center, const VehicleParameters& v = kPacifica) {
+  const Point r = to_global(center, {-v.center_offset(), 0.0});
+  return {r.x, r.y, center.heading};
+}
 // Its footprint corners in nuPlan's order: front-left, rear-left, rear-right, front-right.
 inline std::array<Point, 4> footprint(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
   return box_corners(center_pose(rear_axle, v), v.length(), v.width);

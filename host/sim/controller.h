@@ -1,5 +1,5 @@
 #pragma once
-// nuPlan's TwoStageController (reference §1.4): the LQR tracker turns the planned
+// nuPlan's TwoStageController (docs/simulation.md, Simulator): the LQR tracker turns the planned
 // trajectory into acceleration and steering-rate commands, and the kinematic bicycle
 // model, with its first-order command lags, propagates the ego by one step.
 #include <cstdint>

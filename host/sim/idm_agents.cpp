@@ -1,11 +1,11 @@
-// The reactive observation of CLS-R (reference §1.5): the vehicles present at iteration
+// The reactive observation of CLS-R (docs/simulation.md, Simulator): the vehicles present at iteration
 // 0 become IDM agents on map rails; pedestrians and static objects replay the log;
 // cyclists are dropped, as in nuPlan's IDMAgents.
 #include <algorithm>
 #include <cmath>
 #include <deque>
 
-#include "host/planners/route_path.h"
+#include "host/drive/route_path.h"
 #include "host/scene/path.h"
 #include "host/scene/vehicle.h"
 #include "host/sim/simulation.h"
@@ -57,8 +57,8 @@ class IdmAgentsObservation : public Observation {
       a.route.push_back(best);
       a.s = arc;
       a.v = std::isfinite(o.speed()) ? o.speed() : ego.speed();
-      if (const auto lim = planners::speed_limit(map, best); lim && *lim > 0.0) a.target = *lim;
-      extend(a, planners::light_status_map(s.at(0).lights));
+      if (const auto lim = drive::speed_limit(map, best); lim && *lim > 0.0) a.target = *lim;
+      extend(a, drive::light_status_map(s.at(0).lights));
       const scene::Pose p = a.path.pose(a.s);
       const scene::Point c = p.point();
       const auto box = scene::box_corners({c.x, c.y, p.heading}, o.length, o.width);
@@ -88,7 +88,7 @@ class IdmAgentsObservation : public Observation {
   void update(int i, const scene::EgoState& ego, const std::vector<scene::TrafficLight>& lights) override {
     const double dt = static_cast<double>(s_.at(i + 1).timestamp_us - s_.at(i).timestamp_us) * 1e-6;
     const scene::Point ec = scene::center_of(ego.rear_axle);
-    const planners::LightStatusMap status = planners::light_status_map(lights);
+    const drive::LightStatusMap status = drive::light_status_map(lights);
     // Obstacles every agent sees: the ego (its footprint), the open-loop objects, and
     // the other agents' projected footprints (1.5 s ahead along their paths).
     scene::TrackedObject ego_obj;
@@ -125,30 +125,30 @@ class IdmAgentsObservation : public Observation {
       std::vector<scene::TrackedObject> obstacles = base;
       for (size_t q = 0; q < projected.size(); ++q)
         if (q != mine) obstacles.push_back(projected[q]);
-      const std::vector<double> stops = planners::red_stop_arcs(a.path, status);
-      const planners::Leader lead = planners::leader_on_path(a.path, a.s, 0.5 * a.box.length, 0.5 * a.box.width, obstacles, stops, 60.0);
-      planners::IdmParameters p{a.target, 1.0, 1.5, 1.0, 2.0};
+      const std::vector<double> stops = drive::red_stop_arcs(a.path, status);
+      const drive::Leader lead = drive::leader_on_path(a.path, a.s, 0.5 * a.box.length, 0.5 * a.box.width, obstacles, stops, 60.0);
+      drive::IdmParameters p{a.target, 1.0, 1.5, 1.0, 2.0};
       double gap = lead.gap, v_lead = lead.speed;
       if (!std::isfinite(gap)) gap = a.path.length() - a.s - 0.5 * a.box.length, v_lead = 0.0;  // stop at the end of the path
-      accel[k] = planners::idm_acceleration(p, a.v, gap, v_lead);
+      accel[k] = drive::idm_acceleration(p, a.v, gap, v_lead);
     }
     for (size_t k = 0; k < agents_.size(); ++k) {
       Agent& a = agents_[k];
       if (!a.alive) continue;
       a.s = std::min(a.s + a.v * dt, a.path.length());
       a.v = std::max(0.0, a.v + accel[k] * dt);
-      if (const auto lim = planners::speed_limit(map_, a.route.back()); lim && *lim > 0.0) a.target = *lim;
+      if (const auto lim = drive::speed_limit(map_, a.route.back()); lim && *lim > 0.0) a.target = *lim;
     }
   }
 
  private:
   // Appends outgoing edges while less than 20 m + 1.5 s at the target speed remain:
   // signalised edges only if green, others unless red; the straightest first. At most 5.
-  void extend(Agent& a, const planners::LightStatusMap& status) {
+  void extend(Agent& a, const drive::LightStatusMap& status) {
     bool changed = a.path.elements().empty();
     auto length_from = [&]() {
       double len = 0.0;
-      for (MapId id : a.route) len += planners::element_length(map_, id);
+      for (MapId id : a.route) len += drive::element_length(map_, id);
       return len;
     };
     while (length_from() - a.s < 20.0 + a.target * 1.5) {
@@ -171,7 +171,7 @@ class IdmAgentsObservation : public Observation {
       a.route.push_back(pick);
       changed = true;
       while (a.route.size() > 5) {
-        const double front_len = planners::element_length(map_, a.route.front());
+        const double front_len = drive::element_length(map_, a.route.front());
         if (a.s < front_len) break;  // never drop the segment it is on
         a.s -= front_len;
         a.route.pop_front();

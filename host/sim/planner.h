@@ -1,5 +1,5 @@
 #pragma once
-// The planner API, mirroring nuPlan's AbstractPlanner (reference §1.3): initialize once
+// The planner API, mirroring nuPlan's AbstractPlanner (docs/simulation.md, Simulator): initialize once
 // per scenario with the route, the mission goal and the map; compute_trajectory at
 // every 0.1 s iteration with the 22-sample history buffer and the traffic lights.
 #include <memory>
@@ -65,8 +65,5 @@ struct PlannerSettings {
   std::vector<std::string> options;
 };
 
-// The planners hoplan ships, by name: log_replay (oracle), idm, pdm_closed, hoplan.
-std::unique_ptr<Planner> make_planner(const std::string& name, const PlannerSettings& settings = {});
-std::vector<std::string> planner_names();
 
 }  // namespace hoplan::sim

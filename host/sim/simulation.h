@@ -1,5 +1,5 @@
 #pragma once
-// Closed- and open-loop simulation of one scenario (reference §1.1, §1.2): 0.1 s steps
+// Closed- and open-loop simulation of one scenario (docs/simulation.md, Simulator): 0.1 s steps
 // on the log's own clock, the 22-sample history buffer, the loop order of
 // nuplan/planning/simulation/simulation.py, the planner called every iteration with its
 // wall time recorded, and the TwoStageController (CLS) or log playback (OLS).
@@ -36,7 +36,7 @@ struct SimulationHistory {
   int failed_iteration = -1;
 };
 
-// The reactive observation (IDM agents, §1.5) lives in host/sim/idm_agents.h.
+// The reactive observation (IDM agents) lives in host/sim/idm_agents.h.
 class Observation {
  public:
   virtual ~Observation() = default;

@@ -38,7 +38,7 @@ struct Bounds {
   double lateral_accel = 5.0;   // m/s^2
 };
 
-// Defaults: design.md §4's starting points for imitation and the comfort regularisers;
+// Defaults: docs/conventions.md's starting points for imitation and the comfort regularisers;
 // the collision and heatmap terms chosen with bench_solver on tuning seeds
 // (docs/post-solver.md). D is the map smoothed by a normalised Gaussian: sigma_o = 0.5 m
 // (one pixel) lets a knot feel a collision region from about a metre out, and

@@ -131,6 +131,24 @@ bool looks_like_a_suite(const fs::path& dir) {
 }
 }  // namespace
 
+MapLayout map_layout_from_name(const std::string& name) {
+  if (name == "devkit") return MapLayout::Devkit;
+  if (name == "towns") return MapLayout::Towns;
+  throw std::invalid_argument("synth: --layout '" + name + "' is not one of devkit, towns");
+}
+
+namespace {
+// Appends a town's map to a shared one (ids are disjoint by make_town's slots).
+void append_map(scene::MapData& into, const scene::MapData& m) {
+  auto add = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+  add(into.lanes, m.lanes), add(into.lane_connectors, m.lane_connectors), add(into.roadblocks, m.roadblocks);
+  add(into.roadblock_connectors, m.roadblock_connectors), add(into.intersections, m.intersections);
+  add(into.crosswalks, m.crosswalks), add(into.walkways, m.walkways), add(into.carparks, m.carparks);
+  add(into.road_segments, m.road_segments), add(into.generic_drivable, m.generic_drivable), add(into.pudo, m.pudo);
+  add(into.stop_lines, m.stop_lines), add(into.boundaries, m.boundaries), add(into.traffic_lights, m.traffic_lights);
+}
+}  // namespace
+
 SuiteSummary generate_suite(const SuiteOptions& opt) {
   if (opt.out_dir.empty()) throw std::invalid_argument("synth: no output directory");
   if (opt.per_type < 1) throw std::invalid_argument("synth: --per-type must be at least 1");
@@ -157,16 +175,39 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
   } cleanup{tmp};
 
   if (opt.towns < 1) throw std::invalid_argument("synth: --towns must be at least 1");
+  const bool devkit = opt.layout == MapLayout::Devkit;
+  if (devkit && opt.towns > kTownSlots)
+    throw std::invalid_argument("synth: the devkit layout holds at most " + std::to_string(kTownSlots) +
+                                " towns in its one map (use --layout towns for more)");
   std::vector<Town> towns;
+  std::vector<std::string> town_names;  // for the statistics: the town, whatever map holds it
   std::vector<std::unique_ptr<scene::Map>> maps;
-  nlohmann::json versions;
+  std::vector<scene::MapData> files;  // the map files to write
   for (int i = 0; i < opt.towns; ++i) {
-    towns.push_back(make_town(opt.town_seed + static_cast<std::uint64_t>(i)));
+    towns.push_back(make_town(opt.town_seed + static_cast<std::uint64_t>(i), {}, devkit ? i : 0));
+    town_names.push_back(towns.back().map.location);
+    if (devkit) {  // every town in the one map its logs name
+      towns.back().map.location = kDevkitLocations[0].name;
+      towns.back().map.version = kDevkitLocations[0].version;
+    }
     maps.push_back(std::make_unique<scene::Map>(towns.back().map));
-    const fs::path map_dir = tmp / "maps" / towns.back().map.location / towns.back().map.version;
+  }
+  if (devkit) {
+    for (const DevkitLocation& loc : kDevkitLocations) {
+      scene::MapData d;
+      d.location = loc.name, d.version = loc.version, d.utm_epsg = loc.utm_epsg;
+      files.push_back(std::move(d));
+    }
+    for (const Town& t : towns) append_map(files.front(), t.map);
+  } else {
+    for (const Town& t : towns) files.push_back(t.map);
+  }
+  nlohmann::json versions;
+  for (const scene::MapData& m : files) {
+    const fs::path map_dir = tmp / "maps" / m.location / m.version;
     fs::create_directories(map_dir);
-    nuplan::write_map_gpkg((map_dir / "map.gpkg").string(), towns.back().map);
-    versions[towns.back().map.location] = {{"version", towns.back().map.version}, {"layers", nlohmann::json::object()}};
+    nuplan::write_map_gpkg((map_dir / "map.gpkg").string(), m);
+    versions[m.location] = {{"version", m.version}, {"layers", nlohmann::json::object()}};
   }
   fs::create_directories(tmp / "data");
   std::ofstream(tmp / "maps" / "nuplan-maps-v1.0.json") << versions.dump(2) << "\n";
@@ -190,7 +231,7 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
         const size_t ti = j % towns.size();
         GeneratedLog g = generate_log(towns[ti], *maps[ti], jobs[j].type, jobs[j].index, opt.seed, opt.traffic);
         stats[j] = measure_log(g.content.frames, g.content.tags.front().frame, jobs[j].type);
-        stats[j].town = towns[ti].map.location, stats[j].draws = g.attempts;
+        stats[j].town = town_names[ti], stats[j].draws = g.attempts;
         stats[j].decisions = g.decisions, stats[j].agent_contacts = g.agent_contacts;
         nuplan::write_log((tmp / "data" / (g.name + ".db")).string(), g.content);
         names[j] = g.name;
@@ -218,8 +259,11 @@ SuiteSummary generate_suite(const SuiteOptions& opt) {
   SuiteSummary s;
   s.logs = static_cast<int>(jobs.size());
   s.stats = std::move(stats);
-  for (const Town& t : towns) s.towns.push_back(measure_town(t));
-  for (const Town& t : towns) s.map_paths.push_back((out / "maps" / t.map.location / t.map.version / "map.gpkg").string());
+  for (size_t i = 0; i < towns.size(); ++i) {
+    s.towns.push_back(measure_town(towns[i]));
+    s.towns.back().location = town_names[i];  // the town, not the map it shares
+  }
+  for (const scene::MapData& m : files) s.map_paths.push_back((out / "maps" / m.location / m.version / "map.gpkg").string());
   for (const auto& n : names) s.log_paths.push_back((out / "data" / (n + ".db")).string());
   return s;
 }

@@ -1,6 +1,7 @@
 #pragma once
 // Synthetic scenario suites in nuPlan's own format: one .db log per scenario under
-// data/, the town's map.gpkg under maps/, loaded back by the nuPlan reader.
+// data/, the towns' maps under maps/ (see MapLayout), loaded back by the nuPlan reader
+// and by nuplan-devkit.
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -37,8 +38,34 @@ inline constexpr int kMaxDraws = 24;
 GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::string& type, int index, std::uint64_t seed,
                           const TrafficParams& traffic = {});
 
+// How the towns' maps are laid out under maps/.
+enum class MapLayout {
+  // What an unmodified nuplan-devkit loads: its four map locations, each with a map; the
+  // suite's towns side by side (make_town's slots) in the us-nv-las-vegas-strip map, the
+  // other three locations valid maps without features. Logs name us-nv-las-vegas-strip.
+  Devkit,
+  // One map per town, named hoplan-synth-town-<seed>, each town where it lies alone.
+  Towns,
+};
+MapLayout map_layout_from_name(const std::string& name);  // "devkit" | "towns"
+// nuplan-devkit's map locations (GPKGMapsDB's MAP_LOCATIONS) with the map version each
+// is written under and its UTM zone.
+struct DevkitLocation {
+  const char* name;
+  const char* version;
+  int utm_epsg;
+};
+inline constexpr DevkitLocation kDevkitLocations[] = {
+    {"us-nv-las-vegas-strip", "9.15.1915", 32611},
+    {"us-ma-boston", "9.12.1817", 32619},
+    {"us-pa-pittsburgh-hazelwood", "9.17.1937", 32617},
+    {"sg-one-north", "9.17.1964", 32648},
+};
+inline constexpr const char* kDevkitTownsLocation = "us-nv-las-vegas-strip";
+
 struct SuiteOptions {
   std::vector<std::string> types;  // empty: the 14 Val14 types
+  MapLayout layout = MapLayout::Devkit;
   int per_type = 1;
   std::uint64_t seed = 0;        // scenario seed
   std::uint64_t town_seed = 1;   // the first town; towns are town_seed, town_seed + 1, ...

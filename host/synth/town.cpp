@@ -400,12 +400,12 @@ void lay_road(Town& t, size_t r, Ids& ids, Rng& rng) {
     if (n == 0) continue;
     const Polyline base = dir == 0 ? road.ref : Polyline(road.ref.rbegin(), road.ref.rend());
     scene::Roadblock rb;
-    rb.id = kRoadblockIds + static_cast<MapId>(m.roadblocks.size());
+    rb.id = t.id_base + kRoadblockIds + static_cast<MapId>(m.roadblocks.size());
     (dir == 0 ? road.roadblock_fwd : road.roadblock_bwd) = rb.id;
     auto& lane_ids = dir == 0 ? road.lanes_fwd_ids : road.lanes_bwd_ids;
     for (int i = 0; i < n; ++i) {
       scene::Lane l;
-      l.id = kLaneIds + static_cast<MapId>(m.lanes.size());
+      l.id = t.id_base + kLaneIds + static_cast<MapId>(m.lanes.size());
       l.roadblock_id = rb.id;
       l.lane_index = i;
       l.baseline = scene::offset_polyline(base, shift - (i + 0.5) * w);
@@ -413,8 +413,8 @@ void lay_road(Town& t, size_t r, Ids& ids, Rng& rng) {
       l.right_boundary = scene::offset_polyline(base, shift - (i + 1) * w);
       l.polygon = band(l.left_boundary, l.right_boundary);
       l.speed_limit = road.speed_limit;
-      m.boundaries.push_back({kBoundaryIds + static_cast<MapId>(m.boundaries.size()), l.left_boundary});
-      m.boundaries.push_back({kBoundaryIds + static_cast<MapId>(m.boundaries.size()), l.right_boundary});
+      m.boundaries.push_back({t.id_base + kBoundaryIds + static_cast<MapId>(m.boundaries.size()), l.left_boundary});
+      m.boundaries.push_back({t.id_base + kBoundaryIds + static_cast<MapId>(m.boundaries.size()), l.right_boundary});
       lane_ids.push_back(l.id);
       rb.lanes.push_back(l.id);
       m.lanes.push_back(std::move(l));
@@ -423,10 +423,10 @@ void lay_road(Town& t, size_t r, Ids& ids, Rng& rng) {
     m.roadblocks.push_back(std::move(rb));
   }
   const double el = road_extent_left(road, w), er = road_extent_right(road, w);
-  m.road_segments.push_back({kSegmentIds + static_cast<MapId>(m.road_segments.size()),
+  m.road_segments.push_back({t.id_base + kSegmentIds + static_cast<MapId>(m.road_segments.size()),
                              band(scene::offset_polyline(road.ref, el), scene::offset_polyline(road.ref, -er))});
   auto sidewalk = [&](double from, double to) {
-    m.walkways.push_back({kWalkwayIds + static_cast<MapId>(m.walkways.size()),
+    m.walkways.push_back({t.id_base + kWalkwayIds + static_cast<MapId>(m.walkways.size()),
                           band(scene::offset_polyline(road.ref, from), scene::offset_polyline(road.ref, to))});
   };
   sidewalk(el + 0.5 + kSidewalk, el + 0.5);
@@ -473,7 +473,7 @@ void lay_pickup_areas(Town& t, Rng& rng) {
       a.push_back(scene::to_global(p, {0, lat0}));
       b.push_back(scene::to_global(p, {0, lat1}));
     }
-    t.map.pudo.push_back({kPudoIds + static_cast<MapId>(t.map.pudo.size()), band(a, b)});
+    t.map.pudo.push_back({t.id_base + kPudoIds + static_cast<MapId>(t.map.pudo.size()), band(a, b)});
   }
 }
 
@@ -562,7 +562,7 @@ void lay_approach_furniture(Town& t, Control control, std::vector<Approach>& ap,
     };
     // Inbound lanes lie left of the outward direction, lane 0 nearest the centre line.
     const double in_width = static_cast<double>(a.in.size()) * t.lane_width;
-    const scene::Lane* first_in = a.in.empty() ? nullptr : &m.lanes[static_cast<size_t>(a.in.front() - kLaneIds)];
+    const scene::Lane* first_in = a.in.empty() ? nullptr : &m.lanes[static_cast<size_t>(a.in.front() - t.id_base - kLaneIds)];
     const double lat_left = first_in ? scene::to_local(a.edge, first_in->left_boundary.back()).y : 0.0;
     const bool stop_here = control == Control::Signal || control == Control::AllWayStop || (control == Control::MinorStop && !a.major);
     if (first_in && stop_here) {
@@ -636,7 +636,7 @@ void lay_junction(Town& t, size_t ji, const TownParams& P, Ids& ids, Rng& rng) {
   scene::MapData& m = t.map;
   const double w = t.lane_width;
   JunctionInfo& J = t.junctions[ji];
-  J.intersection = kIntersectionIds + static_cast<MapId>(ji);
+  J.intersection = t.id_base + kIntersectionIds + static_cast<MapId>(ji);
   std::vector<Approach> ap = approaches(t, ji);
   J.control = choose_control(ap, P, rng);
   lay_approach_furniture(t, J.control, ap, ids);
@@ -645,7 +645,7 @@ void lay_junction(Town& t, size_t ji, const TownParams& P, Ids& ids, Rng& rng) {
   const double axis = ap.empty() ? 0.0 : ap.front().edge.heading;
   for (const auto& p : movements(ap)) {
     scene::RoadblockConnector rbc;
-    rbc.id = kRbcIds + static_cast<MapId>(m.roadblock_connectors.size());
+    rbc.id = t.id_base + kRbcIds + static_cast<MapId>(m.roadblock_connectors.size());
     rbc.from_roadblock = p.from->in_rb;
     rbc.to_roadblock = p.to->out_rb;
     rbc.intersection_id = J.intersection;
@@ -654,10 +654,10 @@ void lay_junction(Town& t, size_t ji, const TownParams& P, Ids& ids, Rng& rng) {
     const RoadInfo& from_road = t.roads[static_cast<size_t>(p.from->road)];
     for (const auto& [a, b] : p.pairs) {
       if (t.lane_connector.count({a, b})) continue;
-      const scene::Lane& lf = m.lanes[static_cast<size_t>(a - kLaneIds)];
-      const scene::Lane& lt = m.lanes[static_cast<size_t>(b - kLaneIds)];
+      const scene::Lane& lf = m.lanes[static_cast<size_t>(a - t.id_base - kLaneIds)];
+      const scene::Lane& lt = m.lanes[static_cast<size_t>(b - t.id_base - kLaneIds)];
       scene::LaneConnector c;
-      c.id = kConnectorIds + static_cast<MapId>(m.lane_connectors.size());
+      c.id = t.id_base + kConnectorIds + static_cast<MapId>(m.lane_connectors.size());
       c.roadblock_connector_id = rbc.id;
       c.from_lane = a;
       c.to_lane = b;
@@ -731,9 +731,9 @@ void lay_car_parks(Town& t, Rng& rng) {
     const scene::Pose p = scene::pose_at(road.ref, s);
     auto at = [&](double dx, double dy) { return scene::to_global(p, {dx, dy}); };
     const double back = er + 0.5 + kSidewalk + 1.0;
-    m.carparks.push_back({kCarparkIds + static_cast<MapId>(m.carparks.size()), {at(-25, -back), at(25, -back), at(25, -back - 26), at(-25, -back - 26)}});
+    m.carparks.push_back({t.id_base + kCarparkIds + static_cast<MapId>(m.carparks.size()), {at(-25, -back), at(25, -back), at(25, -back - 26), at(-25, -back - 26)}});
     m.generic_drivable.push_back(
-        {kGenericIds + static_cast<MapId>(m.generic_drivable.size()), {at(-5, -er), at(5, -er), at(5, -back - 0.5), at(-5, -back - 0.5)}});
+        {t.id_base + kGenericIds + static_cast<MapId>(m.generic_drivable.size()), {at(-5, -er), at(5, -er), at(5, -back - 0.5), at(-5, -back - 0.5)}});
   }
 }
 
@@ -785,13 +785,18 @@ double road_extent_left(const RoadInfo& r, double w) {
   return lanes + (r.parking_bwd ? kParking : kGutter);
 }
 
-Town make_town(std::uint64_t seed, const TownParams& P) {
+Town make_town(std::uint64_t seed, const TownParams& P, int slot) {
   if (P.nodes_x < 2 || P.nodes_y < 2) throw std::invalid_argument("town: at least 2 x 2 grid nodes");
+  if (slot < 0 || slot >= kTownSlots) throw std::invalid_argument("town: slot " + std::to_string(slot) + " is not in [0, " + std::to_string(kTownSlots) + ")");
   Rng rng{std::mt19937_64(seed * 0x9E3779B97F4A7C15ull + 0x1234567ull)};
   Town t;
   t.seed = seed;
   t.lane_width = std::round(rng.uniform(3.3, 3.8) * 10.0) / 10.0;
   t.origin_utm = {664000.0 + std::round(rng.uniform(0.0, 5000.0)), 3997000.0 + std::round(rng.uniform(0.0, 5000.0))};
+  // Slot k of a shared map: 10 km apart on a grid 10 wide (a town spans < 2 km and its
+  // origin moves < 5 km with the seed), ids 10^7 apart (a town uses < 1.5 10^6).
+  t.id_base = static_cast<MapId>(slot) * kTownSlotIds;
+  t.origin_utm = t.origin_utm + scene::Point{kTownSlotSpacing * (slot % 10), kTownSlotSpacing * (slot / 10)};
   t.map.location = town_location(seed);
   t.map.version = kTownVersion;
   t.map.utm_epsg = 32611;
@@ -816,7 +821,7 @@ Town make_town(std::uint64_t seed, const TownParams& P) {
     for (int n : chains[r].nodes) pts.push_back(g.nodes[static_cast<size_t>(n)]);
     lay_centreline(t.roads[r], pts, setback[r], t.lane_width, rng);
   }
-  Ids ids;
+  Ids ids{t.id_base + kStopIds, t.id_base + kCrosswalkIds};
   for (size_t r = 0; r < t.roads.size(); ++r) lay_road(t, r, ids, rng);         // 4
   lay_pickup_areas(t, rng);
   for (size_t ji = 0; ji < t.junctions.size(); ++ji) lay_junction(t, ji, P, ids, rng);  // 5

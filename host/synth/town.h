@@ -79,6 +79,7 @@ struct Town {
   scene::MapData map;
   double lane_width = 3.6;
   scene::Point origin_utm;  // local (0, 0) in UTM metres
+  scene::MapId id_base = 0;  // added to every map id (slot * kTownSlotIds)
   std::vector<RoadInfo> roads;
   std::vector<JunctionInfo> junctions;
   std::unordered_map<scene::MapId, ConnectorInfo> connectors;
@@ -92,7 +93,14 @@ struct Town {
   double drivable_km2 = 0.0, extent_km2 = 0.0;  // road area; bounding box of the network
 };
 
-Town make_town(std::uint64_t seed, const TownParams& params = {});
+// The town of a seed. `slot` places it in a map that several towns share (nuplan-devkit
+// knows four map locations, so a suite's towns lie side by side in one): slot k moves it
+// kTownSlotSpacing metres per step on a grid ten slots wide and its ids by k kTownSlotIds;
+// slot 0 is the town as it lies alone.
+inline constexpr int kTownSlots = 100;
+inline constexpr double kTownSlotSpacing = 10000.0;
+inline constexpr scene::MapId kTownSlotIds = 10'000'000;
+Town make_town(std::uint64_t seed, const TownParams& params = {}, int slot = 0);
 
 // A road's cross-section, the one place for it: how far the paved road reaches left and
 // right of its centreline (lanes, then the gutter or the parking strip), and the offset

@@ -19,46 +19,98 @@ Tensor random_tensor(testing::Random& r, Shape s, double scale = 1.0) {
   return t;
 }
 
-TEST(NnOpsEquivalence, AllOpsRandomShapes) {
-  HOPLAN_REQUIRE_GL(rt);
+// One test per op, each its own sweep of random shapes (seeds 55.., 15 shapes), so the
+// first failure does not hide the others.
+struct Ops {
   ops::NnOps cpu{ops::ComputeDevice()}, gpu{testing::shared_gl_device()};
+};
+Shape random_shape(testing::Random& r) { return {r.integer(1, 2), r.integer(1, 6), r.integer(1, 30), r.integer(1, 30)}; }
+
+TEST(NnOpsEquivalence, MaxPool2d) {
+  HOPLAN_REQUIRE_GL(rt);
+  Ops o;
   testing::sweep(55, 15, [&](testing::Random& r, int) {
-    const Shape s{r.integer(1, 2), r.integer(1, 6), r.integer(1, 30), r.integer(1, 30)};
+    const Shape s = random_shape(r);
     const Tensor in = random_tensor(r, s, 4.0);
-    Tensor a, b;
     kernels::Pool2dParams p{r.integer(1, 3), r.integer(1, 2), 0};
     p.pad = r.integer(0, p.kernel / 2);
-    if (s[2] + 2 * p.pad >= p.kernel && s[3] + 2 * p.pad >= p.kernel) {
-      cpu.max_pool2d(in, p, a);
-      gpu.max_pool2d(in, p, b);
-      ASSERT_TRUE(testing::equivalent(a, b, testing::Tolerance::exact())) << "max_pool2d";
-    }
-    cpu.global_avg_pool(in, a);
-    gpu.global_avg_pool(in, b);
-    ASSERT_TRUE(testing::equivalent(a, b, {1e-6, 1e-5})) << "global_avg_pool";
+    if (s[2] + 2 * p.pad < p.kernel || s[3] + 2 * p.pad < p.kernel) return;
+    Tensor a, b;
+    o.cpu.max_pool2d(in, p, a);
+    o.gpu.max_pool2d(in, p, b);
+    ASSERT_TRUE(testing::equivalent(a, b, testing::Tolerance::exact()));
+  });
+}
+
+TEST(NnOpsEquivalence, GlobalAvgPool) {
+  HOPLAN_REQUIRE_GL(rt);
+  Ops o;
+  testing::sweep(56, 15, [&](testing::Random& r, int) {
+    const Tensor in = random_tensor(r, random_shape(r), 4.0);
+    Tensor a, b;
+    o.cpu.global_avg_pool(in, a);
+    o.gpu.global_avg_pool(in, b);
+    ASSERT_TRUE(testing::equivalent(a, b, {1e-6, 1e-5}));
+  });
+}
+
+TEST(NnOpsEquivalence, Upsample2xNearestAndBilinear) {
+  HOPLAN_REQUIRE_GL(rt);
+  Ops o;
+  testing::sweep(57, 15, [&](testing::Random& r, int) {
+    const Tensor in = random_tensor(r, random_shape(r), 4.0);
     for (auto mode : {kernels::UpsampleMode::Nearest, kernels::UpsampleMode::Bilinear}) {
-      cpu.upsample2x(in, mode, a);
-      gpu.upsample2x(in, mode, b);
+      Tensor a, b;
+      o.cpu.upsample2x(in, mode, a);
+      o.gpu.upsample2x(in, mode, b);
       ASSERT_TRUE(testing::equivalent(a, b, mode == kernels::UpsampleMode::Nearest ? testing::Tolerance::exact()
                                                                                    : testing::Tolerance{1e-6, 1e-6}))
-          << "upsample2x";
+          << (mode == kernels::UpsampleMode::Nearest ? "nearest" : "bilinear");
     }
+  });
+}
+
+TEST(NnOpsEquivalence, Linear) {
+  HOPLAN_REQUIRE_GL(rt);
+  Ops o;
+  testing::sweep(58, 15, [&](testing::Random& r, int) {
+    const Shape s = random_shape(r);
+    const Tensor in = random_tensor(r, s, 4.0);
     const int features = s[1] * s[2] * s[3], outputs = r.integer(1, 40);
     const Tensor w = random_tensor(r, {outputs, features, 1, 1}, 0.1);
     std::vector<float> bias;
     if (r.chance(0.5)) bias = random_tensor(r, {1, 1, 1, outputs}).storage();
     const bool relu = r.chance(0.5);
-    cpu.linear(in, w, bias, relu, a);
-    gpu.linear(in, w, bias, relu, b);
-    ASSERT_TRUE(testing::equivalent(a, b, {1e-4, 1e-4})) << "linear";
+    Tensor a, b;
+    o.cpu.linear(in, w, bias, relu, a);
+    o.gpu.linear(in, w, bias, relu, b);
+    ASSERT_TRUE(testing::equivalent(a, b, {1e-4, 1e-4}));
+  });
+}
+
+TEST(NnOpsEquivalence, Sigmoid) {
+  HOPLAN_REQUIRE_GL(rt);
+  Ops o;
+  testing::sweep(59, 15, [&](testing::Random& r, int) {
+    const Tensor in = random_tensor(r, random_shape(r), 4.0);
     Tensor sa = in, sb = in;
-    cpu.sigmoid(sa);
-    gpu.sigmoid(sb);
-    ASSERT_TRUE(testing::equivalent(sa, sb, {1e-6, 1e-6})) << "sigmoid";
+    o.cpu.sigmoid(sa);
+    o.gpu.sigmoid(sb);
+    ASSERT_TRUE(testing::equivalent(sa, sb, {1e-6, 1e-6}));
+  });
+}
+
+TEST(NnOpsEquivalence, ConcatChannels) {
+  HOPLAN_REQUIRE_GL(rt);
+  Ops o;
+  testing::sweep(60, 15, [&](testing::Random& r, int) {
+    const Shape s = random_shape(r);
+    const Tensor in = random_tensor(r, s, 4.0);
     const Tensor other = random_tensor(r, {s[0], r.integer(1, 4), s[2], s[3]});
-    cpu.concat_channels(in, other, a);
-    gpu.concat_channels(in, other, b);
-    ASSERT_TRUE(testing::equivalent(a, b, testing::Tolerance::exact())) << "concat";
+    Tensor a, b;
+    o.cpu.concat_channels(in, other, a);
+    o.gpu.concat_channels(in, other, b);
+    ASSERT_TRUE(testing::equivalent(a, b, testing::Tolerance::exact()));
   });
 }
 

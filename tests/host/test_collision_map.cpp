@@ -8,7 +8,7 @@
 #include "host/collision/collision_map.h"
 #include "host/planners/hoplan_planner.h"
 #include "host/solver/post_solver.h"
-#include "host/solver/synthetic_problems.h"
+#include "host/eval/synthetic_problems.h"
 
 namespace hoplan {
 namespace {
@@ -98,8 +98,8 @@ TEST(CollisionMap, FootprintOverlapIsThePlansOwnPose) {
 TEST(SyntheticProblems, DeterministicAndWellFormed) {
   ops::CollisionOps ops{ops::ComputeDevice()};
   ops::RasterOp raster{ops::ComputeDevice()};
-  const auto a = solver::make_synthetic_case(5, raster, ops);
-  const auto b = solver::make_synthetic_case(5, raster, ops);
+  const auto a = eval::make_synthetic_case(5, raster, ops);
+  const auto b = eval::make_synthetic_case(5, raster, ops);
   ASSERT_EQ(a.problem.steps(), 16);
   EXPECT_TRUE(solver::validate(a.problem).empty()) << solver::validate(a.problem);
   EXPECT_EQ(a.description, b.description);
@@ -119,16 +119,16 @@ namespace {
 // tau^ into trouble, through the real collision map: the post-solver's plan must come
 // out with every knot's collision density below the threshold.
 struct Trouble {
-  solver::SyntheticCase c;
+  eval::SyntheticCase c;
   solver::Result r;
   std::vector<float> before, after;
 };
-Trouble solve_trouble(const solver::SyntheticScene& scene) {
+Trouble solve_trouble(const eval::SyntheticScene& scene) {
   ops::CollisionOps ops{ops::ComputeDevice()};
   ops::RasterOp raster{ops::ComputeDevice()};
   collision::CollisionMapConfig config;
   config.grid = planners::kCollisionGrid;
-  Trouble t{solver::make_case(scene, raster, ops, config), {}, {}, {}};
+  Trouble t{eval::make_case(scene, raster, ops, config), {}, {}, {}};
   solver::SolverOptions o;
   o.time_limit = 10.0;  // sanitizer builds are ~10x slower: the 50 ms cap would stop Ipopt early
   t.r = solver::solve(t.c.problem, o);
@@ -139,7 +139,7 @@ Trouble solve_trouble(const solver::SyntheticScene& scene) {
 float worst(const std::vector<float>& v) { return *std::max_element(v.begin(), v.end()); }
 
 TEST(PostSolverOnTheMap, TauThroughAParkedCarComesOutClear) {
-  solver::SyntheticScene s;
+  eval::SyntheticScene s;
   s.speed = 8.0, s.obstacle = true, s.obstacle_s = 28.0, s.tau_noise = 0.0;
   const Trouble t = solve_trouble(s);
   ASSERT_EQ(t.r.status, solver::Status::Solved) << t.r.message;
@@ -148,7 +148,7 @@ TEST(PostSolverOnTheMap, TauThroughAParkedCarComesOutClear) {
 }
 
 TEST(PostSolverOnTheMap, TauOffTheRoadEdgeComesOutClear) {
-  solver::SyntheticScene s;
+  eval::SyntheticScene s;
   s.speed = 10.0, s.tau_drift = 0.06, s.tau_noise = 0.0;  // 4.8 m left of the lane at 80 m: past the edge
   const Trouble t = solve_trouble(s);
   ASSERT_EQ(t.r.status, solver::Status::Solved) << t.r.message;
@@ -157,7 +157,7 @@ TEST(PostSolverOnTheMap, TauOffTheRoadEdgeComesOutClear) {
 }
 
 TEST(PostSolverOnTheMap, TauIntoASlowerLeadComesOutClear) {
-  solver::SyntheticScene s;
+  eval::SyntheticScene s;
   s.speed = 10.0, s.obstacle = true, s.obstacle_moves = true, s.obstacle_s = 18.0, s.obstacle_v = 2.0, s.tau_noise = 0.0;
   const Trouble t = solve_trouble(s);
   ASSERT_EQ(t.r.status, solver::Status::Solved) << t.r.message;
@@ -169,7 +169,7 @@ TEST(PostSolverOnTheMap, AClearTauStaysNearlyUnchanged) {
   // Free road, tau^ in the lane: nothing collides, and the plan stays in its lane. (It
   // moves up to ~0.4 m away from the road's edge, 0.6 m from the footprint: sigma_o
   // sees the edge's collision region from there; a margin, by design.)
-  solver::SyntheticScene s;
+  eval::SyntheticScene s;
   s.speed = 10.0, s.tau_noise = 0.0;
   const Trouble t = solve_trouble(s);
   EXPECT_LT(worst(t.before), 0.1f);

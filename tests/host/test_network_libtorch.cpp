@@ -105,10 +105,15 @@ TEST(Network, BadWeightsAndInputAreClearErrors) {
     FAIL() << "accepted bad weights";
   } catch (const SafetensorsError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("missing tensors:\n  layer2.0.bn1.weight"), std::string::npos) << m;
-    EXPECT_NE(m.find("unexpected tensors:\n  extra.weight"), std::string::npos) << m;
-    EXPECT_NE(m.find("wrongly shaped tensors:\n  head.heatmap.bias"), std::string::npos) << m;
+    EXPECT_NE(m.find("missing tensors:\n  layer2.0.bn1.weight [64]"), std::string::npos) << m;
+    EXPECT_NE(m.find("unexpected tensors:\n  extra.weight [1]"), std::string::npos) << m;
+    EXPECT_NE(m.find("wrongly shaped tensors:\n  head.heatmap.bias: [3], expected [16]"), std::string::npos) << m;
   }
+  // A torchvision state_dict's classifier is ignored, whatever its shape.
+  Weights with_fc = random_weights(c, 1);
+  with_fc["fc.weight"] = {{2, 2}, {0, 0, 0, 0}};
+  with_fc["fc.bias"] = {{2}, {0, 0}};
+  EXPECT_NO_THROW(Network(c, with_fc, ops::ComputeDevice()));
   Network net(c, random_weights(c, 1), ops::ComputeDevice());
   EXPECT_THROW(net.forward(Tensor({1, 5, 64, 64})), std::invalid_argument);
   EXPECT_THROW(net.forward(Tensor({1, 6, 60, 64})), std::invalid_argument);

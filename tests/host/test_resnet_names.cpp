@@ -43,6 +43,9 @@ TEST(ResnetNames, ParameterCountsMatchTorchvision) {
   EXPECT_THROW(resnet_encoder_tensors({101, 1.0, 6}), std::invalid_argument);
   EXPECT_TRUE(is_ignored_tensor("layer1.0.bn1.num_batches_tracked"));
   EXPECT_FALSE(is_ignored_tensor("layer1.0.bn1.weight"));
+  EXPECT_TRUE(is_ignored_tensor("fc.weight"));
+  EXPECT_TRUE(is_ignored_tensor("fc.bias"));
+  EXPECT_FALSE(is_ignored_tensor("head.trajectory.fc1.weight"));
 }
 
 TEST(ResnetNames, FoldedBatchNormEqualsConvThenBatchNorm) {

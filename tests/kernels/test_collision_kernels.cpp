@@ -42,7 +42,7 @@ TEST(MergeOccupancy, MaxOfAgentStaticAndOffRoad) {
 
 TEST(Footprint, PacificaSizeSumAndPlacement) {
   const auto spec = pacifica();
-  EXPECT_EQ(kernels::footprint_size(spec), 19);  // design.md: 19 px at 0.5 m/px
+  EXPECT_EQ(kernels::footprint_size(spec), 19);  // docs/conventions.md: 19 px at 0.5 m/px
   EXPECT_EQ(kernels::footprint_size(pacifica(0.25)), 35);
   const Tensor w = footprints({0.0, std::numbers::pi / 2, 0.7, -2.5}, spec);
   const int k = 19, c = 9;

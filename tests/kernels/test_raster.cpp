@@ -46,7 +46,7 @@ RasterPolygon metre_rect(double x0, double y0, double x1, double y1, int ch = 0,
 
 TEST(GridSpec, DesignTransform) {
   const GridSpec g = kernels::kRasterGrid;
-  // design.md: pixel (r, c) centre at x = 56 - (r + 0.5) res, y = 56 - (c + 0.5) res.
+  // docs/conventions.md: pixel (r, c) centre at x = 56 - (r + 0.5) res, y = 56 - (c + 0.5) res.
   const Vec2 c = g.pixel_center(0, 0);
   EXPECT_DOUBLE_EQ(c.x, 55.75);
   EXPECT_DOUBLE_EQ(c.y, 55.75);

@@ -5,11 +5,12 @@
 
 #include <cmath>
 
+#include "host/planners/registry.h"
 #include "host/features/raster_features.h"
 #include "host/nuplan/map_io.h"
 #include "host/nuplan/scenarios.h"
 #include "host/planners/hoplan_planner.h"
-#include "host/sim/runner.h"
+#include "host/eval/runner.h"
 
 namespace hoplan::planners {
 namespace {
@@ -231,7 +232,7 @@ TEST(HoplanPlanner, DrivesClosedLoopWithTheShippedModel) {
   // The shipped model drives a real-format scenario to the end in CLS-NR; every step has
   // its record.
   const auto& s = mini().scenarios.front();
-  auto planner = sim::make_planner("hoplan");
+  auto planner = planners::make_planner("hoplan");
   const sim::SimulationHistory h = sim::simulate(s, mini().map, *planner, sim::Challenge::ClosedLoopNonReactive);
   ASSERT_FALSE(h.failed) << h.failure;
   EXPECT_EQ(h.samples.size(), s.frames.size() - 1);
@@ -280,7 +281,7 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   // The rule-based planners take no options.
   sim::PlannerSettings s;
   s.options = {"heatmap=3"};
-  EXPECT_THROW(sim::make_planner("idm", s), std::invalid_argument);
+  EXPECT_THROW(planners::make_planner("idm", s), std::invalid_argument);
 }
 
 }  // namespace
@@ -471,7 +472,7 @@ solver::Trajectory straight_plan(double speed) {
 // to about 5 m/s with the gap never under 1 m. With a jerk limit of 3 m/s^3 no 0.5 s step
 // changes the acceleration by more than 1.5 m/s^2.
 TEST(HoplanPlanner, FollowLeadDrivesTheIdmBehindTheLeadNeverAheadOfThePlan) {
-  planners::IdmParameters idm;
+  drive::IdmParameters idm;
   idm.target_velocity = 15.0;
   const double front = scene::kPacifica.front_length;
   const auto slow = straight_plan(5.0);
@@ -572,15 +573,15 @@ scene::Map offset_lane_map() {
 TEST(HoplanPlanner, IdmProfileHoldsItsSpeedAndStopsAtAStopLine) {
   const scene::Map map = offset_lane_map();
   const scene::Path lane(map, {8});
-  planners::IdmParameters p;
+  drive::IdmParameters p;
   p.target_velocity = 10.0;
-  const auto free = planners::idm_profile(lane, 20.0, 10.0, {}, {}, p, 0.5, 16);
+  const auto free = drive::idm_profile(lane, 20.0, 10.0, {}, {}, p, 0.5, 16);
   ASSERT_EQ(free.arc.size(), 17u);
   for (int k = 0; k <= 16; ++k) {
     EXPECT_NEAR(free.arc[k], 5.0 * k, 1e-9) << k;
     EXPECT_NEAR(free.speed[k], 10.0, 1e-9) << k;
   }
-  const auto red = planners::idm_profile(lane, 20.0, 10.0, {}, {60.0}, p, 0.5, 16);
+  const auto red = drive::idm_profile(lane, 20.0, 10.0, {}, {60.0}, p, 0.5, 16);
   EXPECT_LT(red.speed.back(), 0.5);
   EXPECT_LE(red.arc.back() + scene::kPacifica.front_length, 40.0 + 0.5);
 }
@@ -595,7 +596,7 @@ TEST(HoplanPlanner, RetimeAlongGoesOnAlongTheLaneBeyondThePlan) {
   solver::Trajectory plan;
   for (int i = 0; i <= 16; ++i) plan.states.push_back({0.625 * i, 0.0, 0.0, 1.25});
   for (int i = 0; i < 16; ++i) plan.controls.emplace_back(0.0, 0.0);
-  planners::IdmProfile prof;
+  drive::IdmProfile prof;
   for (int k = 0; k <= 16; ++k) {
     prof.arc.push_back(2.5 * k);
     prof.speed.push_back(5.0);

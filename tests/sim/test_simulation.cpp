@@ -10,16 +10,24 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 
+#include "host/planners/registry.h"
 #include "host/metrics/metrics.h"
 #include "host/nuplan/map_io.h"
 #include "host/nuplan/scenarios.h"
 #include "host/planners/planners.h"
-#include "host/sim/runner.h"
+#include "host/eval/runner.h"
 
 namespace hoplan::sim {
 namespace {
 
 namespace fs = std::filesystem;
+// The runner (host/eval) and the planner registry, which these tests drive.
+using eval::RunOptions;
+using eval::RunSummary;
+using eval::run_benchmark;
+using eval::shard_slice;
+using eval::write_tables;
+using planners::make_planner;
 const std::string kMini = HOPLAN_FIXTURES "/nuplan-mini";
 
 // The devkit's files come from Python's json: Infinity / NaN literals become null here.
@@ -84,9 +92,14 @@ TEST(DevkitScores, LogReplayClosedLoopReactive) {
 }
 
 TEST(DevkitScores, IdmPlannerClosedLoopNonReactive) {
-  // hoplan's IDM planner follows the devkit's parameters but is not a line-by-line port:
-  // 0.984 against the devkit's 0.978 (more progress), every multiplier and the comfort equal.
-  compare_with_devkit("cls_nr_idm.json", Challenge::ClosedLoopNonReactive, "idm", 0.03, 0.01);
+  // The devkit's IDMPlanner, ported: measured within 1e-9 per scenario (the ego's progress
+  // along the route to 0.5 um of 145 m).
+  compare_with_devkit("cls_nr_idm.json", Challenge::ClosedLoopNonReactive, "idm", 1e-6, 1e-6);
+}
+
+TEST(DevkitScores, LaneIdmPlannerIsNotTheDevkits) {
+  // hoplan's earlier IDM (idm_lane) makes more progress: 0.984 against the devkit's 0.978.
+  compare_with_devkit("cls_nr_idm.json", Challenge::ClosedLoopNonReactive, "idm_lane", 0.01, 0.01);
 }
 
 TEST(Simulation, SameScenarioSamePlannerSameHistoryBitForBit) {

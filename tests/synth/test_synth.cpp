@@ -12,6 +12,8 @@
 #include <memory>
 #include <set>
 
+#include <nlohmann/json.hpp>
+
 #include "host/nuplan/map_io.h"
 #include "host/nuplan/scenarios.h"
 #include "host/scene/vehicle.h"
@@ -403,9 +405,10 @@ TEST_F(GeneratedSuite, TheReaderFindsEveryTypeAndEachTriggerHoldsAtItsTag) {
 
 TEST_F(GeneratedSuite, TheExpertIsCollisionFreeOnRoadWithinLimitsAndComfortable) {
   const nuplan::Dataset d = nuplan::open_dataset(dir_.string());
-  std::set<std::string> towns;
+  std::set<std::string> towns, maps;
   for (const auto& r : nuplan::find_scenarios(d, nuplan::ScenarioFilter::challenge())) {
-    towns.insert(r.map_name);
+    maps.insert(r.map_name);
+    towns.insert(r.log_name.substr(r.log_name.rfind("_t")));
     const scene::Map map(nuplan::read_map(d.maps_root, r.map_name));
     const nuplan::LogReader log(r.db_path);
     const scene::Scenario s = nuplan::load_scenario(log, r);
@@ -427,7 +430,8 @@ TEST_F(GeneratedSuite, TheExpertIsCollisionFreeOnRoadWithinLimitsAndComfortable)
                                                "low_magnitude_speed"};
     EXPECT_GT(moved, waiting.count(r.type) ? 1.0 : 30.0) << r.type;
   }
-  EXPECT_EQ(towns, (std::set<std::string>{"hoplan-synth-town-21", "hoplan-synth-town-22"}));  // dealt over both towns
+  EXPECT_EQ(towns, (std::set<std::string>{"_t21", "_t22"}));  // dealt over both towns,
+  EXPECT_EQ(maps, (std::set<std::string>{"us-nv-las-vegas-strip"}));  // which share the devkit's map
 }
 
 std::string bytes(const fs::path& p) {
@@ -457,9 +461,67 @@ TEST(Suite, TheSameSeedsGiveByteIdenticalFilesWhateverTheThreads) {
     EXPECT_TRUE(bytes(e.path()) == bytes(other)) << fs::relative(e.path(), a);
     ++files;
   }
-  EXPECT_EQ(files, 4 + 2 + 1);  // logs, two maps, version file
+  EXPECT_EQ(files, 4 + 4 + 1);  // logs, the devkit's four maps, version file
   fs::remove_all(a);
   fs::remove_all(b);
+}
+
+// The devkit layout (the default): GPKGMapsDB's four locations in the version file, each
+// with a map; the towns side by side in the Las Vegas one, slot k 10 km per slot east and
+// its ids k 10^7 on, so the two towns neither overlap nor share an id. The towns layout:
+// one map per town, each where it lies alone, the same logs 10 km apart in slot 1.
+TEST(Suite, DevkitLayoutHoldsTheDevkitsFourLocationsAndTheTownsSideBySide) {
+  const fs::path dk = fs::temp_directory_path() / ("hoplan_suite_dk_" + std::to_string(::getpid()));
+  const fs::path tw = fs::temp_directory_path() / ("hoplan_suite_tw_" + std::to_string(::getpid()));
+  for (const auto& [dir, layout] : {std::pair{dk, MapLayout::Devkit}, std::pair{tw, MapLayout::Towns}}) {
+    fs::remove_all(dir);
+    SuiteOptions o;
+    o.types = {"starting_left_turn", "changing_lane"};  // dealt one to each town
+    o.seed = 12;
+    o.town_seed = 41;
+    o.towns = 2;
+    o.layout = layout;
+    o.out_dir = dir.string();
+    o.threads = 2;
+    generate_suite(o);
+  }
+  nlohmann::json versions;
+  std::ifstream(dk / "maps" / "nuplan-maps-v1.0.json") >> versions;
+  ASSERT_EQ(versions.size(), 4u);
+  for (const DevkitLocation& loc : kDevkitLocations) {
+    ASSERT_TRUE(versions.contains(loc.name)) << loc.name;
+    EXPECT_EQ(versions[loc.name]["version"], loc.version);
+    const scene::MapData m = nuplan::read_map((dk / "maps").string(), loc.name);
+    EXPECT_EQ(m.utm_epsg, loc.utm_epsg) << loc.name;
+    EXPECT_EQ(m.lanes.empty(), std::string(loc.name) != kDevkitTownsLocation) << loc.name;
+  }
+  const scene::MapData shared = nuplan::read_map((dk / "maps").string(), kDevkitTownsLocation);
+  scene::Aabb box[2];
+  std::set<scene::MapId> ids;
+  for (const auto& l : shared.lanes) {
+    const auto slot = l.id / kTownSlotIds;
+    ASSERT_LT(slot, 2);
+    for (const auto& p : l.polygon) box[slot].add(p);
+    EXPECT_TRUE(ids.insert(l.id).second) << l.id;
+  }
+  EXPECT_FALSE(box[0].intersects(box[1]));
+  EXPECT_EQ(shared.lanes.size(), nuplan::read_map((tw / "maps").string(), "hoplan-synth-town-41").lanes.size() +
+                                     nuplan::read_map((tw / "maps").string(), "hoplan-synth-town-42").lanes.size());
+  // The same scenarios in both layouts; slot 1's 10 km east.
+  const auto a = nuplan::find_scenarios(nuplan::open_dataset(dk.string()), nuplan::ScenarioFilter::challenge());
+  const auto b = nuplan::find_scenarios(nuplan::open_dataset(tw.string()), nuplan::ScenarioFilter::challenge());
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].token, b[i].token);
+    EXPECT_EQ(a[i].map_name, kDevkitTownsLocation);
+    const auto sa = nuplan::load_scenario(nuplan::LogReader(a[i].db_path), a[i]);
+    const auto sb = nuplan::load_scenario(nuplan::LogReader(b[i].db_path), b[i]);
+    const double east = b[i].map_name == "hoplan-synth-town-42" ? kTownSlotSpacing : 0.0;
+    EXPECT_NEAR(sa.frames[40].ego.rear_axle.x - sb.frames[40].ego.rear_axle.x, east, 1e-6) << b[i].map_name;
+    EXPECT_NEAR(sa.frames[40].ego.rear_axle.y - sb.frames[40].ego.rear_axle.y, 0.0, 1e-6);
+  }
+  fs::remove_all(dk);
+  fs::remove_all(tw);
 }
 
 TEST(Suite, RefusesToOverwriteAndLeavesNothingHalfWritten) {

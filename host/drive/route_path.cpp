@@ -1,4 +1,4 @@
-#include "host/planners/route_path.h"
+#include "host/drive/route_path.h"
 
 #include "host/scene/vehicle.h"
 
@@ -9,7 +9,7 @@
 #include <string>
 #include <unordered_map>
 
-namespace hoplan::planners {
+namespace hoplan::drive {
 
 using scene::MapId;
 
@@ -24,17 +24,18 @@ std::optional<double> speed_limit(const scene::Map& map, MapId id) {
   return std::nullopt;
 }
 
-namespace {
 MapId roadblock_of(const scene::Map& map, MapId id) {
   if (const auto* l = map.lane(id)) return l->roadblock_id;
   if (const auto* c = map.lane_connector(id)) return c->roadblock_connector_id;
   return 0;
 }
-std::vector<MapId> outgoing(const scene::Map& map, MapId id) {
+std::vector<MapId> outgoing_edges(const scene::Map& map, MapId id) {
   if (const auto* l = map.lane(id)) return l->outgoing;
   if (const auto* c = map.lane_connector(id)) return {c->to_lane};
   return {};
 }
+
+namespace {
 double start_curvature(const scene::Map& map, MapId id) {
   const scene::Polyline* b = map.baseline(id);
   if (!b || b->size() < 3) return 0.0;
@@ -69,7 +70,7 @@ std::vector<MapId> route_elements(const scene::Map& map, MapId start, const std:
     return it == route.end() ? -1 : static_cast<int>(it - route.begin());
   };
   while (length < min_length && out.size() < 64) {
-    const std::vector<MapId> next = outgoing(map, out.back());
+    const std::vector<MapId> next = outgoing_edges(map, out.back());
     if (next.empty()) break;
     const int here = route_index(out.back());
     MapId pick = 0;
@@ -191,4 +192,4 @@ IdmProfile idm_profile(const scene::Path& path, double s0, double v0, const std:
   return out;
 }
 
-}  // namespace hoplan::planners
+}  // namespace hoplan::drive

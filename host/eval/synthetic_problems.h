@@ -8,10 +8,10 @@
 
 #include "host/collision/collision_map.h"
 
-namespace hoplan::solver {
+namespace hoplan::eval {
 
 struct SyntheticCase {
-  Problem problem;
+  solver::Problem problem;
   collision::CollisionMap map;
   double map_seconds = 0;  // time of steps 1-5 (static rasters, merge, footprints, conv, selection)
   std::string description;
@@ -35,4 +35,4 @@ SyntheticCase make_case(const SyntheticScene& scene, ops::RasterOp& raster, ops:
 SyntheticCase make_synthetic_case(std::uint32_t seed, ops::RasterOp& raster, ops::CollisionOps& ops,
                                   const collision::CollisionMapConfig& config = {});
 
-}  // namespace hoplan::solver
+}  // namespace hoplan::eval

@@ -1,6 +1,8 @@
 #pragma once
-// The lanes a rule-based driver follows: from the lane or connector the ego is in, along
-// the route's roadblocks, then straight on. Shared by the IDM and PDM-style planners.
+// Driving along lanes, below both the simulator and the planners: the lanes a rule-based
+// driver follows (from the lane or connector it is in, along the route's roadblocks, then
+// straight on), the lights on them, the leader ahead and the IDM. The simulator's IDM
+// agents, hoplan's idm_lane and PDM-style planners and hoplan's rules share them.
 #include <span>
 #include <unordered_map>
 #include <vector>
@@ -8,7 +10,7 @@
 #include "host/scene/path.h"
 #include "host/scene/scenario.h"
 
-namespace hoplan::planners {
+namespace hoplan::drive {
 
 // The lane / connector best matching a pose: containing it (or within 3 m), preferring
 // route members and the smallest heading difference. 0 if none within 10 m.
@@ -17,6 +19,10 @@ scene::MapId locate(const scene::Map& map, const scene::Pose& pose, const std::v
 std::vector<scene::MapId> route_elements(const scene::Map& map, scene::MapId start, const std::vector<scene::MapId>& route,
                                          double min_length);
 double element_length(const scene::Map& map, scene::MapId id);
+// The roadblock (lane) or roadblock connector (connector) of a lane-graph edge; 0 if none.
+scene::MapId roadblock_of(const scene::Map& map, scene::MapId edge);
+// The edges leaving a lane (its connectors) or a connector (the lane it enters).
+std::vector<scene::MapId> outgoing_edges(const scene::Map& map, scene::MapId edge);
 // The speed limit of a lane or connector (nullopt if unknown).
 std::optional<double> speed_limit(const scene::Map& map, scene::MapId id);
 
@@ -80,4 +86,4 @@ struct IdmProfile {
 IdmProfile idm_profile(const scene::Path& path, double s0, double v0, const std::vector<scene::TrackedObject>& objects,
                        const std::vector<double>& stop_arcs, const IdmParameters& p, double dt, int n);
 
-}  // namespace hoplan::planners
+}  // namespace hoplan::drive

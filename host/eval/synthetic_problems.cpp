@@ -1,10 +1,13 @@
-#include "host/solver/synthetic_problems.h"
+#include "host/eval/synthetic_problems.h"
 
 #include <chrono>
 #include <cmath>
 #include <random>
 
-namespace hoplan::solver {
+namespace hoplan::eval {
+
+// Built of the solver's types throughout.
+using namespace hoplan::solver;
 namespace {
 
 constexpr int kSteps = 16;
@@ -136,4 +139,4 @@ SyntheticCase make_case(const SyntheticScene& sc, ops::RasterOp& raster, ops::Co
   return out;
 }
 
-}  // namespace hoplan::solver
+}  // namespace hoplan::eval

@@ -1,4 +1,5 @@
-#include "host/sim/runner.h"
+#include "host/planners/registry.h"
+#include "host/eval/runner.h"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -22,7 +23,10 @@
 #include "host/metrics/metrics.h"
 #include "host/nuplan/map_io.h"
 
-namespace hoplan::sim {
+namespace hoplan::eval {
+
+// The runner drives the simulator throughout: its types unqualified.
+using namespace hoplan::sim;
 
 namespace fs = std::filesystem;
 
@@ -183,7 +187,7 @@ RunSummary run_benchmark(const RunOptions& o) {
   // built (a missing model, no GL context) fails the run cleanly.
   const int workers = std::max(1, std::min(o.workers, static_cast<int>(jobs.size())));
   std::vector<std::unique_ptr<Planner>> planners;
-  for (int w = 0; w < workers; ++w) planners.push_back(make_planner(o.planner, o.planner_settings));
+  for (int w = 0; w < workers; ++w) planners.push_back(planners::make_planner(o.planner, o.planner_settings));
   auto worker = [&](Planner* planner) {
     for (size_t k; (k = next++) < jobs.size();) {
       const Job& job = jobs[k];
@@ -404,4 +408,4 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
   return text;
 }
 
-}  // namespace hoplan::sim
+}  // namespace hoplan::eval

@@ -1,5 +1,6 @@
 #pragma once
-// Benchmark runs: scenarios x challenges for one planner, in parallel on one machine
+// Benchmark runs (the evaluation layer, above the simulator, the metrics and the planners):
+// scenarios x challenges for one planner, in parallel on one machine
 // (one planner instance per worker, maps loaded once and shared read-only), resumable
 // (finished scenarios are skipped), sliceable into deterministic shards, every
 // scenario's result written as JSON, failures counted and named, and the tables
@@ -12,17 +13,17 @@
 #include "host/nuplan/scenarios.h"
 #include "host/sim/simulation.h"
 
-namespace hoplan::sim {
+namespace hoplan::eval {
 
 struct RunOptions {
   std::string planner = "log_replay";
-  PlannerSettings planner_settings;  // the learned planner's model, weights, device
+  sim::PlannerSettings planner_settings;  // the learned planner's model, weights, device
   std::string label;                 // the planner's name in the run's files and tables (default: planner)
   std::string planner_label() const { return label.empty() ? planner : label; }
   // Every N-th step's picture of a planner that draws (hoplan) under
   // <out>/pictures/<challenge>/<label>/<token>/; 0: none.
   int step_pictures_every = 0;
-  std::vector<Challenge> challenges{Challenge::ClosedLoopNonReactive};
+  std::vector<sim::Challenge> challenges{sim::Challenge::ClosedLoopNonReactive};
   std::string scenarios_dir;
   nuplan::ScenarioFilter filter = nuplan::ScenarioFilter::challenge();
   int workers = 1;
@@ -60,4 +61,4 @@ std::string write_tables(const std::vector<std::string>& run_dirs, const std::st
 // A number with a fixed count of decimals, as the tables (and reports) print them.
 std::string fixed_decimals(double v, int decimals);
 
-}  // namespace hoplan::sim
+}  // namespace hoplan::eval
