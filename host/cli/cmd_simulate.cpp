@@ -82,12 +82,14 @@ void run_simulate(const SimulateArgs& a) {
 void add_simulate(CLI::App& app) {
   auto* cmd = app.add_subcommand("simulate", "Simulate a planner on nuPlan-format scenarios and score it as nuPlan does");
   auto a = std::make_shared<SimulateArgs>();
-  cmd->add_option("--planner", a->planner, "log_replay (oracle) | idm (the devkit's, ported) | idm_lane (hoplan's own) | pdm_closed | hoplan");
+  cmd->add_option("--planner", a->planner, "log_replay (oracle) | idm (the devkit's, ported) | idm_lane (hoplan's own) | pdm_closed | hoplan | "
+                  "nn_copy (the nearest training frame's expert; --planner-option cache=TRAIN.cache)");
   cmd->add_option("--model", a->settings.model, "hoplan: network preset (hoplan-r18-small | hoplan-r50)")->capture_default_str();
   cmd->add_option("--weights", a->settings.weights, "hoplan: weights .safetensors (default: the model that ships, models/<preset>.safetensors)");
   cmd->add_option("--device", a->settings.device, "hoplan: cpu | gpu (the GLSL kernels on the GL device)")->capture_default_str();
   cmd->add_option("--planner-option", a->settings.options,
-                  "hoplan: KEY=VALUE overrides of the post-solver and collision map (e.g. heatmap=6 sigma_heatmap=1), repeatable");
+                  "hoplan: KEY=VALUE overrides of the post-solver and collision map (e.g. heatmap=6 sigma_heatmap=1); "
+                  "nn_copy: cache=PATH, stride=K; repeatable");
   cmd->add_option("--step-pictures", a->step_pictures, "hoplan: a picture of every N-th step (heatmap, collision map, tau^, plan), for the report")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--label", a->label, "The planner's name in the run's files and tables (default: --planner), e.g. hoplan-no-heatmap");

@@ -248,22 +248,27 @@ void splat_gaussian(const kernels::GridSpec& grid, Point p, double sigma_m, floa
 
 SampleBuilder::SampleBuilder() : raster_(ops::ComputeDevice()) {}
 
-void SampleBuilder::build(const TrainingFrame& f, TrainingSample& out) {
-  if (f.expert.size() != static_cast<std::size_t>(kTargetSteps) || f.agents.size() != static_cast<std::size_t>(kTargetSteps)) {
-    throw std::invalid_argument("training frame " + f.scenario_token + ": expected " + std::to_string(kTargetSteps) +
-                                " expert poses and agent steps");
-  }
+void SampleBuilder::build_input(const TrainingFrame& f, std::vector<float>& raster) {
   const kernels::GridSpec& g = kernels::kRasterGrid;
   const std::size_t plane = static_cast<std::size_t>(g.rows) * static_cast<std::size_t>(g.cols);
-  // Input: the stored primitives with the ego box, rasterized as the planner does.
+  // The stored primitives with the ego box, rasterized as the planner does.
   scene_.clear();
   add_ego_box(scene_);
   scene_.polygons = f.scene.polygons;
   scene_.polylines = f.scene.polylines;
   scene_.boxes.insert(scene_.boxes.end(), f.scene.boxes.begin(), f.scene.boxes.end());
   raster_.run(scene_, g, kRasterChannels, kernels::Coverage::Hard, tensor_);
-  out.raster.assign(tensor_.data(), tensor_.data() + tensor_.size());
-  std::fill_n(out.raster.data() + kChannelSpeed * plane, plane, speed_value(f.speed));
+  raster.assign(tensor_.data(), tensor_.data() + tensor_.size());
+  std::fill_n(raster.data() + kChannelSpeed * plane, plane, speed_value(f.speed));
+}
+
+void SampleBuilder::build(const TrainingFrame& f, TrainingSample& out) {
+  if (f.expert.size() != static_cast<std::size_t>(kTargetSteps) || f.agents.size() != static_cast<std::size_t>(kTargetSteps)) {
+    throw std::invalid_argument("training frame " + f.scenario_token + ": expected " + std::to_string(kTargetSteps) +
+                                " expert poses and agent steps");
+  }
+  const kernels::GridSpec& g = kernels::kRasterGrid;
+  build_input(f, out.raster);
   // Trajectory.
   out.trajectory.resize(3 * kTargetSteps);
   for (int t = 0; t < kTargetSteps; ++t) {

@@ -98,6 +98,8 @@ class SampleBuilder {
  public:
   SampleBuilder();
   void build(const TrainingFrame& f, TrainingSample& out);
+  // The input raster alone ([6, 224, 224], as in build), without the targets.
+  void build_input(const TrainingFrame& f, std::vector<float>& raster);
 
  private:
   ops::RasterOp raster_;

@@ -1,7 +1,7 @@
 #pragma once
 // The planners hoplan ships, by name, for the runner, the command line and Python:
 // log_replay (oracle), idm (nuplan-devkit's, ported), idm_lane (hoplan's own IDM),
-// pdm_closed (PDM-Closed-style), hoplan.
+// pdm_closed (PDM-Closed-style), hoplan, nn_copy (the nearest training frame's expert).
 #include <memory>
 #include <string>
 #include <vector>
