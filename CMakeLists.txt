@@ -57,7 +57,7 @@ hoplan_embed_shaders(hoplan_shaders
 
 # ---- kernels/: reference CPU kernels. Pure functions, no GL, no I/O, nothing of ours.
 add_library(hoplan_kernels STATIC
-  kernels/raster.cpp
+  kernels/raster_prepare.cpp kernels/raster_scan.cpp
   kernels/merge_occupancy.cpp
   kernels/footprint.cpp
   kernels/group_conv.cpp
@@ -98,7 +98,7 @@ hoplan_library(hoplan_ops SOURCES host/ops/device.cpp host/ops/raster_op.cpp hos
 hoplan_library(hoplan_scene SOURCES host/scene/geometry.cpp host/scene/map.cpp host/scene/scenario.cpp host/scene/path.cpp
   DEPS hoplan_kernels)
 hoplan_library(hoplan_drive SOURCES host/drive/route_path.cpp DEPS hoplan_scene)
-hoplan_library(hoplan_nuplan SOURCES host/nuplan/sqlite.cpp host/nuplan/map_io.cpp host/nuplan/log_io.cpp host/nuplan/scenarios.cpp
+hoplan_library(hoplan_nuplan SOURCES host/nuplan/sqlite.cpp host/nuplan/projection.cpp host/nuplan/gpkg_geometry.cpp host/nuplan/map_read.cpp host/nuplan/map_write.cpp host/nuplan/log_io.cpp host/nuplan/scenarios.cpp
   DEPS hoplan_scene hoplan_io SQLite::SQLite3 PkgConfig::PROJ nlohmann_json::nlohmann_json)
 hoplan_library(hoplan_solver SOURCES host/solver/post_solver.cpp host/solver/problem_json.cpp
   DEPS hoplan_io PkgConfig::IPOPT Eigen3::Eigen nlohmann_json::nlohmann_json)

@@ -33,9 +33,9 @@ PreparedRaster prepare_footprints(std::span<const double> headings, const Footpr
   return prepare_raster(scene, grid, static_cast<int>(headings.size()), spec.coverage);
 }
 
-void footprint_cpu(const PreparedRaster& prepared, TensorViewF out) {
+void footprint_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch) {
   for (float& v : std::span(out.data, out.size())) v = 0.0f;
-  rasterize_cpu(prepared, out);
+  rasterize_cpu(prepared, out, scratch);
   const std::size_t plane = static_cast<std::size_t>(out.h()) * out.w();
   for (int t = 0; t < out.c(); ++t) {
     float* w = out.data + static_cast<std::size_t>(t) * plane;

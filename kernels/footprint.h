@@ -30,6 +30,6 @@ int footprint_size(const FootprintSpec& spec);
 PreparedRaster prepare_footprints(std::span<const double> headings, const FootprintSpec& spec);
 
 // out [1, T, K, K]: coverage / total coverage per timestep (all zero if nothing is covered).
-void footprint_cpu(const PreparedRaster& prepared, TensorViewF out);
+void footprint_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch = nullptr);
 
 }  // namespace hoplan::kernels

@@ -25,6 +25,7 @@
 // samples at the centres of an s x s subdivision of the pixel, s in {2, 4}); the value
 // written is value * (inside samples / s^2), exact in float since s^2 is a power of 2.
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -130,10 +131,26 @@ inline std::int64_t sample_position(int pixel, int i, int samples_per_axis) {
   return static_cast<std::int64_t>(pixel) * kSubpixelOne + step * i + step / 2;
 }
 
+// The CPU scan's working buffers, owned by the caller and reused between calls (none
+// allocated once warm). One per thread.
+class RasterScratch {
+ public:
+  RasterScratch();
+  ~RasterScratch();
+  RasterScratch(RasterScratch&&) noexcept;
+  RasterScratch& operator=(RasterScratch&&) noexcept;
+  struct Buffers;
+  Buffers& buffers() { return *buffers_; }
+
+ private:
+  std::unique_ptr<Buffers> buffers_;
+};
+
 // The CPU kernel: scanline conversion with exact integer edge stepping, max-combined
 // into `out` (shape [1, channels, rows, cols]). Single-threaded by design: one scene
-// is a fraction of a millisecond, and callers parallelise over scenes.
-void rasterize_cpu(const PreparedRaster& prepared, TensorViewF out);
+// is a fraction of a millisecond, and callers parallelise over scenes. Without
+// `scratch`, the buffers are allocated for this call.
+void rasterize_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch = nullptr);
 
 // Per-sample brute force of the same predicate (slow; the tests' oracle).
 void rasterize_cpu_bruteforce(const PreparedRaster& prepared, TensorViewF out);

@@ -2,7 +2,8 @@
 // nuPlan maps on disk: `<maps_root>/nuplan-maps-v1.0.json` names each location's
 // version; `<maps_root>/<location>/<version>/map.gpkg` holds the vector layers in
 // WGS84, reprojected here to the UTM CRS the `meta` layer names (as the devkit does
-// with geopandas' to_crs), through PROJ.
+// with geopandas' to_crs), through PROJ. Implemented in projection.cpp, map_read.cpp and
+// map_write.cpp; the GeoPackage geometry codec is gpkg_geometry.h.
 #include <string>
 
 #include "host/scene/map.h"

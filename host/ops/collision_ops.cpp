@@ -37,7 +37,7 @@ void CollisionOps::footprints(std::span<const double> headings, const kernels::F
   const int k = p.grid.rows, steps = p.channels;
   out.resize({1, steps, k, k});
   if (!device_.uses_gl()) {
-    kernels::footprint_cpu(p, out.view());
+    kernels::footprint_cpu(p, out.view(), &scan_scratch_);
     return;
   }
   gl::Runtime& rt = device_.runtime();

@@ -35,6 +35,7 @@ class CollisionOps {
                  int mode, float threshold, int count, kernels::PointSelection& out);
   ComputeDevice device_;
   gl::Buffer a_, b_, c_, d_, e_;
+  kernels::RasterScratch scan_scratch_;  // the CPU footprints' scan buffers
 };
 
 }  // namespace hoplan::ops

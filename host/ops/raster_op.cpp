@@ -18,7 +18,7 @@ void RasterOp::run_prepared(const kernels::PreparedRaster& prepared, Tensor& out
     throw std::invalid_argument("raster output is " + shape_string(out.shape()) + ", expected " + shape_string(want));
   }
   if (!device_.uses_gl()) {
-    kernels::rasterize_cpu(prepared, out.view());
+    kernels::rasterize_cpu(prepared, out.view(), &scan_scratch_);
     return;
   }
   gl_upload(prepared, false);

@@ -31,6 +31,7 @@ class RasterOp {
  private:
   ComputeDevice device_;
   kernels::PreparedRaster prepared_;  // storage reused between calls
+  kernels::RasterScratch scan_scratch_;
   gl::Buffer edges_, prims_, channel_begin_, raster_;
 };
 

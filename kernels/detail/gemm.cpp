@@ -1,7 +1,6 @@
 #include "kernels/detail/gemm.h"
 
 #include <algorithm>
-#include <vector>
 
 #include "kernels/detail/simd.h"
 
@@ -62,8 +61,9 @@ void gemm(int m, int n, int k, const float* a, int lda, const float* b, int ldb,
     for (int i = 0; i < m; ++i) std::fill(c + static_cast<long>(i) * ldc, c + static_cast<long>(i) * ldc + n, 0.0f);
     return;
   }
-  thread_local std::vector<float> packed(kKc * kNr);
-  gemm_kernel(m, n, k, a, lda, b, ldb, c, ldc, packed.data());
+  // The packed panel lives on the caller's stack: 16 KiB, no allocation, nothing shared.
+  alignas(64) float packed[kKc * kNr];
+  gemm_kernel(m, n, k, a, lda, b, ldb, c, ldc, packed);
 }
 
 }  // namespace hoplan::kernels
