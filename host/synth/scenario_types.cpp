@@ -463,232 +463,272 @@ std::vector<MapId> connectors_where(const Town& town, const scene::Map& map, con
   return out;
 }
 
-}  // namespace
+// What a type's setup works with: the builder and the ways of choosing the place.
+struct Placement {
+  Builder& b;
+  const scene::Map& map;
+  const Town& town;
+  const std::string& type;
 
-ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::string& type, std::mt19937_64& rng,
-                           TokenSource& tokens, const TrafficParams& traffic) {
-  Builder b{town, map, rng, tokens, traffic, {}, {}, {}};
-  b.plan.type = type;
-  b.plan.world.duration_s = 40.0;
-  const double front = scene::kPacifica.front_length;
-  auto lane_with = [&](const std::function<bool(const scene::Lane&)>& f) {
+  MapId lane_with(const std::function<bool(const scene::Lane&)>& f) {
     std::vector<MapId> out;
     for (const auto& l : map.data().lanes)
       if (f(l)) out.push_back(l.id);
     if (out.empty()) throw std::invalid_argument("synth: the town has no lane for '" + type + "'");
     return b.pick(out);
-  };
-  auto focus = [&](const std::function<bool(const scene::LaneConnector&, const ConnectorInfo&)>& f) {
+  }
+  MapId focus(const std::function<bool(const scene::LaneConnector&, const ConnectorInfo&)>& f) {
     const auto v = connectors_where(town, map, f);
     if (v.empty()) throw std::invalid_argument("synth: the town has no junction for '" + type + "'");
     return b.pick(v);
-  };
-  auto lanes_in_rb = [&](MapId lane) { return map.roadblock(map.lane(lane)->roadblock_id)->lanes.size(); };
+  }
+  std::size_t lanes_in_rb(MapId lane) const { return map.roadblock(map.lane(lane)->roadblock_id)->lanes.size(); }
   // The ego `t_arrive` seconds (at speed v) before the focus; the city around it.
-  auto ego_to = [&](MapId element, double v, double t_arrive) -> VehicleSpec& {
+  VehicleSpec& ego_to(MapId element, double v, double t_arrive) {
     const auto [route, s0] = b.route_to(element, std::max(15.0, v * t_arrive));
     return b.ego(route, s0, v);
-  };
-
-  if (type == "starting_left_turn" || type == "starting_right_turn") {
-    const Turn want = type == "starting_left_turn" ? Turn::Left : Turn::Right;
-    const MapId c = focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn == want; });
-    const double t_arrive = b.uniform(7.0, 13.0);
-    ego_to(c, b.uniform(6.0, 10.0), t_arrive);
-    // At a signal, its green comes up some time before or just after the ego arrives:
-    // it drives through, or waits at the red and starts on the green.
-    if (map.lane_connector(c)->has_traffic_light()) b.signal_timed(c, t_arrive + b.uniform(-10.0, 4.0), true);
-    b.city();
-  } else if (type == "starting_straight_traffic_light_intersection_traversal") {
-    const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
-    const double t_arrive = b.uniform(7.0, 13.0);
-    ego_to(c, b.uniform(7.0, 11.0), t_arrive);
-    b.signal_timed(c, t_arrive + b.uniform(-10.0, 4.0), true);
-    b.city();
-  } else if (type == "stopping_with_lead") {
-    const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
-    const double v = b.uniform(7.0, 10.0), t_arrive = b.uniform(8.0, 13.0);
-    auto& e = ego_to(c, v, t_arrive);
-    // The light goes yellow a few seconds before the lead reaches it: both stop.
-    b.signal_timed(c, t_arrive - b.uniform(4.5, 6.5), false);
-    const double lead_s = e.s0 + front + b.uniform(12.0, 22.0);
-    b.car_ahead(e.route, lead_s + 2.5, v);
-    b.city();
-  } else if (type == "high_lateral_acceleration") {
-    // A bend taken near the comfortable lateral limit: curvature k with v_lim^2 k in [1.7, 3].
-    // The sharpest point of a lane on a 2 m resampling: (curvature, arc).
-    auto sharpest = [](const scene::Lane& l) {
-      const scene::CurvaturePeak p = scene::peak_curvature(scene::resample(l.baseline, 2.0));
-      return std::pair<double, double>{p.curvature, 2.0 * static_cast<double>(p.vertex)};
-    };
-    const MapId lane = lane_with([&](const scene::Lane& l) {
-      if (!l.speed_limit || scene::polyline_length(l.baseline) < 60.0) return false;
-      const double v = *l.speed_limit;
-      return v * v * sharpest(l).first > 1.8;  // the expert takes it at min(limit, sqrt(2.3 / k))
-    });
-    auto [route, s0] = b.route_to(lane, b.uniform(90.0, 150.0) - sharpest(*map.lane(lane)).second);
-    b.ego(route, s0, b.uniform(8.0, 11.0)).desired_speed = 40.0;  // as fast as the bend allows
-    b.city(0.7);
-  } else if (type == "high_magnitude_speed") {
-    const MapId lane = lane_with([&](const scene::Lane& l) { return l.speed_limit && *l.speed_limit > 13.0 && scene::polyline_length(l.baseline) > 120.0; });
-    auto [route, s0] = b.route_to(lane, b.uniform(-20.0, 10.0) + 30.0);
-    b.ego(route, s0, b.uniform(3.0, 7.0));  // it gets up to speed inside the window
-    b.city(0.7);
-  } else if (type == "low_magnitude_speed") {
-    // A crawling vehicle ahead (a road sweeper, a car looking for parking).
-    const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 130.0; });
-    auto [route, s0] = b.route_to(lane, b.uniform(10.0, 40.0));
-    auto& e = b.ego(route, s0, b.uniform(3.0, 6.0));
-    auto* slow = b.car_ahead(route, s0 + front + b.uniform(25.0, 40.0), 0.8, 6.5);
-    if (slow) slow->desired_speed = b.uniform(0.7, 1.0), slow->width = 2.3;
-    (void)e;
-    b.city(0.7);
-  } else if (type == "traversing_pickup_dropoff") {
-    if (map.data().pudo.empty()) throw std::invalid_argument("synth: the town has no pick-up/drop-off area");
-    const auto& pu = b.pick(map.data().pudo);
-    Point centre{0, 0};
-    for (const Point& q : pu.polygon) centre = centre + (1.0 / static_cast<double>(pu.polygon.size())) * q;
-    // The lane whose centreline runs through the area.
-    const scene::Lane* l = nullptr;
-    double arc = 0.0;
-    for (const auto& ref : map.objects_near(centre, 12.0, scene::Layer::Lane)) {
-      const scene::Lane& cand = map.data().lanes[static_cast<size_t>(ref.index)];
-      const auto pr = scene::project(cand.baseline, centre);
-      if (scene::contains(pu.polygon, scene::pose_at(cand.baseline, pr.arc).point())) l = &cand, arc = pr.arc;
-    }
-    if (!l) throw std::invalid_argument("synth: pick-up area off the lanes");
-    auto [route, s0] = b.route_to(l->id, b.uniform(75.0, 130.0) - arc);
-    b.ego(route, s0, b.uniform(5.0, 8.0));
-    // Most of the time someone is being picked up: a car stopped in the area, half in the lane.
-    if (const double len = scene::polyline_length(l->baseline); b.chance(0.85) && len > 40.0)
-      b.obstruction(*l, std::clamp(arc + b.uniform(-4.0, 10.0), 16.0, len - 21.0), b.protrusion());
-    b.city(0.8);
-  } else if (type == "waiting_for_pedestrian_to_cross") {
-    // A crosswalk on the route; someone steps off the kerb as the ego comes up to it.
-    const MapId c = focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn != Turn::Left; });
-    const double v = b.uniform(6.0, 9.0), t_arrive = b.uniform(8.0, 12.0);
-    auto& e = ego_to(c, v, t_arrive);
-    // Nobody placed between the ego and the junction: it comes up to the crosswalk first in line.
-    {
-      const scene::Path p(map, std::vector<MapId>(e.route.begin(), std::find(e.route.begin(), e.route.end(), c)));
-      for (double s = e.s0; s < p.length(); s += 4.0) {
-        const Pose q = p.pose(s);
-        b.occupied.push_back(scene::box_corners({q.x, q.y, q.heading}, 6.0, 2.5));
-      }
-    }
-    b.city(0.8);
-    // The crosswalk the ego's path runs over: at the end of its approach lane, else in
-    // the junction.
-    const scene::LaneConnector& lc = *map.lane_connector(c);
-    const scene::Polyline& approach = map.lane(lc.from_lane)->baseline;
-    const double approach_len = scene::polyline_length(approach);
-    std::vector<Point> path_points;
-    for (double u = 0.0; u <= 15.0; u += 0.5) path_points.push_back(scene::pose_at(approach, std::max(0.0, approach_len - u)).point());
-    for (double u = 0.0; u <= scene::polyline_length(lc.baseline); u += 0.5) path_points.push_back(scene::pose_at(lc.baseline, u).point());
-    MapId best = 0;
-    for (const Point& q : path_points) {
-      for (const auto& ref : map.objects_at(q, scene::Layer::Crosswalk)) best = map.id_of(ref);
-      if (best) break;
-    }
-    if (!best) throw std::invalid_argument("synth: no crosswalk at that approach");
-    // Someone waiting at the kerb steps out as the ego comes up (whenever that is: the
-    // ego may be held up on the way), 1-2.5 s after it is within 18-30 m.
-    b.crossing(best, b.uniform(1.0, 2.5), b.uniform(1.0, 1.3), false);
-    b.plan.world.pedestrians.back().start_when_ego_within = b.uniform(18.0, 30.0);
-  } else if (type == "behind_long_vehicle") {
-    const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 110.0; });
-    auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));
-    const double v = b.uniform(5.0, 8.0);
-    auto& e = b.ego(route, s0, v + b.uniform(0.0, 2.0));
-    e.style.headway = b.uniform(0.8, 1.1);
-    const double bus_len = b.uniform(11.0, 13.5);
-    auto* bus = b.car_ahead(route, s0 + front + b.uniform(14.0, 28.0) + 0.5 * bus_len, v, bus_len);
-    if (bus) bus->desired_speed = v, bus->width = 2.55, bus->height = 3.2;
-    b.city(0.8);
-  } else if (type == "stationary_in_traffic") {
-    // A queue at a red light on a wide approach; the ego joins it.
-    const MapId c = focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) {
-      return i.turn == Turn::Straight && lc.has_traffic_light() && lanes_in_rb(lc.from_lane) >= 2 && lane_length(map, lc.from_lane) > 90.0;
-    });
-    const double t_green = b.uniform(16.0, 24.0);
-    b.signal_timed(c, t_green, true);
-    const scene::LaneConnector& lc = *map.lane_connector(c);
-    const auto& lanes = map.roadblock(map.lane(lc.from_lane)->roadblock_id)->lanes;
-    const double v = b.uniform(5.0, 8.0);
-    const double queue_len = b.uniform(25.0, 45.0);
-    auto [route, s0] = b.route_to(c, queue_len + v * b.uniform(4.0, 7.0) + 12.0);
-    b.ego(route, s0, v);
-    for (MapId l : lanes) {
-      const double len = lane_length(map, l);
-      std::vector<MapId> r{l};
-      b.extend(r, 600.0);
-      for (double x = len - 4.5 - 0.3 - 2.6; x > len - 4.5 - queue_len - (l == lc.from_lane ? 0.0 : 12.0); x -= b.uniform(6.8, 7.6))
-        b.car(r, x, 0.0, 4.6);
-    }
-    b.city(1.3, false);
-  } else if (type == "near_multiple_vehicles") {
-    // Dense moving traffic on a wide road, all lanes both ways.
-    const bool three = std::any_of(map.data().lanes.begin(), map.data().lanes.end(), [&](const scene::Lane& l) {
-      return scene::polyline_length(l.baseline) > 140.0 && map.roadblock(l.roadblock_id)->lanes.size() >= 3;
-    });
-    const MapId lane = lane_with([&](const scene::Lane& l) {
-      return scene::polyline_length(l.baseline) > 140.0 && map.roadblock(l.roadblock_id)->lanes.size() >= (three ? 3u : 2u) && l.lane_index == 1;
-    });
-    auto [route, s0] = b.route_to(lane, -b.uniform(5.0, 25.0));  // on the wide road already
-    const double v = std::min(b.uniform(8.0, 10.0), b.limit_at(lane));
-    auto& e = b.ego(route, s0, v);
-    e.style.headway = 0.6, e.style.min_gap = 1.8;
-    for (MapId id : e.route)  // the platoon keeps moving: green ahead
-      if (map.lane_connector(id)) {
-        b.signal_timed(id, 0.0, true);
-        break;
-      }
-    const Point at = scene::pose_at(*map.baseline(route.front()), s0).point();
-    for (const auto& ref : map.objects_near(at, 60.0, scene::Layer::Lane)) {
-      const scene::Lane& l = map.data().lanes[static_cast<size_t>(ref.index)];
-      const double len = scene::polyline_length(l.baseline);
-      std::vector<MapId> r{l.id};
-      b.extend(r, 600.0);
-      for (double x = b.uniform(3.0, 8.0); x < len - 10.0; x += b.uniform(8.8, 10.5)) {
-        auto* c = b.car(r, x, v, 4.7);
-        if (c) c->style.headway = 0.5, c->style.min_gap = 1.5, c->desired_speed = v * 1.15;
-      }
-    }
-    b.city(0.8, false);
-  } else if (type == "changing_lane") {
-    // A lane change onto a lane with traffic: the ego waits for a gap.
-    const MapId lane = lane_with([&](const scene::Lane& l) {
-      return scene::polyline_length(l.baseline) > 150.0 && map.roadblock(l.roadblock_id)->lanes.size() >= 2;
-    });
-    const MapId to = b.neighbour_lane(*map.lane(lane));
-    auto [route, s0] = b.route_to(lane, b.uniform(5.0, 25.0), 0.0);
-    // Cut at the lane, change to the neighbour, go on from there.
-    while (route.back() != lane) route.pop_back();
-    route.push_back(to);
-    b.extend(route, 700.0);
-    auto& e = b.ego(route, s0, b.uniform(7.0, 10.0));
-    e.lane_change_after = b.uniform(6.5, 12.0);
-    b.city(1.0, false);
-  } else if (type == "following_lane_with_lead") {
-    const MapId lane = lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 120.0; });
-    auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));
-    const double v = b.uniform(5.0, 7.5);
-    auto& e = b.ego(route, s0, v + b.uniform(2.0, 3.5));
-    e.style.headway = b.uniform(0.55, 0.7), e.style.min_gap = 1.5;
-    auto* lead = b.car_ahead(route, s0 + front + b.uniform(25.0, 40.0) + 2.4, v);  // closed up on within the window
-    if (lead) lead->desired_speed = v;
-    b.city(0.9);
-  } else {
-    throw std::invalid_argument("synth: unknown scenario type '" + type + "' (the 14 Val14 types are generated)");
   }
-  for (const auto& v : b.plan.world.vehicles)
-    if (v.is_ego) {
-      if (b.route_length(v.route) - v.s0 < 250.0)
-        throw std::invalid_argument("synth: the ego's route is too short (the town's edge)");
-      b.plan.route_roadblocks = roadblocks_of(map, v.route);
-    }
-  return b.plan;
+};
+
+const double kFront = scene::kPacifica.front_length;
+
+// ---------------------------------------------------------------- each type's setup
+
+void place_starting_turn(Placement& pl) {
+  Builder& b = pl.b;
+  const scene::Map& map = pl.map;
+  const Turn want = pl.type == "starting_left_turn" ? Turn::Left : Turn::Right;
+  const MapId c = pl.focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn == want; });
+  const double t_arrive = b.uniform(7.0, 13.0);
+  pl.ego_to(c, b.uniform(6.0, 10.0), t_arrive);
+  // At a signal, its green comes up some time before or just after the ego arrives:
+  // it drives through, or waits at the red and starts on the green.
+  if (map.lane_connector(c)->has_traffic_light()) b.signal_timed(c, t_arrive + b.uniform(-10.0, 4.0), true);
+  b.city();
 }
+
+void place_starting_straight_traffic_light_intersection_traversal(Placement& pl) {
+  Builder& b = pl.b;
+  const MapId c = pl.focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
+  const double t_arrive = b.uniform(7.0, 13.0);
+  pl.ego_to(c, b.uniform(7.0, 11.0), t_arrive);
+  b.signal_timed(c, t_arrive + b.uniform(-10.0, 4.0), true);
+  b.city();
+}
+
+void place_stopping_with_lead(Placement& pl) {
+  Builder& b = pl.b;
+  const MapId c = pl.focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) { return i.turn == Turn::Straight && lc.has_traffic_light(); });
+  const double v = b.uniform(7.0, 10.0), t_arrive = b.uniform(8.0, 13.0);
+  auto& e = pl.ego_to(c, v, t_arrive);
+  // The light goes yellow a few seconds before the lead reaches it: both stop.
+  b.signal_timed(c, t_arrive - b.uniform(4.5, 6.5), false);
+  const double lead_s = e.s0 + kFront + b.uniform(12.0, 22.0);
+  b.car_ahead(e.route, lead_s + 2.5, v);
+  b.city();
+}
+
+void place_high_lateral_acceleration(Placement& pl) {
+  Builder& b = pl.b;
+  const scene::Map& map = pl.map;
+  // A bend taken near the comfortable lateral limit: curvature k with v_lim^2 k in [1.7, 3].
+  // The sharpest point of a lane on a 2 m resampling: (curvature, arc).
+  auto sharpest = [](const scene::Lane& l) {
+    const scene::CurvaturePeak p = scene::peak_curvature(scene::resample(l.baseline, 2.0));
+    return std::pair<double, double>{p.curvature, 2.0 * static_cast<double>(p.vertex)};
+  };
+  const MapId lane = pl.lane_with([&](const scene::Lane& l) {
+    if (!l.speed_limit || scene::polyline_length(l.baseline) < 60.0) return false;
+    const double v = *l.speed_limit;
+    return v * v * sharpest(l).first > 1.8;  // the expert takes it at min(limit, sqrt(2.3 / k))
+  });
+  auto [route, s0] = b.route_to(lane, b.uniform(90.0, 150.0) - sharpest(*map.lane(lane)).second);
+  b.ego(route, s0, b.uniform(8.0, 11.0)).desired_speed = 40.0;  // as fast as the bend allows
+  b.city(0.7);
+}
+
+void place_high_magnitude_speed(Placement& pl) {
+  Builder& b = pl.b;
+  const MapId lane = pl.lane_with([&](const scene::Lane& l) { return l.speed_limit && *l.speed_limit > 13.0 && scene::polyline_length(l.baseline) > 120.0; });
+  auto [route, s0] = b.route_to(lane, b.uniform(-20.0, 10.0) + 30.0);
+  b.ego(route, s0, b.uniform(3.0, 7.0));  // it gets up to speed inside the window
+  b.city(0.7);
+}
+
+void place_low_magnitude_speed(Placement& pl) {
+  Builder& b = pl.b;
+  // A crawling vehicle ahead (a road sweeper, a car looking for parking).
+  const MapId lane = pl.lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 130.0; });
+  auto [route, s0] = b.route_to(lane, b.uniform(10.0, 40.0));
+  auto& e = b.ego(route, s0, b.uniform(3.0, 6.0));
+  auto* slow = b.car_ahead(route, s0 + kFront + b.uniform(25.0, 40.0), 0.8, 6.5);
+  if (slow) slow->desired_speed = b.uniform(0.7, 1.0), slow->width = 2.3;
+  (void)e;
+  b.city(0.7);
+}
+
+void place_traversing_pickup_dropoff(Placement& pl) {
+  Builder& b = pl.b;
+  const scene::Map& map = pl.map;
+  if (map.data().pudo.empty()) throw std::invalid_argument("synth: the town has no pick-up/drop-off area");
+  const auto& pu = b.pick(map.data().pudo);
+  Point centre{0, 0};
+  for (const Point& q : pu.polygon) centre = centre + (1.0 / static_cast<double>(pu.polygon.size())) * q;
+  // The lane whose centreline runs through the area.
+  const scene::Lane* l = nullptr;
+  double arc = 0.0;
+  for (const auto& ref : map.objects_near(centre, 12.0, scene::Layer::Lane)) {
+    const scene::Lane& cand = map.data().lanes[static_cast<size_t>(ref.index)];
+    const auto pr = scene::project(cand.baseline, centre);
+    if (scene::contains(pu.polygon, scene::pose_at(cand.baseline, pr.arc).point())) l = &cand, arc = pr.arc;
+  }
+  if (!l) throw std::invalid_argument("synth: pick-up area off the lanes");
+  auto [route, s0] = b.route_to(l->id, b.uniform(75.0, 130.0) - arc);
+  b.ego(route, s0, b.uniform(5.0, 8.0));
+  // Most of the time someone is being picked up: a car stopped in the area, half in the lane.
+  if (const double len = scene::polyline_length(l->baseline); b.chance(0.85) && len > 40.0)
+    b.obstruction(*l, std::clamp(arc + b.uniform(-4.0, 10.0), 16.0, len - 21.0), b.protrusion());
+  b.city(0.8);
+}
+
+void place_waiting_for_pedestrian_to_cross(Placement& pl) {
+  Builder& b = pl.b;
+  const scene::Map& map = pl.map;
+  // A crosswalk on the route; someone steps off the kerb as the ego comes up to it.
+  const MapId c = pl.focus([&](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn != Turn::Left; });
+  const double v = b.uniform(6.0, 9.0), t_arrive = b.uniform(8.0, 12.0);
+  auto& e = pl.ego_to(c, v, t_arrive);
+  // Nobody placed between the ego and the junction: it comes up to the crosswalk first in line.
+  {
+    const scene::Path approach(map, std::vector<MapId>(e.route.begin(), std::find(e.route.begin(), e.route.end(), c)));
+    for (double s = e.s0; s < approach.length(); s += 4.0) {
+      const Pose q = approach.pose(s);
+      b.occupied.push_back(scene::box_corners({q.x, q.y, q.heading}, 6.0, 2.5));
+    }
+  }
+  b.city(0.8);
+  // The crosswalk the ego's path runs over: at the end of its approach lane, else in
+  // the junction.
+  const scene::LaneConnector& lc = *map.lane_connector(c);
+  const scene::Polyline& approach = map.lane(lc.from_lane)->baseline;
+  const double approach_len = scene::polyline_length(approach);
+  std::vector<Point> path_points;
+  for (double u = 0.0; u <= 15.0; u += 0.5) path_points.push_back(scene::pose_at(approach, std::max(0.0, approach_len - u)).point());
+  for (double u = 0.0; u <= scene::polyline_length(lc.baseline); u += 0.5) path_points.push_back(scene::pose_at(lc.baseline, u).point());
+  MapId best = 0;
+  for (const Point& q : path_points) {
+    for (const auto& ref : map.objects_at(q, scene::Layer::Crosswalk)) best = map.id_of(ref);
+    if (best) break;
+  }
+  if (!best) throw std::invalid_argument("synth: no crosswalk at that approach");
+  // Someone waiting at the kerb steps out as the ego comes up (whenever that is: the
+  // ego may be held up on the way), 1-2.5 s after it is within 18-30 m.
+  b.crossing(best, b.uniform(1.0, 2.5), b.uniform(1.0, 1.3), false);
+  b.plan.world.pedestrians.back().start_when_ego_within = b.uniform(18.0, 30.0);
+}
+
+void place_behind_long_vehicle(Placement& pl) {
+  Builder& b = pl.b;
+  const MapId lane = pl.lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 110.0; });
+  auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));
+  const double v = b.uniform(5.0, 8.0);
+  auto& e = b.ego(route, s0, v + b.uniform(0.0, 2.0));
+  e.style.headway = b.uniform(0.8, 1.1);
+  const double bus_len = b.uniform(11.0, 13.5);
+  auto* bus = b.car_ahead(route, s0 + kFront + b.uniform(14.0, 28.0) + 0.5 * bus_len, v, bus_len);
+  if (bus) bus->desired_speed = v, bus->width = 2.55, bus->height = 3.2;
+  b.city(0.8);
+}
+
+void place_stationary_in_traffic(Placement& pl) {
+  Builder& b = pl.b;
+  const scene::Map& map = pl.map;
+  // A queue at a red light on a wide approach; the ego joins it.
+  const MapId c = pl.focus([&](const scene::LaneConnector& lc, const ConnectorInfo& i) {
+    return i.turn == Turn::Straight && lc.has_traffic_light() && pl.lanes_in_rb(lc.from_lane) >= 2 && lane_length(map, lc.from_lane) > 90.0;
+  });
+  const double t_green = b.uniform(16.0, 24.0);
+  b.signal_timed(c, t_green, true);
+  const scene::LaneConnector& lc = *map.lane_connector(c);
+  const auto& lanes = map.roadblock(map.lane(lc.from_lane)->roadblock_id)->lanes;
+  const double v = b.uniform(5.0, 8.0);
+  const double queue_len = b.uniform(25.0, 45.0);
+  auto [route, s0] = b.route_to(c, queue_len + v * b.uniform(4.0, 7.0) + 12.0);
+  b.ego(route, s0, v);
+  for (MapId l : lanes) {
+    const double len = lane_length(map, l);
+    std::vector<MapId> r{l};
+    b.extend(r, 600.0);
+    for (double x = len - 4.5 - 0.3 - 2.6; x > len - 4.5 - queue_len - (l == lc.from_lane ? 0.0 : 12.0); x -= b.uniform(6.8, 7.6))
+      b.car(r, x, 0.0, 4.6);
+  }
+  b.city(1.3, false);
+}
+
+void place_near_multiple_vehicles(Placement& pl) {
+  Builder& b = pl.b;
+  const scene::Map& map = pl.map;
+  // Dense moving traffic on a wide road, all lanes both ways.
+  const bool three = std::any_of(map.data().lanes.begin(), map.data().lanes.end(), [&](const scene::Lane& l) {
+    return scene::polyline_length(l.baseline) > 140.0 && map.roadblock(l.roadblock_id)->lanes.size() >= 3;
+  });
+  const MapId lane = pl.lane_with([&](const scene::Lane& l) {
+    return scene::polyline_length(l.baseline) > 140.0 && map.roadblock(l.roadblock_id)->lanes.size() >= (three ? 3u : 2u) && l.lane_index == 1;
+  });
+  auto [route, s0] = b.route_to(lane, -b.uniform(5.0, 25.0));  // on the wide road already
+  const double v = std::min(b.uniform(8.0, 10.0), b.limit_at(lane));
+  auto& e = b.ego(route, s0, v);
+  e.style.headway = 0.6, e.style.min_gap = 1.8;
+  for (MapId id : e.route)  // the platoon keeps moving: green ahead
+    if (map.lane_connector(id)) {
+      b.signal_timed(id, 0.0, true);
+      break;
+    }
+  const Point at = scene::pose_at(*map.baseline(route.front()), s0).point();
+  for (const auto& ref : map.objects_near(at, 60.0, scene::Layer::Lane)) {
+    const scene::Lane& l = map.data().lanes[static_cast<size_t>(ref.index)];
+    const double len = scene::polyline_length(l.baseline);
+    std::vector<MapId> r{l.id};
+    b.extend(r, 600.0);
+    for (double x = b.uniform(3.0, 8.0); x < len - 10.0; x += b.uniform(8.8, 10.5)) {
+      auto* c = b.car(r, x, v, 4.7);
+      if (c) c->style.headway = 0.5, c->style.min_gap = 1.5, c->desired_speed = v * 1.15;
+    }
+  }
+  b.city(0.8, false);
+}
+
+void place_changing_lane(Placement& pl) {
+  Builder& b = pl.b;
+  const scene::Map& map = pl.map;
+  // A lane change onto a lane with traffic: the ego waits for a gap.
+  const MapId lane = pl.lane_with([&](const scene::Lane& l) {
+    return scene::polyline_length(l.baseline) > 150.0 && map.roadblock(l.roadblock_id)->lanes.size() >= 2;
+  });
+  const MapId to = b.neighbour_lane(*map.lane(lane));
+  auto [route, s0] = b.route_to(lane, b.uniform(5.0, 25.0), 0.0);
+  // Cut at the lane, change to the neighbour, go on from there.
+  while (route.back() != lane) route.pop_back();
+  route.push_back(to);
+  b.extend(route, 700.0);
+  auto& e = b.ego(route, s0, b.uniform(7.0, 10.0));
+  e.lane_change_after = b.uniform(6.5, 12.0);
+  b.city(1.0, false);
+}
+
+void place_following_lane_with_lead(Placement& pl) {
+  Builder& b = pl.b;
+  const MapId lane = pl.lane_with([&](const scene::Lane& l) { return scene::polyline_length(l.baseline) > 120.0; });
+  auto [route, s0] = b.route_to(lane, b.uniform(10.0, 30.0));
+  const double v = b.uniform(5.0, 7.5);
+  auto& e = b.ego(route, s0, v + b.uniform(2.0, 3.5));
+  e.style.headway = b.uniform(0.55, 0.7), e.style.min_gap = 1.5;
+  auto* lead = b.car_ahead(route, s0 + kFront + b.uniform(25.0, 40.0) + 2.4, v);  // closed up on within the window
+  if (lead) lead->desired_speed = v;
+  b.city(0.9);
+}
+
+}  // namespace
 
 // ---------------------------------------------------------------- triggers
 namespace {
@@ -760,67 +800,186 @@ int vehicles_within(const scene::Frame& f, const EgoView& e, double radius, doub
   return n;
 }
 
-bool holds_now(const std::string& type, const scene::Map& map, const std::vector<scene::Frame>& frames, int k) {
-  const scene::Frame& f = frames[static_cast<size_t>(k)];
-  const EgoView e = ego_view(f);
-  if (type == "starting_left_turn") return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::Left);
-  if (type == "starting_right_turn") return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::Right);
-  if (type == "starting_straight_traffic_light_intersection_traversal")
-    return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::StraightSignalised);
-  if (type == "stopping_with_lead") return e.ax < -0.6 && e.speed < 0.3 && lead_vehicle(f).gap < 6.0;
-  if (type == "high_lateral_acceleration")
-    return std::abs(e.ay) > 1.5 && std::abs(e.ay) < 3.0 && std::abs(e.yaw_rate) > 0.1 &&
-           !map.in_layer(e.rear.point(), scene::Layer::Intersection) && !map.in_layer(e.rear.point(), scene::Layer::LaneConnector);
-  if (type == "high_magnitude_speed") return e.speed > 9.0 && std::abs(e.ax) < 0.5;
-  if (type == "low_magnitude_speed") return e.speed > 0.3 && e.speed < 1.2 && std::abs(e.ax) < 0.5;
-  if (type == "traversing_pickup_dropoff") return e.speed > 0.3 && map.in_layer(e.center.point(), scene::Layer::Pudo);
-  if (type == "waiting_for_pedestrian_to_cross") {
-    if (e.speed >= 0.3) return false;
-    for (const auto& o : f.objects) {
-      if (o.type != scene::ObjectType::Pedestrian) continue;
-      if (scene::to_local(e.rear, o.center.point()).x <= 0.0) continue;
-      if (!map.in_layer(o.center.point(), scene::Layer::Crosswalk)) continue;
-      if (scene::distance_to_polygon(e.box, o.center.point()) < 8.0) return true;
-    }
-    return false;
-  }
-  if (type == "behind_long_vehicle") {
-    const Lead l = lead_vehicle(f, 0.5);
-    return l.object && l.object->length > 8.0 && l.gap >= 3.0 && l.gap <= 10.0;
-  }
-  if (type == "stationary_in_traffic") return e.speed < 0.1 && vehicles_within(f, e, 8.0, -1.0) > 6;
-  if (type == "near_multiple_vehicles") return e.speed > 6.0 && vehicles_within(f, e, 8.0, 0.5) > 6;
-  if (type == "changing_lane") {
-    const scene::Lane* lane = map.lane_at(e.rear.point());
-    if (!lane || k + 1 >= static_cast<int>(frames.size())) return false;
-    const auto p0 = scene::project(lane->baseline, e.rear.point());
-    const auto p1 = scene::project(lane->baseline, frames[static_cast<size_t>(k + 1)].ego.rear_axle.point());
-    if (std::abs(p1.lateral - p0.lateral) / 0.05 <= 0.15) return false;
-    for (int j = k + 1; j < std::min(static_cast<int>(frames.size()), k + kTriggerLookahead); ++j) {
-      const scene::Lane* other = map.lane_at(frames[static_cast<size_t>(j)].ego.rear_axle.point());
-      if (other && other->id != lane->id && other->roadblock_id == lane->roadblock_id && std::abs(other->lane_index - lane->lane_index) == 1)
-        return true;
-    }
-    return false;
-  }
-  if (type == "following_lane_with_lead") {
-    const Lead l = lead_vehicle(f, 1.0);
-    return e.speed > 3.5 && l.object && l.object->speed() > 3.5 && l.gap < 7.5;
-  }
-  throw std::invalid_argument("trigger: unknown scenario type '" + type + "'");
+// The frame a trigger is tested at.
+struct TriggerFrame {
+  const scene::Map& map;
+  const std::vector<scene::Frame>& frames;
+  int k;
+  const scene::Frame& f;
+  const EgoView& e;
+};
+
+// ---------------------------------------------------------------- each type's trigger
+
+bool holds_starting_left_turn(const TriggerFrame& t) {
+  const scene::Map& map = t.map;
+  const EgoView& e = t.e;
+  return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::Left);
 }
 
-bool is_start_type(const std::string& t) {
-  return t == "starting_left_turn" || t == "starting_right_turn" || t == "starting_straight_traffic_light_intersection_traversal" ||
-         t == "changing_lane";
+bool holds_starting_right_turn(const TriggerFrame& t) {
+  const scene::Map& map = t.map;
+  const EgoView& e = t.e;
+  return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::Right);
+}
+
+bool holds_starting_straight_traffic_light_intersection_traversal(const TriggerFrame& t) {
+  const scene::Map& map = t.map;
+  const EgoView& e = t.e;
+  return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::StraightSignalised);
+}
+
+bool holds_stopping_with_lead(const TriggerFrame& t) {
+  const scene::Frame& f = t.f;
+  const EgoView& e = t.e;
+  return e.ax < -0.6 && e.speed < 0.3 && lead_vehicle(f).gap < 6.0;
+}
+
+bool holds_high_lateral_acceleration(const TriggerFrame& t) {
+  const scene::Map& map = t.map;
+  const EgoView& e = t.e;
+  return std::abs(e.ay) > 1.5 && std::abs(e.ay) < 3.0 && std::abs(e.yaw_rate) > 0.1 &&
+         !map.in_layer(e.rear.point(), scene::Layer::Intersection) && !map.in_layer(e.rear.point(), scene::Layer::LaneConnector);
+}
+
+bool holds_high_magnitude_speed(const TriggerFrame& t) {
+  const EgoView& e = t.e;
+  return e.speed > 9.0 && std::abs(e.ax) < 0.5;
+}
+
+bool holds_low_magnitude_speed(const TriggerFrame& t) {
+  const EgoView& e = t.e;
+  return e.speed > 0.3 && e.speed < 1.2 && std::abs(e.ax) < 0.5;
+}
+
+bool holds_traversing_pickup_dropoff(const TriggerFrame& t) {
+  const scene::Map& map = t.map;
+  const EgoView& e = t.e;
+  return e.speed > 0.3 && map.in_layer(e.center.point(), scene::Layer::Pudo);
+}
+
+bool holds_waiting_for_pedestrian_to_cross(const TriggerFrame& t) {
+  const scene::Map& map = t.map;
+  const scene::Frame& f = t.f;
+  const EgoView& e = t.e;
+  if (e.speed >= 0.3) return false;
+  for (const auto& o : f.objects) {
+    if (o.type != scene::ObjectType::Pedestrian) continue;
+    if (scene::to_local(e.rear, o.center.point()).x <= 0.0) continue;
+    if (!map.in_layer(o.center.point(), scene::Layer::Crosswalk)) continue;
+    if (scene::distance_to_polygon(e.box, o.center.point()) < 8.0) return true;
+  }
+  return false;
+}
+
+bool holds_behind_long_vehicle(const TriggerFrame& t) {
+  const scene::Frame& f = t.f;
+  const Lead l = lead_vehicle(f, 0.5);
+  return l.object && l.object->length > 8.0 && l.gap >= 3.0 && l.gap <= 10.0;
+}
+
+bool holds_stationary_in_traffic(const TriggerFrame& t) {
+  const scene::Frame& f = t.f;
+  const EgoView& e = t.e;
+  return e.speed < 0.1 && vehicles_within(f, e, 8.0, -1.0) > 6;
+}
+
+bool holds_near_multiple_vehicles(const TriggerFrame& t) {
+  const scene::Frame& f = t.f;
+  const EgoView& e = t.e;
+  return e.speed > 6.0 && vehicles_within(f, e, 8.0, 0.5) > 6;
+}
+
+bool holds_changing_lane(const TriggerFrame& t) {
+  const scene::Map& map = t.map;
+  const auto& frames = t.frames;
+  const int k = t.k;
+  const EgoView& e = t.e;
+  const scene::Lane* lane = map.lane_at(e.rear.point());
+  if (!lane || k + 1 >= static_cast<int>(frames.size())) return false;
+  const auto p0 = scene::project(lane->baseline, e.rear.point());
+  const auto p1 = scene::project(lane->baseline, frames[static_cast<size_t>(k + 1)].ego.rear_axle.point());
+  if (std::abs(p1.lateral - p0.lateral) / 0.05 <= 0.15) return false;
+  for (int j = k + 1; j < std::min(static_cast<int>(frames.size()), k + kTriggerLookahead); ++j) {
+    const scene::Lane* other = map.lane_at(frames[static_cast<size_t>(j)].ego.rear_axle.point());
+    if (other && other->id != lane->id && other->roadblock_id == lane->roadblock_id && std::abs(other->lane_index - lane->lane_index) == 1)
+      return true;
+  }
+  return false;
+}
+
+bool holds_following_lane_with_lead(const TriggerFrame& t) {
+  const scene::Frame& f = t.f;
+  const EgoView& e = t.e;
+  const Lead l = lead_vehicle(f, 1.0);
+  return e.speed > 3.5 && l.object && l.object->speed() > 3.5 && l.gap < 7.5;
+}
+
+// The 14 types, in Val14's order: each one's setup, its trigger, and whether it is
+// tagged at the start of its manoeuvre (the trigger holds at k and did not 0.5 s before).
+struct ScenarioType {
+  const char* name;
+  void (*place)(Placement&);
+  bool (*holds)(const TriggerFrame&);
+  bool starts;
+};
+
+constexpr ScenarioType kScenarioTypes[] = {
+    {"starting_left_turn", place_starting_turn, holds_starting_left_turn, true},
+    {"starting_right_turn", place_starting_turn, holds_starting_right_turn, true},
+    {"starting_straight_traffic_light_intersection_traversal", place_starting_straight_traffic_light_intersection_traversal, holds_starting_straight_traffic_light_intersection_traversal, true},
+    {"stopping_with_lead", place_stopping_with_lead, holds_stopping_with_lead, false},
+    {"high_lateral_acceleration", place_high_lateral_acceleration, holds_high_lateral_acceleration, false},
+    {"high_magnitude_speed", place_high_magnitude_speed, holds_high_magnitude_speed, false},
+    {"low_magnitude_speed", place_low_magnitude_speed, holds_low_magnitude_speed, false},
+    {"traversing_pickup_dropoff", place_traversing_pickup_dropoff, holds_traversing_pickup_dropoff, false},
+    {"waiting_for_pedestrian_to_cross", place_waiting_for_pedestrian_to_cross, holds_waiting_for_pedestrian_to_cross, false},
+    {"behind_long_vehicle", place_behind_long_vehicle, holds_behind_long_vehicle, false},
+    {"stationary_in_traffic", place_stationary_in_traffic, holds_stationary_in_traffic, false},
+    {"near_multiple_vehicles", place_near_multiple_vehicles, holds_near_multiple_vehicles, false},
+    {"changing_lane", place_changing_lane, holds_changing_lane, true},
+    {"following_lane_with_lead", place_following_lane_with_lead, holds_following_lane_with_lead, false},
+};
+
+const ScenarioType* find_type(const std::string& name) {
+  for (const ScenarioType& t : kScenarioTypes)
+    if (name == t.name) return &t;
+  return nullptr;
+}
+
+bool holds_now(const ScenarioType& type, const scene::Map& map, const std::vector<scene::Frame>& frames, int k) {
+  const scene::Frame& f = frames[static_cast<size_t>(k)];
+  const EgoView e = ego_view(f);
+  return type.holds({map, frames, k, f, e});
 }
 
 }  // namespace
 
+ScenarioPlan plan_scenario(const Town& town, const scene::Map& map, const std::string& type, std::mt19937_64& rng,
+                           TokenSource& tokens, const TrafficParams& traffic) {
+  const ScenarioType* spec = find_type(type);
+  if (!spec) throw std::invalid_argument("synth: unknown scenario type '" + type + "' (the 14 Val14 types are generated)");
+  Builder b{town, map, rng, tokens, traffic, {}, {}, {}};
+  b.plan.type = type;
+  b.plan.world.duration_s = 40.0;
+  Placement place{b, map, town, type};
+  spec->place(place);
+  for (const auto& v : b.plan.world.vehicles)
+    if (v.is_ego) {
+      if (b.route_length(v.route) - v.s0 < 250.0)
+        throw std::invalid_argument("synth: the ego's route is too short (the town's edge)");
+      b.plan.route_roadblocks = roadblocks_of(map, v.route);
+    }
+  return b.plan;
+}
+
+
 bool trigger_holds(const std::string& type, const scene::Map& map, const std::vector<scene::Frame>& frames, int k) {
+  const ScenarioType* spec = find_type(type);
+  if (!spec) throw std::invalid_argument("trigger: unknown scenario type '" + type + "'");
   if (k < 0 || k >= static_cast<int>(frames.size())) return false;
-  if (!holds_now(type, map, frames, k)) return false;
-  if (is_start_type(type) && k >= 10 && holds_now(type, map, frames, k - 10)) return false;
+  if (!holds_now(*spec, map, frames, k)) return false;
+  if (spec->starts && k >= 10 && holds_now(*spec, map, frames, k - 10)) return false;
   return true;
 }
 
