@@ -20,7 +20,7 @@ fi
 if [ -f /usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json ] && [ -z "${__EGL_VENDOR_LIBRARY_FILENAMES:-}" ]; then
   export __EGL_VENDOR_LIBRARY_FILENAMES=/usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json
 fi
-export HOPLAN_GL=egl-device HOPLAN_DEVICE=gpu
+export HOPLAN_GL=egl-device HOPLAN_GL_DEVICE=gpu
 {
   nvidia-smi || true
   cmake --preset release -DHOPLAN_WERROR=OFF > /dev/null && cmake --build --preset release -j "$(nproc)"
@@ -53,6 +53,6 @@ build/release/bench/bench_network --benchmark_filter='_gl/' --benchmark_out="$ou
 kill "$sampler" 2>/dev/null
 grep BM_ "$out/bench_network_gl.txt"
 echo "GPU memory used during the network benchmark: max $(sort -n "$out/gpu_memory_mib.txt" | tail -1) MiB"
-build/release/hoplan infer --model hoplan-r50 --random-weights 1 --device gpu --profile --repeat 5 --out "$out/infer" \
+build/release/hoplan infer --model hoplan-r50 --random-weights 1 --backend gl --gl-device gpu --profile --repeat 5 --out "$out/infer" \
   > "$out/infer_profile.txt" 2>&1
 grep -E "forward|kind|convolution|total" "$out/infer_profile.txt"

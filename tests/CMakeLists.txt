@@ -81,7 +81,7 @@ set_tests_properties(cli_info_opens_a_context cli_info_json cli_bad_gl_path cli_
 
 # The equivalence suite on each other GL path (the discovered tests above use the
 # default, egl-device), and proof that GL tests FAIL when no context opens: OSMesa can
-# never satisfy --device gpu, so the suite must exit non-zero, on any machine.
+# never satisfy --gl-device gpu, so the suite must exit non-zero, on any machine.
 foreach(path egl-surfaceless osmesa)
   add_test(NAME equivalence_raster_on_${path} COMMAND test_equivalence_raster)
   set_tests_properties(equivalence_raster_on_${path} PROPERTIES LABELS equivalence
@@ -91,7 +91,7 @@ foreach(path egl-surfaceless osmesa)
 endforeach()
 add_test(NAME gl_tests_fail_without_context COMMAND test_equivalence_raster)
 set_tests_properties(gl_tests_fail_without_context PROPERTIES LABELS gl WILL_FAIL TRUE
-                     ENVIRONMENT "HOPLAN_GL=osmesa;HOPLAN_DEVICE=gpu;CI=true")
+                     ENVIRONMENT "HOPLAN_GL=osmesa;HOPLAN_GL_DEVICE=gpu;CI=true")
 
 # The reference check against libtorch (a test dependency only; the runtime never links it).
 find_package(Torch QUIET)
@@ -112,12 +112,12 @@ if(Torch_FOUND)
 else()
   message(WARNING "libtorch (libtorch-dev) not found: the network's libtorch reference test is not built")
 endif()
-add_test(NAME cli_infer_small_cpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --device cpu
+add_test(NAME cli_infer_small_cpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --backend cpu
          --out ${CMAKE_CURRENT_BINARY_DIR}/infer_cpu --repeat 1 --dump --profile)
 set_tests_properties(cli_infer_small_cpu PROPERTIES
                      PASS_REGULAR_EXPRESSION "upsample .*neck.full.npy \\[1, 16, 224, 224\\]")
 # The GLSL network through the CLI (llvmpipe here): fails, never skips, without GL.
-add_test(NAME cli_infer_small_gpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --device gpu
+add_test(NAME cli_infer_small_gpu COMMAND hoplan infer --model hoplan-r18-small --random-weights 3 --backend gl
          --out ${CMAKE_CURRENT_BINARY_DIR}/infer_gpu --repeat 1)
 set_tests_properties(cli_infer_small_gpu PROPERTIES PASS_REGULAR_EXPRESSION "heatmap.npy \\[1, 16, 448, 448\\]"
                      ENVIRONMENT "${HOPLAN_TEST_ENV}" LABELS cli)
@@ -125,11 +125,11 @@ add_test(NAME cli_infer_bad_weights COMMAND hoplan infer --model hoplan-r18-smal
          --weights ${CMAKE_SOURCE_DIR}/tests/data/bad_problem.json)
 set_tests_properties(cli_infer_bad_weights PROPERTIES PASS_REGULAR_EXPRESSION "bad_problem.json: ")
 # The trained model that ships (models/) is the default, on a logged frame of the fixture.
-add_test(NAME cli_infer_shipped_model COMMAND hoplan infer --device cpu --repeat 1 --dataset ${HOPLAN_FIXTURES_DIR}/nuplan-mini
+add_test(NAME cli_infer_shipped_model COMMAND hoplan infer --backend cpu --repeat 1 --dataset ${HOPLAN_FIXTURES_DIR}/nuplan-mini
          --scenario 8379549d6d60e288 --iteration 20 --out ${CMAKE_CURRENT_BINARY_DIR}/infer_shipped)
 set_tests_properties(cli_infer_shipped_model PROPERTIES
                      PASS_REGULAR_EXPRESSION "weights: .*models/hoplan-r18-small.safetensors.*expert .*plan.png")
-add_test(NAME cli_infer_no_shipped_r50 COMMAND hoplan infer --model hoplan-r50 --device cpu --repeat 1)
+add_test(NAME cli_infer_no_shipped_r50 COMMAND hoplan infer --model hoplan-r50 --backend cpu --repeat 1)
 set_tests_properties(cli_infer_no_shipped_r50 PROPERTIES PASS_REGULAR_EXPRESSION "no trained hoplan-r50 ships")
 set_tests_properties(cli_infer_small_cpu cli_infer_bad_weights cli_infer_shipped_model cli_infer_no_shipped_r50 PROPERTIES LABELS cli)
 

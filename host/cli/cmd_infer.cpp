@@ -63,8 +63,7 @@ void run_infer(const InferArgs& a) {
   const nn::NetworkConfig config = nn::network_preset(a.model);
   const std::string weights = a.weights.empty() && a.random_seed < 0 ? nn::shipped_weights(a.model) : a.weights;
   std::string note;
-  const std::string backend = a.backend == "gpu" ? "gl" : a.backend;  // --device gpu
-  ops::ComputeDevice device = ops::ComputeDevice::open(ops::parse_backend(backend), a.gl.options(), &note);
+  ops::ComputeDevice device = ops::ComputeDevice::open(ops::parse_backend(a.backend), a.gl.options(), &note);
   if (!note.empty()) std::cout << "note: " << note << "\n";
   std::cout << "model " << a.model << " (ResNet-" << config.encoder.depth << " x" << config.encoder.width << ", T "
             << config.steps << ") on " << device.describe() << "\n";
@@ -140,10 +139,8 @@ void run_infer(const InferArgs& a) {
 void add_infer(CLI::App& app) {
   auto* cmd = app.add_subcommand("infer", "Run the network on a raster and write its outputs as .npy");
   auto args = std::make_shared<InferArgs>();
-  // --device here picks CPU kernels or the GLSL ones (the other commands' --device picks
-  // the GL device: HOPLAN_DEVICE still does).
-  cmd->add_option("--gl", args->gl.path, "GL path: auto | egl-device | egl-surfaceless | osmesa (env HOPLAN_GL)");
-  cmd->add_option("--device,--backend", args->backend, "Kernels: auto | cpu | gpu (the GLSL kernels on the GL device, llvmpipe where there is no GPU; also 'gl')")
+  args->gl.add_to(*cmd);
+  cmd->add_option("--backend", args->backend, "Kernels: auto | cpu | gl (the GLSL kernels in the GL context, llvmpipe where there is no GPU)")
       ->capture_default_str();
   cmd->add_option("--model", args->model, "Preset: hoplan-r50 | hoplan-r18-small")->capture_default_str();
   cmd->add_option("--weights", args->weights, "Weights (.safetensors; names in docs/weights.md; default: the trained model that ships, models/<preset>.safetensors)");

@@ -54,7 +54,7 @@ int run_info(const GlFlags& flags, bool json) {
     o.path = p;
     std::vector<std::string> attempts;
     nlohmann::json entry{{"path", gl::to_string(p)}};
-    if (!json) std::cout << gl::to_string(p) << " (--device " << gl::to_string(o.device) << ")\n";
+    if (!json) std::cout << gl::to_string(p) << " (--gl-device " << gl::to_string(o.device) << ")\n";
     try {
       auto ctx = gl::Context::open(o, &attempts);
       const gl::ContextInfo& i = ctx->info();

@@ -97,7 +97,7 @@ void add_plan(CLI::App& app) {
   cmd->add_option("--weights", a->settings.weights, "Weights .safetensors (default: the model that ships)");
   cmd->add_option("--planner-option", a->settings.options, "KEY=VALUE overrides (as hoplan simulate's), repeatable");
   cmd->add_option("--random-weights", a->random_seed, "Random weights from this seed");
-  cmd->add_option("--device", a->settings.device, "cpu | gpu")->capture_default_str();
+  cmd->add_option("--backend", a->settings.backend, "Kernels: cpu | gl (the GLSL kernels in the GL context)")->capture_default_str();
   cmd->add_option("--out", a->out, "Output folder")->capture_default_str();
   cmd->callback([a] { run_plan(*a); });
 }

@@ -86,7 +86,7 @@ void add_simulate(CLI::App& app) {
                   "nn_copy (the nearest training frame's expert; --planner-option cache=TRAIN.cache)");
   cmd->add_option("--model", a->settings.model, "hoplan: network preset (hoplan-r18-small | hoplan-r50)")->capture_default_str();
   cmd->add_option("--weights", a->settings.weights, "hoplan: weights .safetensors (default: the model that ships, models/<preset>.safetensors)");
-  cmd->add_option("--device", a->settings.device, "hoplan: cpu | gpu (the GLSL kernels on the GL device)")->capture_default_str();
+  cmd->add_option("--backend", a->settings.backend, "hoplan: cpu | gl (the GLSL kernels in the GL context)")->capture_default_str();
   cmd->add_option("--planner-option", a->settings.options,
                   "hoplan: KEY=VALUE overrides of the post-solver and collision map (e.g. heatmap=6 sigma_heatmap=1); "
                   "nn_copy: cache=PATH, stride=K; repeatable");

@@ -5,7 +5,7 @@ namespace hoplan::cli {
 
 void GlFlags::add_to(CLI::App& app) {
   app.add_option("--gl", path, "GL path: auto | egl-device | egl-surfaceless | osmesa (env HOPLAN_GL)");
-  app.add_option("--device", device, "GL device: auto | cpu (software) | gpu (hardware) (env HOPLAN_DEVICE)");
+  app.add_option("--gl-device", device, "GL device: auto | cpu (software) | gpu (hardware) (env HOPLAN_GL_DEVICE)");
 }
 
 gl::ContextOptions GlFlags::options() const {

@@ -27,7 +27,8 @@ inline CLI::Validator seed_validator() {
 }
 
 
-// --gl and --device, defaulting to HOPLAN_GL / HOPLAN_DEVICE.
+// --gl and --gl-device (which GL context), defaulting to HOPLAN_GL / HOPLAN_GL_DEVICE.
+// Where the kernels run is each command's --backend (ops/device.h).
 struct GlFlags {
   std::string path;
   std::string device;

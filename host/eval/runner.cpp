@@ -256,7 +256,7 @@ RunSummary run_benchmark(const RunOptions& o) {
     if (o.planner == "hoplan") {
       run["model"] = o.planner_settings.model;
       run["weights"] = o.planner_settings.weights.empty() ? "shipped" : o.planner_settings.weights;
-      run["device"] = o.planner_settings.device;
+      run["backend"] = o.planner_settings.backend;
       run["planner_options"] = o.planner_settings.options;
     }
     run["shard"] = std::to_string(o.shard) + "/" + std::to_string(o.shards);

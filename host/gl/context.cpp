@@ -52,7 +52,7 @@ DeviceKind parse_device(const std::string& s) {
 ContextOptions ContextOptions::from_environment() {
   ContextOptions o;
   if (const char* p = std::getenv("HOPLAN_GL"); p && *p) o.path = parse_path(p);
-  if (const char* d = std::getenv("HOPLAN_DEVICE"); d && *d) o.device = parse_device(d);
+  if (const char* d = std::getenv("HOPLAN_GL_DEVICE"); d && *d) o.device = parse_device(d);
   return o;
 }
 
@@ -154,10 +154,10 @@ std::string finish_open(ContextInfo& info, ProcLoader loader, void* user, Device
     return "context is OpenGL " + info.version + " (" + info.renderer + "); hoplan needs 4.3 core for compute";
   }
   if (device == DeviceKind::Gpu && info.software) {
-    return "renderer '" + info.renderer + "' is software, but --device gpu asks for a hardware GPU";
+    return "renderer '" + info.renderer + "' is software, but --gl-device gpu asks for a hardware GPU";
   }
   if (device == DeviceKind::Cpu && !info.software) {
-    return "renderer '" + info.renderer + "' is a hardware GPU, but --device cpu asks for a software renderer";
+    return "renderer '" + info.renderer + "' is a hardware GPU, but --gl-device cpu asks for a software renderer";
   }
   return {};
 }
@@ -358,7 +358,7 @@ std::unique_ptr<Context> open_egl_device(DeviceKind device, std::string& reason)
     const std::string name = "device " + std::to_string(i) + " of " + std::to_string(count) +
                              (software ? " (EGL_MESA_device_software)" : "");
     if ((device == DeviceKind::Gpu && software) || (device == DeviceKind::Cpu && !software)) {
-      why << name << ": skipped for --device " << to_string(device) << "; ";
+      why << name << ": skipped for --gl-device " << to_string(device) << "; ";
       continue;
     }
     EGLDisplay dpy = egl->GetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT, devices[static_cast<std::size_t>(i)], nullptr);
@@ -457,7 +457,7 @@ class OsmesaContext final : public Context {
 
 std::unique_ptr<Context> open_osmesa(DeviceKind device, std::string& reason) {
   if (device == DeviceKind::Gpu) {
-    reason = "OSMesa renders on the CPU only, but --device gpu asks for a hardware GPU";
+    reason = "OSMesa renders on the CPU only, but --gl-device gpu asks for a hardware GPU";
     return nullptr;
   }
   OsmesaLib* lib = OsmesaLib::get(reason);
@@ -514,7 +514,7 @@ std::unique_ptr<Context> Context::open(const ContextOptions& options, std::vecto
   if (attempts) *attempts = log;
   if (previous && Context::current() != previous) previous->make_current();  // a failed try unbinds it
   std::string msg = "no OpenGL 4.3 context opened (--gl " + std::string(to_string(options.path)) +
-                    ", --device " + to_string(options.device) + "):";
+                    ", --gl-device " + to_string(options.device) + "):";
   for (const auto& l : log) msg += "\n  " + l;
   throw Unavailable(msg);
 }

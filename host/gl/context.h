@@ -8,7 +8,7 @@
 //   osmesa           libOSMesa (Mesa <= 25.0): a legacy software fallback.
 // The device: `gpu` accepts only hardware renderers, `cpu` only software ones
 // (llvmpipe, softpipe), `auto` prefers hardware and takes software otherwise.
-// Forced by --gl / --device on the command line or HOPLAN_GL / HOPLAN_DEVICE.
+// Forced by --gl / --gl-device on the command line or HOPLAN_GL / HOPLAN_GL_DEVICE.
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -30,7 +30,7 @@ DeviceKind parse_device(const std::string& s);
 struct ContextOptions {
   Path path = Path::Auto;
   DeviceKind device = DeviceKind::Auto;
-  // Options not set explicitly are taken from HOPLAN_GL and HOPLAN_DEVICE.
+  // Options not set explicitly are taken from HOPLAN_GL and HOPLAN_GL_DEVICE.
   static ContextOptions from_environment();
 };
 

@@ -28,7 +28,7 @@ ComputeDevice ComputeDevice::open(Backend backend, const gl::ContextOptions& opt
     return d;
   }
   if (options.device == gl::DeviceKind::Cpu) {
-    if (note) *note = "--device cpu: running the reference CPU kernels";
+    if (note) *note = "--gl-device cpu: running the reference CPU kernels";
     return d;
   }
   try {

@@ -3,11 +3,12 @@
 // the reference CPU kernel (kernels/) or the GLSL shader (shaders/) for it.
 //
 //   --backend cpu   reference C++ kernels, no GL at all
-//   --backend gl    GLSL compute shaders in the context chosen by --gl / --device
+//   --backend gl    GLSL compute shaders in the context chosen by --gl / --gl-device
 //   --backend auto  gl when that context is on a hardware GPU, else cpu (on a machine
 //                   without a GPU the CPU kernels beat llvmpipe by far)
-// so `--device gpu` gives the GPU pipeline, `--device cpu` the CPU one, and
-// `--device cpu --backend gl` runs the shaders on llvmpipe (equivalence checks).
+// so `--gl-device gpu` gives the GPU pipeline, `--gl-device cpu` the CPU one, and
+// `--gl-device cpu --backend gl` runs the shaders on llvmpipe (equivalence checks).
+// One word, one meaning: --backend is where kernels run, --gl-device which GL context.
 #include <memory>
 #include <string>
 

@@ -23,10 +23,10 @@ constexpr double kKnotDt = 0.5;  // the network's and the solver's step (T = 16 
 // rear axle (that knot's footprint already overlaps; one knot earlier may not).
 constexpr double kStopMargin = 1.0;
 
-ops::ComputeDevice open_device(const std::string& device) {
-  if (device == "cpu") return ops::ComputeDevice();
-  if (device == "gpu" || device == "gl") return ops::ComputeDevice::open(ops::Backend::Gl, {});
-  throw std::invalid_argument("hoplan planner: --device '" + device + "': expected cpu or gpu");
+ops::ComputeDevice open_device(const std::string& backend) {
+  if (backend == "cpu") return ops::ComputeDevice();
+  if (backend == "gl") return ops::ComputeDevice::open(ops::Backend::Gl, gl::ContextOptions::from_environment());
+  throw std::invalid_argument("hoplan planner: --backend '" + backend + "': expected cpu or gl");
 }
 
 nn::Network load_network(const HoplanPlannerConfig& c, const ops::ComputeDevice& device) {
@@ -472,7 +472,7 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
 
 HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
     : config_(std::move(config)),
-      device_(open_device(config_.settings.device)),
+      device_(open_device(config_.settings.backend)),
       features_(device_),
       network_(load_network(config_, device_)),
       raster_(device_),

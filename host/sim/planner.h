@@ -59,7 +59,7 @@ class Planner {
 struct PlannerSettings {
   std::string model = "hoplan-r18-small";  // network preset
   std::string weights;                     // .safetensors; empty: the model that ships for the preset
-  std::string device = "cpu";              // cpu | gpu (the GLSL kernels on the GL device)
+  std::string backend = "cpu";             // cpu | gl (the GLSL kernels in the GL context)
   // KEY=VALUE tuning overrides, applied in order (hoplan: the post-solver's weights, S_o,
   // S_h, ...; see planners::apply_planner_option). A planner without options refuses any.
   std::vector<std::string> options;

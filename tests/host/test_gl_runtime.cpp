@@ -56,9 +56,9 @@ TEST(GlRuntime, HardwareRequestOnSoftwareOnlyMachineFailsWithReason) {
   o.device = gl::DeviceKind::Gpu;
   try {
     gl::Context::open(o);
-    FAIL() << "opened a context for --device gpu on a software-only machine";
+    FAIL() << "opened a context for --gl-device gpu on a software-only machine";
   } catch (const gl::Unavailable& e) {
-    EXPECT_NE(std::string(e.what()).find("is software, but --device gpu"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("is software, but --gl-device gpu"), std::string::npos) << e.what();
   }
 }
 

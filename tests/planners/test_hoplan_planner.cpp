@@ -219,7 +219,7 @@ TEST(HoplanPlanner, MissingModelFailsNamingIt) {
   c.settings.weights = "/nonexistent/model.safetensors";
   EXPECT_THROW({ HoplanPlanner p(c); }, std::exception);
   c.settings.weights.clear();
-  c.settings.device = "tpu";
+  c.settings.backend = "tpu";
   try {
     HoplanPlanner p(c);
     FAIL();

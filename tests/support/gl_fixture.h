@@ -12,7 +12,7 @@
 
 namespace hoplan::testing {
 
-// Opens the process-wide test runtime once (HOPLAN_GL / HOPLAN_DEVICE respected).
+// Opens the process-wide test runtime once (HOPLAN_GL / HOPLAN_GL_DEVICE respected).
 // Returns nullptr and records the reason when nothing opens.
 gl::Runtime* shared_runtime(std::string* reason = nullptr);
 // The same runtime as a compute device for ops (valid once shared_runtime succeeded).
