@@ -207,6 +207,17 @@ std::vector<solver::State> decode_trajectory(const Tensor& trajectory) {
   return tau;
 }
 
+solver::Trajectory tau_as_plan(const scene::EgoState& ego, const std::vector<solver::State>& tau, double dt) {
+  solver::Trajectory t;
+  t.states.reserve(tau.size() + 1);
+  t.states.push_back({0.0, 0.0, 0.0, std::max(0.0, ego.vx)});
+  for (const solver::State& k : tau) {
+    const solver::State& prev = t.states.back();
+    t.states.push_back({k.x, k.y, k.heading, std::hypot(k.x - prev.x, k.y - prev.y) / dt});
+  }
+  return t;
+}
+
 sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us, const solver::Trajectory& t, double dt, double sample_s) {
   const auto& s = t.states;
   if (s.size() < 2) throw std::invalid_argument("to_global_trajectory: fewer than two knots");
@@ -655,6 +666,16 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   stage("collision_map");
   // 6. post-solver, then hoplan's longitudinal rules (each named in the step record when it
   // acts) and the stop checks
+  if (!config_.post_solver) {
+    step_.result = {};
+    step_.result.status = solver::Status::Solved;
+    step_.result.message = "tau^ as the plan (post_solver=0)";
+    step_.result.trajectory = tau_as_plan(ego, step_.tau, kKnotDt);
+    stage("post_solver");
+    sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
+    stage("trajectory");
+    return out;
+  }
   const double speed_bound = lane_speed_bound(map, ego, init_.route_roadblock_ids);
   std::string fallback = solve_along(step_.tau, ego, speed_bound);
   const std::optional<double> lane_arc = route_arc(map, ego.rear_axle);
@@ -731,7 +752,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
     (key == "object_front" ? c.object_check_config.front : c.object_check_config.side) = value;
     return;
   }
-  const std::pair<const char*, bool*> switches[] = {{"follow_leads", &c.follow_leads},
+  const std::pair<const char*, bool*> switches[] = {{"post_solver", &c.post_solver},
+                                                     {"follow_leads", &c.follow_leads},
                                                      {"route_reference", &c.route_reference},
                                                      {"idm_speed", &c.idm_speed},
                                                      {"map_check_agents", &c.map_check_agents},
@@ -769,7 +791,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
+                              "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
                               "idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

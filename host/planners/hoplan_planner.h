@@ -117,6 +117,9 @@ struct HoplanPlannerConfig {
   // The stop check against the map reads the agents' occupancy too (the paper's O_nd, all
   // of it); off: only the route and the static objects, the agents left to the object check.
   bool map_check_agents = false;
+  // Off: no step 6 at all, the network's tau^ is the plan as it comes (no post-solver, no
+  // rule, no stop check): the rows of the paper's Table 1 before "+ post-solver".
+  bool post_solver = true;
   static collision::CollisionMapConfig collision_config();
 };
 
@@ -148,6 +151,10 @@ void place_on_grid(const Tensor& src, const kernels::GridSpec& src_grid, const k
 
 // tau^ from the trajectory head's [1, T * 3, 1, 1] output.
 std::vector<solver::State> decode_trajectory(const Tensor& trajectory);
+
+// tau^ itself as a plan (post_solver=0): the ego's state now, then tau^'s knots, each
+// knot's speed its distance from the one before over dt.
+solver::Trajectory tau_as_plan(const scene::EgoState& ego, const std::vector<solver::State>& tau, double dt);
 
 // A solution (knots at dt, ego frame at t0) as a global trajectory from `now`, sampled
 // every `sample_s`: positions by cubic Hermite interpolation (tangents v (cos psi, sin psi)),

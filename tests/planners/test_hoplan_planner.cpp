@@ -197,6 +197,36 @@ TEST(HoplanPlanner, StepIsTimedAndCoversEightSeconds) {
   EXPECT_LE(step.result.max_dynamics_residual, 1e-6);
 }
 
+TEST(HoplanPlanner, WithoutThePostSolverTheNetworksTauIsThePlan) {
+  // post_solver=0 (Table 1's rows before "+ post-solver"): at every 0.5 s the plan is
+  // tau^'s knot, carried to the global frame; no rule acts.
+  const auto& s = mini().scenarios.front();
+  HoplanPlannerConfig c = random_config();
+  apply_planner_option(c, "post_solver=0");
+  EXPECT_FALSE(c.post_solver);
+  HoplanPlanner planner(c);
+  planner.initialize({s.route_roadblock_ids, s.mission_goal, &mini().map});
+  const LogHistory h(s, 20);
+  const sim::Trajectory t = planner.compute_trajectory(h.input);
+  EXPECT_EQ(t.end_us() - t.start_us(), 8'000'000);
+  const auto& tau = planner.last_step().tau;
+  ASSERT_EQ(tau.size(), 16u);
+  const scene::Pose& ego = h.input.ego().rear_axle;
+  for (std::size_t k = 0; k < tau.size(); ++k) {
+    const scene::Point want = scene::to_global(ego, {tau[k].x, tau[k].y});
+    const scene::Pose got = t.at(t.start_us() + static_cast<std::int64_t>(500000 * (k + 1)));
+    EXPECT_NEAR(got.x, want.x, 1e-9) << "knot " << k;
+    EXPECT_NEAR(got.y, want.y, 1e-9) << "knot " << k;
+    EXPECT_NEAR(scene::wrap_angle(got.heading - (ego.heading + tau[k].heading)), 0.0, 1e-9);
+  }
+  EXPECT_TRUE(planner.last_step_report()->fallback.empty());
+  // Speeds: each knot's distance from the one before over 0.5 s.
+  const solver::Trajectory plan = tau_as_plan(h.input.ego(), tau, 0.5);
+  ASSERT_EQ(plan.states.size(), 17u);
+  EXPECT_NEAR(plan.states[1].speed, std::hypot(tau[0].x, tau[0].y) / 0.5, 1e-12);
+  EXPECT_NEAR(plan.states[16].speed, std::hypot(tau[15].x - tau[14].x, tau[15].y - tau[14].y) / 0.5, 1e-12);
+}
+
 TEST(HoplanPlanner, SolverFailureFallsBackAndSaysSo) {
   // No time for Ipopt at all: the step still returns a feasible 8 s plan, and its record
   // names the fallback.
