@@ -634,6 +634,16 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   outputs_ = &network_.forward(step_.raster);
   step_.tau = decode_trajectory(outputs_->trajectory);
   stage("network");
+  if (!config_.post_solver) {
+    // Table 1's rows before "+ post-solver": tau^ is the plan, nothing after the network.
+    step_.result = {};
+    step_.result.status = solver::Status::Solved;
+    step_.result.message = "tau^ as the plan (post_solver=0)";
+    step_.result.trajectory = tau_as_plan(ego, step_.tau, kKnotDt);
+    sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
+    stage("trajectory");
+    return out;
+  }
   // 3. the non-drivable map's terms on the collision grid
   const kernels::GridSpec& grid = config_.collision.grid;
   drivable_scene(map, fin, grid, scene_);
@@ -666,16 +676,6 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   stage("collision_map");
   // 6. post-solver, then hoplan's longitudinal rules (each named in the step record when it
   // acts) and the stop checks
-  if (!config_.post_solver) {
-    step_.result = {};
-    step_.result.status = solver::Status::Solved;
-    step_.result.message = "tau^ as the plan (post_solver=0)";
-    step_.result.trajectory = tau_as_plan(ego, step_.tau, kKnotDt);
-    stage("post_solver");
-    sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
-    stage("trajectory");
-    return out;
-  }
   const double speed_bound = lane_speed_bound(map, ego, init_.route_roadblock_ids);
   std::string fallback = solve_along(step_.tau, ego, speed_bound);
   const std::optional<double> lane_arc = route_arc(map, ego.rear_axle);
