@@ -173,8 +173,10 @@ TEST_F(Training, TwoGlooRanksAtHalfTheBatchEqualOneRank) {
   std::mt19937 rng(static_cast<unsigned>(::getpid()));
   const int port = 20000 + static_cast<int>(rng() % 20000);
   const std::string env = "WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port);
-  const std::string both = "(" + command("two", "RANK=0 " + env) + " & " + command("two", "RANK=1 " + env) +
-                           " > /dev/null; r1=$?; wait %1; r0=$?; exit $((r0 | r1)))";
+  // Rank 0 in the background, waited for by its pid: `wait %1` fails with "no such job"
+  // when rank 0 has already finished and been reaped (seen under ASan's slower start).
+  const std::string both = "(" + command("two", "RANK=0 " + env) + " & p0=$!; " + command("two", "RANK=1 " + env) +
+                           " > /dev/null; r1=$?; wait $p0; r0=$?; exit $((r0 | r1)))";
   ASSERT_EQ(std::system(("bash -c '" + both + "'").c_str()), 0);
   TrainOptions one = options("one"), two = options("two");
   // Every step's loss (the forward with BatchNorm statistics over both ranks) agrees.
