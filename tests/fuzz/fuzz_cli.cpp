@@ -25,7 +25,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   CLI::App app{"hoplan"};
   app.require_subcommand(1);
   hoplan::cli::add_all(app);
-  struct Parsed {};
+  struct Parsed {
+    bool done = true;  // a member: an empty struct inside extern "C" draws clang's -Wextern-c-compat
+  };
   app.parse_complete_callback([] { throw Parsed{}; });
   std::vector<const char*> argv;
   for (const auto& a : args) argv.push_back(a.c_str());
