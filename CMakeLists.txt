@@ -57,7 +57,7 @@ hoplan_embed_shaders(hoplan_shaders
 
 # ---- kernels/: reference CPU kernels. Pure functions, no GL, no I/O, nothing of ours.
 add_library(hoplan_kernels STATIC
-  kernels/raster_prepare.cpp kernels/raster_scan.cpp
+  kernels/raster.cpp kernels/detail/raster_prepare.cpp
   kernels/merge_occupancy.cpp
   kernels/footprint.cpp
   kernels/group_conv.cpp

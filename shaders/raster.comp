@@ -1,5 +1,5 @@
 #version 430
-// BEV rasterization, the GPU twin of kernels/raster_scan.cpp (on what kernels/raster_prepare.cpp prepares).
+// BEV rasterization, the GPU twin of kernels/raster.cpp (on what kernels/detail/raster_prepare.cpp prepares).
 // One invocation per output pixel and channel (x = column, y = row, z = channel). It
 // walks the channel's primitives, skips those whose pixel bounds miss it, counts the
 // covered samples of each with the exact integer winding test, and max-combines

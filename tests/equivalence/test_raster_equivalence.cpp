@@ -1,4 +1,4 @@
-// raster: CPU kernel (kernels/raster_scan.cpp) vs GLSL (shaders/raster.comp).
+// raster: CPU kernel (kernels/raster.cpp) vs GLSL (shaders/raster.comp).
 //
 // Tolerance: EXACT (abs 0, rel 0) in every coverage mode. Both evaluate the same
 // integer predicate on the same fixed-point edges (prepared once on the host), and the

@@ -11,6 +11,7 @@
 #include "host/nuplan/scenarios.h"
 #include "host/planners/hoplan_planner.h"
 #include "host/eval/runner.h"
+#include "tests/support/log_history.h"
 
 namespace hoplan::planners {
 namespace {
@@ -33,20 +34,7 @@ const Mini& mini() {
   return m;
 }
 
-// The log's history buffer at iteration k, as the simulator hands it over in open loop.
-struct LogHistory {
-  std::vector<scene::EgoState> egos;
-  std::vector<std::vector<scene::TrackedObject>> objects;
-  sim::PlannerInput input;
-  LogHistory(const scene::Scenario& s, int k) {
-    for (int back = 21; back >= 0; --back) {
-      if (k - back < -static_cast<int>(s.history.size())) continue;
-      egos.push_back(s.before(k, back).ego);
-      objects.push_back(s.before(k, back).objects);
-    }
-    input = {k, s.at(k).timestamp_us, egos, objects, s.at(k).lights};
-  }
-};
+using test::LogHistory;
 
 HoplanPlannerConfig random_config() {
   HoplanPlannerConfig c;

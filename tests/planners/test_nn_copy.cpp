@@ -12,6 +12,7 @@
 #include "host/planners/nn_copy.h"
 #include "host/planners/registry.h"
 #include "host/train/cache.h"
+#include "tests/support/log_history.h"
 
 namespace hoplan::planners {
 namespace {
@@ -51,20 +52,7 @@ TEST(NnCopyOptions, NeedTheCacheAndRefuseWhatTheyDoNotKnow) {
   EXPECT_ANY_THROW(make_planner("nn_copy", s));
 }
 
-// The history buffer at iteration k of a logged scenario, as the simulator hands it over.
-struct LogHistory {
-  std::vector<scene::EgoState> egos;
-  std::vector<std::vector<scene::TrackedObject>> objects;
-  sim::PlannerInput input;
-  LogHistory(const scene::Scenario& s, int k) {
-    for (int back = 21; back >= 0; --back) {
-      if (k - back < -static_cast<int>(s.history.size())) continue;
-      egos.push_back(s.before(k, back).ego);
-      objects.push_back(s.before(k, back).objects);
-    }
-    input = {k, s.at(k).timestamp_us, egos, objects, s.at(k).lights};
-  }
-};
+using test::LogHistory;
 
 class NnCopyOnMini : public ::testing::Test {
  protected:
