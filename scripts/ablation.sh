@@ -6,13 +6,41 @@
 #   scripts/ablation.sh train base|perturbation   build what is missing, then train (resumes)
 #   scripts/ablation.sh save base|perturbation    copy the run's checkpoint, model and curves
 #                                                 into models/ablation/<run>/ (to commit)
+#   scripts/ablation.sh judge base|perturbation|heatmap|post-solver
+#                                                 Table 1's row on judge10, all three challenges
+#                                                 (heatmap: the shipped model's tau^; post-solver:
+#                                                 the shipped model, the paper's planner)
 # HOPLAN_ABLATION_DATA (default /work/data) holds the suite, the cache and the run
 # directories; a resume must see the cache at the same path as the run that started it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-action=${1:?usage: scripts/ablation.sh train|save base|perturbation}
-run=${2:?usage: scripts/ablation.sh train|save base|perturbation}
+usage="usage: scripts/ablation.sh train|save|judge base|perturbation (judge also: heatmap|post-solver)"
+action=${1:?$usage}
+run=${2:?$usage}
 data=${HOPLAN_ABLATION_DATA:-/work/data}
+
+if [ "$action" = judge ]; then
+  # Table 1 (docs/results.md): each row on judge10, towns 9201-9204 (never trained or tuned on).
+  [ -x build/release/hoplan ] || { cmake --preset release && cmake --build --preset release -j2; }
+  suite=$data/judge10
+  if [ ! -d "$suite" ]; then
+    build/release/hoplan synth --types all --per-type 10 --seed 88 --town-seed 9201 --towns 4 --layout towns \
+      --out "$suite" --threads 2
+  fi
+  paper=(--planner-option tracked_occupancy=0 --planner-option object_check=0 --planner-option follow_leads=0
+         --planner-option route_reference=0 --planner-option idm_speed=0 --planner-option map_check_agents=1)
+  case "$run" in
+    base|perturbation) opts=(--weights "models/ablation/r18-small-$run/model.safetensors" --planner-option post_solver=0) ;;
+    heatmap) opts=(--planner-option post_solver=0) ;;
+    post-solver) opts=("${paper[@]}") ;;
+    *) echo "ablation.sh: unknown row '$run' (base, perturbation, heatmap, post-solver)" >&2; exit 2 ;;
+  esac
+  [ "$run" = heatmap ] || [ "$run" = post-solver ] || [ -f "${opts[1]}" ] || {
+    echo "ablation.sh: ${opts[1]} is missing: train and save the $run run first" >&2; exit 1; }
+  # simulate resumes a run directory, so an interrupted row picks up where it stopped.
+  exec build/release/hoplan simulate --planner hoplan --model hoplan-r18-small "${opts[@]}" --scenarios "$suite" \
+    --out "$data/table1-$run" --challenge all --workers 2
+fi
 case "$run" in
   base) flags=(--no-perturbation --no-heatmap) ;;
   perturbation) flags=(--no-heatmap) ;;
