@@ -13,10 +13,17 @@ int footprint_size(const FootprintSpec& s) {
 }
 
 PreparedRaster prepare_footprints(std::span<const double> headings, const FootprintSpec& spec) {
+  RasterScene scene;
+  PreparedRaster out;
+  prepare_footprints(headings, spec, scene, out);
+  return out;
+}
+
+void prepare_footprints(std::span<const double> headings, const FootprintSpec& spec, RasterScene& scene, PreparedRaster& out) {
   const int k = spec.size > 0 ? spec.size : footprint_size(spec);
   if (k % 2 == 0 || k < 1) throw RasterInputError("footprint: kernel size must be odd and >= 1, got " + std::to_string(k));
   if (headings.empty()) throw RasterInputError("footprint: no headings (T = 0)");
-  RasterScene scene;
+  scene.clear();
   const double centre_offset = 0.5 * (spec.front_length - spec.rear_length);
   for (std::size_t t = 0; t < headings.size(); ++t) {
     const double psi = headings[t];
@@ -30,7 +37,7 @@ PreparedRaster prepare_footprints(std::span<const double> headings, const Footpr
   }
   // Odd K and centre (0, 0): the centre pixel's centre is exactly the rear axle.
   const GridSpec grid{k, k, spec.resolution, 0.0, 0.0};
-  return prepare_raster(scene, grid, static_cast<int>(headings.size()), spec.coverage);
+  prepare_raster(scene, grid, static_cast<int>(headings.size()), spec.coverage, out);
 }
 
 void footprint_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch) {

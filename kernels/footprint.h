@@ -28,6 +28,8 @@ int footprint_size(const FootprintSpec& spec);
 // The T boxes as a prepared raster with one channel per timestep, on the K x K grid.
 // Throws RasterInputError for NaN headings or an even or non-positive K.
 PreparedRaster prepare_footprints(std::span<const double> headings, const FootprintSpec& spec);
+// The same into `out`, with `scene` as the boxes' scratch: both keep their storage between calls.
+void prepare_footprints(std::span<const double> headings, const FootprintSpec& spec, RasterScene& scene, PreparedRaster& out);
 
 // out [1, T, K, K]: coverage / total coverage per timestep (all zero if nothing is covered).
 void footprint_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch = nullptr);

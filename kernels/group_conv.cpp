@@ -118,17 +118,31 @@ void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, in
   const int h = in.h(), w = in.w(), size = k.h(), r = size / 2;
   const int padded = w + 2 * r;  // zero-padded row: column x of `in` at index x + r
   parallel_for(in.c(), threads, [&](int t) {
-    std::vector<Run> runs;
-    std::vector<Tap> taps;
+    // Per-thread buffers kept between calls (the pool's threads persist): a planner step
+    // allocates nothing here once they have grown.
+    thread_local std::vector<Run> runs;
+    thread_local std::vector<Tap> taps;
+    thread_local std::vector<float> rows, prefix;
+    thread_local std::vector<const float*> hi, lo, src;
+    thread_local std::vector<float> run_w, tap_w;
+    // At their bounds (a run per kernel row, a tap per weight) at once: the counts change
+    // with the heading, and growing them later would allocate in a later step.
+    const std::size_t weights = static_cast<std::size_t>(size) * size;
+    for (auto* v : {&hi, &lo}) v->reserve(static_cast<std::size_t>(size));
+    src.reserve(weights);
+    runs.reserve(static_cast<std::size_t>(size));
+    taps.reserve(weights);
+    run_w.reserve(static_cast<std::size_t>(size));
+    tap_w.reserve(weights);
     decompose(k.data + static_cast<std::size_t>(t) * size * size, size, runs, taps);
     // Padded rows and their prefix sums: prefix[j] = sum of padded[0 .. j).
     // kBlock floats of slack: the last block of the last row reads past its end.
-    std::vector<float> rows(static_cast<std::size_t>(h) * padded + kBlock, 0.0f);
-    std::vector<float> prefix(static_cast<std::size_t>(h) * (padded + 1) + kBlock, 0.0f);
+    rows.assign(static_cast<std::size_t>(h) * padded + kBlock, 0.0f);
+    prefix.assign(static_cast<std::size_t>(h) * (padded + 1) + kBlock, 0.0f);
     for (int y = 0; y < h; ++y) {
       float* row = rows.data() + static_cast<std::size_t>(y) * padded;
-      const float* src = in.row(0, t, y);
-      for (int x = 0; x < w; ++x) row[x + r] = src[x];
+      const float* from = in.row(0, t, y);
+      for (int x = 0; x < w; ++x) row[x + r] = from[x];
       if (!runs.empty()) {
         float* p = prefix.data() + static_cast<std::size_t>(y) * (padded + 1);
         double s = 0.0;  // accumulated in double: each prefix value is rounded once
@@ -138,8 +152,6 @@ void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, in
         }
       }
     }
-    std::vector<const float*> hi, lo, src;
-    std::vector<float> run_w, tap_w;
     for (int y = 0; y < h; ++y) {
       // The terms of this output row; kernel rows outside the image drop out (zero padding).
       hi.clear();

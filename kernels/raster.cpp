@@ -2,6 +2,7 @@
 // converter with exact integer edge stepping, and the brute-force oracle.
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "kernels/raster.h"
@@ -239,8 +240,8 @@ void scan_primitive(const PreparedRaster& pr, const RasterPrimitive& p, TensorVi
 
 void rasterize_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch) {
   check_output(prepared, out);
-  RasterScratch local;  // empty vectors: allocates only when no scratch is given
-  ScanlineScratch& s = scratch ? scratch->buffers() : local.buffers();
+  std::optional<RasterScratch> local;  // made only when no scratch is given (it allocates)
+  ScanlineScratch& s = scratch ? scratch->buffers() : local.emplace().buffers();
   for (const RasterPrimitive& p : prepared.primitives) {
     switch (prepared.samples_per_axis) {
       case 1: scan_primitive<1>(prepared, p, out, s); break;

@@ -154,11 +154,16 @@ void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<co
   if (std::isnan(threshold)) throw SelectInputError("select_points: threshold is NaN");
   check_finite_map(map, "collision map");
   reset(out, map.c(), count);
-  std::vector<std::array<std::int32_t, 2>> quantized;
+  // Per-thread buffers kept between calls (the pool's threads persist): a planner step
+  // allocates nothing here once they have grown.
+  thread_local std::vector<std::array<std::int32_t, 2>> quantized;
+  quantized.clear();
   for (const Vec2& a : anchors) quantized.push_back(quantize_anchor(grid, a));
+  const auto& anchors_q = quantized;  // the caller's, read by the pool's threads
   parallel_for(map.c(), threads, [&](int t) {
-    std::vector<std::uint64_t> heap;
-    const auto anchor = quantized[static_cast<std::size_t>(t)];
+    thread_local std::vector<std::uint64_t> heap;
+    heap.reserve(static_cast<std::size_t>(count));  // its bound, so that it never grows later
+    const auto anchor = anchors_q[static_cast<std::size_t>(t)];
     nearest_by_rings(map, grid, t, anchor, threshold, count, out, heap);
   });
 }
@@ -168,7 +173,8 @@ void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, Point
   check_finite_map(map, "heatmap");
   reset(out, map.c(), count);
   parallel_for(map.c(), threads, [&](int t) {
-    std::vector<std::uint64_t> keys;
+    thread_local std::vector<std::uint64_t> keys;
+    keys.reserve(static_cast<std::size_t>(count));
     select_step(map, grid, t, count, [&](float v, int row, int col) -> std::optional<std::uint64_t> {
       return top_key(v, static_cast<std::uint32_t>(row * grid.cols + col));
     }, out, keys);

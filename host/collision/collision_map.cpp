@@ -27,17 +27,17 @@ void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, co
   // 2. merge
   ops.merge(agent, static_occupancy, drivable, out.non_drivable);
   // 3. footprints at the predicted headings
-  std::vector<double> headings;
-  std::vector<kernels::Vec2> anchors;
+  out.headings.clear();
+  out.anchors.clear();
   for (const auto& s : tau) {
-    headings.push_back(s.heading);
-    anchors.push_back({s.x, s.y});
+    out.headings.push_back(s.heading);
+    out.anchors.push_back({s.x, s.y});
   }
-  ops.footprints(headings, c.footprint, out.footprints);
+  ops.footprints(out.headings, c.footprint, out.footprints);
   // 4. group convolution
   ops.group_conv(out.non_drivable, out.footprints, out.overlap);
   // 5. point selection
-  ops.select_nearest(out.overlap, c.grid, anchors, c.collision_threshold, c.collision_points, out.collision);
+  ops.select_nearest(out.overlap, c.grid, out.anchors, c.collision_threshold, c.collision_points, out.collision);
   ops.select_top(heatmap, c.heatmap_grid, c.heatmap_points, out.heatmap);
 }
 

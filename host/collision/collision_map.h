@@ -33,6 +33,9 @@ struct CollisionMap {
   Tensor footprints;    // W [1, T, K, K]
   Tensor overlap;       // O^ [1, T, H, W]
   kernels::PointSelection collision, heatmap;
+  // tau^'s headings and positions, kept so that a planner step reuses their storage.
+  std::vector<double> headings;
+  std::vector<kernels::Vec2> anchors;
 };
 
 // Steps 2-5 from rasters already made. tau: the T predicted poses (x, y, heading) in the

@@ -33,7 +33,8 @@ void CollisionOps::merge(const Tensor& agent, const Tensor& st, const Tensor& dr
 }
 
 void CollisionOps::footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, Tensor& out) {
-  const kernels::PreparedRaster p = kernels::prepare_footprints(headings, spec);
+  kernels::prepare_footprints(headings, spec, footprint_boxes_, footprint_raster_);
+  const kernels::PreparedRaster& p = footprint_raster_;
   const int k = p.grid.rows, steps = p.channels;
   out.resize({1, steps, k, k});
   if (!device_.uses_gl()) {

@@ -36,6 +36,8 @@ class CollisionOps {
   ComputeDevice device_;
   gl::Buffer a_, b_, c_, d_, e_;
   kernels::RasterScratch scan_scratch_;  // the CPU footprints' scan buffers
+  kernels::RasterScene footprint_boxes_;  // the footprints' boxes and their prepared raster,
+  kernels::PreparedRaster footprint_raster_;  // kept: a planner step reuses their storage
 };
 
 }  // namespace hoplan::ops

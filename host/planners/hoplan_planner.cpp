@@ -196,14 +196,19 @@ void place_on_grid(const Tensor& src, const kernels::GridSpec& sg, const kernels
     }
 }
 
-std::vector<solver::State> decode_trajectory(const Tensor& trajectory) {
+void decode_trajectory(const Tensor& trajectory, std::vector<solver::State>& tau) {
   const std::size_t n = trajectory.storage().size();
   if (n == 0 || n % 3 != 0) throw std::invalid_argument("hoplan planner: the trajectory head gave " + std::to_string(n) + " values, not T x 3");
-  std::vector<solver::State> tau(n / 3);
+  tau.resize(n / 3);
   for (std::size_t t = 0; t < tau.size(); ++t) {
     const float* p = trajectory.data() + 3 * t;
     tau[t] = {p[0], p[1], p[2], 0.0};
   }
+}
+
+std::vector<solver::State> decode_trajectory(const Tensor& trajectory) {
+  std::vector<solver::State> tau;
+  decode_trajectory(trajectory, tau);
   return tau;
 }
 
@@ -619,12 +624,15 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (!init_.map) throw std::logic_error("hoplan planner: compute_trajectory before initialize");
   const scene::Map& map = *init_.map;
   const scene::EgoState& ego = in.ego();
-  report_ = {};
+  // Cleared, not replaced: the record keeps its capacity, so a step allocates nothing for it.
+  report_.stage_seconds.clear();
+  report_.fallback.clear();
   auto last = Clock::now();
   auto stage = [&](const char* name) {
     const auto now = Clock::now();
     report_.stage_seconds.emplace_back(name, std::chrono::duration<double>(now - last).count());
-    last = now;
+    if (stage_observer_) stage_observer_(name);
+    last = Clock::now();
   };
   // 1. features
   const features::FeatureInput fin = history_feature_input(in, init_.route_roadblock_ids, frames_);
@@ -632,7 +640,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   stage("features");
   // 2. network
   outputs_ = &network_.forward(step_.raster);
-  step_.tau = decode_trajectory(outputs_->trajectory);
+  decode_trajectory(outputs_->trajectory, step_.tau);
   stage("network");
   if (!config_.post_solver) {
     // Table 1's rows before "+ post-solver": tau^ is the plan, nothing after the network.

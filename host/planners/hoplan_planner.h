@@ -21,6 +21,7 @@
 // it only the map and the static objects count.
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -149,7 +150,8 @@ void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const sc
 // `dst_grid` (same resolution, offsets a whole number of pixels); zero where src sees nothing.
 void place_on_grid(const Tensor& src, const kernels::GridSpec& src_grid, const kernels::GridSpec& dst_grid, Tensor& dst);
 
-// tau^ from the trajectory head's [1, T * 3, 1, 1] output.
+// tau^ from the trajectory head's [1, T * 3, 1, 1] output (into `tau`: reuses its storage).
+void decode_trajectory(const Tensor& trajectory, std::vector<solver::State>& tau);
 std::vector<solver::State> decode_trajectory(const Tensor& trajectory);
 
 // tau^ itself as a plan (post_solver=0): the ego's state now, then tau^'s knots, each
@@ -206,6 +208,9 @@ class HoplanPlanner : public sim::Planner {
   };
   const StepState& last_step() const { return step_; }
   const nn::NetworkOutputs& last_outputs() const { return *outputs_; }
+  // Called as each stage of compute_trajectory ends, with the stage's name (the step
+  // record's), after its time is taken: lets a test attribute heap allocations per stage.
+  void set_stage_observer(std::function<void(const char* stage)> observer) { stage_observer_ = std::move(observer); }
   const HoplanPlannerConfig& config() const { return config_; }
 
  private:
@@ -247,6 +252,7 @@ class HoplanPlanner : public sim::Planner {
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;
+  std::function<void(const char*)> stage_observer_;
 };
 
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights

@@ -98,10 +98,17 @@ std::int64_t floor_div(std::int64_t a, std::int64_t b) {  // b > 0
   return q;
 }
 
-// Builds primitives and edges; owns the scratch contours so repeated calls reuse them.
+// The builder's clip and snap buffers.
+struct BuilderScratch {
+  Contour a, b;
+  std::vector<std::array<std::int32_t, 2>> snapped;
+};
+
+// Builds primitives and edges, in the caller's scratch so repeated calls reuse it.
 class Builder {
  public:
-  Builder(const GridSpec& grid, PreparedRaster& out) : grid_(grid), out_(out) {}
+  Builder(const GridSpec& grid, PreparedRaster& out, BuilderScratch& scratch)
+      : grid_(grid), out_(out), a_(scratch.a), b_(scratch.b), snapped_(scratch.snapped) {}
 
   void begin(int channel, float value) {
     current_ = RasterPrimitive{channel, static_cast<std::int32_t>(out_.edges.size()), 0, value,
@@ -178,8 +185,9 @@ class Builder {
   const GridSpec& grid_;
   PreparedRaster& out_;
   RasterPrimitive current_{};
-  Contour a_, b_;
-  std::vector<std::array<std::int32_t, 2>> snapped_;
+  Contour& a_;
+  Contour& b_;
+  std::vector<std::array<std::int32_t, 2>>& snapped_;
 };
 
 // One rectangle per segment, all of one orientation so their nonzero union is exact.
@@ -234,10 +242,13 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
   out.edges.clear();
   out.primitives.clear();
 
-  Builder builder(grid, out);
+  // Per-thread scratch kept between calls: preparing a planner step's scenes allocates
+  // nothing once these have grown.
+  thread_local BuilderScratch scratch;
+  thread_local Contour contour;
+  thread_local Contour piece;
+  Builder builder(grid, out, scratch);
   const double inv_res = 1.0 / grid.resolution;
-  Contour contour;
-  Contour piece;
   for (std::size_t i = 0; i < scene.polygons.size(); ++i) {
     const RasterPolygon& poly = scene.polygons[i];
     check_primitive("polygon", i, poly.channel, channels, poly.value);
@@ -281,8 +292,11 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
     builder.end();
   }
 
-  std::stable_sort(out.primitives.begin(), out.primitives.end(),
-                   [](const RasterPrimitive& a, const RasterPrimitive& b) { return a.channel < b.channel; });
+  const auto by_channel = [](const RasterPrimitive& a, const RasterPrimitive& b) { return a.channel < b.channel; };
+  // stable_sort takes a temporary buffer even for sorted input (the footprints' boxes come
+  // one per channel, in order).
+  if (!std::is_sorted(out.primitives.begin(), out.primitives.end(), by_channel))
+    std::stable_sort(out.primitives.begin(), out.primitives.end(), by_channel);
   out.channel_begin.assign(static_cast<std::size_t>(channels) + 1, 0);
   for (const RasterPrimitive& p : out.primitives) ++out.channel_begin[static_cast<std::size_t>(p.channel) + 1];
   for (int c = 0; c < channels; ++c) out.channel_begin[c + 1] += out.channel_begin[c];

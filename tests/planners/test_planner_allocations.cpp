@@ -1,0 +1,83 @@
+// "No allocation per step after warm-up in the planner": every operator new in this binary
+// is counted, and each stage of the hoplan planner's step (the step record's names) is
+// charged with what it allocated. After two warm-up steps the stages that run the kernels
+// (network; collision map: merge, footprints, group convolution, point selection) allocate
+// nothing, and the global-frame stage only the plan it returns. What the others still
+// allocate is printed (docs/planner.md lists it: the scenes' per-primitive point lists,
+// Ipopt's own work).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <iostream>
+#include <map>
+#include <new>
+#include <string>
+
+#include "host/nuplan/map_io.h"
+#include "host/nuplan/scenarios.h"
+#include "host/planners/hoplan_planner.h"
+#include "tests/support/log_history.h"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+// Not inlined: GCC would otherwise see malloc'd memory meet a sized delete and warn.
+__attribute__((noinline)) void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace hoplan::planners {
+namespace {
+
+const std::string kMini = HOPLAN_FIXTURES "/nuplan-mini";
+
+// Allocations per stage of one step at iteration k (after steps at k-2, k-1).
+std::map<std::string, long> allocations_per_stage(HoplanPlanner& planner, const scene::Scenario& s, int k) {
+  std::map<std::string, long> per_stage;
+  long mark = 0;
+  planner.set_stage_observer([&](const char* stage) {
+    const long now = g_allocations.load();
+    per_stage[stage] += now - mark;  // the map's own node is allocated after `now` is read
+    mark = g_allocations.load();
+  });
+  for (int warm = k - 2; warm < k; ++warm) {
+    const test::LogHistory h(s, warm);
+    planner.compute_trajectory(h.input);
+  }
+  per_stage.clear();
+  const test::LogHistory h(s, k);
+  mark = g_allocations.load();
+  planner.compute_trajectory(h.input);
+  planner.set_stage_observer({});
+  return per_stage;
+}
+
+TEST(PlannerAllocations, KernelStagesAllocateNothingAfterWarmUp) {
+  const nuplan::Dataset d = nuplan::open_dataset(kMini);
+  const scene::Map map{nuplan::read_map(d.maps_root, "us-nv-las-vegas-strip")};
+  const auto refs = nuplan::find_scenarios(d, nuplan::ScenarioFilter::challenge());
+  ASSERT_FALSE(refs.empty());
+  const nuplan::LogReader log(refs.front().db_path);
+  const scene::Scenario s = nuplan::load_scenario(log, refs.front());
+  HoplanPlannerConfig c;
+  c.random_seed = 7;
+  HoplanPlanner planner(c);
+  planner.initialize({s.route_roadblock_ids, s.mission_goal, &map});
+  for (int k : {20, 60}) {
+    const auto per_stage = allocations_per_stage(planner, s, k);
+    for (const auto& [stage, n] : per_stage) std::cout << "iteration " << k << ": " << stage << " " << n << " allocations\n";
+    ASSERT_EQ(per_stage.size(), 6u);
+    EXPECT_EQ(per_stage.at("network"), 0) << "iteration " << k;
+    EXPECT_EQ(per_stage.at("collision_map"), 0) << "iteration " << k;
+    EXPECT_LE(per_stage.at("trajectory"), 3) << "iteration " << k;  // the returned plan's points
+  }
+}
+
+}  // namespace
+}  // namespace hoplan::planners
