@@ -128,11 +128,13 @@ void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, in
     // At their bounds (a run per kernel row, a tap per weight) at once: the counts change
     // with the heading, and growing them later would allocate in a later step.
     const std::size_t weights = static_cast<std::size_t>(size) * size;
-    for (auto* v : {&hi, &lo}) v->reserve(static_cast<std::size_t>(size));
-    src.reserve(weights);
-    runs.reserve(static_cast<std::size_t>(size));
+    const std::size_t kernel_rows = static_cast<std::size_t>(size);
+    runs.reserve(kernel_rows);
+    hi.reserve(kernel_rows);
+    lo.reserve(kernel_rows);
+    run_w.reserve(kernel_rows);
     taps.reserve(weights);
-    run_w.reserve(static_cast<std::size_t>(size));
+    src.reserve(weights);
     tap_w.reserve(weights);
     decompose(k.data + static_cast<std::size_t>(t) * size * size, size, runs, taps);
     // Padded rows and their prefix sums: prefix[j] = sum of padded[0 .. j).

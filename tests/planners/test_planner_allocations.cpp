@@ -7,30 +7,15 @@
 // Ipopt's own work).
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
 #include <iostream>
 #include <map>
-#include <new>
 #include <string>
 
 #include "host/nuplan/map_io.h"
 #include "host/nuplan/scenarios.h"
 #include "host/planners/hoplan_planner.h"
+#include "tests/support/allocation_counter.h"
 #include "tests/support/log_history.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// Not inlined: GCC would otherwise see malloc'd memory meet a sized delete and warn.
-__attribute__((noinline)) void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
-__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace hoplan::planners {
 namespace {
@@ -42,9 +27,9 @@ std::map<std::string, long> allocations_per_stage(HoplanPlanner& planner, const 
   std::map<std::string, long> per_stage;
   long mark = 0;
   planner.set_stage_observer([&](const char* stage) {
-    const long now = g_allocations.load();
+    const long now = test::allocations_so_far();
     per_stage[stage] += now - mark;  // the map's own node is allocated after `now` is read
-    mark = g_allocations.load();
+    mark = test::allocations_so_far();
   });
   for (int warm = k - 2; warm < k; ++warm) {
     const test::LogHistory h(s, warm);
@@ -52,7 +37,7 @@ std::map<std::string, long> allocations_per_stage(HoplanPlanner& planner, const 
   }
   per_stage.clear();
   const test::LogHistory h(s, k);
-  mark = g_allocations.load();
+  mark = test::allocations_so_far();
   planner.compute_trajectory(h.input);
   planner.set_stage_observer({});
   return per_stage;
