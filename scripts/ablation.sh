@@ -30,13 +30,14 @@ if [ "$action" = judge ]; then
   paper=(--planner-option tracked_occupancy=0 --planner-option object_check=0 --planner-option follow_leads=0
          --planner-option route_reference=0 --planner-option idm_speed=0 --planner-option map_check_agents=1)
   case "$run" in
-    base|perturbation) opts=(--weights "models/ablation/r18-small-$run/model.safetensors" --planner-option post_solver=0) ;;
+    base|perturbation)
+      weights=models/ablation/r18-small-$run/model.safetensors
+      [ -f "$weights" ] || { echo "ablation.sh: $weights is missing: train and save the $run run first" >&2; exit 1; }
+      opts=(--weights "$weights" --planner-option post_solver=0) ;;
     heatmap) opts=(--planner-option post_solver=0) ;;
     post-solver) opts=("${paper[@]}") ;;
     *) echo "ablation.sh: unknown row '$run' (base, perturbation, heatmap, post-solver)" >&2; exit 2 ;;
   esac
-  [ "$run" = heatmap ] || [ "$run" = post-solver ] || [ -f "${opts[1]}" ] || {
-    echo "ablation.sh: ${opts[1]} is missing: train and save the $run run first" >&2; exit 1; }
   # simulate resumes a run directory, so an interrupted row picks up where it stopped.
   exec build/release/hoplan simulate --planner hoplan --model hoplan-r18-small "${opts[@]}" --scenarios "$suite" \
     --out "$data/table1-$run" --challenge all --workers 2
