@@ -19,7 +19,8 @@ PreparedRaster prepare_footprints(std::span<const double> headings, const Footpr
   return out;
 }
 
-void prepare_footprints(std::span<const double> headings, const FootprintSpec& spec, RasterScene& scene, PreparedRaster& out) {
+void prepare_footprints(std::span<const double> headings, const FootprintSpec& spec, RasterScene& scene,
+                        PreparedRaster& out, RasterPrepareScratch* scratch) {
   const int k = spec.size > 0 ? spec.size : footprint_size(spec);
   if (k % 2 == 0 || k < 1) throw RasterInputError("footprint: kernel size must be odd and >= 1, got " + std::to_string(k));
   if (headings.empty()) throw RasterInputError("footprint: no headings (T = 0)");
@@ -37,7 +38,7 @@ void prepare_footprints(std::span<const double> headings, const FootprintSpec& s
   }
   // Odd K and centre (0, 0): the centre pixel's centre is exactly the rear axle.
   const GridSpec grid{k, k, spec.resolution, 0.0, 0.0};
-  prepare_raster(scene, grid, static_cast<int>(headings.size()), spec.coverage, out);
+  prepare_raster(scene, grid, static_cast<int>(headings.size()), spec.coverage, out, scratch);
 }
 
 void footprint_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch) {

@@ -28,8 +28,10 @@ int footprint_size(const FootprintSpec& spec);
 // The T boxes as a prepared raster with one channel per timestep, on the K x K grid.
 // Throws RasterInputError for NaN headings or an even or non-positive K.
 PreparedRaster prepare_footprints(std::span<const double> headings, const FootprintSpec& spec);
-// The same into `out`, with `scene` as the boxes' scratch: both keep their storage between calls.
-void prepare_footprints(std::span<const double> headings, const FootprintSpec& spec, RasterScene& scene, PreparedRaster& out);
+// The same into `out`, with `scene` as the boxes' scratch and `scratch` as setup's (both
+// optional to keep; with them, nothing is allocated once warm).
+void prepare_footprints(std::span<const double> headings, const FootprintSpec& spec, RasterScene& scene,
+                        PreparedRaster& out, RasterPrepareScratch* scratch = nullptr);
 
 // out [1, T, K, K]: coverage / total coverage per timestep (all zero if nothing is covered).
 void footprint_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch = nullptr);

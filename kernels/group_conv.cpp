@@ -1,5 +1,6 @@
 #include "kernels/group_conv.h"
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -113,18 +114,37 @@ void group_conv_direct_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF 
   }
 }
 
-void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, int threads) {
+namespace {
+
+// One timestep's buffers; a timestep is one parallel_for body, so no two threads share one.
+struct StepBuffers {
+  std::vector<Run> runs;
+  std::vector<Tap> taps;
+  std::vector<float> rows, prefix;
+  std::vector<const float*> hi, lo, src;
+  std::vector<float> run_w, tap_w;
+};
+
+}  // namespace
+
+struct GroupConvScratch::Buffers {
+  std::vector<StepBuffers> steps;
+};
+GroupConvScratch::GroupConvScratch() : buffers_(std::make_unique<Buffers>()) {}
+GroupConvScratch::~GroupConvScratch() = default;
+GroupConvScratch::GroupConvScratch(GroupConvScratch&&) noexcept = default;
+GroupConvScratch& GroupConvScratch::operator=(GroupConvScratch&&) noexcept = default;
+
+void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, int threads,
+                    GroupConvScratch* scratch) {
   check_shapes(in, k, out);
+  std::optional<GroupConvScratch> local;  // constructed (and allocated) only without the caller's
+  std::vector<StepBuffers>& steps = (scratch ? *scratch : local.emplace()).buffers().steps;
+  if (steps.size() < static_cast<std::size_t>(in.c())) steps.resize(static_cast<std::size_t>(in.c()));
   const int h = in.h(), w = in.w(), size = k.h(), r = size / 2;
   const int padded = w + 2 * r;  // zero-padded row: column x of `in` at index x + r
   parallel_for(in.c(), threads, [&](int t) {
-    // Per-thread buffers kept between calls (the pool's threads persist): a planner step
-    // allocates nothing here once they have grown.
-    thread_local std::vector<Run> runs;
-    thread_local std::vector<Tap> taps;
-    thread_local std::vector<float> rows, prefix;
-    thread_local std::vector<const float*> hi, lo, src;
-    thread_local std::vector<float> run_w, tap_w;
+    auto& [runs, taps, rows, prefix, hi, lo, src, run_w, tap_w] = steps[static_cast<std::size_t>(t)];
     // At their bounds (a run per kernel row, a tap per weight) at once: the counts change
     // with the heading, and growing them later would allocate in a later step.
     const std::size_t weights = static_cast<std::size_t>(size) * size;

@@ -114,9 +114,25 @@ class RasterInputError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-// Setup: validate, transform, clip and snap. Reuses `out`'s storage.
+// Setup's working buffers (a primitive's contour, the clipper's pieces), owned by the
+// caller and reused between calls (none allocated once warm). One per thread.
+class RasterPrepareScratch {
+ public:
+  RasterPrepareScratch();
+  ~RasterPrepareScratch();
+  RasterPrepareScratch(RasterPrepareScratch&&) noexcept;
+  RasterPrepareScratch& operator=(RasterPrepareScratch&&) noexcept;
+  struct Buffers;
+  Buffers& buffers() { return *buffers_; }
+
+ private:
+  std::unique_ptr<Buffers> buffers_;
+};
+
+// Setup: validate, transform, clip and snap. Reuses `out`'s storage; without `scratch`,
+// the working buffers are allocated for this call.
 void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels, Coverage coverage,
-                    PreparedRaster& out);
+                    PreparedRaster& out, RasterPrepareScratch* scratch = nullptr);
 PreparedRaster prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels,
                               Coverage coverage);
 

@@ -142,10 +142,18 @@ void nearest_by_rings(ConstTensorViewF map, const GridSpec& grid, int t, std::ar
   write_step(map, grid, t, count, heap, out);
 }
 
+// The scratch's per-step key buffers, `steps` of them, each reserved at its bound (count)
+// so that it never grows in a later call.
+std::vector<std::vector<std::uint64_t>>& step_keys(SelectScratch& scratch, int steps, int count) {
+  if (scratch.keys.size() < static_cast<std::size_t>(steps)) scratch.keys.resize(static_cast<std::size_t>(steps));
+  for (auto& k : scratch.keys) k.reserve(static_cast<std::size_t>(count));
+  return scratch.keys;
+}
+
 }  // namespace
 
 void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<const Vec2> anchors, float threshold,
-                        int count, PointSelection& out, int threads) {
+                        int count, PointSelection& out, int threads, SelectScratch* scratch) {
   check_args(map, grid, count);
   if (static_cast<int>(anchors.size()) != map.c()) {
     throw SelectInputError("select_points: " + std::to_string(anchors.size()) + " anchors for " +
@@ -154,30 +162,28 @@ void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<co
   if (std::isnan(threshold)) throw SelectInputError("select_points: threshold is NaN");
   check_finite_map(map, "collision map");
   reset(out, map.c(), count);
-  // Per-thread buffers kept between calls (the pool's threads persist): a planner step
-  // allocates nothing here once they have grown.
-  thread_local std::vector<std::array<std::int32_t, 2>> quantized;
-  quantized.clear();
-  for (const Vec2& a : anchors) quantized.push_back(quantize_anchor(grid, a));
-  const auto& anchors_q = quantized;  // the caller's, read by the pool's threads
+  SelectScratch local;
+  SelectScratch& s = scratch ? *scratch : local;
+  s.anchors.clear();
+  for (const Vec2& a : anchors) s.anchors.push_back(quantize_anchor(grid, a));
+  auto& keys = step_keys(s, map.c(), count);
   parallel_for(map.c(), threads, [&](int t) {
-    thread_local std::vector<std::uint64_t> heap;
-    heap.reserve(static_cast<std::size_t>(count));  // its bound, so that it never grows later
-    const auto anchor = anchors_q[static_cast<std::size_t>(t)];
-    nearest_by_rings(map, grid, t, anchor, threshold, count, out, heap);
+    const auto anchor = s.anchors[static_cast<std::size_t>(t)];
+    nearest_by_rings(map, grid, t, anchor, threshold, count, out, keys[static_cast<std::size_t>(t)]);
   });
 }
 
-void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out, int threads) {
+void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out, int threads,
+                    SelectScratch* scratch) {
   check_args(map, grid, count);
   check_finite_map(map, "heatmap");
   reset(out, map.c(), count);
+  SelectScratch local;
+  auto& keys = step_keys(scratch ? *scratch : local, map.c(), count);
   parallel_for(map.c(), threads, [&](int t) {
-    thread_local std::vector<std::uint64_t> keys;
-    keys.reserve(static_cast<std::size_t>(count));
     select_step(map, grid, t, count, [&](float v, int row, int col) -> std::optional<std::uint64_t> {
       return top_key(v, static_cast<std::uint32_t>(row * grid.cols + col));
-    }, out, keys);
+    }, out, keys[static_cast<std::size_t>(t)]);
   });
 }
 

@@ -56,16 +56,25 @@ inline std::uint64_t nearest_key(std::array<std::int32_t, 2> anchor, int row, in
   return (static_cast<std::uint64_t>(du * du + dv * dv) << 32) | static_cast<std::uint32_t>(row * cols + col);
 }
 
+// The CPU kernels' working buffers, owned by the caller and reused between calls: once
+// grown, a call allocates nothing. Per timestep, as the kernels parallelise over steps.
+struct SelectScratch {
+  std::vector<std::array<std::int32_t, 2>> anchors;  // quantised (nearest only)
+  std::vector<std::vector<std::uint64_t>> keys;      // [steps]: each step's candidate keys
+};
+
 class SelectInputError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;
 };
 
 // map [1, T, H, W] on `grid`; anchors: T points in the grid's frame (metres).
-// `threads` over timesteps (0 = all cores); the result does not depend on it.
+// `threads` over timesteps (0 = all cores); the result does not depend on it. Without
+// `scratch`, the buffers are allocated for this call.
 void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<const Vec2> anchors, float threshold,
-                        int count, PointSelection& out, int threads = 0);
-void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out, int threads = 0);
+                        int count, PointSelection& out, int threads = 0, SelectScratch* scratch = nullptr);
+void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out, int threads = 0,
+                    SelectScratch* scratch = nullptr);
 
 // Throws SelectInputError naming the first NaN (step, row, col); shared by both devices.
 void check_finite_map(ConstTensorViewF map, const char* what);

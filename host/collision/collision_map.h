@@ -33,7 +33,9 @@ struct CollisionMap {
   Tensor footprints;    // W [1, T, K, K]
   Tensor overlap;       // O^ [1, T, H, W]
   kernels::PointSelection collision, heatmap;
-  // tau^'s headings and positions, kept so that a planner step reuses their storage.
+  // The inputs of steps 3 and 5, per step: the heading W was drawn at and the anchor the
+  // nearest selection measured from (tau^'s). Kept with the map they made, and so that a
+  // planner step reuses their storage.
   std::vector<double> headings;
   std::vector<kernels::Vec2> anchors;
 };

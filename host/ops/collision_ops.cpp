@@ -33,7 +33,7 @@ void CollisionOps::merge(const Tensor& agent, const Tensor& st, const Tensor& dr
 }
 
 void CollisionOps::footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, Tensor& out) {
-  kernels::prepare_footprints(headings, spec, footprint_boxes_, footprint_raster_);
+  kernels::prepare_footprints(headings, spec, footprint_boxes_, footprint_raster_, &prepare_scratch_);
   const kernels::PreparedRaster& p = footprint_raster_;
   const int k = p.grid.rows, steps = p.channels;
   out.resize({1, steps, k, k});
@@ -75,7 +75,7 @@ void CollisionOps::gl_group_conv_dispatch(std::array<int, 4> s, int ksize) {
 void CollisionOps::group_conv(const Tensor& in, const Tensor& kern, Tensor& out, int cpu_threads) {
   out.resize(in.shape());
   if (!device_.uses_gl()) {
-    kernels::group_conv_cpu(in.view(), kern.view(), out.view(), cpu_threads);
+    kernels::group_conv_cpu(in.view(), kern.view(), out.view(), cpu_threads, &group_conv_scratch_);
     return;
   }
   const Shape& ks = kern.shape();
@@ -126,7 +126,7 @@ void CollisionOps::select_nearest(const Tensor& map, const kernels::GridSpec& gr
                                   std::span<const kernels::Vec2> anchors, float threshold, int count,
                                   kernels::PointSelection& out) {
   if (!device_.uses_gl()) {
-    kernels::select_nearest_cpu(map.view(), grid, anchors, threshold, count, out);
+    kernels::select_nearest_cpu(map.view(), grid, anchors, threshold, count, out, 0, &select_scratch_);
     return;
   }
   // Validation is the CPU kernel's (shapes, NaN, anchors), run on an empty selection.
@@ -145,7 +145,7 @@ void CollisionOps::select_nearest(const Tensor& map, const kernels::GridSpec& gr
 void CollisionOps::select_top(const Tensor& map, const kernels::GridSpec& grid, int count,
                               kernels::PointSelection& out) {
   if (!device_.uses_gl()) {
-    kernels::select_top_cpu(map.view(), grid, count, out);
+    kernels::select_top_cpu(map.view(), grid, count, out, 0, &select_scratch_);
     return;
   }
   if (map.shape()[0] != 1 || map.shape()[2] != grid.rows || map.shape()[3] != grid.cols || count < 0 ||

@@ -7,6 +7,7 @@
 #include "host/ops/device.h"
 #include "host/tensor/tensor.h"
 #include "kernels/footprint.h"
+#include "kernels/group_conv.h"
 #include "kernels/select_points.h"
 
 namespace hoplan::ops {
@@ -35,9 +36,14 @@ class CollisionOps {
                  int mode, float threshold, int count, kernels::PointSelection& out);
   ComputeDevice device_;
   gl::Buffer a_, b_, c_, d_, e_;
-  kernels::RasterScratch scan_scratch_;  // the CPU footprints' scan buffers
-  kernels::RasterScene footprint_boxes_;  // the footprints' boxes and their prepared raster,
-  kernels::PreparedRaster footprint_raster_;  // kept: a planner step reuses their storage
+  // The CPU kernels' scratch and the footprints' boxes and prepared raster, kept so that a
+  // planner step reuses their storage (tests/planners/test_planner_allocations.cpp).
+  kernels::RasterScratch scan_scratch_;
+  kernels::RasterPrepareScratch prepare_scratch_;
+  kernels::GroupConvScratch group_conv_scratch_;
+  kernels::SelectScratch select_scratch_;
+  kernels::RasterScene footprint_boxes_;
+  kernels::PreparedRaster footprint_raster_;
 };
 
 }  // namespace hoplan::ops

@@ -6,7 +6,7 @@ namespace hoplan::ops {
 
 void RasterOp::run(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels,
                    kernels::Coverage coverage, Tensor& out) {
-  kernels::prepare_raster(scene, grid, channels, coverage, prepared_);
+  kernels::prepare_raster(scene, grid, channels, coverage, prepared_, &prepare_scratch_);
   out.resize({1, channels, grid.rows, grid.cols});
   out.fill(0.0f);
   run_prepared(prepared_, out);

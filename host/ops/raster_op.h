@@ -32,6 +32,7 @@ class RasterOp {
   ComputeDevice device_;
   kernels::PreparedRaster prepared_;  // storage reused between calls
   kernels::RasterScratch scan_scratch_;
+  kernels::RasterPrepareScratch prepare_scratch_;
   gl::Buffer edges_, prims_, channel_begin_, raster_;
 };
 

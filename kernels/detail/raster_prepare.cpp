@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 namespace hoplan::kernels {
 namespace {
@@ -222,8 +223,18 @@ void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder
 
 }  // namespace
 
+struct RasterPrepareScratch::Buffers {
+  BuilderScratch builder;
+  Contour contour;
+  Contour piece;
+};
+RasterPrepareScratch::RasterPrepareScratch() : buffers_(std::make_unique<Buffers>()) {}
+RasterPrepareScratch::~RasterPrepareScratch() = default;
+RasterPrepareScratch::RasterPrepareScratch(RasterPrepareScratch&&) noexcept = default;
+RasterPrepareScratch& RasterPrepareScratch::operator=(RasterPrepareScratch&&) noexcept = default;
+
 void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels, Coverage coverage,
-                    PreparedRaster& out) {
+                    PreparedRaster& out, RasterPrepareScratch* scratch_in) {
   if (grid.rows < 1 || grid.cols < 1 || grid.rows > kMaxGridSide || grid.cols > kMaxGridSide) {
     fail("grid must be between 1 and " + std::to_string(kMaxGridSide) + " pixels a side, got " +
          std::to_string(grid.rows) + " x " + std::to_string(grid.cols));
@@ -242,11 +253,8 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
   out.edges.clear();
   out.primitives.clear();
 
-  // Per-thread scratch kept between calls: preparing a planner step's scenes allocates
-  // nothing once these have grown.
-  thread_local BuilderScratch scratch;
-  thread_local Contour contour;
-  thread_local Contour piece;
+  std::optional<RasterPrepareScratch> local;  // constructed (and allocated) only without the caller's
+  auto& [scratch, contour, piece] = (scratch_in ? *scratch_in : local.emplace()).buffers();
   Builder builder(grid, out, scratch);
   const double inv_res = 1.0 / grid.resolution;
   for (std::size_t i = 0; i < scene.polygons.size(); ++i) {

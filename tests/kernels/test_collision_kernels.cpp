@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "host/scene/vehicle.h"
@@ -105,7 +106,10 @@ TEST(GroupConv, FootprintInsideABlockGivesOneFarAwayZero) {
 }
 
 TEST(GroupConv, FastMatchesDirect) {
-  testing::sweep(99, 25, [](testing::Random& r, int) {
+  // One scratch across the sweep's changing shapes and step counts: a reused buffer must
+  // give the same bits as fresh ones.
+  kernels::GroupConvScratch scratch;
+  testing::sweep(99, 25, [&scratch](testing::Random& r, int) {
     const int steps = r.integer(1, 5), h = r.integer(1, 50), w = r.integer(1, 50);
     const int k = 2 * r.integer(0, 10) + 1;
     const Tensor in = testing::random_occupancy(r, steps, h, w);
@@ -118,7 +122,11 @@ TEST(GroupConv, FastMatchesDirect) {
     }();
     Tensor fast(in.shape()), direct(in.shape());
     kernels::group_conv_direct_cpu(in.view(), kern.view(), direct.view());
-    kernels::group_conv_cpu(in.view(), kern.view(), fast.view(), r.integer(1, 3));
+    const int threads = r.integer(1, 3);
+    kernels::group_conv_cpu(in.view(), kern.view(), fast.view(), threads);
+    Tensor reused(in.shape());
+    kernels::group_conv_cpu(in.view(), kern.view(), reused.view(), threads, &scratch);
+    ASSERT_EQ(0, std::memcmp(fast.data(), reused.data(), fast.size() * sizeof(float)));
     // Inputs in [0, 1] and kernels summing to 1: outputs in [0, 1]; the prefix-sum runs
     // add at most ~1e-7 * row length per kernel row.
     ASSERT_TRUE(testing::equivalent(direct, fast, {2e-5, 0.0}));
@@ -188,7 +196,8 @@ namespace {
 TEST(SelectPoints, RingSearchEqualsFullScan) {
   // select_nearest_cpu searches rings around the anchor; the definition is "the count
   // smallest (distance, index) keys over the whole map": compare with that, directly.
-  testing::sweep(21, 60, [](testing::Random& r, int) {
+  kernels::SelectScratch scratch;  // shared by the sweep's shapes: reuse must not change a selection
+  testing::sweep(21, 60, [&scratch](testing::Random& r, int) {
     const kernels::GridSpec g{r.integer(1, 60), r.integer(1, 60), 0.5, 0.0, 0.0};
     const Tensor map = testing::random_occupancy(r, 2, g.rows, g.cols, true);
     const float threshold = static_cast<float>(r.uniform(0, 1));
@@ -200,6 +209,16 @@ TEST(SelectPoints, RingSearchEqualsFullScan) {
     }
     kernels::PointSelection sel;
     kernels::select_nearest_cpu(map.view(), g, anchors, threshold, count, sel, 1);
+    kernels::PointSelection reused, top, top_reused;
+    kernels::select_nearest_cpu(map.view(), g, anchors, threshold, count, reused, 2, &scratch);
+    ASSERT_EQ(sel.counts, reused.counts);
+    for (int t = 0; t < 2; ++t)
+      for (std::size_t i = 0; i < sel.step(t).size(); ++i) ASSERT_EQ(sel.step(t)[i].pixel, reused.step(t)[i].pixel);
+    kernels::select_top_cpu(map.view(), g, count, top, 1);
+    kernels::select_top_cpu(map.view(), g, count, top_reused, 2, &scratch);
+    ASSERT_EQ(top.counts, top_reused.counts);
+    for (int t = 0; t < 2; ++t)
+      for (std::size_t i = 0; i < top.step(t).size(); ++i) ASSERT_EQ(top.step(t)[i].pixel, top_reused.step(t)[i].pixel);
     for (int t = 0; t < 2; ++t) {
       const auto anchor = kernels::quantize_anchor(g, anchors[static_cast<std::size_t>(t)]);
       std::vector<std::uint64_t> keys;

@@ -296,7 +296,12 @@ TEST(Raster, ThousandsOfPrimitives) {
 TEST(Raster, ScanlineMatchesPerSamplePredicateExactly) {
   // rasterize_cpu (scanline, exact integer stepping) against rasterize_cpu_bruteforce
   // (sample_winding at every sample): identical floats, every mode, random scenes.
-  testing::sweep(1234, 150, [](testing::Random& r, int) {
+  // The setup and scan scratch are shared by the whole sweep, as a planner keeps them:
+  // reused buffers must give the bits fresh ones give.
+  kernels::RasterPrepareScratch prepare_scratch;
+  kernels::RasterScratch scan_scratch;
+  kernels::PreparedRaster reused;
+  testing::sweep(1234, 150, [&](testing::Random& r, int) {
     const GridSpec g = testing::random_grid(r, 48);
     const int channels = r.integer(1, 3);
     const RasterScene s = testing::random_scene(r, g, channels, 12);
@@ -306,6 +311,10 @@ TEST(Raster, ScanlineMatchesPerSamplePredicateExactly) {
       kernels::rasterize_cpu(p, fast.view());
       kernels::rasterize_cpu_bruteforce(p, slow.view());
       ASSERT_TRUE(testing::equivalent(slow, fast, testing::Tolerance::exact())) << "samples " << static_cast<int>(cov);
+      kernels::prepare_raster(s, g, channels, cov, reused, &prepare_scratch);
+      Tensor again({1, channels, g.rows, g.cols});
+      kernels::rasterize_cpu(reused, again.view(), &scan_scratch);
+      ASSERT_TRUE(testing::equivalent(fast, again, testing::Tolerance::exact())) << "reused scratch";
     }
   });
 }
