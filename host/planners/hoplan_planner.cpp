@@ -226,9 +226,6 @@ solver::Trajectory tau_as_plan(const scene::EgoState& ego, const std::vector<sol
 sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us, const solver::Trajectory& t, double dt, double sample_s) {
   const auto& s = t.states;
   if (s.size() < 2) throw std::invalid_argument("to_global_trajectory: fewer than two knots");
-  std::vector<double> heading(s.size());
-  heading[0] = s[0].heading;
-  for (std::size_t k = 1; k < s.size(); ++k) heading[k] = heading[k - 1] + scene::wrap_angle(s[k].heading - heading[k - 1]);
   const double horizon = dt * static_cast<double>(s.size() - 1);
   const int samples = static_cast<int>(std::floor(horizon / sample_s + 1e-9));
   std::vector<sim::TrajectoryPoint> pts;
@@ -242,8 +239,11 @@ sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us
     const scene::Point mb{b.speed * dt * std::cos(b.heading), b.speed * dt * std::sin(b.heading)};
     const scene::Point local = hermite({a.x, a.y}, ma, {b.x, b.y}, mb, u);
     const scene::Point g = scene::to_global(ego, local);
+    // The heading turns the short way from knot k to k + 1 (the result is wrapped, so the
+    // knots' headings need no unwrapping first, and nothing is allocated for them).
+    const double turn = scene::wrap_angle(b.heading - a.heading);
     pts.push_back({now_us + static_cast<std::int64_t>(std::llround(time * 1e6)),
-                   {g.x, g.y, scene::wrap_angle(ego.heading + heading[k] + u * (heading[k + 1] - heading[k]))}});
+                   {g.x, g.y, scene::wrap_angle(ego.heading + a.heading + u * turn)}});
   };
   for (int i = 0; i <= samples; ++i) add(i * sample_s);
   if (horizon - samples * sample_s > 1e-6) add(horizon);

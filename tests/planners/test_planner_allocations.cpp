@@ -2,7 +2,8 @@
 // is counted, and each stage of the hoplan planner's step (the step record's names) is
 // charged with what it allocated. After two warm-up steps the stages that run the kernels
 // (network; collision map: merge, footprints, group convolution, point selection) allocate
-// nothing, and the global-frame stage only the plan it returns. What the others still
+// nothing, and the global-frame stage only the plan it returns (as many allocations as a
+// copy of that plan makes). What the others still
 // allocate is printed (docs/planner.md lists it: the scenes' per-primitive point lists,
 // Ipopt's own work).
 #include <gtest/gtest.h>
@@ -22,8 +23,13 @@ namespace {
 
 const std::string kMini = HOPLAN_FIXTURES "/nuplan-mini";
 
+struct StepAllocations {
+  std::map<std::string, long> per_stage;
+  long plan_storage = 0;  // what a copy of the returned plan allocates: the storage it owns
+};
+
 // Allocations per stage of one step at iteration k (after steps at k-2, k-1).
-std::map<std::string, long> allocations_per_stage(HoplanPlanner& planner, const scene::Scenario& s, int k) {
+StepAllocations allocations_per_stage(HoplanPlanner& planner, const scene::Scenario& s, int k) {
   std::map<std::string, long> per_stage;
   long mark = 0;
   planner.set_stage_observer([&](const char* stage) {
@@ -38,9 +44,13 @@ std::map<std::string, long> allocations_per_stage(HoplanPlanner& planner, const 
   per_stage.clear();
   const test::LogHistory h(s, k);
   mark = test::allocations_so_far();
-  planner.compute_trajectory(h.input);
+  const sim::Trajectory plan = planner.compute_trajectory(h.input);
   planner.set_stage_observer({});
-  return per_stage;
+  const long before_copy = test::allocations_so_far();
+  const sim::Trajectory copy = plan;
+  const long plan_storage = test::allocations_so_far() - before_copy;
+  EXPECT_EQ(copy.points().size(), plan.points().size());
+  return {per_stage, plan_storage};
 }
 
 TEST(PlannerAllocations, KernelStagesAllocateNothingAfterWarmUp) {
@@ -55,12 +65,14 @@ TEST(PlannerAllocations, KernelStagesAllocateNothingAfterWarmUp) {
   HoplanPlanner planner(c);
   planner.initialize({s.route_roadblock_ids, s.mission_goal, &map});
   for (int k : {20, 60}) {
-    const auto per_stage = allocations_per_stage(planner, s, k);
+    const auto [per_stage, plan_storage] = allocations_per_stage(planner, s, k);
     for (const auto& [stage, n] : per_stage) std::cout << "iteration " << k << ": " << stage << " " << n << " allocations\n";
     ASSERT_EQ(per_stage.size(), 6u);
     EXPECT_EQ(per_stage.at("network"), 0) << "iteration " << k;
     EXPECT_EQ(per_stage.at("collision_map"), 0) << "iteration " << k;
-    EXPECT_LE(per_stage.at("trajectory"), 3) << "iteration " << k;  // the returned plan's points
+    // The global-frame stage allocates the returned plan and nothing else.
+    EXPECT_GT(plan_storage, 0);
+    EXPECT_EQ(per_stage.at("trajectory"), plan_storage) << "iteration " << k;
   }
 }
 
