@@ -56,8 +56,9 @@ void BM_group_conv_cpu(benchmark::State& state) {
   const Inputs& in = inputs();
   Tensor out(in.occupancy.shape());
   const int threads = static_cast<int>(state.range(0));
+  kernels::GroupConvScratch scratch;  // kept between calls, as the planner's CollisionOps keeps it
   for (auto _ : state) {
-    kernels::group_conv_cpu(in.occupancy.view(), in.kernels.view(), out.view(), threads);
+    kernels::group_conv_cpu(in.occupancy.view(), in.kernels.view(), out.view(), threads, &scratch);
     benchmark::DoNotOptimize(out.data());
   }
   flops(state, in.kernels.shape()[2]);
@@ -152,11 +153,12 @@ void BM_select_cpu(benchmark::State& state) {
   std::vector<kernels::Vec2> anchors;
   for (int t = 0; t < kSteps; ++t) anchors.push_back({2.0 * t, 0.0});
   kernels::PointSelection sel;
+  kernels::SelectScratch scratch;
   for (auto _ : state) {
     if (state.range(0) == 0) {
-      kernels::select_nearest_cpu(in.occupancy.view(), g, anchors, 0.3f, 40, sel);
+      kernels::select_nearest_cpu(in.occupancy.view(), g, anchors, 0.3f, 40, sel, 0, &scratch);
     } else {
-      kernels::select_top_cpu(in.occupancy.view(), g, 40, sel);
+      kernels::select_top_cpu(in.occupancy.view(), g, 40, sel, 0, &scratch);
     }
     benchmark::DoNotOptimize(sel.points.data());
   }

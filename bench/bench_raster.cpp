@@ -33,11 +33,13 @@ void label(benchmark::State& state, const kernels::PreparedRaster& p) {
 void BM_raster_cpu(benchmark::State& state) {
   const kernels::RasterScene scene = features::make_benchmark_scene(1);
   kernels::PreparedRaster prepared;
+  kernels::RasterPrepareScratch prepare_scratch;  // kept between steps, as ops::RasterOp keeps them
+  kernels::RasterScratch scan_scratch;
   Tensor out({1, kChannels, 224, 224});
   for (auto _ : state) {
-    kernels::prepare_raster(scene, kernels::kRasterGrid, kChannels, coverage_arg(state), prepared);
+    kernels::prepare_raster(scene, kernels::kRasterGrid, kChannels, coverage_arg(state), prepared, &prepare_scratch);
     out.fill(0.0f);
-    kernels::rasterize_cpu(prepared, out.view());
+    kernels::rasterize_cpu(prepared, out.view(), &scan_scratch);
     benchmark::DoNotOptimize(out.data());
     benchmark::ClobberMemory();
   }
@@ -49,10 +51,11 @@ BENCHMARK(BM_raster_cpu)->Arg(1)->Arg(2)->Arg(4)->ArgName("samples")->Unit(bench
 void BM_raster_cpu_kernel_only(benchmark::State& state) {
   const kernels::PreparedRaster prepared =
       kernels::prepare_raster(features::make_benchmark_scene(1), kernels::kRasterGrid, kChannels, coverage_arg(state));
+  kernels::RasterScratch scan_scratch;
   Tensor out({1, kChannels, 224, 224});
   for (auto _ : state) {
     out.fill(0.0f);
-    kernels::rasterize_cpu(prepared, out.view());
+    kernels::rasterize_cpu(prepared, out.view(), &scan_scratch);
     benchmark::DoNotOptimize(out.data());
     benchmark::ClobberMemory();
   }
@@ -63,8 +66,9 @@ BENCHMARK(BM_raster_cpu_kernel_only)->Arg(1)->Arg(2)->Arg(4)->ArgName("samples")
 void BM_raster_cpu_setup_only(benchmark::State& state) {
   const kernels::RasterScene scene = features::make_benchmark_scene(1);
   kernels::PreparedRaster prepared;
+  kernels::RasterPrepareScratch scratch;
   for (auto _ : state) {
-    kernels::prepare_raster(scene, kernels::kRasterGrid, kChannels, coverage_arg(state), prepared);
+    kernels::prepare_raster(scene, kernels::kRasterGrid, kChannels, coverage_arg(state), prepared, &scratch);
     benchmark::DoNotOptimize(prepared.edges.data());
   }
   label(state, prepared);

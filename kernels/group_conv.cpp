@@ -116,7 +116,7 @@ void group_conv_direct_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF 
 
 namespace {
 
-// One timestep's buffers; a timestep is one parallel_for body, so no two threads share one.
+// The buffers of one timestep's convolution, reused for the next timestep of its chunk.
 struct StepBuffers {
   std::vector<Run> runs;
   std::vector<Tap> taps;
@@ -128,7 +128,7 @@ struct StepBuffers {
 }  // namespace
 
 struct GroupConvScratch::Buffers {
-  std::vector<StepBuffers> steps;
+  std::vector<StepBuffers> sets;  // [chunks]
 };
 GroupConvScratch::GroupConvScratch() : buffers_(std::make_unique<Buffers>()) {}
 GroupConvScratch::~GroupConvScratch() = default;
@@ -139,12 +139,16 @@ void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, in
                     GroupConvScratch* scratch) {
   check_shapes(in, k, out);
   std::optional<GroupConvScratch> local;  // constructed (and allocated) only without the caller's
-  std::vector<StepBuffers>& steps = (scratch ? *scratch : local.emplace()).buffers().steps;
-  if (steps.size() < static_cast<std::size_t>(in.c())) steps.resize(static_cast<std::size_t>(in.c()));
+  std::vector<StepBuffers>& sets = (scratch ? *scratch : local.emplace()).buffers().sets;
+  // One buffer set per chunk of consecutive timesteps, a chunk per thread: each set is
+  // reused step after step while it is in cache, and no two threads share one.
+  const int steps = in.c();
+  const int chunks = std::min(threads > 0 ? threads : default_threads(), steps);
+  if (sets.size() < static_cast<std::size_t>(chunks)) sets.resize(static_cast<std::size_t>(chunks));
   const int h = in.h(), w = in.w(), size = k.h(), r = size / 2;
   const int padded = w + 2 * r;  // zero-padded row: column x of `in` at index x + r
-  parallel_for(in.c(), threads, [&](int t) {
-    auto& [runs, taps, rows, prefix, hi, lo, src, run_w, tap_w] = steps[static_cast<std::size_t>(t)];
+  auto conv_step = [&](int t, StepBuffers& buffers) {
+    auto& [runs, taps, rows, prefix, hi, lo, src, run_w, tap_w] = buffers;
     // At their bounds (a run per kernel row, a tap per weight) at once: the counts change
     // with the heading, and growing them later would allocate in a later step.
     const std::size_t weights = static_cast<std::size_t>(size) * size;
@@ -202,6 +206,11 @@ void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, in
                    src.data(), tap_w.data(), static_cast<int>(src.size()), x0);
       }
     }
+  };
+  parallel_for(chunks, chunks, [&](int c) {
+    const int begin = static_cast<int>(static_cast<long>(steps) * c / chunks);
+    const int end = static_cast<int>(static_cast<long>(steps) * (c + 1) / chunks);
+    for (int t = begin; t < end; ++t) conv_step(t, sets[static_cast<std::size_t>(c)]);
   });
 }
 

@@ -14,9 +14,9 @@ namespace hoplan::kernels {
 // in [1, T, H, W], k [1, T, K, K] (K odd), out [1, T, H, W].
 void group_conv_direct_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out);
 
-// The CPU kernel's working buffers (per timestep: the kernel's decomposition, the padded
-// rows and their prefix sums), owned by the caller and reused between calls: once they
-// have grown to a shape, a call at that shape allocates nothing.
+// The CPU kernel's working buffers (per thread's chunk of timesteps: the kernel's
+// decomposition, the padded rows and their prefix sums), owned by the caller and reused
+// between calls: once they have grown to a shape, a call at that shape allocates nothing.
 class GroupConvScratch {
  public:
   GroupConvScratch();
