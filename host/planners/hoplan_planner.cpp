@@ -206,12 +206,6 @@ void decode_trajectory(const Tensor& trajectory, std::vector<solver::State>& tau
   }
 }
 
-std::vector<solver::State> decode_trajectory(const Tensor& trajectory) {
-  std::vector<solver::State> tau;
-  decode_trajectory(trajectory, tau);
-  return tau;
-}
-
 solver::Trajectory tau_as_plan(const scene::EgoState& ego, const std::vector<solver::State>& tau, double dt) {
   solver::Trajectory t;
   t.states.reserve(tau.size() + 1);
@@ -624,9 +618,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (!init_.map) throw std::logic_error("hoplan planner: compute_trajectory before initialize");
   const scene::Map& map = *init_.map;
   const scene::EgoState& ego = in.ego();
-  // Cleared, not replaced: the record keeps its capacity, so a step allocates nothing for it.
-  report_.stage_seconds.clear();
-  report_.fallback.clear();
+  report_.clear();
   auto last = Clock::now();
   auto stage = [&](const char* name) {
     const auto now = Clock::now();

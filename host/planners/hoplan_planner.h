@@ -152,7 +152,6 @@ void place_on_grid(const Tensor& src, const kernels::GridSpec& src_grid, const k
 
 // tau^ from the trajectory head's [1, T * 3, 1, 1] output (into `tau`: reuses its storage).
 void decode_trajectory(const Tensor& trajectory, std::vector<solver::State>& tau);
-std::vector<solver::State> decode_trajectory(const Tensor& trajectory);
 
 // tau^ itself as a plan (post_solver=0): the ego's state now, then tau^'s knots, each
 // knot's speed its distance from the one before over dt.

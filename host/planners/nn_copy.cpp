@@ -172,7 +172,7 @@ class NnCopyPlanner : public sim::Planner {
     init_ = init;
   }
   sim::Trajectory compute_trajectory(const sim::PlannerInput& in) override {
-    report_.stage_seconds.clear();
+    report_.clear();
     auto t = std::chrono::steady_clock::now();
     const features::FeatureInput fin = history_feature_input(in, init_.route_roadblock_ids, frames_);
     features_.build(*init_.map, fin, raster_);

@@ -36,6 +36,11 @@ struct PlannerInput {
 struct PlannerStepReport {
   std::vector<std::pair<std::string, double>> stage_seconds;
   std::string fallback;
+  // Empties every field but keeps their capacity (a planner step then allocates nothing for it).
+  void clear() {
+    stage_seconds.clear();
+    fallback.clear();
+  }
 };
 
 class Planner {

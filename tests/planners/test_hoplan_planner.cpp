@@ -125,8 +125,10 @@ TEST(HoplanPlanner, GlobalTrajectoryClosedForm) {
 }
 
 TEST(HoplanPlanner, DecodeRejectsAWrongHead) {
-  EXPECT_EQ(decode_trajectory(Tensor({1, 48, 1, 1}, 1.0f)).size(), 16u);
-  EXPECT_THROW(decode_trajectory(Tensor({1, 47, 1, 1}, 1.0f)), std::invalid_argument);
+  std::vector<solver::State> tau;
+  decode_trajectory(Tensor({1, 48, 1, 1}, 1.0f), tau);
+  EXPECT_EQ(tau.size(), 16u);
+  EXPECT_THROW(decode_trajectory(Tensor({1, 47, 1, 1}, 1.0f), tau), std::invalid_argument);
 }
 
 TEST(HoplanPlanner, StaticObjectsAreTheNonAgents) {

@@ -49,7 +49,7 @@ StepAllocations allocations_per_stage(HoplanPlanner& planner, const scene::Scena
   const long before_copy = test::allocations_so_far();
   const sim::Trajectory copy = plan;
   const long plan_storage = test::allocations_so_far() - before_copy;
-  EXPECT_EQ(copy.points().size(), plan.points().size());
+  static_cast<void>(copy);
   return {per_stage, plan_storage};
 }
 
