@@ -5,7 +5,8 @@
 
 Each run directory holds the three challenges' tables (<challenge>_<planner>.csv, as
 `hoplan simulate --challenge all` writes them); prints one markdown row per run: OLS,
-CLS-NR, CLS-R (x100), then CLS-NR's metrics (the scenario means, x100).
+CLS-NR, CLS-R (x100) and their mean (the final score, as the challenge ranked entries),
+then CLS-NR's metrics (the scenario means, x100).
 """
 import csv
 import glob
@@ -35,15 +36,16 @@ def final_row(run, challenge):
 def main(argv):
     if not argv:
         sys.exit(__doc__)
-    print("| row | n | OLS | CLS-NR | CLS-R | " + " | ".join(name for _, name in METRICS) + " |")
-    print("|---|---|---|---|---|" + "---|" * len(METRICS))
+    print("| row | n | final | OLS | CLS-NR | CLS-R | " + " | ".join(name for _, name in METRICS) + " |")
+    print("|---|---|---|---|---|---|" + "---|" * len(METRICS))
     for arg in argv:
         name, sep, run = arg.partition("=")
         if not sep:
             sys.exit(f"table1.py: '{arg}' is not NAME=RUN_DIR")
         rows = {c: final_row(run, c) for c in CHALLENGES}
         n = {c: rows[c][1] for c in CHALLENGES}
-        scores = [f"{100 * float(rows[c][0]['score']):.2f}" for c in CHALLENGES]
+        values = [100 * float(rows[c][0]["score"]) for c in CHALLENGES]
+        scores = [f"{sum(values) / len(values):.2f}"] + [f"{v:.2f}" for v in values]
         nr = rows["closed_loop_nonreactive_agents"][0]
         metrics = [f"{100 * float(nr[k]):.1f}" if nr.get(k) else "-" for k, _ in METRICS]
         print(f"| {name} | {'/'.join(str(n[c]) for c in CHALLENGES)} | " + " | ".join(scores + metrics) + " |")
