@@ -28,7 +28,8 @@ if [ "$action" = judge ]; then
       --out "$suite" --threads 2
   fi
   paper=(--planner-option tracked_occupancy=0 --planner-option object_check=0 --planner-option follow_leads=0
-         --planner-option route_reference=0 --planner-option idm_speed=0 --planner-option map_check_agents=1)
+         --planner-option route_reference=0 --planner-option idm_speed=0 --planner-option speed_choice=0
+         --planner-option map_check_agents=1)
   case "$run" in
     base|perturbation)
       weights=models/ablation/r18-small-$run/model.safetensors

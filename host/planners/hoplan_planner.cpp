@@ -492,6 +492,7 @@ void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   if (!init.map) throw std::invalid_argument("hoplan planner: initialize without a map");
   init_ = init;
   route_.reset();
+  speed_choice_ = 0;
 }
 
 std::string HoplanPlanner::solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound) {
@@ -597,6 +598,23 @@ void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bo
   step_.result.trajectory = follow_lead(step_.result.trajectory, *lead, idm, kKnotDt, in.ego().ax, config_.follow_jerk);
 }
 
+std::string HoplanPlanner::choose_the_speed(const sim::PlannerInput& in, double speed_bound) {
+  const scene::EgoState& ego = in.ego();
+  const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule);
+  drive::IdmParameters idm = config_.idm;
+  const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, in.objects(), lead ? &*lead : nullptr, idm,
+                                          speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, speed_choice_);
+  speed_choice_ = choice.chosen;
+  if (choice.chosen == 0) return {};
+  const SpeedCandidate& plan = choice.candidates.front();
+  const SpeedCandidate& best = choice.candidates[choice.chosen];
+  step_.result.trajectory = best.plan;
+  char text[160];
+  std::snprintf(text, sizeof text, "speed choice: %s (score %.2f; the plan %.2f:%s%s%s)", best.name.c_str(), best.score, plan.score,
+                plan.contact ? " contact" : "", plan.ttc_ok ? "" : " TTC", plan.comfortable ? "" : " comfort");
+  return text;
+}
+
 std::string HoplanPlanner::stop_short_of_collision(const sim::PlannerInput& in) {
   const scene::EgoState& ego = in.ego();
   const auto& knots = step_.result.trajectory.states;
@@ -683,6 +701,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (fallback.empty() && config_.route_reference && lane_arc) notes.push_back(solve_on_lane(ego, speed_bound, *lane_arc));
   if (fallback.empty() && config_.idm_speed && lane_arc) notes.push_back(drive_at_idm_speed(in, speed_bound, *lane_arc));
   if (fallback.empty() && config_.follow_leads) follow_the_lead(in, speed_bound);
+  if (fallback.empty() && config_.speed_choice) notes.push_back(choose_the_speed(in, speed_bound));
   if (fallback.empty()) fallback = stop_short_of_collision(in);
   notes.push_back(fallback);
   for (const std::string& n : notes)
@@ -758,7 +777,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"idm_speed", &c.idm_speed},
                                                      {"map_check_agents", &c.map_check_agents},
                                                      {"tracked_occupancy", &c.tracked_occupancy},
-                                                     {"object_check", &c.object_check}};
+                                                     {"object_check", &c.object_check},
+                                                     {"speed_choice", &c.speed_choice}};
   for (const auto& [name, field] : switches)
     if (key == name) {
       if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option '" + key + "': 0 or 1, got '" + text + "'");
@@ -792,7 +812,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
-                              "idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
+                              "speed_choice, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

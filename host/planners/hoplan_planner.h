@@ -35,6 +35,7 @@
 #include "host/report/png.h"
 #include "host/sim/planner.h"
 #include "host/solver/post_solver.h"
+#include "host/planners/speed_choice.h"
 
 namespace hoplan::planners {
 
@@ -105,6 +106,11 @@ struct HoplanPlannerConfig {
   // The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
   // plan to a stop does not by itself fail ego_is_comfortable (option stop_jerk, 0 = none).
   double stop_jerk = 3.0;
+  // The plan's path driven at the best of a few speeds, scored against the tracked objects
+  // at constant velocity with nuPlan's criteria (speed_choice.h): yields to what crosses
+  // the path and keeps a TTC margin behind a lead, before the stop checks. Off: the paper's.
+  bool speed_choice = true;
+  SpeedChoiceConfig speed_choice_config;
   // A solution that leaves the drivable area is solved again along the route's lane
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
@@ -231,6 +237,7 @@ class HoplanPlanner : public sim::Planner {
   std::string solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc);
   std::string drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc);
   void follow_the_lead(const sim::PlannerInput& in, double speed_bound);
+  std::string choose_the_speed(const sim::PlannerInput& in, double speed_bound);
   std::string stop_short_of_collision(const sim::PlannerInput& in);
 
   HoplanPlannerConfig config_;
@@ -248,6 +255,7 @@ class HoplanPlanner : public sim::Planner {
   Tensor static_nd_;                   // the map's static part for the stop check
   Tensor no_agents_;                   // zeros: the agent term of that merge
   drive::RouteFollower route_;
+  std::size_t speed_choice_ = 0;  // the speed candidate chosen at the step before
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;
@@ -257,7 +265,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed and map_check_agents (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed, speed_choice and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);

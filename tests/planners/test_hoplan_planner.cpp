@@ -283,13 +283,16 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   planners::apply_planner_option(c, "follow_jerk=0");
   planners::apply_planner_option(c, "map_check_agents=1");
   planners::apply_planner_option(c, "idm_speed=0");
+  EXPECT_TRUE(c.speed_choice);
+  planners::apply_planner_option(c, "speed_choice=0");
+  EXPECT_FALSE(c.speed_choice);
   EXPECT_TRUE(c.map_check_agents);
   EXPECT_FALSE(c.idm_speed);
   EXPECT_FALSE(c.follow_leads);
   EXPECT_FALSE(c.route_reference);
   EXPECT_EQ(c.idm.headway, 2.0);
   EXPECT_TRUE(std::isinf(c.follow_jerk));
-  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
+  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "speed_choice=2", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
                           "collision_points=2.5", "collision_points=0", "collision_threshold=1.5", "nonsense=1"})
     EXPECT_THROW(planners::apply_planner_option(c, bad), std::invalid_argument) << bad;
   try {

@@ -1,0 +1,141 @@
+#include "host/planners/speed_choice.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <stdexcept>
+
+#include "host/planners/hoplan_planner.h"
+#include "host/scene/vehicle.h"
+
+namespace hoplan::planners {
+
+namespace {
+
+// A plan's pose and speed at time t, linear between its knots (dt apart; held at the end).
+struct Sample {
+  scene::Pose pose;  // rear axle, global
+  double speed;
+};
+Sample sample_at(const scene::Pose& ego, const std::vector<solver::State>& k, double dt, double t) {
+  const double q = std::clamp(t / dt, 0.0, static_cast<double>(k.size() - 1));
+  const std::size_t i = std::min(static_cast<std::size_t>(q), k.size() - 2);
+  const double u = q - static_cast<double>(i);
+  const solver::State &a = k[i], &b = k[i + 1];
+  const scene::Point g = scene::to_global(ego, scene::Point{a.x + u * (b.x - a.x), a.y + u * (b.y - a.y)});
+  const double heading = ego.heading + a.heading + u * scene::wrap_angle(b.heading - a.heading);
+  return {{g.x, g.y, scene::wrap_angle(heading)}, a.speed + u * (b.speed - a.speed)};
+}
+
+// The ego's footprint at a rear-axle pose, grown `front` ahead and `side` each side.
+std::array<scene::Point, 4> grown_footprint(const scene::Pose& rear_axle, double front, double side) {
+  const auto& v = scene::kPacifica;
+  const scene::Point c = scene::to_global(rear_axle, scene::Point{0.5 * (v.front_length + front - v.rear_length), 0.0});
+  return scene::box_corners({c.x, c.y, rear_axle.heading}, v.length() + front, v.width + 2.0 * side);
+}
+
+std::array<scene::Point, 4> moved_box(const scene::TrackedObject& o, double t) {
+  return scene::box_corners({o.center.x + o.vx * t, o.center.y + o.vy * t, o.center.heading}, o.length, o.width);
+}
+
+// Too far apart to touch: the rear-axle pose's grown box (half diagonal < 3.6 m, centre
+// within 1.5 m of the axle) and the object's; skips the box test for most pairs.
+bool far_apart(const scene::Pose& rear_axle, scene::Point object_centre, const scene::TrackedObject& o) {
+  return std::hypot(object_centre.x - rear_axle.x, object_centre.y - rear_axle.y) > 5.1 + 0.5 * std::hypot(o.length, o.width);
+}
+
+// Metres driven along a plan's knots within the horizon.
+double progress_within(const std::vector<solver::State>& k, double dt, double horizon) {
+  double m = 0.0;
+  for (std::size_t i = 1; i < k.size() && dt * static_cast<double>(i) <= horizon + 1e-9; ++i)
+    m += std::hypot(k[i].x - k[i - 1].x, k[i].y - k[i - 1].y);
+  return m;
+}
+
+}  // namespace
+
+void score_speed_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const scene::TrackedObject> objects, double dt,
+                           double best_progress, const SpeedChoiceConfig& config) {
+  const auto& k = c.plan.states;
+  if (k.size() < 2) throw std::invalid_argument("score_speed_candidate: a plan of fewer than 2 knots");
+  // The objects that count: not behind the ego's rear bumper now (braking does not avoid
+  // a car closing from behind) and not touching the ego already (no speed undoes that).
+  const auto now_box = grown_footprint(ego, config.front, config.side);
+  std::vector<const scene::TrackedObject*> counted;
+  for (const auto& o : objects)
+    if (scene::to_local(ego, o.center.point()).x >= -scene::kPacifica.rear_length && !scene::boxes_overlap(now_box, o.corners()))
+      counted.push_back(&o);
+  c.contact = false;
+  c.ttc_ok = true;
+  const int samples = static_cast<int>(std::lround(config.horizon / config.sample));
+  for (int s = 1; s <= samples && !c.contact; ++s) {
+    const double t = config.sample * s;
+    const Sample e = sample_at(ego, k, dt, t);
+    if (e.speed <= 0.05) continue;  // a stopped ego is not at fault, nor does its TTC count
+    const auto box = grown_footprint(e.pose, config.front, config.side);
+    for (const scene::TrackedObject* o : counted) {
+      const scene::Point at{o->center.x + o->vx * t, o->center.y + o->vy * t};
+      if (far_apart(e.pose, at, *o)) continue;
+      if (scene::to_local(e.pose, at).x <= 0.0) continue;  // not ahead of the ego there
+      if (scene::boxes_overlap(box, moved_box(*o, t))) {
+        c.contact = true;
+        break;
+      }
+    }
+    // nuPlan's TTC: the ego going on at its speed and heading meets a track that lies
+    // within 30 degrees ahead of it, sooner than the bound.
+    for (double tau = 0.1; c.ttc_ok && tau < config.ttc_bound + 1e-9; tau += 0.1) {
+      const scene::Pose ahead{e.pose.x + e.speed * tau * std::cos(e.pose.heading), e.pose.y + e.speed * tau * std::sin(e.pose.heading),
+                              e.pose.heading};
+      const auto fp = scene::footprint(ahead);
+      for (const scene::TrackedObject* o : counted) {
+        const scene::Point at{o->center.x + o->vx * t, o->center.y + o->vy * t};
+        if (far_apart(ahead, scene::Point{o->center.x + o->vx * (t + tau), o->center.y + o->vy * (t + tau)}, *o)) continue;
+        const double bearing = std::atan2(at.y - e.pose.y, at.x - e.pose.x);
+        if (std::abs(scene::wrap_angle(bearing - e.pose.heading)) >= 0.5236) continue;
+        if (scene::boxes_overlap(fp, moved_box(*o, t + tau))) {
+          c.ttc_ok = false;
+          break;
+        }
+      }
+    }
+  }
+  // Comfort: the acceleration between knots within nuPlan's bounds.
+  c.comfortable = true;
+  for (std::size_t i = 0; i + 1 < k.size() && dt * static_cast<double>(i) < config.horizon; ++i) {
+    const double a = (k[i + 1].speed - k[i].speed) / dt;
+    if (a < config.min_accel || a > config.max_accel) c.comfortable = false;
+  }
+  c.progress = progress_within(k, dt, config.horizon);
+  const double share = best_progress > 5.0 ? std::clamp(c.progress / best_progress, 0.0, 1.0) : 1.0;
+  c.score = c.contact ? 0.0 : (5.0 * share + 5.0 * (c.ttc_ok ? 1.0 : 0.0) + 2.0 * (c.comfortable ? 1.0 : 0.0)) / 12.0;
+}
+
+SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
+                         const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
+                         const SpeedChoiceConfig& config, std::size_t previous) {
+  if (plan.states.size() < 2) throw std::invalid_argument("choose_speed: a plan of fewer than 2 knots");
+  SpeedChoice out;
+  out.candidates.push_back({"plan", plan});
+  // No lead: one so far ahead that the IDM drives the free road.
+  const PathLead none{1e9, 0.0, 0.0, 0};
+  for (double f : config.fractions) {
+    drive::IdmParameters p = idm;
+    p.target_velocity = std::max(0.1, f * speed_bound);
+    char name[32];
+    std::snprintf(name, sizeof name, "idm %.1f", f);
+    out.candidates.push_back({name, follow_lead(plan, lead ? *lead : none, p, dt, a0, max_jerk)});
+  }
+  double best_progress = 0.0;
+  for (const auto& c : out.candidates) best_progress = std::max(best_progress, progress_within(c.plan.states, dt, config.horizon));
+  for (auto& c : out.candidates) score_speed_candidate(c, ego, objects, dt, best_progress, config);
+  // The step before's choice holds unless another beats it by the margin (and it has no
+  // contact: then the best one, the plan on ties, as if there were no step before).
+  const bool keep = previous < out.candidates.size() && !out.candidates[previous].contact;
+  out.chosen = keep ? previous : 0;
+  const double margin = keep ? config.switch_margin : 1e-9;
+  for (std::size_t i = 0; i < out.candidates.size(); ++i)
+    if (out.candidates[i].score > out.candidates[out.chosen].score + margin) out.chosen = i;
+  return out;
+}
+
+}  // namespace hoplan::planners

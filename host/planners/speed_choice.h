@@ -1,0 +1,70 @@
+#pragma once
+// Speed choice: hoplan's one path (the network's, the solver's, the rules') driven at a few
+// speeds, each scored against the tracked agents moved at constant velocity with the
+// criteria nuPlan scores a run by (PDM-Closed's idea, applied to the speed along one path
+// instead of to a set of paths). An at-fault contact zeroes a candidate; progress, time to
+// collision and comfort weigh the rest; the best is driven. It is what yields to a car
+// crossing the path (the fast candidates meet it, a slower one lets it pass) and keeps a
+// time-to-collision margin behind a lead, where a stop check only stops.
+#include <cmath>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "host/drive/route_path.h"
+#include "host/scene/scenario.h"
+#include "host/solver/problem.h"
+
+namespace hoplan::planners {
+
+struct PathLead;
+
+struct SpeedChoiceConfig {
+  // The candidates besides the plan itself: the IDM along the plan's path towards these
+  // fractions of the speed bound, behind the lead if there is one, never ahead of the plan
+  // (follow_lead). No stop: when all of them meet something, the stop check after the
+  // choice stops short of it (a stop chosen here stopped at once, however far the contact).
+  std::vector<double> fractions{1.0, 0.8, 0.6, 0.4, 0.2};
+  // Another candidate than the step before's must score this much more to be chosen:
+  // switching speeds from step to step is what fails nuPlan's comfort.
+  double switch_margin = 0.05;
+  double horizon = 4.0;     // s scored (constant velocity is a guess beyond)
+  double sample = 0.1;      // s between scored poses
+  // The contact box: the ego's footprint grown this much ahead and each side (the object
+  // check's margins, so that a chosen candidate also passes that check).
+  double front = 0.5, side = 0.2;
+  double ttc_bound = 0.95;  // s: nuPlan's least acceptable time to collision
+  double ttc_lookahead = 1.0;
+  // nuPlan's comfort bounds on the longitudinal acceleration, m/s^2.
+  double min_accel = -4.05, max_accel = 2.4;
+};
+
+struct SpeedCandidate {
+  std::string name;  // "plan", "idm 0.6"
+  solver::Trajectory plan;
+  bool contact = false, ttc_ok = true, comfortable = true;
+  double progress = 0.0;  // metres in the horizon
+  double score = 0.0;     // in [0, 1]
+};
+
+struct SpeedChoice {
+  std::vector<SpeedCandidate> candidates;  // [0] is the plan as it came
+  std::size_t chosen = 0;
+};
+
+// Scores one candidate (knots dt apart in the ego frame of `ego`, knots[0] = now) against
+// `objects` (the observation now). `best_progress` is the farthest any candidate goes: a
+// candidate's progress term is its share of it.
+void score_speed_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const scene::TrackedObject> objects, double dt,
+                           double best_progress, const SpeedChoiceConfig& config);
+
+// The candidates for `plan` and the best of them (ties keep the earlier: the plan first;
+// `previous`, the index chosen at the step before, is kept unless another beats it by
+// config.switch_margin). When every candidate has a contact the plan stays chosen, for the
+// stop check after it.
+SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
+                         const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
+                         const SpeedChoiceConfig& config = {}, std::size_t previous = 0);
+
+}  // namespace hoplan::planners

@@ -1,0 +1,121 @@
+// The speed choice: on a free road the plan stays as it came; a car crossing the plan's
+// path is let through by a slower candidate; a car that every candidate meets leaves the
+// plan (and the stop check after it) in charge; what lies behind the ego does not count.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "host/planners/hoplan_planner.h"
+#include "host/planners/speed_choice.h"
+
+namespace hoplan::planners {
+namespace {
+
+// A straight plan east at `speed`, knots 0.5 s apart, in the ego frame.
+solver::Trajectory straight_plan(double speed, int n = 16) {
+  solver::Trajectory t;
+  for (int i = 0; i <= n; ++i) t.states.push_back({speed * 0.5 * i, 0.0, 0.0, speed});
+  for (int i = 0; i < n; ++i) t.controls.emplace_back(0.0, 0.0);
+  return t;
+}
+
+scene::TrackedObject car(double x, double y, double heading, double speed) {
+  scene::TrackedObject o;
+  o.type = scene::ObjectType::Vehicle;
+  o.center = {x, y, heading};
+  o.length = 4.5;
+  o.width = 1.8;
+  o.vx = speed * std::cos(heading);
+  o.vy = speed * std::sin(heading);
+  return o;
+}
+
+const scene::Pose kEgo{0.0, 0.0, 0.0};
+
+SpeedChoice choose(const solver::Trajectory& plan, const std::vector<scene::TrackedObject>& objects, std::size_t previous = 0) {
+  drive::IdmParameters idm;
+  const auto lead = lead_on_plan(kEgo, plan.states, objects);  // as the planner passes it
+  return choose_speed(plan, kEgo, 0.0, objects, lead ? &*lead : nullptr, idm, 10.0, 0.5, 3.0, {}, previous);
+}
+
+TEST(SpeedChoice, FreeRoadKeepsThePlan) {
+  const auto plan = straight_plan(10.0);
+  const SpeedChoice c = choose(plan, {});
+  ASSERT_EQ(c.chosen, 0u);
+  const SpeedCandidate& p = c.candidates.front();
+  EXPECT_EQ(p.name, "plan");
+  EXPECT_FALSE(p.contact);
+  EXPECT_TRUE(p.ttc_ok);
+  EXPECT_TRUE(p.comfortable);
+  EXPECT_DOUBLE_EQ(p.progress, 40.0);  // 10 m/s for the 4 s horizon
+  EXPECT_DOUBLE_EQ(p.score, 1.0);
+  // The plan and the five IDM targets; none is ahead of the plan.
+  ASSERT_EQ(c.candidates.size(), 6u);
+  for (const auto& k : c.candidates) EXPECT_LE(k.progress, 40.0 + 1e-9) << k.name;
+  EXPECT_EQ(c.candidates[1].name, "idm 1.0");
+  EXPECT_EQ(c.candidates.back().name, "idm 0.2");
+}
+
+// The step before's choice holds unless beaten by the margin: on the free road the IDM
+// towards the full speed bound (10 m/s, the plan's speed) scores the plan's 1.0 and stays;
+// the IDM towards 2 m/s gives way to the plan, which goes much further.
+TEST(SpeedChoice, KeepsTheStepBeforesChoiceUnlessClearlyBeaten) {
+  const auto plan = straight_plan(10.0);
+  const SpeedChoice held = choose(plan, {}, 1);
+  EXPECT_EQ(held.chosen, 1u);
+  EXPECT_DOUBLE_EQ(held.candidates[1].score, 1.0);
+  const SpeedChoice left = choose(plan, {}, 5);
+  EXPECT_LT(left.candidates[5].score, 1.0 - 0.05);
+  EXPECT_EQ(left.chosen, 0u);
+}
+
+// Closed form: a car heading north at 5 m/s from (30, -14) reaches the plan's lane (its
+// box's y from -1.5 m) at 2.5 s, when the plan's grown box reaches x = 25 + 4.55 > 29.1,
+// the car's near side: contact, score 0. The IDM towards 2 m/s (braking at 3 m/s^2 after
+// a 1 s jerk ramp) is ~20 m on at 2.8 s and ~21.5 m at 3.5 s, when the car has left the
+// lane (y > 2.25 + 1.35): it lets the car pass.
+TEST(SpeedChoice, YieldsToACarCrossingThePath) {
+  const auto plan = straight_plan(10.0);
+  const SpeedChoice c = choose(plan, {car(30.0, -14.0, M_PI / 2, 5.0)});
+  EXPECT_TRUE(c.candidates.front().contact);
+  EXPECT_EQ(c.candidates.front().score, 0.0);
+  ASSERT_NE(c.chosen, 0u);
+  const SpeedCandidate& best = c.candidates[c.chosen];
+  EXPECT_FALSE(best.contact) << best.name;
+  EXPECT_LT(best.progress, 40.0);
+  EXPECT_GT(best.score, 0.5);
+}
+
+// A car coming head-on in the ego's lane at 15 m/s from 25 m meets every candidate within
+// 1 s: nothing to choose, the plan stays for the stop check.
+TEST(SpeedChoice, WhenEveryCandidateMeetsItThePlanStays) {
+  const SpeedChoice c = choose(straight_plan(10.0), {car(25.0, 0.0, M_PI, 15.0)});
+  EXPECT_EQ(c.chosen, 0u);
+  for (const auto& k : c.candidates) EXPECT_TRUE(k.contact) << k.name;
+}
+
+// A faster car closing from behind, and one already touching the ego, do not count.
+TEST(SpeedChoice, WhatIsBehindOrAlreadyTouchingDoesNotCount) {
+  const SpeedChoice c = choose(straight_plan(10.0), {car(-10.0, 0.0, 0.0, 20.0), car(1.5, 1.8, 0.0, 10.0)});
+  EXPECT_EQ(c.chosen, 0u);
+  EXPECT_FALSE(c.candidates.front().contact);
+  EXPECT_DOUBLE_EQ(c.candidates.front().score, 1.0);
+}
+
+// Time to collision: a stopped car 30 m ahead is met by the plan at 10 m/s (contact), and
+// the candidates that follow it with the IDM stop short of it.
+TEST(SpeedChoice, FollowsAStoppedCarAheadInsteadOfMeetingIt) {
+  const SpeedChoice c = choose(straight_plan(10.0), {car(30.0, 0.0, 0.0, 0.0)});
+  EXPECT_TRUE(c.candidates.front().contact);
+  ASSERT_NE(c.chosen, 0u);
+  EXPECT_FALSE(c.candidates[c.chosen].contact);
+}
+
+TEST(SpeedChoice, RejectsAPlanWithoutKnots) {
+  solver::Trajectory one;
+  one.states.push_back({0.0, 0.0, 0.0, 5.0});
+  EXPECT_THROW(choose(one, {}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace hoplan::planners
