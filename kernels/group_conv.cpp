@@ -8,6 +8,7 @@
 #include "kernels/detail/parallel.h"
 
 #include "kernels/detail/simd.h"
+#include "kernels/detail/scratch_impl.h"
 
 namespace hoplan::kernels {
 namespace {
@@ -127,19 +128,16 @@ struct StepBuffers {
 
 }  // namespace
 
-struct GroupConvScratch::Buffers {
+struct GroupConvBuffers {
   std::vector<StepBuffers> sets;  // [chunks]
 };
-GroupConvScratch::GroupConvScratch() : buffers_(std::make_unique<Buffers>()) {}
-GroupConvScratch::~GroupConvScratch() = default;
-GroupConvScratch::GroupConvScratch(GroupConvScratch&&) noexcept = default;
-GroupConvScratch& GroupConvScratch::operator=(GroupConvScratch&&) noexcept = default;
+template class KernelScratch<GroupConvBuffers>;
 
 void group_conv_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF out, int threads,
                     GroupConvScratch* scratch) {
   check_shapes(in, k, out);
-  std::optional<GroupConvScratch> local;  // constructed (and allocated) only without the caller's
-  std::vector<StepBuffers>& sets = (scratch ? *scratch : local.emplace()).buffers().sets;
+  std::optional<GroupConvScratch> local;
+  std::vector<StepBuffers>& sets = buffers_of(scratch, local).sets;
   // One buffer set per chunk of consecutive timesteps, a chunk per thread: each set is
   // reused step after step while it is in cache, and no two threads share one.
   const int steps = in.c();

@@ -6,6 +6,7 @@
 // footprint at (pixel, psi_t) that overlaps in[t].
 #include <memory>
 
+#include "kernels/scratch.h"
 #include "kernels/tensor_view.h"
 
 namespace hoplan::kernels {
@@ -17,18 +18,8 @@ void group_conv_direct_cpu(ConstTensorViewF in, ConstTensorViewF k, TensorViewF 
 // The CPU kernel's working buffers (per thread's chunk of timesteps: the kernel's
 // decomposition, the padded rows and their prefix sums), owned by the caller and reused
 // between calls: once they have grown to a shape, a call at that shape allocates nothing.
-class GroupConvScratch {
- public:
-  GroupConvScratch();
-  ~GroupConvScratch();
-  GroupConvScratch(GroupConvScratch&&) noexcept;
-  GroupConvScratch& operator=(GroupConvScratch&&) noexcept;
-  struct Buffers;
-  Buffers& buffers() { return *buffers_; }
-
- private:
-  std::unique_ptr<Buffers> buffers_;
-};
+struct GroupConvBuffers;
+using GroupConvScratch = KernelScratch<GroupConvBuffers>;
 
 // The CPU kernel. Each kernel row is split into its longest run of equal weights and
 // the remaining taps: a run costs two lookups in the input row's prefix sums whatever

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "kernels/raster.h"
+#include "kernels/detail/scratch_impl.h"
 
 namespace hoplan::kernels {
 
@@ -101,21 +102,18 @@ struct Pending {
 
 }  // namespace
 
-struct RasterScratch::Buffers {
+struct RasterScanBuffers {
   std::vector<Pending> pending;  // sorted by lo_v
   std::vector<ActiveEdge> active;
   std::vector<Event> events;
   std::vector<std::int32_t> counts;  // per pixel column, anti-aliased mode
 };
 
-RasterScratch::RasterScratch() : buffers_(std::make_unique<Buffers>()) {}
-RasterScratch::~RasterScratch() = default;
-RasterScratch::RasterScratch(RasterScratch&&) noexcept = default;
-RasterScratch& RasterScratch::operator=(RasterScratch&&) noexcept = default;
+template class KernelScratch<RasterScanBuffers>;
 
 namespace {
 
-using ScanlineScratch = RasterScratch::Buffers;
+using ScanlineScratch = RasterScanBuffers;
 
 // dst[i] = max(dst[i], value) for i in [0, n): the hard-mode span write.
 inline void fill_max(float* __restrict dst, std::int64_t n, float value) {
@@ -240,8 +238,8 @@ void scan_primitive(const PreparedRaster& pr, const RasterPrimitive& p, TensorVi
 
 void rasterize_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch) {
   check_output(prepared, out);
-  std::optional<RasterScratch> local;  // made only when no scratch is given (it allocates)
-  ScanlineScratch& s = scratch ? scratch->buffers() : local.emplace().buffers();
+  std::optional<RasterScratch> local;
+  ScanlineScratch& s = buffers_of(scratch, local);
   for (const RasterPrimitive& p : prepared.primitives) {
     switch (prepared.samples_per_axis) {
       case 1: scan_primitive<1>(prepared, p, out, s); break;

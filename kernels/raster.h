@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "kernels/grid.h"
+#include "kernels/scratch.h"
 #include "kernels/tensor_view.h"
 
 namespace hoplan::kernels {
@@ -116,18 +117,8 @@ class RasterInputError : public std::invalid_argument {
 
 // Setup's working buffers (a primitive's contour, the clipper's pieces), owned by the
 // caller and reused between calls (none allocated once warm). One per thread.
-class RasterPrepareScratch {
- public:
-  RasterPrepareScratch();
-  ~RasterPrepareScratch();
-  RasterPrepareScratch(RasterPrepareScratch&&) noexcept;
-  RasterPrepareScratch& operator=(RasterPrepareScratch&&) noexcept;
-  struct Buffers;
-  Buffers& buffers() { return *buffers_; }
-
- private:
-  std::unique_ptr<Buffers> buffers_;
-};
+struct RasterPrepareBuffers;
+using RasterPrepareScratch = KernelScratch<RasterPrepareBuffers>;
 
 // Setup: validate, transform, clip and snap. Reuses `out`'s storage; without `scratch`,
 // the working buffers are allocated for this call.
@@ -149,18 +140,8 @@ inline std::int64_t sample_position(int pixel, int i, int samples_per_axis) {
 
 // The CPU scan's working buffers, owned by the caller and reused between calls (none
 // allocated once warm). One per thread.
-class RasterScratch {
- public:
-  RasterScratch();
-  ~RasterScratch();
-  RasterScratch(RasterScratch&&) noexcept;
-  RasterScratch& operator=(RasterScratch&&) noexcept;
-  struct Buffers;
-  Buffers& buffers() { return *buffers_; }
-
- private:
-  std::unique_ptr<Buffers> buffers_;
-};
+struct RasterScanBuffers;
+using RasterScratch = KernelScratch<RasterScanBuffers>;
 
 // The CPU kernel: scanline conversion with exact integer edge stepping, max-combined
 // into `out` (shape [1, channels, rows, cols]). Single-threaded by design: one scene

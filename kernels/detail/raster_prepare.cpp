@@ -1,6 +1,7 @@
 // The raster kernel's setup (both devices): validate the scene, transform it to pixels,
 // clip, offset polylines and boxes into polygons, snap the edges to the fixed-point grid.
 #include "kernels/raster.h"
+#include "kernels/detail/scratch_impl.h"
 
 #include <algorithm>
 #include <cmath>
@@ -223,15 +224,12 @@ void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder
 
 }  // namespace
 
-struct RasterPrepareScratch::Buffers {
+struct RasterPrepareBuffers {
   BuilderScratch builder;
   Contour contour;
   Contour piece;
 };
-RasterPrepareScratch::RasterPrepareScratch() : buffers_(std::make_unique<Buffers>()) {}
-RasterPrepareScratch::~RasterPrepareScratch() = default;
-RasterPrepareScratch::RasterPrepareScratch(RasterPrepareScratch&&) noexcept = default;
-RasterPrepareScratch& RasterPrepareScratch::operator=(RasterPrepareScratch&&) noexcept = default;
+template class KernelScratch<RasterPrepareBuffers>;
 
 void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels, Coverage coverage,
                     PreparedRaster& out, RasterPrepareScratch* scratch_in) {
@@ -253,8 +251,8 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
   out.edges.clear();
   out.primitives.clear();
 
-  std::optional<RasterPrepareScratch> local;  // constructed (and allocated) only without the caller's
-  auto& [scratch, contour, piece] = (scratch_in ? *scratch_in : local.emplace()).buffers();
+  std::optional<RasterPrepareScratch> local;
+  auto& [scratch, contour, piece] = buffers_of(scratch_in, local);
   Builder builder(grid, out, scratch);
   const double inv_res = 1.0 / grid.resolution;
   for (std::size_t i = 0; i < scene.polygons.size(); ++i) {
