@@ -145,13 +145,9 @@ void static_object_scene(std::span<const scene::TrackedObject> objects, const sc
   }
 }
 
-namespace {
-// Behind the ego's rear bumper now: braking does not avoid such an object, so neither the
-// tracked occupancy nor the object check considers it.
 bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o) {
   return scene::to_local(ego, o.center.point()).x < -scene::kPacifica.rear_length;
 }
-}  // namespace
 
 void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid, int steps,
                          double dt, kernels::RasterScene& out) {
@@ -456,10 +452,6 @@ solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& l
 
 std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const std::vector<solver::State>& knots,
                                                 std::span<const scene::TrackedObject> objects, double dt, const ObjectCheck& check) {
-  const auto& v = scene::kPacifica;
-  // The grown footprint as a centre box in the knot's rear-axle frame.
-  const double length = v.length() + check.front, width = v.width + 2.0 * check.side;
-  const double centre = 0.5 * (v.front_length + check.front - v.rear_length);
   const std::size_t last = std::min(knots.size(), static_cast<std::size_t>(check.horizon) + 1);
   // Objects behind the ego now are left out once, not at every knot.
   std::vector<const scene::TrackedObject*> ahead;
@@ -468,8 +460,7 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
   for (std::size_t k = 1; k < last; ++k) {
     const scene::Point at = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
     const scene::Pose knot{at.x, at.y, ego.heading + knots[k].heading};
-    const scene::Point c = scene::to_global(knot, scene::Point{centre, 0.0});
-    const auto ego_box = scene::box_corners(scene::Pose{c.x, c.y, knot.heading}, length, width);
+    const auto ego_box = scene::grown_footprint(knot, check.front, check.side);
     const double t = dt * static_cast<double>(k);
     for (const scene::TrackedObject* o : ahead) {
       const scene::Pose moved{o->center.x + o->vx * t, o->center.y + o->vy * t, o->center.heading};
@@ -601,8 +592,7 @@ void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bo
 std::string HoplanPlanner::choose_the_speed(const sim::PlannerInput& in, double speed_bound) {
   const scene::EgoState& ego = in.ego();
   const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule);
-  drive::IdmParameters idm = config_.idm;
-  const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, in.objects(), lead ? &*lead : nullptr, idm,
+  const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, in.objects(), lead ? &*lead : nullptr, config_.idm,
                                           speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, speed_choice_);
   speed_choice_ = choice.chosen;
   if (choice.chosen == 0) return {};

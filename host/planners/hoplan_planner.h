@@ -48,6 +48,10 @@ inline constexpr kernels::GridSpec kCollisionGrid{280, 224, 0.5, 50.0, 0.0};
 // object that lies ahead of the ego (its centre in front of the knot's rear axle, and not
 // behind the ego's rear bumper now: a car closing from behind is not met by braking).
 // Knots are in the ego frame of `ego` (rear axle), dt apart from knots[0] = now.
+// Behind the ego's rear bumper now: braking does not avoid such an object, so neither the
+// tracked occupancy, the object check nor the speed choice considers it.
+bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o);
+
 struct ObjectCheck {
   double front = 0.5, side = 0.2;  // metres
   int horizon = 8;                 // knots (4 s at 0.5 s): constant velocity is a guess beyond

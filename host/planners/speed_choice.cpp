@@ -26,13 +26,6 @@ Sample sample_at(const scene::Pose& ego, const std::vector<solver::State>& k, do
   return {{g.x, g.y, scene::wrap_angle(heading)}, a.speed + u * (b.speed - a.speed)};
 }
 
-// The ego's footprint at a rear-axle pose, grown `front` ahead and `side` each side.
-std::array<scene::Point, 4> grown_footprint(const scene::Pose& rear_axle, double front, double side) {
-  const auto& v = scene::kPacifica;
-  const scene::Point c = scene::to_global(rear_axle, scene::Point{0.5 * (v.front_length + front - v.rear_length), 0.0});
-  return scene::box_corners({c.x, c.y, rear_axle.heading}, v.length() + front, v.width + 2.0 * side);
-}
-
 std::array<scene::Point, 4> moved_box(const scene::TrackedObject& o, double t) {
   return scene::box_corners({o.center.x + o.vx * t, o.center.y + o.vy * t, o.center.heading}, o.length, o.width);
 }
@@ -51,27 +44,37 @@ double progress_within(const std::vector<solver::State>& k, double dt, double ho
   return m;
 }
 
-}  // namespace
-
-void score_speed_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const scene::TrackedObject> objects, double dt,
-                           double best_progress, const SpeedChoiceConfig& config) {
-  const auto& k = c.plan.states;
-  if (k.size() < 2) throw std::invalid_argument("score_speed_candidate: a plan of fewer than 2 knots");
-  // The objects that count: not behind the ego's rear bumper now (braking does not avoid
-  // a car closing from behind) and not touching the ego already (no speed undoes that).
-  const auto now_box = grown_footprint(ego, config.front, config.side);
+// The objects a candidate is scored against: not behind the ego's rear bumper now (braking
+// does not avoid a car closing from behind) and not touching the ego already (no speed
+// undoes that). The same for every candidate.
+std::vector<const scene::TrackedObject*> counted_objects(const scene::Pose& ego, std::span<const scene::TrackedObject> objects,
+                                                         const SpeedChoiceConfig& config) {
+  const auto now_box = scene::grown_footprint(ego, config.front, config.side);
   std::vector<const scene::TrackedObject*> counted;
   for (const auto& o : objects)
-    if (scene::to_local(ego, o.center.point()).x >= -scene::kPacifica.rear_length && !scene::boxes_overlap(now_box, o.corners()))
-      counted.push_back(&o);
+    if (!behind_ego(ego, o) && !scene::boxes_overlap(now_box, o.corners())) counted.push_back(&o);
+  return counted;
+}
+
+// Scores one candidate (knots dt apart in the ego frame of `ego`, knots[0] = now) against
+// the counted objects. `best_progress` is the farthest any candidate goes: a candidate's
+// progress term is its share of it.
+void score_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const scene::TrackedObject* const> counted, double dt,
+                     double best_progress, const SpeedChoiceConfig& config) {
+  const auto& k = c.plan.states;
   c.contact = false;
   c.ttc_ok = true;
+  // nuPlan's TTC steps: 0.1 s up to the bound.
+  std::vector<double> taus;
+  for (double tau = 0.1; tau < config.ttc_bound + 1e-9; tau += 0.1) taus.push_back(tau);
+  std::vector<std::array<scene::Point, 4>> ahead_boxes(taus.size());
+  std::vector<scene::Pose> ahead(taus.size());
   const int samples = static_cast<int>(std::lround(config.horizon / config.sample));
   for (int s = 1; s <= samples && !c.contact; ++s) {
     const double t = config.sample * s;
     const Sample e = sample_at(ego, k, dt, t);
     if (e.speed <= 0.05) continue;  // a stopped ego is not at fault, nor does its TTC count
-    const auto box = grown_footprint(e.pose, config.front, config.side);
+    const auto box = scene::grown_footprint(e.pose, config.front, config.side);
     for (const scene::TrackedObject* o : counted) {
       const scene::Point at{o->center.x + o->vx * t, o->center.y + o->vy * t};
       if (far_apart(e.pose, at, *o)) continue;
@@ -81,22 +84,23 @@ void score_speed_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<
         break;
       }
     }
+    if (!c.ttc_ok) continue;
     // nuPlan's TTC: the ego going on at its speed and heading meets a track that lies
     // within 30 degrees ahead of it, sooner than the bound.
-    for (double tau = 0.1; c.ttc_ok && tau < config.ttc_bound + 1e-9; tau += 0.1) {
-      const scene::Pose ahead{e.pose.x + e.speed * tau * std::cos(e.pose.heading), e.pose.y + e.speed * tau * std::sin(e.pose.heading),
-                              e.pose.heading};
-      const auto fp = scene::footprint(ahead);
-      for (const scene::TrackedObject* o : counted) {
-        const scene::Point at{o->center.x + o->vx * t, o->center.y + o->vy * t};
-        if (far_apart(ahead, scene::Point{o->center.x + o->vx * (t + tau), o->center.y + o->vy * (t + tau)}, *o)) continue;
-        const double bearing = std::atan2(at.y - e.pose.y, at.x - e.pose.x);
-        if (std::abs(scene::wrap_angle(bearing - e.pose.heading)) >= 0.5236) continue;
-        if (scene::boxes_overlap(fp, moved_box(*o, t + tau))) {
-          c.ttc_ok = false;
-          break;
-        }
+    for (std::size_t j = 0; j < taus.size(); ++j) {
+      const double d = e.speed * taus[j];
+      ahead[j] = {e.pose.x + d * std::cos(e.pose.heading), e.pose.y + d * std::sin(e.pose.heading), e.pose.heading};
+      ahead_boxes[j] = scene::footprint(ahead[j]);
+    }
+    for (const scene::TrackedObject* o : counted) {
+      const scene::Point at{o->center.x + o->vx * t, o->center.y + o->vy * t};
+      if (std::abs(scene::wrap_angle(std::atan2(at.y - e.pose.y, at.x - e.pose.x) - e.pose.heading)) >= 0.5236) continue;
+      for (std::size_t j = 0; j < taus.size() && c.ttc_ok; ++j) {
+        const double tt = t + taus[j];
+        if (far_apart(ahead[j], scene::Point{o->center.x + o->vx * tt, o->center.y + o->vy * tt}, *o)) continue;
+        if (scene::boxes_overlap(ahead_boxes[j], moved_box(*o, tt))) c.ttc_ok = false;
       }
+      if (!c.ttc_ok) break;
     }
   }
   // Comfort: the acceleration between knots within nuPlan's bounds.
@@ -109,6 +113,8 @@ void score_speed_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<
   const double share = best_progress > 5.0 ? std::clamp(c.progress / best_progress, 0.0, 1.0) : 1.0;
   c.score = c.contact ? 0.0 : (5.0 * share + 5.0 * (c.ttc_ok ? 1.0 : 0.0) + 2.0 * (c.comfortable ? 1.0 : 0.0)) / 12.0;
 }
+
+}  // namespace
 
 SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
                          const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
@@ -127,7 +133,8 @@ SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego,
   }
   double best_progress = 0.0;
   for (const auto& c : out.candidates) best_progress = std::max(best_progress, progress_within(c.plan.states, dt, config.horizon));
-  for (auto& c : out.candidates) score_speed_candidate(c, ego, objects, dt, best_progress, config);
+  const auto counted = counted_objects(ego, objects, config);
+  for (auto& c : out.candidates) score_candidate(c, ego, counted, dt, best_progress, config);
   // The step before's choice holds unless another beats it by the margin (and it has no
   // contact: then the best one, the plan on ties, as if there were no step before).
   const bool keep = previous < out.candidates.size() && !out.candidates[previous].contact;

@@ -35,7 +35,6 @@ struct SpeedChoiceConfig {
   // check's margins, so that a chosen candidate also passes that check).
   double front = 0.5, side = 0.2;
   double ttc_bound = 0.95;  // s: nuPlan's least acceptable time to collision
-  double ttc_lookahead = 1.0;
   // nuPlan's comfort bounds on the longitudinal acceleration, m/s^2.
   double min_accel = -4.05, max_accel = 2.4;
 };
@@ -52,12 +51,6 @@ struct SpeedChoice {
   std::vector<SpeedCandidate> candidates;  // [0] is the plan as it came
   std::size_t chosen = 0;
 };
-
-// Scores one candidate (knots dt apart in the ego frame of `ego`, knots[0] = now) against
-// `objects` (the observation now). `best_progress` is the farthest any candidate goes: a
-// candidate's progress term is its share of it.
-void score_speed_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const scene::TrackedObject> objects, double dt,
-                           double best_progress, const SpeedChoiceConfig& config);
 
 // The candidates for `plan` and the best of them (ties keep the earlier: the plan first;
 // `previous`, the index chosen at the step before, is kept unless another beats it by

@@ -36,5 +36,11 @@ inline Pose rear_axle_pose(const Pose& center, const VehicleParameters& v = kPac
 inline std::array<Point, 4> footprint(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
   return box_corners(center_pose(rear_axle, v), v.length(), v.width);
 }
+// The footprint grown `front` metres ahead and `side` metres each side (the planner's
+// checks against other objects keep this margin).
+inline std::array<Point, 4> grown_footprint(const Pose& rear_axle, double front, double side, const VehicleParameters& v = kPacifica) {
+  const Point c = to_global(rear_axle, {0.5 * (v.front_length + front - v.rear_length), 0.0});
+  return box_corners({c.x, c.y, rear_axle.heading}, v.length() + front, v.width + 2.0 * side);
+}
 
 }  // namespace hoplan::scene

@@ -12,6 +12,7 @@
 #include "host/planners/hoplan_planner.h"
 #include "host/eval/runner.h"
 #include "tests/support/log_history.h"
+#include "tests/support/tracked_objects.h"
 
 namespace hoplan::planners {
 namespace {
@@ -431,16 +432,7 @@ TEST(HoplanPlanner, TrackedAgentsMoveAtConstantVelocity) {
 namespace hoplan {
 namespace {
 
-scene::TrackedObject lead_car(double x, double y, double heading, double speed, scene::ObjectType type = scene::ObjectType::Vehicle) {
-  scene::TrackedObject o;
-  o.type = type;
-  o.center = {x, y, heading};
-  o.length = 4.5;
-  o.width = 1.8;
-  o.vx = speed * std::cos(heading);
-  o.vy = speed * std::sin(heading);
-  return o;
-}
+using test::moving_car;
 
 // The lead on a straight plan: the car 30 m ahead in the ego's lane going 5 m/s its way is
 // the lead (arc 30, 5 m/s, half length 2.25); of two, the nearer. Not a lead: a car in the
@@ -451,7 +443,7 @@ TEST(HoplanPlanner, LeadOnPlanIsTheNearestCarOnThePathGoingItsWay) {
   const scene::Pose ego{100.0, 50.0, 0.3};
   auto global = [&](double x, double y, double heading, double speed, scene::ObjectType type = scene::ObjectType::Vehicle) {
     const scene::Point p = scene::to_global(ego, scene::Point{x, y});
-    return lead_car(p.x, p.y, ego.heading + heading, speed, type);
+    return moving_car(p.x, p.y, ego.heading + heading, speed, type);
   };
   const auto knots = straight_knots(10.0);
   const std::vector<scene::TrackedObject> one{global(30.0, 0.0, 0.0, 5.0)};

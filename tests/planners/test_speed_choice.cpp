@@ -7,6 +7,7 @@
 
 #include "host/planners/hoplan_planner.h"
 #include "host/planners/speed_choice.h"
+#include "tests/support/tracked_objects.h"
 
 namespace hoplan::planners {
 namespace {
@@ -19,16 +20,7 @@ solver::Trajectory straight_plan(double speed, int n = 16) {
   return t;
 }
 
-scene::TrackedObject car(double x, double y, double heading, double speed) {
-  scene::TrackedObject o;
-  o.type = scene::ObjectType::Vehicle;
-  o.center = {x, y, heading};
-  o.length = 4.5;
-  o.width = 1.8;
-  o.vx = speed * std::cos(heading);
-  o.vy = speed * std::sin(heading);
-  return o;
-}
+using test::moving_car;
 
 const scene::Pose kEgo{0.0, 0.0, 0.0};
 
@@ -76,7 +68,7 @@ TEST(SpeedChoice, KeepsTheStepBeforesChoiceUnlessClearlyBeaten) {
 // lane (y > 2.25 + 1.35): it lets the car pass.
 TEST(SpeedChoice, YieldsToACarCrossingThePath) {
   const auto plan = straight_plan(10.0);
-  const SpeedChoice c = choose(plan, {car(30.0, -14.0, M_PI / 2, 5.0)});
+  const SpeedChoice c = choose(plan, {moving_car(30.0, -14.0, M_PI / 2, 5.0)});
   EXPECT_TRUE(c.candidates.front().contact);
   EXPECT_EQ(c.candidates.front().score, 0.0);
   ASSERT_NE(c.chosen, 0u);
@@ -89,14 +81,14 @@ TEST(SpeedChoice, YieldsToACarCrossingThePath) {
 // A car coming head-on in the ego's lane at 15 m/s from 25 m meets every candidate within
 // 1 s: nothing to choose, the plan stays for the stop check.
 TEST(SpeedChoice, WhenEveryCandidateMeetsItThePlanStays) {
-  const SpeedChoice c = choose(straight_plan(10.0), {car(25.0, 0.0, M_PI, 15.0)});
+  const SpeedChoice c = choose(straight_plan(10.0), {moving_car(25.0, 0.0, M_PI, 15.0)});
   EXPECT_EQ(c.chosen, 0u);
   for (const auto& k : c.candidates) EXPECT_TRUE(k.contact) << k.name;
 }
 
 // A faster car closing from behind, and one already touching the ego, do not count.
 TEST(SpeedChoice, WhatIsBehindOrAlreadyTouchingDoesNotCount) {
-  const SpeedChoice c = choose(straight_plan(10.0), {car(-10.0, 0.0, 0.0, 20.0), car(1.5, 1.8, 0.0, 10.0)});
+  const SpeedChoice c = choose(straight_plan(10.0), {moving_car(-10.0, 0.0, 0.0, 20.0), moving_car(1.5, 1.8, 0.0, 10.0)});
   EXPECT_EQ(c.chosen, 0u);
   EXPECT_FALSE(c.candidates.front().contact);
   EXPECT_DOUBLE_EQ(c.candidates.front().score, 1.0);
@@ -105,7 +97,7 @@ TEST(SpeedChoice, WhatIsBehindOrAlreadyTouchingDoesNotCount) {
 // Time to collision: a stopped car 30 m ahead is met by the plan at 10 m/s (contact), and
 // the candidates that follow it with the IDM stop short of it.
 TEST(SpeedChoice, FollowsAStoppedCarAheadInsteadOfMeetingIt) {
-  const SpeedChoice c = choose(straight_plan(10.0), {car(30.0, 0.0, 0.0, 0.0)});
+  const SpeedChoice c = choose(straight_plan(10.0), {moving_car(30.0, 0.0, 0.0, 0.0)});
   EXPECT_TRUE(c.candidates.front().contact);
   ASSERT_NE(c.chosen, 0u);
   EXPECT_FALSE(c.candidates[c.chosen].contact);
