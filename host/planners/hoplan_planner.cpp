@@ -484,6 +484,7 @@ void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   init_ = init;
   route_.reset();
   speed_choice_ = 0;
+  offset_choice_ = 0.0;
 }
 
 std::string HoplanPlanner::solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound) {
@@ -527,19 +528,21 @@ std::optional<double> HoplanPlanner::route_arc(const scene::Map& map, const scen
   }
 }
 
-std::size_t HoplanPlanner::map_hit() const {
+std::size_t HoplanPlanner::map_hit() const { return map_hit(step_.result.trajectory.states); }
+
+std::size_t HoplanPlanner::map_hit(const std::vector<solver::State>& knots, std::size_t last) const {
   // Without map_check_agents only the map's static part: the tracked agents are the object
   // check's, and the network's blurred occupancy stays a cost in the solver instead of a
   // wall (a queue's gaps read as occupied).
   const Tensor& checked = config_.map_check_agents ? step_.map.non_drivable : static_nd_;
   const int steps = step_.map.non_drivable.shape()[1];
   const kernels::GridSpec& grid = config_.collision.grid;
-  const auto& knots = step_.result.trajectory.states;
   // More than the ego covers now: an ego already over a route edge (a corner cut) would
   // otherwise read every knot as a collision and stay stopped for good.
   const float now = collision::footprint_overlap(checked, grid, {knots.front(), knots.front()}, steps).front();
   const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
-  const auto density = collision::footprint_overlap(checked, grid, knots, steps);
+  const std::vector<solver::State> checked_knots(knots.begin(), knots.begin() + static_cast<std::ptrdiff_t>(std::min(last, knots.size())));
+  const auto density = collision::footprint_overlap(checked, grid, checked_knots, steps);
   for (std::size_t k = 0; k < density.size(); ++k)
     if (density[k] >= limit) return k + 1;
   return 0;
@@ -592,9 +595,16 @@ void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bo
 std::string HoplanPlanner::choose_the_speed(const sim::PlannerInput& in, double speed_bound) {
   const scene::EgoState& ego = in.ego();
   const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule);
+  // A sideways candidate must keep the road over the scored horizon (the map check's
+  // knots 1..horizon); beyond it the next steps plan again.
+  const std::size_t scored_knots = static_cast<std::size_t>(std::lround(config_.speed_choice_config.horizon / kKnotDt)) + 1;
+  PathOnRoad on_road;
+  if (config_.lateral_choice) on_road = [&](const solver::Trajectory& t) { return map_hit(t.states, scored_knots) == 0; };
   const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, in.objects(), lead ? &*lead : nullptr, config_.idm,
-                                          speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, speed_choice_);
+                                          speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, speed_choice_, on_road,
+                                          offset_choice_);
   speed_choice_ = choice.chosen;
+  offset_choice_ = choice.candidates[choice.chosen].offset;
   if (choice.chosen == 0) return {};
   const SpeedCandidate& plan = choice.candidates.front();
   const SpeedCandidate& best = choice.candidates[choice.chosen];
@@ -768,7 +778,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"map_check_agents", &c.map_check_agents},
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check},
-                                                     {"speed_choice", &c.speed_choice}};
+                                                     {"speed_choice", &c.speed_choice},
+                                                     {"lateral_choice", &c.lateral_choice}};
   for (const auto& [name, field] : switches)
     if (key == name) {
       if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option '" + key + "': 0 or 1, got '" + text + "'");
@@ -802,7 +813,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
-                              "speed_choice, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
+                              "speed_choice, lateral_choice, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

@@ -115,6 +115,11 @@ struct HoplanPlannerConfig {
   // the path and keeps a TTC margin behind a lead, before the stop checks. Off: the paper's.
   bool speed_choice = true;
   SpeedChoiceConfig speed_choice_config;
+  // With the speed choice, the plan's path moved sideways (speed_choice_config.offsets) when
+  // the plan meets a tracked object: a car alongside or a parked car a little into the lane
+  // is passed with a nudge where braking alone meets it. Each sideways path must keep the
+  // road (the map check). Off: speeds only.
+  bool lateral_choice = true;
   // A solution that leaves the drivable area is solved again along the route's lane
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
@@ -232,6 +237,8 @@ class HoplanPlanner : public sim::Planner {
   // The first knot (1..T) at which the current solution collides with the map (its static
   // part, or all of O_nd with map_check_agents); 0: none.
   std::size_t map_hit() const;
+  // The same for any knots, checking the first `last` of them.
+  std::size_t map_hit(const std::vector<solver::State>& knots, std::size_t last = SIZE_MAX) const;
   // hoplan's rules on the current solution, in the order they run; each returns what it
   // did for the step record (empty: nothing). solve_on_lane: a solution off the drivable
   // area solved again along the route's lane (route_reference); drive_at_idm_speed: a
@@ -260,6 +267,7 @@ class HoplanPlanner : public sim::Planner {
   Tensor no_agents_;                   // zeros: the agent term of that merge
   drive::RouteFollower route_;
   std::size_t speed_choice_ = 0;  // the speed candidate chosen at the step before
+  double offset_choice_ = 0.0;    // and its sideways offset (0: none)
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;
@@ -269,7 +277,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed, speed_choice and map_check_agents (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed, speed_choice, lateral_choice and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);

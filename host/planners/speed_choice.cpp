@@ -116,9 +116,28 @@ void score_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const 
 
 }  // namespace
 
+solver::Trajectory shifted_sideways(const solver::Trajectory& plan, double offset, double dt, double blend_s) {
+  if (!(blend_s > 0.0)) throw std::invalid_argument("shifted_sideways: the blend time must be > 0");
+  solver::Trajectory out = plan;
+  auto& k = out.states;
+  for (std::size_t i = 1; i < k.size(); ++i) {
+    const double u = std::min(1.0, dt * static_cast<double>(i) / blend_s), blend = u * u * (3.0 - 2.0 * u);
+    const double h = plan.states[i].heading;
+    k[i].x -= std::sin(h) * offset * blend;
+    k[i].y += std::cos(h) * offset * blend;
+  }
+  // Headings along the moved path, where it moves (a stopped tail keeps the last one).
+  for (std::size_t i = 1; i < k.size(); ++i) {
+    const double dx = k[i].x - k[i - 1].x, dy = k[i].y - k[i - 1].y;
+    if (std::hypot(dx, dy) > 1e-3) k[i].heading = std::atan2(dy, dx);
+    else k[i].heading = k[i - 1].heading;
+  }
+  return out;
+}
+
 SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
                          const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
-                         const SpeedChoiceConfig& config, std::size_t previous) {
+                         const SpeedChoiceConfig& config, std::size_t previous, const PathOnRoad& on_road, double previous_offset) {
   if (plan.states.size() < 2) throw std::invalid_argument("choose_speed: a plan of fewer than 2 knots");
   SpeedChoice out;
   out.candidates.push_back({"plan", plan});
@@ -135,9 +154,32 @@ SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego,
   for (const auto& c : out.candidates) best_progress = std::max(best_progress, progress_within(c.plan.states, dt, config.horizon));
   const auto counted = counted_objects(ego, objects, config);
   for (auto& c : out.candidates) score_candidate(c, ego, counted, dt, best_progress, config);
+  // Sideways only when the plan meets something, and only where the road goes.
+  if (on_road && out.candidates.front().contact)
+    for (double d : config.offsets) {
+      SpeedCandidate c;
+      char name[32];
+      std::snprintf(name, sizeof name, "offset %+.1f", d);
+      c.name = name;
+      c.offset = d;
+      c.plan = shifted_sideways(plan, d, dt, config.offset_blend);
+      if (!on_road(c.plan)) continue;
+      score_candidate(c, ego, counted, dt, best_progress, config);
+      if (!c.contact) c.score = std::max(0.0, c.score - config.offset_cost * std::abs(d));
+      out.candidates.push_back(std::move(c));
+    }
   // The step before's choice holds unless another beats it by the margin (and it has no
-  // contact: then the best one, the plan on ties, as if there were no step before).
-  const bool keep = previous < out.candidates.size() && !out.candidates[previous].contact;
+  // contact: then the best one, the plan on ties, as if there were no step before). A
+  // sideways candidate is found by its offset (which ones are on the road changes from step
+  // to step), and it holds only while the plan scores below it: a nudge that has done its
+  // work gives way.
+  if (previous_offset != 0.0) {
+    previous = out.candidates.size();
+    for (std::size_t i = 0; i < out.candidates.size(); ++i)
+      if (out.candidates[i].offset == previous_offset) previous = i;
+  }
+  const bool keep = previous < out.candidates.size() && !out.candidates[previous].contact &&
+                    (out.candidates[previous].offset == 0.0 || out.candidates.front().score < out.candidates[previous].score);
   out.chosen = keep ? previous : 0;
   const double margin = keep ? config.switch_margin : 1e-9;
   for (std::size_t i = 0; i < out.candidates.size(); ++i)

@@ -7,6 +7,7 @@
 // crossing the path (the fast candidates meet it, a slower one lets it pass) and keeps a
 // time-to-collision margin behind a lead, where a stop check only stops.
 #include <cmath>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -37,11 +38,21 @@ struct SpeedChoiceConfig {
   double ttc_bound = 0.95;  // s: nuPlan's least acceptable time to collision
   // nuPlan's comfort bounds on the longitudinal acceleration, m/s^2.
   double min_accel = -4.05, max_accel = 2.4;
+  // Sideways candidates: the plan's path moved this many metres left (+) or right (-),
+  // blended in over `offset_blend` seconds, at the plan's speeds. They join only when the
+  // plan itself has a contact (a car alongside that braking does not shake off, a parked
+  // car a little into the lane): a plan that only trails a lead too closely is not steered
+  // round it. Each costs offset_cost per metre of offset, so that the plan wins ties and the
+  // smaller nudge wins over the larger. Empty: speeds only.
+  std::vector<double> offsets{-0.5, 0.5, -1.0, 1.0};
+  double offset_blend = 2.0;  // s
+  double offset_cost = 0.02;  // score per metre
 };
 
 struct SpeedCandidate {
-  std::string name;  // "plan", "idm 0.6"
+  std::string name;  // "plan", "idm 0.6", "offset -0.5"
   solver::Trajectory plan;
+  double offset = 0.0;  // metres sideways (left +); 0 for the plan and the IDM candidates
   bool contact = false, ttc_ok = true, comfortable = true;
   double progress = 0.0;  // metres in the horizon
   double score = 0.0;     // in [0, 1]
@@ -52,12 +63,25 @@ struct SpeedChoice {
   std::size_t chosen = 0;
 };
 
+// Whether a candidate's path stays on the road (the planner's map check); the sideways
+// candidates are asked, the others follow the plan's own path.
+using PathOnRoad = std::function<bool(const solver::Trajectory&)>;
+
 // The candidates for `plan` and the best of them (ties keep the earlier: the plan first;
 // `previous`, the index chosen at the step before, is kept unless another beats it by
-// config.switch_margin). When every candidate has a contact the plan stays chosen, for the
-// stop check after it.
+// config.switch_margin; a sideways one, named by `previous_offset` when that is not 0, only
+// while the plan still scores below it). When
+// every candidate has a contact the plan stays chosen, for the stop check after it.
+// Candidates are the plan, the IDM fractions in order, then the offsets that `on_road`
+// accepts (none without it, or when the plan has no contact).
 SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
                          const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
-                         const SpeedChoiceConfig& config = {}, std::size_t previous = 0);
+                         const SpeedChoiceConfig& config = {}, std::size_t previous = 0, const PathOnRoad& on_road = {},
+                         double previous_offset = 0.0);
+
+// `plan`'s path moved `offset` metres to its left (right when negative), along each knot's
+// normal, by smoothstep(t / blend_s): knot 0 stays where the ego is, knots from blend_s on
+// are the whole offset away. Speeds are the plan's; headings follow the moved positions.
+solver::Trajectory shifted_sideways(const solver::Trajectory& plan, double offset, double dt, double blend_s);
 
 }  // namespace hoplan::planners

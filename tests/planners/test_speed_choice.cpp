@@ -103,6 +103,63 @@ TEST(SpeedChoice, FollowsAStoppedCarAheadInsteadOfMeetingIt) {
   EXPECT_FALSE(c.candidates[c.chosen].contact);
 }
 
+// Closed form: moved 1 m left with a 2 s smoothstep, knot k (0.5 s apart) of an eastbound
+// plan is at y = smoothstep(k / 4): 0, 0.15625, 0.5, 0.84375, then 1; x, speeds unchanged.
+TEST(SpeedChoice, ShiftedSidewaysBlendsTheOffsetIn) {
+  const auto plan = straight_plan(10.0);
+  const auto moved = shifted_sideways(plan, 1.0, 0.5, 2.0);
+  ASSERT_EQ(moved.states.size(), plan.states.size());
+  const double y[] = {0.0, 0.15625, 0.5, 0.84375, 1.0, 1.0};
+  for (std::size_t k = 0; k < 6; ++k) {
+    EXPECT_NEAR(moved.states[k].y, y[k], 1e-12) << k;
+    EXPECT_DOUBLE_EQ(moved.states[k].x, plan.states[k].x) << k;
+    EXPECT_DOUBLE_EQ(moved.states[k].speed, 10.0) << k;
+  }
+  EXPECT_NEAR(moved.states[2].heading, std::atan2(0.5 - 0.15625, 5.0), 1e-12);
+  EXPECT_NEAR(moved.states.back().heading, 0.0, 1e-12);
+  EXPECT_THROW(shifted_sideways(plan, 1.0, 0.5, 0.0), std::invalid_argument);
+}
+
+// A stopped car 30 m ahead whose right side is 1.3 m left of the plan's centreline (its
+// centre at y = 2.2): the plan's grown box (1.35 m each side) meets it, and so the plan has
+// a contact. The IDM candidates stop behind it (a lead: within the half widths + 0.3 m);
+// 0.5 m to the right passes it (its box then reaches y = 0.85 < 1.3) at full speed and wins,
+// 0.01 below a free road's 1.0 for the nudge. With the right side off the road, the left
+// offsets meet the car and the IDM's stop behind it is chosen.
+TEST(SpeedChoice, NudgesPastAParkedCarALittleIntoTheLane) {
+  const auto plan = straight_plan(10.0);
+  const std::vector<scene::TrackedObject> parked{moving_car(30.0, 2.2, 0.0, 0.0)};
+  const auto lead = lead_on_plan(kEgo, plan.states, parked);
+  ASSERT_TRUE(lead);
+  drive::IdmParameters idm;
+  const PathOnRoad anywhere = [](const solver::Trajectory&) { return true; };
+  const SpeedChoice c = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, 0, anywhere);
+  EXPECT_TRUE(c.candidates.front().contact);
+  ASSERT_EQ(c.candidates.size(), 10u);  // the plan, 5 IDM targets, 4 offsets
+  const SpeedCandidate& best = c.candidates[c.chosen];
+  EXPECT_EQ(best.name, "offset -0.5");
+  EXPECT_DOUBLE_EQ(best.offset, -0.5);
+  EXPECT_FALSE(best.contact);
+  EXPECT_NEAR(best.score, 0.99, 1e-12);
+  EXPECT_TRUE(c.candidates[7].contact) << c.candidates[7].name;  // +0.5: into the car
+
+  const PathOnRoad left_only = [](const solver::Trajectory& t) { return t.states.back().y > 0.0; };
+  const SpeedChoice kerb = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, 0, left_only);
+  ASSERT_EQ(kerb.candidates.size(), 8u);  // the right offsets are off the road
+  const SpeedCandidate& stop = kerb.candidates[kerb.chosen];
+  EXPECT_EQ(stop.offset, 0.0) << stop.name;
+  EXPECT_FALSE(stop.contact) << stop.name;
+  EXPECT_LT(stop.progress, 30.0);
+
+  // The nudge holds while the plan still meets the car; on a free road no offset is even
+  // tried, and the plan takes over.
+  const SpeedChoice held = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, 0, anywhere, -1.0);
+  EXPECT_EQ(held.candidates[held.chosen].offset, -1.0);
+  const SpeedChoice free = choose_speed(plan, kEgo, 0.0, {}, nullptr, idm, 10.0, 0.5, 3.0, {}, 0, anywhere, -0.5);
+  EXPECT_EQ(free.candidates.size(), 6u);
+  EXPECT_EQ(free.chosen, 0u);
+}
+
 TEST(SpeedChoice, RejectsAPlanWithoutKnots) {
   solver::Trajectory one;
   one.states.push_back({0.0, 0.0, 0.0, 5.0});
