@@ -471,6 +471,13 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
   return std::nullopt;
 }
 
+void agents_clear_of_ego(const scene::Pose& ego, std::span<const scene::TrackedObject> objects, std::vector<scene::TrackedObject>& out) {
+  out.clear();
+  const auto box = scene::footprint(ego);
+  for (const auto& o : objects)
+    if (!scene::is_agent(o.type) || !scene::boxes_overlap(box, o.corners())) out.push_back(o);
+}
+
 HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
     : config_(std::move(config)),
       device_(open_device(config_.settings.backend)),
@@ -575,7 +582,7 @@ std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, doubl
   idm.target_velocity = speed_bound;
   const scene::Path& lane = route_.path();
   const auto& knots = step_.result.trajectory.states;
-  const drive::IdmProfile prof = drive::idm_profile(lane, lane_arc, std::max(0.0, ego.vx), drive::objects_within(in.objects(), ego.rear_axle.point(), 40.0),
+  const drive::IdmProfile prof = drive::idm_profile(lane, lane_arc, std::max(0.0, ego.vx), drive::objects_within(others_, ego.rear_axle.point(), 40.0),
                                       drive::red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt, static_cast<int>(knots.size()) - 1);
   const double length = KnotPath(knots).length();
   if (prof.arc.back() <= length + config_.idm_speed_margin) return {};
@@ -585,7 +592,7 @@ std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, doubl
 }
 
 void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bound) {
-  const auto lead = lead_on_plan(in.ego().rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule);
+  const auto lead = lead_on_plan(in.ego().rear_axle, step_.result.trajectory.states, others_, config_.lead_rule);
   if (!lead) return;
   drive::IdmParameters idm = config_.idm;
   idm.target_velocity = speed_bound;  // free road: the speed limit; the plan caps it
@@ -594,13 +601,13 @@ void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bo
 
 std::string HoplanPlanner::choose_the_speed(const sim::PlannerInput& in, double speed_bound) {
   const scene::EgoState& ego = in.ego();
-  const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, in.objects(), config_.lead_rule);
+  const auto lead = lead_on_plan(ego.rear_axle, step_.result.trajectory.states, others_, config_.lead_rule);
   // A sideways candidate must keep the road over the scored horizon (the map check's
   // knots 1..horizon); beyond it the next steps plan again.
   const std::size_t scored_knots = static_cast<std::size_t>(std::lround(config_.speed_choice_config.horizon / kKnotDt)) + 1;
   PathOnRoad on_road;
   if (config_.lateral_choice) on_road = [&](const solver::Trajectory& t) { return map_hit(t.states, scored_knots) == 0; };
-  const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, in.objects(), lead ? &*lead : nullptr, config_.idm,
+  const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, others_, lead ? &*lead : nullptr, config_.idm,
                                           speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, speed_choice_, on_road,
                                           offset_choice_);
   speed_choice_ = choice.chosen;
@@ -621,7 +628,7 @@ std::string HoplanPlanner::stop_short_of_collision(const sim::PlannerInput& in) 
   std::size_t hit = map_hit();
   const char* what = "solution in collision";
   if (config_.object_check)
-    if (const auto o = first_object_contact(ego.rear_axle, knots, in.objects(), kKnotDt, config_.object_check_config); o && (hit == 0 || *o < hit)) {
+    if (const auto o = first_object_contact(ego.rear_axle, knots, others_, kKnotDt, config_.object_check_config); o && (hit == 0 || *o < hit)) {
       hit = *o;
       what = "tracked object ahead";
     }
@@ -662,8 +669,10 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     stage("trajectory");
     return out;
   }
-  // 3. the non-drivable map's terms on the collision grid
+  // 3. the non-drivable map's terms on the collision grid; the agents the rules see
   const kernels::GridSpec& grid = config_.collision.grid;
+  if (config_.drop_overlapping) agents_clear_of_ego(ego.rear_axle, in.objects(), others_);
+  else others_.assign(in.objects().begin(), in.objects().end());
   drivable_scene(map, fin, grid, scene_);
   // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
   collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
@@ -674,7 +683,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     for (float& v : step_.agent.storage()) v = v >= config_.occupancy_cut ? 1.0f : 0.0f;
   if (config_.tracked_occupancy) {
     const int steps = step_.agent.shape()[1];
-    tracked_agent_scene(in.objects(), ego.rear_axle, grid, steps, kKnotDt, scene_);
+    tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
     raster_.run(scene_, grid, steps, kernels::Coverage::AntiAlias2, step_.tracked);
     auto& a = step_.agent.storage();
     const auto& b = step_.tracked.storage();
@@ -779,7 +788,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check},
                                                      {"speed_choice", &c.speed_choice},
-                                                     {"lateral_choice", &c.lateral_choice}};
+                                                     {"lateral_choice", &c.lateral_choice},
+                                                     {"drop_overlapping", &c.drop_overlapping}};
   for (const auto& [name, field] : switches)
     if (key == name) {
       if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option '" + key + "': 0 or 1, got '" + text + "'");
@@ -813,7 +823,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
-                              "speed_choice, lateral_choice, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
+                              "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

@@ -52,6 +52,12 @@ inline constexpr kernels::GridSpec kCollisionGrid{280, 224, 0.5, 50.0, 0.0};
 // tracked occupancy, the object check nor the speed choice considers it.
 bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o);
 
+// The tracked objects less the agents whose box overlaps the ego's footprint now (into
+// `out`, which keeps its storage). In a replayed log such an agent is one the expert was
+// ahead of, passing through a slower ego: no speed or path undoes it, and read as a lead or
+// an obstacle ahead it stops the ego where the log's traffic then runs into it.
+void agents_clear_of_ego(const scene::Pose& ego, std::span<const scene::TrackedObject> objects, std::vector<scene::TrackedObject>& out);
+
 struct ObjectCheck {
   double front = 0.5, side = 0.2;  // metres
   int horizon = 8;                 // knots (4 s at 0.5 s): constant velocity is a guess beyond
@@ -120,6 +126,9 @@ struct HoplanPlannerConfig {
   // is passed with a nudge where braking alone meets it. Each sideways path must keep the
   // road (the map check). Off: speeds only.
   bool lateral_choice = true;
+  // The rules (tracked occupancy, IDM, lead, speed choice, object check) see the agents
+  // clear of the ego (agents_clear_of_ego); off: all of them. The network sees all.
+  bool drop_overlapping = true;
   // A solution that leaves the drivable area is solved again along the route's lane
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
@@ -268,6 +277,7 @@ class HoplanPlanner : public sim::Planner {
   drive::RouteFollower route_;
   std::size_t speed_choice_ = 0;  // the speed candidate chosen at the step before
   double offset_choice_ = 0.0;    // and its sideways offset (0: none)
+  std::vector<scene::TrackedObject> others_;  // the agents the rules see this step
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;
@@ -277,7 +287,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed, speed_choice, lateral_choice and map_check_agents (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed, speed_choice, lateral_choice, drop_overlapping and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);

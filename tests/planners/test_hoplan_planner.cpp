@@ -287,13 +287,19 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   EXPECT_TRUE(c.speed_choice);
   planners::apply_planner_option(c, "speed_choice=0");
   EXPECT_FALSE(c.speed_choice);
+  EXPECT_TRUE(c.lateral_choice);
+  EXPECT_TRUE(c.drop_overlapping);
+  planners::apply_planner_option(c, "lateral_choice=0");
+  planners::apply_planner_option(c, "drop_overlapping=0");
+  EXPECT_FALSE(c.lateral_choice);
+  EXPECT_FALSE(c.drop_overlapping);
   EXPECT_TRUE(c.map_check_agents);
   EXPECT_FALSE(c.idm_speed);
   EXPECT_FALSE(c.follow_leads);
   EXPECT_FALSE(c.route_reference);
   EXPECT_EQ(c.idm.headway, 2.0);
   EXPECT_TRUE(std::isinf(c.follow_jerk));
-  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "speed_choice=2", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
+  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "speed_choice=2", "lateral_choice=0.5", "drop_overlapping=3", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
                           "collision_points=2.5", "collision_points=0", "collision_threshold=1.5", "nonsense=1"})
     EXPECT_THROW(planners::apply_planner_option(c, bad), std::invalid_argument) << bad;
   try {
@@ -357,6 +363,31 @@ TEST(HoplanPlanner, ObjectCheckFindsTheFirstContactAhead) {
   std::vector<scene::TrackedObject> up{car_at(100.0, 70.0, 0.0)};
   up[0].center.heading = M_PI / 2;
   EXPECT_EQ(planners::first_object_contact(north, knots, up, 0.5), std::optional<std::size_t>(6));
+}
+
+// An agent whose box overlaps the ego's footprint now is dropped (the ego's front bumper is
+// 4.049 m ahead of the rear axle: a car centred 6.2 m ahead reaches back to 3.95 m), one
+// clear of it by 0.1 m is kept, and so is a static object in the footprint.
+TEST(HoplanPlanner, AgentsOverlappingTheEgoAreDroppedForTheRules) {
+  const scene::Pose ego{100.0, 50.0, 0.0};
+  auto global = [&](scene::TrackedObject o) {
+    o.center.x += ego.x;
+    o.center.y += ego.y;
+    return o;
+  };
+  std::vector<scene::TrackedObject> objects{global(car_at(6.2, 0.0, 7.0)), global(car_at(6.4, 0.0, 7.0)), global(car_at(1.0, 0.0, 0.0))};
+  objects[2].type = scene::ObjectType::TrafficCone;
+  std::vector<scene::TrackedObject> kept;
+  planners::agents_clear_of_ego(ego, objects, kept);
+  ASSERT_EQ(kept.size(), 2u);
+  EXPECT_DOUBLE_EQ(kept[0].center.x, 106.4);
+  EXPECT_EQ(kept[1].type, scene::ObjectType::TrafficCone);
+  // A car passing through a 2 m/s ego at 7 m/s, its centre 1 m ahead of the rear axle: the
+  // object check, given it, finds a contact at the first knot; it is dropped.
+  const std::vector<scene::TrackedObject> passing{global(car_at(1.0, 0.3, 7.0))};
+  EXPECT_EQ(planners::first_object_contact(ego, straight_knots(2.0), passing, 0.5), std::optional<std::size_t>(1));
+  planners::agents_clear_of_ego(ego, passing, kept);
+  EXPECT_TRUE(kept.empty());
 }
 
 }  // namespace
