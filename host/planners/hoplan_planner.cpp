@@ -492,6 +492,7 @@ void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   route_.reset();
   speed_choice_ = 0;
   offset_choice_ = 0.0;
+  plan_contact_us_ = 0;
 }
 
 std::string HoplanPlanner::solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound) {
@@ -609,9 +610,10 @@ std::string HoplanPlanner::choose_the_speed(const sim::PlannerInput& in, double 
   if (config_.lateral_choice) on_road = [&](const solver::Trajectory& t) { return map_hit(t.states, scored_knots) == 0; };
   const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, others_, lead ? &*lead : nullptr, config_.idm,
                                           speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, speed_choice_, on_road,
-                                          offset_choice_);
+                                          offset_choice_, 1e-6 * static_cast<double>(in.time_us - plan_contact_us_) < config_.speed_choice_config.offset_hold);
   speed_choice_ = choice.chosen;
   offset_choice_ = choice.candidates[choice.chosen].offset;
+  if (choice.candidates.front().contact) plan_contact_us_ = in.time_us;  // the hold's clock
   if (choice.chosen == 0) return {};
   const SpeedCandidate& plan = choice.candidates.front();
   const SpeedCandidate& best = choice.candidates[choice.chosen];

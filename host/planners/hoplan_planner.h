@@ -277,6 +277,7 @@ class HoplanPlanner : public sim::Planner {
   drive::RouteFollower route_;
   std::size_t speed_choice_ = 0;  // the speed candidate chosen at the step before
   double offset_choice_ = 0.0;    // and its sideways offset (0: none)
+  std::int64_t plan_contact_us_ = 0;  // when the plan last met a tracked object
   std::vector<scene::TrackedObject> others_;  // the agents the rules see this step
   sim::PlannerStepReport report_;
   std::string picture_dir_;

@@ -137,7 +137,7 @@ solver::Trajectory shifted_sideways(const solver::Trajectory& plan, double offse
 
 SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
                          const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
-                         const SpeedChoiceConfig& config, std::size_t previous, const PathOnRoad& on_road, double previous_offset) {
+                         const SpeedChoiceConfig& config, std::size_t previous, const PathOnRoad& on_road, double previous_offset, bool hold_offset) {
   if (plan.states.size() < 2) throw std::invalid_argument("choose_speed: a plan of fewer than 2 knots");
   SpeedChoice out;
   out.candidates.push_back({"plan", plan});
@@ -154,8 +154,10 @@ SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego,
   for (const auto& c : out.candidates) best_progress = std::max(best_progress, progress_within(c.plan.states, dt, config.horizon));
   const auto counted = counted_objects(ego, objects, config);
   for (auto& c : out.candidates) score_candidate(c, ego, counted, dt, best_progress, config);
-  // Sideways only when the plan meets something, and only where the road goes.
-  if (on_road && out.candidates.front().contact)
+  // Sideways only when the plan meets something (or a nudge is held), and only where the
+  // road goes.
+  const bool holding = hold_offset && previous_offset != 0.0;
+  if (on_road && (out.candidates.front().contact || holding))
     for (double d : config.offsets) {
       SpeedCandidate c;
       char name[32];
@@ -179,7 +181,7 @@ SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego,
       if (out.candidates[i].offset == previous_offset) previous = i;
   }
   const bool keep = previous < out.candidates.size() && !out.candidates[previous].contact &&
-                    (out.candidates[previous].offset == 0.0 || out.candidates.front().score < out.candidates[previous].score);
+                    (out.candidates[previous].offset == 0.0 || holding || out.candidates.front().score < out.candidates[previous].score);
   out.chosen = keep ? previous : 0;
   const double margin = keep ? config.switch_margin : 1e-9;
   for (std::size_t i = 0; i < out.candidates.size(); ++i)

@@ -47,6 +47,10 @@ struct SpeedChoiceConfig {
   std::vector<double> offsets{-0.5, 0.5, -1.0, 1.0};
   double offset_blend = 2.0;  // s
   double offset_cost = 0.02;  // score per metre
+  // A nudge holds this long after the plan last met something, while it stays clear: the
+  // constant-velocity guess flickers (a car alongside on a curve is met at one step and
+  // not at the next), and a nudge dropped at once drifts back into it.
+  double offset_hold = 2.0;  // s
 };
 
 struct SpeedCandidate {
@@ -70,14 +74,15 @@ using PathOnRoad = std::function<bool(const solver::Trajectory&)>;
 // The candidates for `plan` and the best of them (ties keep the earlier: the plan first;
 // `previous`, the index chosen at the step before, is kept unless another beats it by
 // config.switch_margin; a sideways one, named by `previous_offset` when that is not 0, only
-// while the plan still scores below it). When
+// while the plan still scores below it or `hold_offset`, the caller's config.offset_hold
+// since the plan last met something, has not run out). When
 // every candidate has a contact the plan stays chosen, for the stop check after it.
 // Candidates are the plan, the IDM fractions in order, then the offsets that `on_road`
 // accepts (none without it, or when the plan has no contact).
 SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
                          const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
                          const SpeedChoiceConfig& config = {}, std::size_t previous = 0, const PathOnRoad& on_road = {},
-                         double previous_offset = 0.0);
+                         double previous_offset = 0.0, bool hold_offset = false);
 
 // `plan`'s path moved `offset` metres to its left (right when negative), along each knot's
 // normal, by smoothstep(t / blend_s): knot 0 stays where the ego is, knots from blend_s on

@@ -158,6 +158,11 @@ TEST(SpeedChoice, NudgesPastAParkedCarALittleIntoTheLane) {
   const SpeedChoice free = choose_speed(plan, kEgo, 0.0, {}, nullptr, idm, 10.0, 0.5, 3.0, {}, 0, anywhere, -0.5);
   EXPECT_EQ(free.candidates.size(), 6u);
   EXPECT_EQ(free.chosen, 0u);
+  // Within the caller's hold time the nudge stays on the free road too (0.99 against the
+  // plan's 1.0, inside the switch margin).
+  const SpeedChoice kept = choose_speed(plan, kEgo, 0.0, {}, nullptr, idm, 10.0, 0.5, 3.0, {}, 0, anywhere, -0.5, true);
+  EXPECT_EQ(kept.candidates.size(), 10u);
+  EXPECT_EQ(kept.candidates[kept.chosen].offset, -0.5);
 }
 
 TEST(SpeedChoice, RejectsAPlanWithoutKnots) {
