@@ -67,6 +67,26 @@ struct RasterScene {
     polylines.clear();
     boxes.clear();
   }
+  // Empties the scene but keeps its point lists' storage for take_points(): a scene built
+  // again every step (the planner's, the loader's) then allocates nothing once it has held
+  // its largest view. The kernels never read the spares.
+  void recycle() {
+    for (auto& p : polygons) give_back(std::move(p.points));
+    for (auto& l : polylines) give_back(std::move(l.points));
+    clear();
+  }
+  // An empty point list, with an earlier list's storage when there is one.
+  std::vector<Vec2> take_points() {
+    if (spare_points.empty()) return {};
+    std::vector<Vec2> v = std::move(spare_points.back());
+    spare_points.pop_back();
+    return v;
+  }
+  void give_back(std::vector<Vec2>&& points) {
+    points.clear();
+    spare_points.push_back(std::move(points));
+  }
+  std::vector<std::vector<Vec2>> spare_points;
 };
 
 enum class Coverage : int { Hard = 1, AntiAlias2 = 2, AntiAlias4 = 4 };

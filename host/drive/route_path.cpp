@@ -44,8 +44,9 @@ double start_curvature(const scene::Map& map, MapId id) {
 }
 }  // namespace
 
-MapId locate(const scene::Map& map, const scene::Pose& pose, const std::vector<MapId>& route) {
-  const std::set<MapId> in_route(route.begin(), route.end());
+MapId locate(const scene::Map& map, const scene::Pose& pose, std::span<const MapId> route) {
+  // A route has tens of roadblocks: a scan, where a set would allocate per call.
+  auto in_route = [&](MapId id) { return std::find(route.begin(), route.end(), id) != route.end(); };
   MapId best = 0;
   double best_cost = INFINITY;
   for (scene::Layer layer : {scene::Layer::Lane, scene::Layer::LaneConnector})
@@ -56,7 +57,7 @@ MapId locate(const scene::Map& map, const scene::Pose& pose, const std::vector<M
       const double dh = std::abs(scene::wrap_angle(scene::pose_at(b, pr.arc).heading - pose.heading));
       if (dh > 1.2) continue;
       const bool inside = scene::contains(map.polygon_of(ref), pose.point());
-      const double cost = (inside ? 0.0 : 3.0 + pr.distance) + dh + (in_route.count(roadblock_of(map, id)) ? 0.0 : 5.0);
+      const double cost = (inside ? 0.0 : 3.0 + pr.distance) + dh + (in_route(roadblock_of(map, id)) ? 0.0 : 5.0);
       if (cost < best_cost) best_cost = cost, best = id;
     }
   return best;

@@ -14,7 +14,7 @@ namespace hoplan::drive {
 
 // The lane / connector best matching a pose: containing it (or within 3 m), preferring
 // route members and the smallest heading difference. 0 if none within 10 m.
-scene::MapId locate(const scene::Map& map, const scene::Pose& pose, const std::vector<scene::MapId>& route);
+scene::MapId locate(const scene::Map& map, const scene::Pose& pose, std::span<const scene::MapId> route);
 // Elements from `start` on, at least `min_length` metres (fewer if the road ends).
 std::vector<scene::MapId> route_elements(const scene::Map& map, scene::MapId start, const std::vector<scene::MapId>& route,
                                          double min_length);

@@ -34,36 +34,45 @@ struct EgoFrame {
     const double dx = p.x - pose.x, dy = p.y - pose.y;
     return {c * dx + s * dy, -s * dx + c * dy};
   }
-  std::vector<Point> local(std::span<const Point> pts) const {
-    std::vector<Point> out(pts.size());
+  void local(std::span<const Point> pts, std::vector<Point>& out) const {
+    out.resize(pts.size());
     for (size_t i = 0; i < pts.size(); ++i) out[i] = local(pts[i]);
-    return out;
   }
-  // Long map polygons (a lane runs for hundreds of metres) cut to the view first.
+  // Long map polygons (a lane runs for hundreds of metres) cut to the view first. Every
+  // point list, the intermediate ones too, is one of the scene's spares (take_points), so
+  // a scene rebuilt each step allocates nothing once its spares are large enough.
   void polygon(kernels::RasterScene& out, std::span<const Point> pts, int channel, float value) const {
-    scene::Polygon p = scene::clip_polygon(local(pts), view);
-    if (p.size() >= 3) out.polygons.push_back({std::move(p), channel, value});
+    std::vector<Point> moved = out.take_points(), clipped = out.take_points(), scratch = out.take_points();
+    local(pts, moved);
+    scene::clip_polygon_into(moved, view, clipped, scratch);
+    out.give_back(std::move(moved));
+    out.give_back(std::move(scratch));
+    if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), channel, value});
+    else out.give_back(std::move(clipped));
   }
   void polyline(kernels::RasterScene& out, std::span<const Point> pts, double width, int channel, float value) const {
-    for (auto& run : scene::clip_polyline(local(pts), view)) out.polylines.push_back({std::move(run), width, channel, value});
+    std::vector<Point> moved = out.take_points();
+    local(pts, moved);
+    scene::for_each_clipped_run(moved, view, [&](std::span<const Point> run) {
+      std::vector<Point> v = out.take_points();
+      v.assign(run.begin(), run.end());
+      out.polylines.push_back({std::move(v), width, channel, value});
+    });
+    out.give_back(std::move(moved));
   }
 };
 
-// The frame's light status per lane connector.
-using LightMap = std::unordered_map<scene::MapId, scene::LightStatus>;
-LightMap light_map(const scene::Frame& fr) {
-  LightMap light;
-  for (const auto& l : fr.lights) light[l.lane_connector_id] = l.status;
-  return light;
-}
-bool is_red(const LightMap& light, scene::MapId connector) {
-  const auto it = light.find(connector);
-  return it != light.end() && it->second == scene::LightStatus::Red;
+// The light of a lane connector in the frame (the last entry for it, as a map keyed by
+// connector would keep), by a scan: a frame has tens of lights, and the scan allocates nothing.
+bool is_red(std::span<const scene::TrafficLight> lights, scene::MapId connector) {
+  for (std::size_t i = lights.size(); i-- > 0;)
+    if (lights[i].lane_connector_id == connector) return lights[i].status == scene::LightStatus::Red;
+  return false;
 }
 
 // Channel 4: the route's roadblocks, and its roadblock connectors drawn per lane
 // connector leaving out those whose light is red.
-void add_route(const scene::Map& map, const FeatureInput& in, const EgoFrame& f, const scene::Aabb& box, const LightMap& light,
+void add_route(const scene::Map& map, const FeatureInput& in, const EgoFrame& f, const scene::Aabb& box, std::span<const scene::TrafficLight> light,
                kernels::RasterScene& out) {
   for (scene::MapId id : in.route_roadblock_ids) {
     if (const auto* rb = map.roadblock(id)) {
@@ -97,16 +106,23 @@ scene::Aabb map_box(const scene::Pose& ego, const kernels::GridSpec& grid) {
 
 }  // namespace
 
-void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out) {
-  out.clear();
+void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out,
+                        SceneScratch* scratch) {
+  out.recycle();
   if (!in.current) throw std::invalid_argument("features: no current frame");
   const scene::EgoState& ego = in.current->ego;
   for (double v : {ego.rear_axle.x, ego.rear_axle.y, ego.rear_axle.heading, ego.vx, ego.vy})
     if (!std::isfinite(v)) throw std::invalid_argument("features: the ego state at t=" + std::to_string(ego.timestamp_us) + " us is not finite");
   const EgoFrame f = ego_frame(ego.rear_axle, grid);
   const scene::Aabb box = map_box(ego.rear_axle, grid);
-  const LightMap light = light_map(*in.current);
+  const std::span<const scene::TrafficLight> light = in.current->lights;
   const auto& d = map.data();
+  SceneScratch local_scratch;
+  std::vector<scene::MapObjectRef>& refs = (scratch ? *scratch : local_scratch).refs;
+  auto in_box = [&](scene::Layer layer) -> const std::vector<scene::MapObjectRef>& {
+    map.objects_in_box(box, layer, refs);
+    return refs;
+  };
 
   add_ego_box(out);
   // 1: objects, history dimmer.
@@ -121,23 +137,23 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
   add_objects(*in.current, 1.0f, false);
 
   // 2: road map.
-  for (const auto& r : map.objects_in_box(box, scene::Layer::Lane)) f.polygon(out, d.lanes[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.5f);
-  for (const auto& r : map.objects_in_box(box, scene::Layer::LaneConnector))
+  for (const auto& r : in_box(scene::Layer::Lane)) f.polygon(out, d.lanes[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.5f);
+  for (const auto& r : in_box(scene::Layer::LaneConnector))
     if (const auto& c = d.lane_connectors[static_cast<size_t>(r.index)]; c.polygon.size() >= 3)
       f.polygon(out, c.polygon, kChannelRoad, 0.5f);
-  for (const auto& r : map.objects_in_box(box, scene::Layer::Intersection))
+  for (const auto& r : in_box(scene::Layer::Intersection))
     f.polygon(out, d.intersections[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.5f);
-  for (const auto& r : map.objects_in_box(box, scene::Layer::Pudo))
+  for (const auto& r : in_box(scene::Layer::Pudo))
     f.polygon(out, d.pudo[static_cast<size_t>(r.index)].polygon, kChannelRoad, 0.75f);
-  for (const auto& r : map.objects_in_box(box, scene::Layer::Crosswalk))
+  for (const auto& r : in_box(scene::Layer::Crosswalk))
     f.polygon(out, d.crosswalks[static_cast<size_t>(r.index)].polygon, kChannelRoad, 1.0f);
-  for (const auto& r : map.objects_in_box(box, scene::Layer::StopLine))
+  for (const auto& r : in_box(scene::Layer::StopLine))
     f.polygon(out, d.stop_lines[static_cast<size_t>(r.index)].polygon, kChannelRoad, 1.0f);
 
   // 3: baselines, red connectors dimmed.
-  for (const auto& r : map.objects_in_box(box, scene::Layer::Lane))
+  for (const auto& r : in_box(scene::Layer::Lane))
     f.polyline(out, d.lanes[static_cast<size_t>(r.index)].baseline, grid.resolution, kChannelBaselines, 1.0f);
-  for (const auto& r : map.objects_in_box(box, scene::Layer::LaneConnector)) {
+  for (const auto& r : in_box(scene::Layer::LaneConnector)) {
     const auto& c = d.lane_connectors[static_cast<size_t>(r.index)];
     f.polyline(out, c.baseline, grid.resolution, kChannelBaselines, is_red(light, c.id) ? 0.5f : 1.0f);
   }
@@ -149,10 +165,10 @@ void build_raster_scene(const scene::Map& map, const FeatureInput& in, const ker
 }
 
 void build_route_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out) {
-  out.clear();
+  out.recycle();
   if (!in.current) throw std::invalid_argument("features: no current frame");
   const scene::Pose& ego = in.current->ego.rear_axle;
-  add_route(map, in, ego_frame(ego, grid), map_box(ego, grid), light_map(*in.current), out);
+  add_route(map, in, ego_frame(ego, grid), map_box(ego, grid), in.current->lights, out);
 }
 
 void add_ego_box(kernels::RasterScene& out) {
@@ -164,7 +180,7 @@ float speed_value(double speed_mps) { return static_cast<float>(std::min(speed_m
 float speed_value(const FeatureInput& in) { return speed_value(in.current->ego.speed()); }
 
 void FeatureBuilder::build(const scene::Map& map, const FeatureInput& in, Tensor& out) {
-  build_raster_scene(map, in, grid_, scene_);
+  build_raster_scene(map, in, grid_, scene_, &scratch_);
   op_.run(scene_, grid_, kRasterChannels, coverage_, out);
   // Channel 5: a constant plane needs no coverage test.
   const float v = speed_value(in);

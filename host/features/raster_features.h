@@ -42,8 +42,15 @@ FeatureInput feature_input(const scene::Scenario& scenario, int iteration);
 inline constexpr double kHistoryStepS = 0.5;
 inline constexpr int kHistorySteps = 4;
 
-// The primitives of channels 0-4, in the ego frame, clipped to the grid's reach.
-void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out);
+// Reused storage for build_raster_scene's map queries (a FeatureBuilder keeps one).
+struct SceneScratch {
+  std::vector<scene::MapObjectRef> refs;
+};
+
+// The primitives of channels 0-4, in the ego frame, clipped to the grid's reach. `out` is
+// recycled (RasterScene::recycle), not freed, so its point lists are reused.
+void build_raster_scene(const scene::Map& map, const FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out,
+                        SceneScratch* scratch = nullptr);
 
 // Channel 4's primitives alone (the route's roadblocks and the lane connectors of its
 // roadblock connectors whose light is not red), in the ego frame, clipped to `grid`.
@@ -70,6 +77,7 @@ class FeatureBuilder {
   kernels::GridSpec grid_;
   kernels::Coverage coverage_;
   kernels::RasterScene scene_;
+  SceneScratch scratch_;
 };
 
 }  // namespace hoplan::features

@@ -89,29 +89,40 @@ collision::CollisionMapConfig HoplanPlannerConfig::collision_config() {
 
 features::FeatureInput history_feature_input(const sim::PlannerInput& in, std::span<const scene::MapId> route,
                                              std::vector<scene::Frame>& storage) {
+  features::FeatureInput fi;
+  history_feature_input(in, route, storage, fi);
+  return fi;
+}
+
+void history_feature_input(const sim::PlannerInput& in, std::span<const scene::MapId> route, std::vector<scene::Frame>& storage,
+                           features::FeatureInput& fi) {
   if (in.ego_history.empty() || in.observation_history.size() != in.ego_history.size())
     throw std::invalid_argument("hoplan planner: the history buffer is empty or its ego and observation parts differ in length");
   const int per_step = static_cast<int>(std::lround(features::kHistoryStepS / 0.1));
   const int newest = static_cast<int>(in.ego_history.size()) - 1;
-  storage.clear();
-  storage.reserve(1 + features::kHistorySteps);  // pointers into it stay valid
-  scene::Frame& now = storage.emplace_back();
+  int past = 0;
+  while (past < features::kHistorySteps && newest - (past + 1) * per_step >= 0) ++past;
+  // The frames are assigned over the ones already there (their lists keep their storage),
+  // and the vector never grows past its reserve: pointers into it stay valid.
+  storage.reserve(1 + features::kHistorySteps);
+  storage.resize(1 + static_cast<std::size_t>(past));
+  scene::Frame& now = storage[0];
   now.timestamp_us = in.time_us;
   now.ego = in.ego();
-  now.objects = in.objects();
+  now.objects.assign(in.objects().begin(), in.objects().end());
   now.lights.assign(in.traffic_lights.begin(), in.traffic_lights.end());
-  features::FeatureInput fi;
   fi.current = &now;
-  for (int k = 1; k <= features::kHistorySteps && newest - k * per_step >= 0; ++k) {
+  fi.past.clear();
+  for (int k = 1; k <= past; ++k) {
     const auto i = static_cast<std::size_t>(newest - k * per_step);
-    scene::Frame& past = storage.emplace_back();
-    past.timestamp_us = in.ego_history[i].timestamp_us;
-    past.ego = in.ego_history[i];
-    past.objects = in.observation_history[i];
-    fi.past.push_back(&past);
+    scene::Frame& f = storage[static_cast<std::size_t>(k)];
+    f.timestamp_us = in.ego_history[i].timestamp_us;
+    f.ego = in.ego_history[i];
+    f.objects.assign(in.observation_history[i].begin(), in.observation_history[i].end());
+    f.lights.clear();
+    fi.past.push_back(&f);
   }
   fi.route_roadblock_ids = route;
-  return fi;
 }
 
 void drivable_scene(const scene::Map& map, const features::FeatureInput& in, const kernels::GridSpec& grid, kernels::RasterScene& out) {
@@ -119,23 +130,27 @@ void drivable_scene(const scene::Map& map, const features::FeatureInput& in, con
   // The lane or connector the ego is in, whatever its light says (a red connector the ego
   // is already in must not trap it) and wherever the route is.
   const scene::Pose& ego = in.current->ego.rear_axle;
-  const std::vector<scene::MapId> route(in.route_roadblock_ids.begin(), in.route_roadblock_ids.end());
-  if (const scene::MapId here = drive::locate(map, ego, route); here != 0) {
+  if (const scene::MapId here = drive::locate(map, ego, in.route_roadblock_ids); here != 0) {
     const scene::Polygon* poly = nullptr;
     if (const auto* lane = map.lane(here)) poly = &lane->polygon;
     else if (const auto* c = map.lane_connector(here); c && c->polygon.size() >= 3) poly = &c->polygon;
     if (poly) {
-      std::vector<scene::Point> local(poly->size());
+      // The scene's spare point lists (RasterScene::take_points): nothing allocated per step.
+      std::vector<scene::Point> local = out.take_points(), clipped = out.take_points(), scratch = out.take_points();
+      local.resize(poly->size());
       for (std::size_t i = 0; i < poly->size(); ++i) local[i] = scene::to_local(ego, (*poly)[i]);
-      scene::Polygon clipped = scene::clip_polygon(local, grid_view(grid, 2.0));
+      scene::clip_polygon_into(local, grid_view(grid, 2.0), clipped, scratch);
+      out.give_back(std::move(local));
+      out.give_back(std::move(scratch));
       if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), 0, 1.0f});
+      else out.give_back(std::move(clipped));
     }
   }
 }
 
 void static_object_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid,
                          kernels::RasterScene& out) {
-  out.clear();
+  out.recycle();
   const scene::Aabb view = grid_view(grid, 5.0);
   for (const auto& o : objects) {
     if (scene::is_agent(o.type)) continue;
@@ -151,7 +166,7 @@ bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o) {
 
 void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid, int steps,
                          double dt, kernels::RasterScene& out) {
-  out.clear();
+  out.recycle();
   const scene::Aabb view = grid_view(grid, 5.0);
   for (const auto& o : objects) {
     if (!scene::is_agent(o.type)) continue;
@@ -176,7 +191,9 @@ void place_on_grid(const Tensor& src, const kernels::GridSpec& sg, const kernels
   if (std::abs(dr - row_off) > 1e-9 || std::abs(dc - col_off) > 1e-9)
     throw std::invalid_argument("place_on_grid: the grids are not a whole number of pixels apart");
   const int steps = src.shape()[1];
-  dst = Tensor({1, steps, dg.rows, dg.cols}, 0.0f);
+  // Zeroed in place when the shape holds (every step of a planner): no allocation.
+  if (dst.shape() == Shape{1, steps, dg.rows, dg.cols}) std::fill(dst.storage().begin(), dst.storage().end(), 0.0f);
+  else dst = Tensor({1, steps, dg.rows, dg.cols}, 0.0f);
   // Source row r lies at destination row r + row_off.
   const int r0 = std::max(0, row_off), r1 = std::min(dg.rows, sg.rows + row_off);
   const int c0 = std::max(0, col_off), c1 = std::min(dg.cols, sg.cols + col_off);
@@ -654,7 +671,8 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     last = Clock::now();
   };
   // 1. features
-  const features::FeatureInput fin = history_feature_input(in, init_.route_roadblock_ids, frames_);
+  history_feature_input(in, init_.route_roadblock_ids, frames_, fin_);
+  const features::FeatureInput& fin = fin_;
   features_.build(map, fin, step_.raster);
   stage("features");
   // 2. network

@@ -153,6 +153,10 @@ struct HoplanPlannerConfig {
 // features::feature_input takes them from a scenario. Frames are kept in `storage`.
 features::FeatureInput history_feature_input(const sim::PlannerInput& in, std::span<const scene::MapId> route,
                                              std::vector<scene::Frame>& storage);
+// The same into `out`, the frames assigned over those in `storage` (no allocation once
+// their lists are large enough).
+void history_feature_input(const sim::PlannerInput& in, std::span<const scene::MapId> route, std::vector<scene::Frame>& storage,
+                           features::FeatureInput& out);
 
 // Step 3's map terms in the ego frame, clipped to the grid. Drivable for the post-solver
 // is the route as the raster's route channel draws it (its roadblocks, which in nuPlan
@@ -268,6 +272,7 @@ class HoplanPlanner : public sim::Planner {
   ops::CollisionOps collision_ops_;
   sim::PlannerInitialization init_;
   std::vector<scene::Frame> frames_;
+  features::FeatureInput fin_;
   kernels::RasterScene scene_;
   const nn::NetworkOutputs* outputs_ = nullptr;
   StepState step_;

@@ -117,44 +117,37 @@ double polyline_polygon_distance(std::span<const Point> line, std::span<const Po
 }
 
 Polygon clip_polygon(std::span<const Point> polygon, const Aabb& box) {
-  Polygon cur(polygon.begin(), polygon.end()), next;
-  // Clip against x >= x0, x <= x1, y >= y0, y <= y1 in turn.
+  Polygon out, scratch;
+  clip_polygon_into(polygon, box, out, scratch);
+  return out;
+}
+
+void clip_polygon_into(std::span<const Point> polygon, const Aabb& box, Polygon& out, Polygon& scratch) {
+  out.assign(polygon.begin(), polygon.end());
+  // Clip against x >= x0, x <= x1, y >= y0, y <= y1 in turn, out -> scratch, then swapped.
   auto clip = [&](auto inside, auto cut) {
-    next.clear();
-    const size_t n = cur.size();
+    scratch.clear();
+    const size_t n = out.size();
     for (size_t i = 0; i < n; ++i) {
-      const Point a = cur[i], b = cur[(i + 1) % n];
+      const Point a = out[i], b = out[(i + 1) % n];
       const bool ia = inside(a), ib = inside(b);
-      if (ia) next.push_back(a);
-      if (ia != ib) next.push_back(cut(a, b));
+      if (ia) scratch.push_back(a);
+      if (ia != ib) scratch.push_back(cut(a, b));
     }
-    std::swap(cur, next);
+    std::swap(out, scratch);
   };
   auto at_x = [](Point a, Point b, double x) { return Point{x, a.y + (b.y - a.y) * (x - a.x) / (b.x - a.x)}; };
   auto at_y = [](Point a, Point b, double y) { return Point{a.x + (b.x - a.x) * (y - a.y) / (b.y - a.y), y}; };
   clip([&](Point p) { return p.x >= box.x0; }, [&](Point a, Point b) { return at_x(a, b, box.x0); });
-  if (cur.size() >= 3) clip([&](Point p) { return p.x <= box.x1; }, [&](Point a, Point b) { return at_x(a, b, box.x1); });
-  if (cur.size() >= 3) clip([&](Point p) { return p.y >= box.y0; }, [&](Point a, Point b) { return at_y(a, b, box.y0); });
-  if (cur.size() >= 3) clip([&](Point p) { return p.y <= box.y1; }, [&](Point a, Point b) { return at_y(a, b, box.y1); });
-  if (cur.size() < 3) cur.clear();
-  return cur;
+  if (out.size() >= 3) clip([&](Point p) { return p.x <= box.x1; }, [&](Point a, Point b) { return at_x(a, b, box.x1); });
+  if (out.size() >= 3) clip([&](Point p) { return p.y >= box.y0; }, [&](Point a, Point b) { return at_y(a, b, box.y0); });
+  if (out.size() >= 3) clip([&](Point p) { return p.y <= box.y1; }, [&](Point a, Point b) { return at_y(a, b, box.y1); });
+  if (out.size() < 3) out.clear();
 }
 
 std::vector<Polyline> clip_polyline(std::span<const Point> line, const Aabb& box) {
   std::vector<Polyline> runs;
-  Polyline run;
-  for (size_t i = 0; i + 1 < line.size(); ++i) {
-    Aabb seg;
-    seg.add(line[i]), seg.add(line[i + 1]);
-    if (seg.intersects(box)) {
-      if (run.empty()) run.push_back(line[i]);
-      run.push_back(line[i + 1]);
-    } else if (!run.empty()) {
-      runs.push_back(std::move(run));
-      run.clear();
-    }
-  }
-  if (!run.empty()) runs.push_back(std::move(run));
+  for_each_clipped_run(line, box, [&](std::span<const Point> run) { runs.emplace_back(run.begin(), run.end()); });
   return runs;
 }
 

@@ -94,9 +94,29 @@ double polyline_polygon_distance(std::span<const Point> line, std::span<const Po
 
 // Sutherland-Hodgman clip of a polygon to a box (the result may be empty).
 Polygon clip_polygon(std::span<const Point> polygon, const Aabb& box);
+// The same into `out`, with `scratch` for the passes in between: both keep their storage,
+// so a caller that reuses them allocates nothing once they are large enough.
+void clip_polygon_into(std::span<const Point> polygon, const Aabb& box, Polygon& out, Polygon& scratch);
 // The runs of a polyline whose segments meet the box, each run whole (not cut at the
 // box edge: a renderer clips pixels itself; this only drops what cannot be seen).
 std::vector<Polyline> clip_polyline(std::span<const Point> line, const Aabb& box);
+// The same runs, each handed to f as a span of `line` (a run is a stretch of its points).
+template <class F>
+void for_each_clipped_run(std::span<const Point> line, const Aabb& box, F&& f) {
+  std::size_t first = 0, count = 0;  // the run so far: line[first, first + count)
+  for (std::size_t i = 0; i + 1 < line.size(); ++i) {
+    Aabb seg;
+    seg.add(line[i]), seg.add(line[i + 1]);
+    if (seg.intersects(box)) {
+      if (count == 0) first = i, count = 1;
+      ++count;
+    } else if (count > 0) {
+      f(line.subspan(first, count));
+      count = 0;
+    }
+  }
+  if (count > 0) f(line.subspan(first, count));
+}
 
 // Arc-length parametrisation of a polyline.
 double polyline_length(std::span<const Point> line);

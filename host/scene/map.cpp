@@ -147,6 +147,12 @@ std::vector<MapObjectRef> Map::objects_near(Point p, double radius, Layer layer)
 
 std::vector<MapObjectRef> Map::objects_in_box(const Aabb& box, Layer layer) const {
   std::vector<MapObjectRef> out;
+  objects_in_box(box, layer, out);
+  return out;
+}
+
+void Map::objects_in_box(const Aabb& box, Layer layer, std::vector<MapObjectRef>& out) const {
+  out.clear();
   visit_cells(box, [&](size_t cell) {
     for (int e : cells_[cell]) {
       const Entry& en = entries_[static_cast<size_t>(e)];
@@ -156,7 +162,6 @@ std::vector<MapObjectRef> Map::objects_in_box(const Aabb& box, Layer layer) cons
   // An object spanning several cells is met once per cell.
   std::sort(out.begin(), out.end(), [](const MapObjectRef& a, const MapObjectRef& b) { return a.index < b.index; });
   out.erase(std::unique(out.begin(), out.end(), [](const MapObjectRef& a, const MapObjectRef& b) { return a.index == b.index; }), out.end());
-  return out;
 }
 
 std::vector<MapObjectRef> Map::objects_at(Point p, Layer layer) const {

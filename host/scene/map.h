@@ -133,6 +133,8 @@ class Map {
   // Objects of `layer` whose bounding box meets `box` (no exact test: the cheap query
   // feature building uses before clipping to its grid).
   std::vector<MapObjectRef> objects_in_box(const Aabb& box, Layer layer) const;
+  // The same into `out` (cleared first; its storage kept, for a query made every step).
+  void objects_in_box(const Aabb& box, Layer layer, std::vector<MapObjectRef>& out) const;
   // Polygons of `layer` containing p.
   std::vector<MapObjectRef> objects_at(Point p, Layer layer) const;
   bool in_layer(Point p, Layer layer) const { return !objects_at(p, layer).empty(); }

@@ -142,6 +142,47 @@ TEST(RasterFeatures, BadInputIsRejected) {
   EXPECT_THROW(b.build(map, {nullptr, {}, {}}, t), std::invalid_argument);
 }
 
+// A scene built again into a recycled RasterScene (its point lists reused) holds exactly
+// what a fresh scene gets, step after step (the planner's allocation test checks that the
+// reuse allocates nothing).
+TEST(RasterFeatures, ARecycledSceneEqualsAFreshOne) {
+  const synth::Town town = synth::make_town(2);
+  const scene::Map map(town.map);
+  const synth::GeneratedLog g = synth::generate_log(town, map, "starting_left_turn", 0, 2);
+  const auto& frames = g.content.frames;
+  const int k0 = g.content.tags[0].frame;
+  kernels::RasterScene reused;
+  SceneScratch scratch;
+  for (int k : {k0 - 20, k0 - 19, k0 - 18, k0}) {
+    std::vector<const scene::Frame*> past;
+    for (int j = 1; j <= 4; ++j) past.push_back(&frames[static_cast<size_t>(k - 10 * j)]);
+    const FeatureInput in{&frames[static_cast<size_t>(k)], past, g.content.scenes[0].roadblock_ids};
+    kernels::RasterScene fresh;
+    build_raster_scene(map, in, kernels::kRasterGrid, fresh);
+    build_raster_scene(map, in, kernels::kRasterGrid, reused, &scratch);
+    ASSERT_EQ(reused.polygons.size(), fresh.polygons.size()) << k;
+    ASSERT_EQ(reused.polylines.size(), fresh.polylines.size()) << k;
+    ASSERT_EQ(reused.boxes.size(), fresh.boxes.size()) << k;
+    ASSERT_GT(fresh.polygons.size(), 3u);
+    for (size_t i = 0; i < fresh.polygons.size(); ++i) {
+      const auto &a = fresh.polygons[i], &b = reused.polygons[i];
+      ASSERT_EQ(a.points.size(), b.points.size());
+      for (size_t j = 0; j < a.points.size(); ++j) EXPECT_TRUE(a.points[j].x == b.points[j].x && a.points[j].y == b.points[j].y);
+      EXPECT_EQ(a.channel, b.channel);
+      EXPECT_EQ(a.value, b.value);
+    }
+    for (size_t i = 0; i < fresh.polylines.size(); ++i) {
+      ASSERT_EQ(fresh.polylines[i].points.size(), reused.polylines[i].points.size());
+      for (size_t j = 0; j < fresh.polylines[i].points.size(); ++j)
+        EXPECT_TRUE(fresh.polylines[i].points[j].x == reused.polylines[i].points[j].x &&
+                    fresh.polylines[i].points[j].y == reused.polylines[i].points[j].y);
+    }
+  }
+  // The clip's two intermediate lists (the moved points and the pass buffer) went back to
+  // the spares after the last primitive.
+  EXPECT_EQ(reused.spare_points.size(), 2u);
+}
+
 TEST(RasterFeaturesEquivalence, CpuAndGlslAgreeBitForBitOnAGeneratedScenario) {
   HOPLAN_REQUIRE_GL(rt);
   const synth::Town town = synth::make_town(2);
