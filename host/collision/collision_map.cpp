@@ -64,7 +64,7 @@ std::vector<float> footprint_overlap(const CollisionMap& m, const kernels::GridS
   return footprint_overlap(m.non_drivable, grid, knots, m.non_drivable.shape()[1]);
 }
 
-std::vector<float> footprint_overlap(const Tensor& non_drivable, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
+std::vector<float> footprint_overlap(const Tensor& non_drivable, const kernels::GridSpec& grid, std::span<const solver::State> knots,
                                      int steps) {
   const auto& v = scene::kPacifica;
   const int channels = non_drivable.shape()[1];

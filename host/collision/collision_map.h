@@ -7,6 +7,7 @@
 //   5. select the S_o pixels of O^[t] >= theta_o nearest to tau^_t and the S_h highest
 //      heatmap pixels of H[t]: the post-solver's collision and heatmap points.
 // Every step runs on the ComputeDevice of the CollisionOps given (CPU or GL).
+#include <span>
 #include <vector>
 
 #include "host/ops/collision_ops.h"
@@ -71,7 +72,7 @@ std::vector<float> collision_density(const CollisionMap& m, const kernels::GridS
 //              its final plan with this one. Samples off the grid count as free.
 std::vector<float> footprint_overlap(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots);
 // The same over any non-drivable map [1, T, H, W]; with T = 1 every knot reads that one.
-std::vector<float> footprint_overlap(const Tensor& non_drivable, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
+std::vector<float> footprint_overlap(const Tensor& non_drivable, const kernels::GridSpec& grid, std::span<const solver::State> knots,
                                      int steps);
 std::vector<double> non_drivable_clearance(const CollisionMap& m, const kernels::GridSpec& grid, const std::vector<solver::State>& knots,
                                            double cap = 5.0);

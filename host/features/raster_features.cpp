@@ -23,44 +23,28 @@ FeatureInput feature_input(const scene::Scenario& s, int iteration) {
   return in;
 }
 
-namespace {
+void EgoFrame::polygon(kernels::RasterScene& out, std::span<const Point> pts, int channel, float value) const {
+  std::vector<Point> moved = out.take_points(), clipped = out.take_points(), scratch = out.take_points();
+  local(pts, moved);
+  scene::clip_polygon_into(moved, view, clipped, scratch);
+  out.give_back(std::move(moved));
+  out.give_back(std::move(scratch));
+  if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), channel, value});
+  else out.give_back(std::move(clipped));
+}
 
-struct EgoFrame {
-  scene::Pose pose;
-  scene::Aabb view;  // what the grid can see, in the ego frame, with a margin
-  double c = std::cos(pose.heading), s = std::sin(pose.heading);
-  // scene::to_local with the rotation computed once per frame.
-  Point local(Point p) const {
-    const double dx = p.x - pose.x, dy = p.y - pose.y;
-    return {c * dx + s * dy, -s * dx + c * dy};
-  }
-  void local(std::span<const Point> pts, std::vector<Point>& out) const {
-    out.resize(pts.size());
-    for (size_t i = 0; i < pts.size(); ++i) out[i] = local(pts[i]);
-  }
-  // Long map polygons (a lane runs for hundreds of metres) cut to the view first. Every
-  // point list, the intermediate ones too, is one of the scene's spares (take_points), so
-  // a scene rebuilt each step allocates nothing once its spares are large enough.
-  void polygon(kernels::RasterScene& out, std::span<const Point> pts, int channel, float value) const {
-    std::vector<Point> moved = out.take_points(), clipped = out.take_points(), scratch = out.take_points();
-    local(pts, moved);
-    scene::clip_polygon_into(moved, view, clipped, scratch);
-    out.give_back(std::move(moved));
-    out.give_back(std::move(scratch));
-    if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), channel, value});
-    else out.give_back(std::move(clipped));
-  }
-  void polyline(kernels::RasterScene& out, std::span<const Point> pts, double width, int channel, float value) const {
-    std::vector<Point> moved = out.take_points();
-    local(pts, moved);
-    scene::for_each_clipped_run(moved, view, [&](std::span<const Point> run) {
-      std::vector<Point> v = out.take_points();
-      v.assign(run.begin(), run.end());
-      out.polylines.push_back({std::move(v), width, channel, value});
-    });
-    out.give_back(std::move(moved));
-  }
-};
+void EgoFrame::polyline(kernels::RasterScene& out, std::span<const Point> pts, double width, int channel, float value) const {
+  std::vector<Point> moved = out.take_points();
+  local(pts, moved);
+  scene::for_each_clipped_run(moved, view, [&](std::span<const Point> run) {
+    std::vector<Point> v = out.take_points();
+    v.assign(run.begin(), run.end());
+    out.polylines.push_back({std::move(v), width, channel, value});
+  });
+  out.give_back(std::move(moved));
+}
+
+namespace {
 
 // The light of a lane connector in the frame (the last entry for it, as a map keyed by
 // connector would keep), by a scan: a frame has tens of lights, and the scan allocates nothing.

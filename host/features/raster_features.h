@@ -18,6 +18,7 @@
 //   5 ego speed: a constant plane, speed / 30 m/s (clamped to 1)
 // Traffic lights thus reach the network twice (dimmed baselines, the route cut at red
 // connectors) and the solver through the route (see host/collision).
+#include <cmath>
 #include <span>
 #include <vector>
 
@@ -41,6 +42,30 @@ FeatureInput feature_input(const scene::Scenario& scenario, int iteration);
 
 inline constexpr double kHistoryStepS = 0.5;
 inline constexpr int kHistorySteps = 4;
+
+// A pose's frame and what a grid sees in it (ego frame, metres, with a margin): map
+// geometry moved into the frame and cut to the view, into a scene. Every point list, the
+// intermediate ones too, is one of the scene's spares (RasterScene::take_points), so a
+// scene rebuilt each step allocates nothing once its spares are large enough.
+struct EgoFrame {
+  scene::Pose pose;
+  scene::Aabb view;
+  double c = std::cos(pose.heading), s = std::sin(pose.heading);
+  // scene::to_local with the rotation computed once per frame.
+  scene::Point local(scene::Point p) const {
+    const double dx = p.x - pose.x, dy = p.y - pose.y;
+    return {c * dx + s * dy, -s * dx + c * dy};
+  }
+  void local(std::span<const scene::Point> pts, std::vector<scene::Point>& out) const {
+    out.resize(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) out[i] = local(pts[i]);
+  }
+  // A polygon clipped to the view (long lanes run for hundreds of metres); dropped when
+  // nothing of it is seen.
+  void polygon(kernels::RasterScene& out, std::span<const scene::Point> pts, int channel, float value) const;
+  // The runs of a polyline that the view sees.
+  void polyline(kernels::RasterScene& out, std::span<const scene::Point> pts, double width, int channel, float value) const;
+};
 
 // Reused storage for build_raster_scene's map queries (a FeatureBuilder keeps one).
 struct SceneScratch {

@@ -134,17 +134,7 @@ void drivable_scene(const scene::Map& map, const features::FeatureInput& in, con
     const scene::Polygon* poly = nullptr;
     if (const auto* lane = map.lane(here)) poly = &lane->polygon;
     else if (const auto* c = map.lane_connector(here); c && c->polygon.size() >= 3) poly = &c->polygon;
-    if (poly) {
-      // The scene's spare point lists (RasterScene::take_points): nothing allocated per step.
-      std::vector<scene::Point> local = out.take_points(), clipped = out.take_points(), scratch = out.take_points();
-      local.resize(poly->size());
-      for (std::size_t i = 0; i < poly->size(); ++i) local[i] = scene::to_local(ego, (*poly)[i]);
-      scene::clip_polygon_into(local, grid_view(grid, 2.0), clipped, scratch);
-      out.give_back(std::move(local));
-      out.give_back(std::move(scratch));
-      if (clipped.size() >= 3) out.polygons.push_back({std::move(clipped), 0, 1.0f});
-      else out.give_back(std::move(clipped));
-    }
+    if (poly) features::EgoFrame{ego, grid_view(grid, 2.0)}.polygon(out, *poly, 0, 1.0f);
   }
 }
 
@@ -564,10 +554,10 @@ std::size_t HoplanPlanner::map_hit(const std::vector<solver::State>& knots, std:
   const kernels::GridSpec& grid = config_.collision.grid;
   // More than the ego covers now: an ego already over a route edge (a corner cut) would
   // otherwise read every knot as a collision and stay stopped for good.
-  const float now = collision::footprint_overlap(checked, grid, {knots.front(), knots.front()}, steps).front();
+  const solver::State here[2] = {knots.front(), knots.front()};
+  const float now = collision::footprint_overlap(checked, grid, here, steps).front();
   const float limit = config_.collision.collision_threshold + (std::isfinite(now) ? now : 0.0f);
-  const std::vector<solver::State> checked_knots(knots.begin(), knots.begin() + static_cast<std::ptrdiff_t>(std::min(last, knots.size())));
-  const auto density = collision::footprint_overlap(checked, grid, checked_knots, steps);
+  const auto density = collision::footprint_overlap(checked, grid, std::span(knots).first(std::min(last, knots.size())), steps);
   for (std::size_t k = 0; k < density.size(); ++k)
     if (density[k] >= limit) return k + 1;
   return 0;
