@@ -124,11 +124,14 @@ struct HoplanPlannerConfig {
   // With the speed choice, the plan's path moved sideways (speed_choice_config.offsets) when
   // the plan meets a tracked object: a car alongside or a parked car a little into the lane
   // is passed with a nudge where braking alone meets it. Each sideways path must keep the
-  // road (the map check). Off: speeds only.
-  bool lateral_choice = true;
+  // road (the map check). Off (the default): speeds only. Tuned on tune5 (+3 CLS-NR with
+  // drop_overlapping), it did not carry to the judging suites: judge10 CLS-NR -0.5, and on
+  // judge-q2 the two together made two scenarios collide that are clean without them.
+  bool lateral_choice = false;
   // The rules (tracked occupancy, IDM, lead, speed choice, object check) see the agents
-  // clear of the ego (agents_clear_of_ego); off: all of them. The network sees all.
-  bool drop_overlapping = true;
+  // clear of the ego (agents_clear_of_ego); off (the default): all of them. The network sees
+  // all. Off for the same reason as lateral_choice.
+  bool drop_overlapping = false;
   // A solution that leaves the drivable area is solved again along the route's lane
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).

@@ -287,12 +287,12 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   EXPECT_TRUE(c.speed_choice);
   planners::apply_planner_option(c, "speed_choice=0");
   EXPECT_FALSE(c.speed_choice);
-  EXPECT_TRUE(c.lateral_choice);
-  EXPECT_TRUE(c.drop_overlapping);
-  planners::apply_planner_option(c, "lateral_choice=0");
-  planners::apply_planner_option(c, "drop_overlapping=0");
   EXPECT_FALSE(c.lateral_choice);
   EXPECT_FALSE(c.drop_overlapping);
+  planners::apply_planner_option(c, "lateral_choice=1");
+  planners::apply_planner_option(c, "drop_overlapping=1");
+  EXPECT_TRUE(c.lateral_choice);
+  EXPECT_TRUE(c.drop_overlapping);
   EXPECT_TRUE(c.map_check_agents);
   EXPECT_FALSE(c.idm_speed);
   EXPECT_FALSE(c.follow_leads);
