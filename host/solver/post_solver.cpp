@@ -507,6 +507,33 @@ double bound_violation(const Problem& p, const Trajectory& t) {
   return std::max(worst, 0.0);
 }
 
+namespace {
+
+// MUMPS (Debian's sequential build) keeps global state: two calls at once in one process
+// corrupt it ("PB allocation in DMUMPS_LOAD_INIT", a double free when two threads end
+// their solvers together), so every MUMPS call (initialise, solve, and the teardown in
+// the application's destructor) takes this lock.
+std::mutex& mumps_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+// A thread's own Ipopt application; it is destroyed when the thread exits, and that
+// destruction ends its MUMPS instance, so it too happens under the lock.
+struct CachedApplication {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  bool ready = false;
+  CachedApplication() = default;
+  CachedApplication(const CachedApplication&) = delete;
+  CachedApplication& operator=(const CachedApplication&) = delete;
+  ~CachedApplication() {
+    std::lock_guard lock(mumps_mutex());
+    app = nullptr;
+  }
+};
+
+}  // namespace
+
 Result solve(const Problem& p, const SolverOptions& options, const std::optional<Trajectory>& warm_start) {
   Result result;
   const auto t0 = std::chrono::steady_clock::now();
@@ -525,11 +552,10 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   // solve): per-solve options are set on it before each OptimizeTNLP, which reads them.
   // A journal file or the derivative checker get a fresh application of their own.
   const bool dedicated = options.derivative_check || !options.ipopt_output_file.empty();
-  thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> cached;
-  thread_local bool cached_ready = false;
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = dedicated ? IpoptApplicationFactory() : cached;
-  bool initialised = !dedicated && cached_ready;
-  if (!dedicated && Ipopt::IsNull(cached)) app = cached = IpoptApplicationFactory();
+  thread_local CachedApplication cached;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = dedicated ? IpoptApplicationFactory() : cached.app;
+  bool initialised = !dedicated && cached.ready;
+  if (!dedicated && Ipopt::IsNull(cached.app)) app = cached.app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");  // no banner
   if (!options.ipopt_output_file.empty()) {
@@ -553,13 +579,10 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   } else if (!dedicated) {
     app->Options()->SetStringValue("derivative_test", "none");
   }
-  // MUMPS (Debian's sequential build) keeps global state: two solves at once in one
-  // process corrupt it ("PB allocation in DMUMPS_LOAD_INIT"), so solves take turns.
-  static std::mutex mumps;
   if (!initialised) {
-    std::lock_guard lock(mumps);
+    std::lock_guard lock(mumps_mutex());
     initialised = app->Initialize() == Ipopt::Solve_Succeeded;
-    if (!dedicated) cached_ready = initialised;
+    if (!dedicated) cached.ready = initialised;
   }
   if (!initialised) {
     result.status = Status::Fallback;
@@ -568,7 +591,7 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   } else {
     Ipopt::ApplicationReturnStatus st;
     {
-      std::lock_guard lock(mumps);
+      std::lock_guard lock(mumps_mutex());
       nlp->cpu_deadline_ = PostSolverNlp::thread_cpu_seconds() + options.time_limit;
       st = app->OptimizeTNLP(nlp);
     }
@@ -604,6 +627,11 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   if (p.initial.speed > p.bounds.speed) {
     result.message += "; initial speed " + std::to_string(p.initial.speed) + " m/s is above the bound " +
                       std::to_string(p.bounds.speed) + " m/s: speeds are bounded by braking at the limit until below";
+  }
+  if (dedicated) {
+    // Its MUMPS instance ends here: under the lock, like every other MUMPS call.
+    std::lock_guard lock(mumps_mutex());
+    app = nullptr;
   }
   result.objective = objective(p, result.trajectory);
   result.max_dynamics_residual = dynamics_residual(p, result.trajectory);

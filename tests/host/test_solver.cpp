@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <thread>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -383,6 +384,37 @@ TEST(PostSolver, ConcurrentSolvesAgreeWithSequentialOnes) {
         EXPECT_NEAR(concurrent[i].trajectory.states[k].y, sequential[i].trajectory.states[k].y, 1e-9);
     }
   }
+}
+
+TEST(PostSolver, ThreadsEndingTogetherLeaveMumpsIntact) {
+  // Each worker thread keeps its own Ipopt application, torn down when the thread ends;
+  // that teardown is a MUMPS call too. Many short-lived threads ending while others
+  // still solve, some with a dedicated application (a journal file), must neither
+  // crash (a double free in MUMPS under ASan, as CI once saw) nor change a result.
+  const Problem p = arc_problem(6.0, 0.03, 8);
+  SolverOptions o = roomy();
+  const Result sequential = solve(p, o);
+  ASSERT_TRUE(sequential.status == Status::Solved || sequential.status == Status::Acceptable) << sequential.message;
+  const auto dir = std::filesystem::temp_directory_path() / ("hoplan-mumps-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  for (int round = 0; round < 6; ++round) {
+    std::vector<Result> results(8);
+    std::vector<std::thread> threads;
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      threads.emplace_back([&, i] {
+        SolverOptions mine = o;
+        if (i % 4 == 3) mine.ipopt_output_file = (dir / ("journal-" + std::to_string(i) + ".txt")).string();
+        results[i] = solve(p, mine);
+      });
+    }
+    for (auto& t : threads) t.join();
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      ASSERT_EQ(results[i].status, sequential.status) << "thread " << i << ": " << results[i].message;
+      for (std::size_t k = 0; k < sequential.trajectory.states.size(); ++k)
+        ASSERT_NEAR(results[i].trajectory.states[k].x, sequential.trajectory.states[k].x, 1e-9);
+    }
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
