@@ -28,7 +28,7 @@ if [ "$action" = judge ]; then
       --out "$suite" --threads 2
   fi
   paper=(--planner-option tracked_occupancy=0 --planner-option object_check=0 --planner-option follow_leads=0
-         --planner-option route_reference=0 --planner-option idm_speed=0 --planner-option speed_choice=0
+         --planner-option route_reference=0 --planner-option lane_change_gap=0 --planner-option idm_speed=0 --planner-option speed_choice=0
          --planner-option lateral_choice=0 --planner-option drop_overlapping=0 --planner-option map_check_agents=1)
   # (lateral_choice acts only within the speed choice, and drop_overlapping only on the rules
   # switched off above: both are named so that the paper's planner reads off this line.)

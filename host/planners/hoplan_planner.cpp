@@ -502,13 +502,18 @@ void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   plan_contact_us_ = 0;
 }
 
-std::string HoplanPlanner::solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound) {
+std::string HoplanPlanner::solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound,
+                                       bool map_points) {
   solver::Problem& p = step_.problem;
   p.dt = kKnotDt;
   p.initial = {0.0, 0.0, 0.0, std::max(0.0, ego.vx)};
   p.reference = reference;
   p.collision = collision::to_solver_points(step_.map.collision, config_.collision.grid);
   p.heatmap = collision::to_solver_points(step_.map.heatmap, config_.collision.heatmap_grid);
+  if (!map_points) {
+    for (auto& points : p.collision) points.clear();
+    for (auto& points : p.heatmap) points.clear();
+  }
   p.weights = config_.weights;
   p.bounds.speed = speed_bound;
   step_.result = solver::solve(p, config_.solver);
@@ -582,6 +587,28 @@ std::string HoplanPlanner::solve_on_lane(const scene::EgoState& ego, double spee
   step_.problem = std::move(first_problem);
   step_.result = std::move(first_result);
   return {};
+}
+
+std::string HoplanPlanner::keep_lane_for_traffic(const scene::EgoState& ego, double speed_bound, double lane_arc) {
+  const auto conflict = lane_change_conflict(route_.path(), lane_arc, ego.rear_axle, ego.vx, step_.result.trajectory.states, kKnotDt, others_,
+                                             config_.lane_change_gap_rule);
+  if (!conflict) return {};
+  const std::string why = "lane change refused (" + describe(*conflict) + ")";
+  const std::vector<solver::State> lane_ref = snap_to_path(route_.path(), lane_arc, ego.rear_axle, step_.tau);
+  std::swap(step_.map, spare_map_);
+  solver::Problem first_problem = std::move(step_.problem);
+  solver::Result first_result = std::move(step_.result);
+  collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
+                                 lane_ref, step_.map);
+  // The lane alone, without the map's points: the heatmap is the network's wish for the
+  // other lane, and the collision term steers round what is ahead in this one, into the
+  // other lane again. What is ahead is left to the speed rules and the stop checks.
+  const std::string failed = solve_along(lane_ref, ego, speed_bound, false);
+  if (failed.empty()) return why + ": solved along the ego's lane";
+  std::swap(step_.map, spare_map_);
+  step_.problem = std::move(first_problem);
+  step_.result = std::move(first_result);
+  return why + ", but the solve along the ego's lane failed (" + failed + "): the plan kept";
 }
 
 std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc) {
@@ -718,6 +745,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   const std::optional<double> lane_arc = route_arc(map, ego.rear_axle);
   std::vector<std::string> notes;
   if (fallback.empty() && config_.route_reference && lane_arc) notes.push_back(solve_on_lane(ego, speed_bound, *lane_arc));
+  if (fallback.empty() && config_.lane_change_gap && lane_arc) notes.push_back(keep_lane_for_traffic(ego, speed_bound, *lane_arc));
   if (fallback.empty() && config_.idm_speed && lane_arc) notes.push_back(drive_at_idm_speed(in, speed_bound, *lane_arc));
   if (fallback.empty() && config_.follow_leads) follow_the_lead(in, speed_bound);
   if (fallback.empty() && config_.speed_choice) notes.push_back(choose_the_speed(in, speed_bound));
@@ -793,6 +821,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   const std::pair<const char*, bool*> switches[] = {{"post_solver", &c.post_solver},
                                                      {"follow_leads", &c.follow_leads},
                                                      {"route_reference", &c.route_reference},
+                                                     {"lane_change_gap", &c.lane_change_gap},
                                                      {"idm_speed", &c.idm_speed},
                                                      {"map_check_agents", &c.map_check_agents},
                                                      {"tracked_occupancy", &c.tracked_occupancy},
@@ -806,6 +835,11 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
       *field = value == 1.0;
       return;
     }
+  if (key == "lane_gap_time" || key == "lane_gap_near") {
+    if (value > 100.0) throw std::invalid_argument("planner option '" + key + "': in [0, 100], got '" + text + "'");
+    (key == "lane_gap_time" ? c.lane_change_gap_rule.gap_time : c.lane_change_gap_rule.near_behind) = value;
+    return;
+  }
   if (key == "idm_speed_margin") {
     if (value > 100.0) throw std::invalid_argument("planner option 'idm_speed_margin': metres in [0, 100], got '" + text + "'");
     c.idm_speed_margin = value;
@@ -832,7 +866,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, "
+                              "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -35,6 +35,7 @@
 #include "host/report/png.h"
 #include "host/sim/planner.h"
 #include "host/solver/post_solver.h"
+#include "host/planners/lane_change_gap.h"
 #include "host/planners/speed_choice.h"
 
 namespace hoplan::planners {
@@ -136,6 +137,11 @@ struct HoplanPlannerConfig {
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
   bool route_reference = true;
+  // A solution that leaves the ego's lane while a vehicle in the lane it enters is beside
+  // the ego or closing from behind (lane_change_gap.h) is solved again along the ego's lane
+  // (snap_to_path at tau^'s progress): the rules after it look only ahead. Off: the paper's.
+  bool lane_change_gap = true;
+  LaneChangeGapRule lane_change_gap_rule;
   // A solution whose 8 s path is more than idm_speed_margin metres shorter than the IDM
   // would drive along the route's lane (leads, red lights, the speed limit) is driven at the
   // IDM's speed along its own path, then the lane (retime_along): hoplan's addition, as the
@@ -246,7 +252,8 @@ class HoplanPlanner : public sim::Planner {
  private:
   // Step 6 on a reference: fills step_.problem and step_.result; the fallback's reason, or
   // empty when the solver solved it.
-  std::string solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound);
+  // `map_points` false: the reference alone, without the collision and heatmap points.
+  std::string solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound, bool map_points = true);
   // The ego's arc on the route's lane path (route_), planned again as it leaves it; nullopt
   // when the ego is on no lane.
   std::optional<double> route_arc(const scene::Map& map, const scene::Pose& ego);
@@ -262,6 +269,7 @@ class HoplanPlanner : public sim::Planner {
   // speed behind the lead on its path (follow_leads); stop_short_of_collision: the stop
   // checks (map, tracked objects).
   std::string solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc);
+  std::string keep_lane_for_traffic(const scene::EgoState& ego, double speed_bound, double lane_arc);
   std::string drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc);
   void follow_the_lead(const sim::PlannerInput& in, double speed_bound);
   std::string choose_the_speed(const sim::PlannerInput& in, double speed_bound);
@@ -296,7 +304,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, idm_speed, speed_choice, lateral_choice, drop_overlapping and map_check_agents (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);

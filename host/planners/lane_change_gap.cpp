@@ -1,0 +1,85 @@
+#include "host/planners/lane_change_gap.h"
+
+#include <cmath>
+#include <algorithm>
+#include <cstdio>
+#include <limits>
+
+#include "host/scene/vehicle.h"
+
+namespace hoplan::planners {
+
+namespace {
+
+struct LaneCoordinates {
+  double arc, lateral, heading;
+};
+
+// Where p lies along the lane: its arc and signed offset (left +), and the lane's heading
+// there. The ego's lane path starts where the ego's element starts, often a few metres
+// behind it; a point behind that start is placed on the start's tangent, continued back.
+LaneCoordinates lane_coordinates(const scene::Path& lane, double ego_arc, scene::Point p, double back) {
+  const auto proj = lane.project_near(p, ego_arc, back, 20.0);
+  if (proj.arc > 1e-6) return {proj.arc, proj.lateral, lane.heading(proj.arc)};
+  const scene::Pose start = lane.pose(0.0);
+  const scene::Point local = scene::to_local(start, p);
+  return {std::min(local.x, 0.0), local.y, start.heading};
+}
+
+}  // namespace
+
+std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
+                                                       const std::vector<solver::State>& knots, double dt,
+                                                       std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule) {
+  if (lane.length() <= 0.0 || knots.size() < 2) return std::nullopt;
+  // 1. Does the plan leave the lane, and to which side? The farthest knot decides.
+  double farthest = 0.0;
+  for (std::size_t k = 1; k < knots.size() && dt * static_cast<double>(k) <= rule.knots_horizon + 1e-9; ++k) {
+    const scene::Point g = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
+    const double lateral = lane.project_near(g, ego_arc, 5.0, 200.0).lateral;
+    if (std::abs(lateral) > std::abs(farthest)) farthest = lateral;
+  }
+  if (std::abs(farthest) < rule.departure) return std::nullopt;
+  const int side = farthest > 0.0 ? 1 : -1;
+  const double now = lane.project_near(ego.point(), ego_arc, 5.0, 5.0).lateral;
+  if (side * (farthest - now) < rule.outward) return std::nullopt;
+  // 2. Who is in that lane, beside or behind the ego, and how soon does it get here?
+  const double ego_rear = ego_arc - scene::kPacifica.rear_length, ego_front = ego_arc + scene::kPacifica.front_length;
+  std::optional<LaneChangeConflict> worst;
+  double worst_time = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const scene::TrackedObject& o = objects[i];
+    if (o.type != scene::ObjectType::Vehicle && o.type != scene::ObjectType::Bicycle) continue;
+    auto [arc, lateral, lane_heading] = lane_coordinates(lane, ego_arc, o.center.point(), rule.look_behind + o.length);
+    lateral *= side;
+    if (lateral < rule.min_lateral || lateral > rule.max_lateral) continue;
+    if (std::abs(scene::wrap_angle(o.center.heading - lane_heading)) > rule.max_heading) continue;
+    const double front = arc + 0.5 * o.length, back = arc - 0.5 * o.length;
+    if (back > ego_front) continue;  // ahead of the ego: the rules that look ahead see it
+    const double gap = ego_rear - front;
+    if (gap > rule.look_behind) continue;
+    const double along = o.vx * std::cos(lane_heading) + o.vy * std::sin(lane_heading);
+    const double closing = along - std::max(0.0, ego_speed);
+    double time = std::numeric_limits<double>::infinity();
+    if (gap < rule.min_gap) time = 0.0;                                             // alongside
+    else if (closing > 0.0 && gap < closing * rule.gap_time) time = gap / closing;  // closing in
+    else if (gap < rule.near_behind) time = rule.gap_time;                           // close behind
+    if (time < worst_time) {
+      worst_time = time;
+      worst = LaneChangeConflict{i, side, gap, closing, gap < rule.min_gap};
+    }
+  }
+  return worst;
+}
+
+std::string describe(const LaneChangeConflict& c) {
+  char text[160];
+  if (c.alongside)
+    std::snprintf(text, sizeof text, "a vehicle alongside in the lane to the %s", c.side > 0 ? "left" : "right");
+  else
+    std::snprintf(text, sizeof text, "a vehicle %.0f m behind in the lane to the %s, closing at %.1f m/s", c.gap, c.side > 0 ? "left" : "right",
+                  c.closing);
+  return text;
+}
+
+}  // namespace hoplan::planners

@@ -1,0 +1,57 @@
+#pragma once
+// The gap check before a plan leaves its lane: a plan whose path moves out of the ego's
+// lane enters the next one, where a vehicle coming up from behind does not brake for it
+// (in a replayed log it cannot), and a strike on the ego's side while it is across two
+// lanes is at fault in nuPlan. None of the rules ahead of it sees that car: they skip what
+// is behind the ego, because braking does not avoid it. Keeping the lane does.
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "host/scene/path.h"
+#include "host/scene/scenario.h"
+#include "host/solver/problem.h"
+
+namespace hoplan::planners {
+
+struct LaneChangeGapRule {
+  // The plan leaves its lane when a knot's rear axle lies this far from the lane's centre:
+  // with a 3.5 m lane and the 2.3 m wide ego, its side then crosses the lane line.
+  double departure = 0.6;  // m
+  // ... and lies this much farther out than the ego does now: a plan that stops, or steers
+  // back, from where the ego already is (turned a little off its lane) enters no lane.
+  double outward = 0.3;  // m
+  double knots_horizon = 8.0;  // s of the plan looked at
+  // A vehicle in the lane entered: its centre this far to that side of the ego's lane's
+  // centre (the next lane's, not the ego's own follower), heading along it.
+  double min_lateral = 1.5, max_lateral = 5.5, max_heading = 0.8;  // m, m, rad
+  // It is in the way if alongside (its front beyond the ego's rear bumper less min_gap),
+  // or behind and closing so that it reaches the ego's rear bumper within gap_time,
+  // or within near_behind whatever its speed now (a car behind that is slow now is often
+  // one starting off: its constant-velocity guess says it never comes).
+  double min_gap = 3.0;       // m
+  double gap_time = 15.0;     // s: a slow ego takes ~10 s to cross into the lane
+  double near_behind = 15.0;  // m
+  double look_behind = 100.0;  // m
+};
+
+struct LaneChangeConflict {
+  std::size_t object = 0;  // index into the objects
+  int side = 0;            // +1 the plan leaves to the left, -1 to the right
+  double gap = 0.0;        // m from its front to the ego's rear bumper (< 0: alongside)
+  double closing = 0.0;    // m/s, its speed along the lane less the ego's
+  bool alongside = false;  // within min_gap of the ego's rear bumper or beyond it
+};
+
+// The vehicle that the plan (knots in the ego frame of `ego`, dt apart) would cut in front
+// of, when the plan leaves `lane` (the ego at `ego_arc` on it) to one side; the nearest in
+// time if several. nullopt when the plan stays in its lane or the gap is free.
+std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
+                                                       const std::vector<solver::State>& knots, double dt,
+                                                       std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule = {});
+
+// "a vehicle 35 m behind in the lane to the right, closing at 9.1 m/s" for the step record.
+std::string describe(const LaneChangeConflict& c);
+
+}  // namespace hoplan::planners
