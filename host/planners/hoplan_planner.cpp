@@ -497,8 +497,7 @@ void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   if (!init.map) throw std::invalid_argument("hoplan planner: initialize without a map");
   init_ = init;
   route_.reset();
-  speed_choice_ = 0;
-  offset_choice_ = 0.0;
+  previous_choice_ = {};
   plan_contact_us_ = 0;
 }
 
@@ -568,24 +567,34 @@ std::size_t HoplanPlanner::map_hit(const std::vector<solver::State>& knots, std:
   return 0;
 }
 
-std::string HoplanPlanner::solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc) {
-  const std::size_t first_hit = map_hit();
-  if (first_hit == 0) return {};
+HoplanPlanner::FirstSolve HoplanPlanner::solve_on_lane_aside(const scene::EgoState& ego, double speed_bound, double lane_arc, bool map_points,
+                                                          std::string& failed) {
   const std::vector<solver::State> lane_ref = snap_to_path(route_.path(), lane_arc, ego.rear_axle, step_.tau);
   // The first solve is kept aside (its map swapped out, not copied) in case it stays.
   std::swap(step_.map, spare_map_);
-  solver::Problem first_problem = std::move(step_.problem);
-  solver::Result first_result = std::move(step_.result);
+  FirstSolve first{std::move(step_.problem), std::move(step_.result)};
   collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
                                  lane_ref, step_.map);
-  const std::string lane_fallback = solve_along(lane_ref, ego, speed_bound);
-  // Kept if it solved and collides later than the first, or not at all.
-  const std::size_t lane_hit = lane_fallback.empty() ? map_hit() : 0;
-  if (lane_fallback.empty() && (lane_hit == 0 || lane_hit > first_hit))
-    return "tau^ off the drivable area at " + seconds_text(kKnotDt * static_cast<double>(first_hit)) + ": solved along the route's lane";
+  failed = solve_along(lane_ref, ego, speed_bound, map_points);
+  return first;
+}
+
+void HoplanPlanner::restore(FirstSolve&& first) {
   std::swap(step_.map, spare_map_);
-  step_.problem = std::move(first_problem);
-  step_.result = std::move(first_result);
+  step_.problem = std::move(first.problem);
+  step_.result = std::move(first.result);
+}
+
+std::string HoplanPlanner::solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc) {
+  const std::size_t first_hit = map_hit();
+  if (first_hit == 0) return {};
+  std::string failed;
+  FirstSolve first = solve_on_lane_aside(ego, speed_bound, lane_arc, true, failed);
+  // Kept if it solved and collides later than the first, or not at all.
+  const std::size_t lane_hit = failed.empty() ? map_hit() : 0;
+  if (failed.empty() && (lane_hit == 0 || lane_hit > first_hit))
+    return "tau^ off the drivable area at " + seconds_text(kKnotDt * static_cast<double>(first_hit)) + ": solved along the route's lane";
+  restore(std::move(first));
   return {};
 }
 
@@ -594,20 +603,13 @@ std::string HoplanPlanner::keep_lane_for_traffic(const scene::EgoState& ego, dou
                                              config_.lane_change_gap_rule);
   if (!conflict) return {};
   const std::string why = "lane change refused (" + describe(*conflict) + ")";
-  const std::vector<solver::State> lane_ref = snap_to_path(route_.path(), lane_arc, ego.rear_axle, step_.tau);
-  std::swap(step_.map, spare_map_);
-  solver::Problem first_problem = std::move(step_.problem);
-  solver::Result first_result = std::move(step_.result);
-  collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                 lane_ref, step_.map);
   // The lane alone, without the map's points: the heatmap is the network's wish for the
   // other lane, and the collision term steers round what is ahead in this one, into the
   // other lane again. What is ahead is left to the speed rules and the stop checks.
-  const std::string failed = solve_along(lane_ref, ego, speed_bound, false);
+  std::string failed;
+  FirstSolve first = solve_on_lane_aside(ego, speed_bound, lane_arc, false, failed);
   if (failed.empty()) return why + ": solved along the ego's lane";
-  std::swap(step_.map, spare_map_);
-  step_.problem = std::move(first_problem);
-  step_.result = std::move(first_result);
+  restore(std::move(first));
   return why + ", but the solve along the ego's lane failed (" + failed + "): the plan kept";
 }
 
@@ -642,11 +644,11 @@ std::string HoplanPlanner::choose_the_speed(const sim::PlannerInput& in, double 
   const std::size_t scored_knots = static_cast<std::size_t>(std::lround(config_.speed_choice_config.horizon / kKnotDt)) + 1;
   PathOnRoad on_road;
   if (config_.lateral_choice) on_road = [&](const solver::Trajectory& t) { return map_hit(t.states, scored_knots) == 0; };
+  previous_choice_.hold_offset = 1e-6 * static_cast<double>(in.time_us - plan_contact_us_) < config_.speed_choice_config.offset_hold;
   const SpeedChoice choice = choose_speed(step_.result.trajectory, ego.rear_axle, ego.ax, others_, lead ? &*lead : nullptr, config_.idm,
-                                          speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, speed_choice_, on_road,
-                                          offset_choice_, 1e-6 * static_cast<double>(in.time_us - plan_contact_us_) < config_.speed_choice_config.offset_hold);
-  speed_choice_ = choice.chosen;
-  offset_choice_ = choice.candidates[choice.chosen].offset;
+                                          speed_bound, kKnotDt, config_.stop_jerk, config_.speed_choice_config, previous_choice_, on_road);
+  previous_choice_.index = choice.chosen;
+  previous_choice_.offset = choice.candidates[choice.chosen].offset;
   if (choice.candidates.front().contact) plan_contact_us_ = in.time_us;  // the hold's clock
   if (choice.chosen == 0) return {};
   const SpeedCandidate& plan = choice.candidates.front();

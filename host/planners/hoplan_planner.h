@@ -270,6 +270,15 @@ class HoplanPlanner : public sim::Planner {
   // checks (map, tracked objects).
   std::string solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc);
   std::string keep_lane_for_traffic(const scene::EgoState& ego, double speed_bound, double lane_arc);
+  // Both solve again along the route's lane (snap_to_path at tau^'s progress, its own
+  // collision map; `map_points` as solve_along's), the first solve set aside; `failed` is
+  // solve_along's answer. restore puts the first back.
+  struct FirstSolve {
+    solver::Problem problem;
+    solver::Result result;
+  };
+  FirstSolve solve_on_lane_aside(const scene::EgoState& ego, double speed_bound, double lane_arc, bool map_points, std::string& failed);
+  void restore(FirstSolve&& first);
   std::string drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc);
   void follow_the_lead(const sim::PlannerInput& in, double speed_bound);
   std::string choose_the_speed(const sim::PlannerInput& in, double speed_bound);
@@ -291,8 +300,7 @@ class HoplanPlanner : public sim::Planner {
   Tensor static_nd_;                   // the map's static part for the stop check
   Tensor no_agents_;                   // zeros: the agent term of that merge
   drive::RouteFollower route_;
-  std::size_t speed_choice_ = 0;  // the speed candidate chosen at the step before
-  double offset_choice_ = 0.0;    // and its sideways offset (0: none)
+  PreviousChoice previous_choice_;  // the speed choice at the step before
   std::int64_t plan_contact_us_ = 0;  // when the plan last met a tracked object
   std::vector<scene::TrackedObject> others_;  // the agents the rules see this step
   sim::PlannerStepReport report_;

@@ -137,7 +137,7 @@ solver::Trajectory shifted_sideways(const solver::Trajectory& plan, double offse
 
 SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
                          const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
-                         const SpeedChoiceConfig& config, std::size_t previous, const PathOnRoad& on_road, double previous_offset, bool hold_offset) {
+                         const SpeedChoiceConfig& config, const PreviousChoice& before, const PathOnRoad& on_road) {
   if (plan.states.size() < 2) throw std::invalid_argument("choose_speed: a plan of fewer than 2 knots");
   SpeedChoice out;
   out.candidates.push_back({"plan", plan});
@@ -156,7 +156,7 @@ SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego,
   for (auto& c : out.candidates) score_candidate(c, ego, counted, dt, best_progress, config);
   // Sideways only when the plan meets something (or a nudge is held), and only where the
   // road goes.
-  const bool holding = hold_offset && previous_offset != 0.0;
+  const bool holding = before.hold_offset && before.offset != 0.0;
   if (on_road && (out.candidates.front().contact || holding))
     for (double d : config.offsets) {
       SpeedCandidate c;
@@ -175,10 +175,11 @@ SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego,
   // sideways candidate is found by its offset (which ones are on the road changes from step
   // to step), and it holds only while the plan scores below it: a nudge that has done its
   // work gives way.
-  if (previous_offset != 0.0) {
+  std::size_t previous = before.index;
+  if (before.offset != 0.0) {
     previous = out.candidates.size();
     for (std::size_t i = 0; i < out.candidates.size(); ++i)
-      if (out.candidates[i].offset == previous_offset) previous = i;
+      if (out.candidates[i].offset == before.offset) previous = i;
   }
   const bool keep = previous < out.candidates.size() && !out.candidates[previous].contact &&
                     (out.candidates[previous].offset == 0.0 || holding || out.candidates.front().score < out.candidates[previous].score);

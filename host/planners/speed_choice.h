@@ -71,18 +71,25 @@ struct SpeedChoice {
 // candidates are asked, the others follow the plan's own path.
 using PathOnRoad = std::function<bool(const solver::Trajectory&)>;
 
+// What was chosen at the step before (all defaults: no step before).
+struct PreviousChoice {
+  std::size_t index = 0;  // the candidate chosen
+  double offset = 0.0;    // its sideways offset; 0: none
+  // Whether a nudge still holds: the caller's config.offset_hold since the plan last met
+  // something has not run out.
+  bool hold_offset = false;
+};
+
 // The candidates for `plan` and the best of them (ties keep the earlier: the plan first;
-// `previous`, the index chosen at the step before, is kept unless another beats it by
-// config.switch_margin; a sideways one, named by `previous_offset` when that is not 0, only
-// while the plan still scores below it or `hold_offset`, the caller's config.offset_hold
-// since the plan last met something, has not run out). When
+// `previous.index` is kept unless another beats it by config.switch_margin; a sideways
+// one, named by `previous.offset` when that is not 0, only while the plan still scores
+// below it or `previous.hold_offset`). When
 // every candidate has a contact the plan stays chosen, for the stop check after it.
 // Candidates are the plan, the IDM fractions in order, then the offsets that `on_road`
 // accepts (none without it, or when the plan has no contact).
 SpeedChoice choose_speed(const solver::Trajectory& plan, const scene::Pose& ego, double a0, std::span<const scene::TrackedObject> objects,
                          const PathLead* lead, const drive::IdmParameters& idm, double speed_bound, double dt, double max_jerk,
-                         const SpeedChoiceConfig& config = {}, std::size_t previous = 0, const PathOnRoad& on_road = {},
-                         double previous_offset = 0.0, bool hold_offset = false);
+                         const SpeedChoiceConfig& config = {}, const PreviousChoice& previous = {}, const PathOnRoad& on_road = {});
 
 // `plan`'s path moved `offset` metres to its left (right when negative), along each knot's
 // normal, by smoothstep(t / blend_s): knot 0 stays where the ego is, knots from blend_s on

@@ -27,7 +27,7 @@ const scene::Pose kEgo{0.0, 0.0, 0.0};
 SpeedChoice choose(const solver::Trajectory& plan, const std::vector<scene::TrackedObject>& objects, std::size_t previous = 0) {
   drive::IdmParameters idm;
   const auto lead = lead_on_plan(kEgo, plan.states, objects);  // as the planner passes it
-  return choose_speed(plan, kEgo, 0.0, objects, lead ? &*lead : nullptr, idm, 10.0, 0.5, 3.0, {}, previous);
+  return choose_speed(plan, kEgo, 0.0, objects, lead ? &*lead : nullptr, idm, 10.0, 0.5, 3.0, {}, {previous});
 }
 
 TEST(SpeedChoice, FreeRoadKeepsThePlan) {
@@ -133,7 +133,7 @@ TEST(SpeedChoice, NudgesPastAParkedCarALittleIntoTheLane) {
   ASSERT_TRUE(lead);
   drive::IdmParameters idm;
   const PathOnRoad anywhere = [](const solver::Trajectory&) { return true; };
-  const SpeedChoice c = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, 0, anywhere);
+  const SpeedChoice c = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, {}, anywhere);
   EXPECT_TRUE(c.candidates.front().contact);
   ASSERT_EQ(c.candidates.size(), 10u);  // the plan, 5 IDM targets, 4 offsets
   const SpeedCandidate& best = c.candidates[c.chosen];
@@ -144,7 +144,7 @@ TEST(SpeedChoice, NudgesPastAParkedCarALittleIntoTheLane) {
   EXPECT_TRUE(c.candidates[7].contact) << c.candidates[7].name;  // +0.5: into the car
 
   const PathOnRoad left_only = [](const solver::Trajectory& t) { return t.states.back().y > 0.0; };
-  const SpeedChoice kerb = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, 0, left_only);
+  const SpeedChoice kerb = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, {}, left_only);
   ASSERT_EQ(kerb.candidates.size(), 8u);  // the right offsets are off the road
   const SpeedCandidate& stop = kerb.candidates[kerb.chosen];
   EXPECT_EQ(stop.offset, 0.0) << stop.name;
@@ -153,14 +153,14 @@ TEST(SpeedChoice, NudgesPastAParkedCarALittleIntoTheLane) {
 
   // The nudge holds while the plan still meets the car; on a free road no offset is even
   // tried, and the plan takes over.
-  const SpeedChoice held = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, 0, anywhere, -1.0);
+  const SpeedChoice held = choose_speed(plan, kEgo, 0.0, parked, &*lead, idm, 10.0, 0.5, 3.0, {}, {0, -1.0}, anywhere);
   EXPECT_EQ(held.candidates[held.chosen].offset, -1.0);
-  const SpeedChoice free = choose_speed(plan, kEgo, 0.0, {}, nullptr, idm, 10.0, 0.5, 3.0, {}, 0, anywhere, -0.5);
+  const SpeedChoice free = choose_speed(plan, kEgo, 0.0, {}, nullptr, idm, 10.0, 0.5, 3.0, {}, {0, -0.5}, anywhere);
   EXPECT_EQ(free.candidates.size(), 6u);
   EXPECT_EQ(free.chosen, 0u);
   // Within the caller's hold time the nudge stays on the free road too (0.99 against the
   // plan's 1.0, inside the switch margin).
-  const SpeedChoice kept = choose_speed(plan, kEgo, 0.0, {}, nullptr, idm, 10.0, 0.5, 3.0, {}, 0, anywhere, -0.5, true);
+  const SpeedChoice kept = choose_speed(plan, kEgo, 0.0, {}, nullptr, idm, 10.0, 0.5, 3.0, {}, {0, -0.5, true}, anywhere);
   EXPECT_EQ(kept.candidates.size(), 10u);
   EXPECT_EQ(kept.candidates[kept.chosen].offset, -0.5);
 }
