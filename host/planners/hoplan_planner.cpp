@@ -509,7 +509,7 @@ std::string HoplanPlanner::solve_along(const std::vector<solver::State>& referen
   p.reference = reference;
   p.collision = collision::to_solver_points(step_.map.collision, config_.collision.grid);
   p.heatmap = collision::to_solver_points(step_.map.heatmap, config_.collision.heatmap_grid);
-  if (!map_points) {
+  if (!map_points) {  // the map then need not be the reference's
     for (auto& points : p.collision) points.clear();
     for (auto& points : p.heatmap) points.clear();
   }
@@ -570,17 +570,22 @@ std::size_t HoplanPlanner::map_hit(const std::vector<solver::State>& knots, std:
 HoplanPlanner::FirstSolve HoplanPlanner::solve_on_lane_aside(const scene::EgoState& ego, double speed_bound, double lane_arc, bool map_points,
                                                           std::string& failed) {
   const std::vector<solver::State> lane_ref = snap_to_path(route_.path(), lane_arc, ego.rear_axle, step_.tau);
-  // The first solve is kept aside (its map swapped out, not copied) in case it stays.
-  std::swap(step_.map, spare_map_);
-  FirstSolve first{std::move(step_.problem), std::move(step_.result)};
-  collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                 lane_ref, step_.map);
+  // The first solve is kept aside in case it stays. Its map too (swapped out, not copied)
+  // when the lane's solve takes points: they are picked along the reference. Without them
+  // the first map serves, as its non-drivable map (what the stop checks read) does not
+  // depend on the reference.
+  FirstSolve first{std::move(step_.problem), std::move(step_.result), map_points};
+  if (map_points) {
+    std::swap(step_.map, spare_map_);
+    collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
+                                   lane_ref, step_.map);
+  }
   failed = solve_along(lane_ref, ego, speed_bound, map_points);
   return first;
 }
 
 void HoplanPlanner::restore(FirstSolve&& first) {
-  std::swap(step_.map, spare_map_);
+  if (first.own_map) std::swap(step_.map, spare_map_);
   step_.problem = std::move(first.problem);
   step_.result = std::move(first.result);
 }

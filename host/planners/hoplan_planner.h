@@ -270,12 +270,13 @@ class HoplanPlanner : public sim::Planner {
   // checks (map, tracked objects).
   std::string solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc);
   std::string keep_lane_for_traffic(const scene::EgoState& ego, double speed_bound, double lane_arc);
-  // Both solve again along the route's lane (snap_to_path at tau^'s progress, its own
-  // collision map; `map_points` as solve_along's), the first solve set aside; `failed` is
-  // solve_along's answer. restore puts the first back.
+  // Both solve again along the route's lane (snap_to_path at tau^'s progress; with
+  // `map_points`, as solve_along's, on a collision map of its own), the first solve set
+  // aside; `failed` is solve_along's answer. restore puts the first back.
   struct FirstSolve {
     solver::Problem problem;
     solver::Result result;
+    bool own_map = false;  // its map is in spare_map_ (the lane's solve built its own)
   };
   FirstSolve solve_on_lane_aside(const scene::EgoState& ego, double speed_bound, double lane_arc, bool map_points, std::string& failed);
   void restore(FirstSolve&& first);
