@@ -32,7 +32,9 @@ struct Pose {
 };
 
 inline double wrap_angle(double a) {
-  // (-pi, pi]
+  // (-pi, pi]. Most angles are in range already, and remainder() leaves those exactly as
+  // they are (|a / 2pi| <= 0.5 rounds to 0, the tie at pi to even): skip its cost there.
+  if (a > -std::numbers::pi && a <= std::numbers::pi) return a;
   a = std::remainder(a, 2.0 * std::numbers::pi);
   return a <= -std::numbers::pi ? a + 2.0 * std::numbers::pi : a;
 }

@@ -24,6 +24,7 @@ Path::Path(const Map& map, std::vector<MapId> elements) : elements_(std::move(el
   const size_t n = pts_.size();
   s_.resize(n);
   for (size_t i = 1; i < n; ++i) s_[i] = s_[i - 1] + distance(pts_[i - 1], pts_[i]);
+  inv_spacing_ = n > 1 && s_.back() > 0.0 ? static_cast<double>(n - 1) / s_.back() : 0.0;
   // Element starts in the resampled arc (scale by the length ratio).
   const double scale = arc > 0.0 ? s_.back() / arc : 1.0;
   for (double& e : element_start_) e *= scale;
@@ -58,8 +59,14 @@ Path::Path(const Map& map, std::vector<MapId> elements) : elements_(std::move(el
 }
 
 int Path::segment(double s) const {
-  const auto it = std::upper_bound(s_.begin(), s_.end(), s);
-  return std::clamp(static_cast<int>(it - s_.begin()) - 1, 0, static_cast<int>(s_.size()) - 2);
+  // The last i with s_[i] <= s, clamped to [0, n - 2] (what upper_bound - 1 gives). The
+  // knots are nearly 0.5 m apart, so s / spacing lands within a step or two of it.
+  const int last = static_cast<int>(s_.size()) - 2;
+  if (last <= 0 || !(s == s)) return std::max(last, 0);
+  int i = std::clamp(static_cast<int>(std::clamp(s * inv_spacing_, 0.0, static_cast<double>(last))), 0, last);
+  while (i > 0 && s_[static_cast<size_t>(i)] > s) --i;
+  while (i < last && s_[static_cast<size_t>(i) + 1] <= s) ++i;
+  return i;
 }
 
 Pose Path::pose(double s, double lateral) const {
@@ -69,6 +76,7 @@ Pose Path::pose(double s, double lateral) const {
   const double t = len > 0.0 ? std::clamp((s - s_[u]) / len, 0.0, 1.0) : 0.0;
   const Point p = pts_[u] + t * (pts_[u + 1] - pts_[u]);
   const double h = heading_[u] + t * (heading_[u + 1] - heading_[u]);
+  if (lateral == 0.0) return {p.x, p.y, wrap_angle(h)};  // the centre line: no sin / cos
   return {p.x - lateral * std::sin(h), p.y + lateral * std::cos(h), wrap_angle(h)};
 }
 

@@ -30,6 +30,7 @@ class Path {
   std::vector<double> element_start_;
   std::vector<Point> pts_;
   std::vector<double> s_, heading_, curvature_;
+  double inv_spacing_ = 0.0;  // knots per metre of arc, on average (segment's first guess)
   // Bounding circles of blocks of kBlock segments: project_near skips the blocks that
   // cannot hold a nearer point than the best so far.
   static constexpr int kBlock = 16;

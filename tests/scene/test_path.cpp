@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "host/scene/geometry.h"
@@ -41,6 +42,52 @@ TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
     EXPECT_NEAR(got.distance, best, 1e-12) << "point " << i;
     EXPECT_NEAR(distance(path.pose(got.arc).point(), p), got.distance, 1e-6) << "point " << i;  // the arc names the nearest point
   }
+}
+
+TEST(Path, APoseLiesOnTheSegmentItsArcFallsIn) {
+  // segment() guesses the knot from the mean spacing and walks to it: wherever the knots
+  // are unevenly spaced (joins, connectors), pose(s) must still be s along the path, which
+  // a wrong segment (t clamped to one of its ends) would not be.
+  const synth::Town town = synth::make_town(7);
+  const Map map(town.map);
+  std::vector<MapId> route{town.map.lanes.front().id};
+  std::mt19937_64 rng(11);
+  for (int k = 0; k < 6; ++k) {
+    const Lane* l = map.lane(route.back());
+    if (l->outgoing.empty()) break;
+    const MapId c = l->outgoing[rng() % l->outgoing.size()];
+    route.push_back(c);
+    route.push_back(map.lane_connector(c)->to_lane);
+  }
+  const Path path(map, route);
+  ASSERT_GT(path.length(), 100.0);
+  std::uniform_real_distribution<double> arc(0.0, path.length());
+  for (int i = 0; i < 2000; ++i) {
+    const double s = i == 0 ? 0.0 : i == 1 ? path.length() : arc(rng);
+    const Pose p = path.pose(s);
+    EXPECT_NEAR(path.project_near(p.point(), s, 0.0, 0.0).arc, s, 1e-6) << "s = " << s;
+    EXPECT_LE(distance(p.point(), path.pose(s + 1e-3).point()), 1e-3 + 1e-9) << "s = " << s;
+  }
+  // Beyond either end: the end poses, as clamped.
+  EXPECT_EQ(path.pose(-5.0).point().x, path.pose(0.0).point().x);
+  EXPECT_EQ(path.pose(path.length() + 5.0).point().y, path.pose(path.length()).point().y);
+}
+
+TEST(Geometry, WrapAngleIsRemaindersIntoTheHalfOpenInterval) {
+  // The fast path for angles already in (-pi, pi] gives what remainder() gives them.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> angle(-4.0 * std::numbers::pi, 4.0 * std::numbers::pi);
+  const auto slow = [](double a) {
+    a = std::remainder(a, 2.0 * std::numbers::pi);
+    return a <= -std::numbers::pi ? a + 2.0 * std::numbers::pi : a;
+  };
+  for (int i = 0; i < 10000; ++i) {
+    const double a = angle(rng);
+    EXPECT_EQ(wrap_angle(a), slow(a)) << a;
+  }
+  for (double a : {std::numbers::pi, -std::numbers::pi, 0.0, -0.0, std::nextafter(std::numbers::pi, 0.0), std::nextafter(-std::numbers::pi, 0.0)})
+    EXPECT_EQ(wrap_angle(a), slow(a)) << a;
+  EXPECT_EQ(wrap_angle(-std::numbers::pi), std::numbers::pi);
 }
 
 TEST(Geometry, PeakCurvatureIsTheTurnOverTheMeanSegment) {
