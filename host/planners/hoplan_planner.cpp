@@ -499,6 +499,7 @@ void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   route_.reset();
   previous_choice_ = {};
   plan_contact_us_ = 0;
+  lane_refusal_ = {};
 }
 
 std::string HoplanPlanner::solve_along(const std::vector<solver::State>& reference, const scene::EgoState& ego, double speed_bound,
@@ -603,17 +604,30 @@ std::string HoplanPlanner::solve_on_lane(const scene::EgoState& ego, double spee
   return {};
 }
 
-std::string HoplanPlanner::keep_lane_for_traffic(const scene::EgoState& ego, double speed_bound, double lane_arc) {
-  const auto conflict = lane_change_conflict(route_.path(), lane_arc, ego.rear_axle, ego.vx, step_.result.trajectory.states, kKnotDt, others_,
-                                             config_.lane_change_gap_rule);
-  if (!conflict) return {};
-  const std::string why = "lane change refused (" + describe(*conflict) + ")";
+std::string HoplanPlanner::keep_lane_for_traffic(const sim::PlannerInput& in, double speed_bound, double lane_arc, std::string& fallback) {
+  const scene::EgoState& ego = in.ego();
+  const LaneChangeGapRule& rule = config_.lane_change_gap_rule;
+  const auto& knots = step_.result.trajectory.states;
+  std::string why;
+  if (const auto conflict = lane_change_conflict(route_.path(), lane_arc, ego.rear_axle, ego.vx, knots, kKnotDt, others_, rule)) {
+    lane_refusal_ = {in.time_us, conflict->side};
+    why = "lane change refused (" + describe(*conflict) + ")";
+  } else if (refusal_holds(lane_refusal_, lane_departure(route_.path(), lane_arc, ego.rear_axle, knots, kKnotDt, rule), in.time_us, rule)) {
+    why = "lane change refused (held, " + seconds_text(1e-6 * static_cast<double>(in.time_us - lane_refusal_.time_us)) + " after the last refusal)";
+  } else {
+    return {};
+  }
   // The lane alone, without the map's points: the heatmap is the network's wish for the
   // other lane, and the collision term steers round what is ahead in this one, into the
-  // other lane again. What is ahead is left to the speed rules and the stop checks.
+  // other lane again. What is ahead is left to the speed rules and the stop checks. When
+  // the first solve failed, its braking plan still leaves the lane: the lane's solve, an
+  // easier problem, replaces it when it solves.
   std::string failed;
   FirstSolve first = solve_on_lane_aside(ego, speed_bound, lane_arc, false, failed);
-  if (failed.empty()) return why + ": solved along the ego's lane";
+  if (failed.empty()) {
+    if (!fallback.empty()) why = std::exchange(fallback, {}) + "; " + why;
+    return why + ": solved along the ego's lane";
+  }
   restore(std::move(first));
   return why + ", but the solve along the ego's lane failed (" + failed + "): the plan kept";
 }
@@ -752,7 +766,10 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   const std::optional<double> lane_arc = route_arc(map, ego.rear_axle);
   std::vector<std::string> notes;
   if (fallback.empty() && config_.route_reference && lane_arc) notes.push_back(solve_on_lane(ego, speed_bound, *lane_arc));
-  if (fallback.empty() && config_.lane_change_gap && lane_arc) notes.push_back(keep_lane_for_traffic(ego, speed_bound, *lane_arc));
+  // The lane is kept for traffic also when the solve failed and its fallback brakes along
+  // tau^ (or stopped at a feasible iterate): that plan may leave the lane as well.
+  const bool solver_plan = fallback.empty() || step_.result.status == solver::Status::Fallback || step_.result.status == solver::Status::BestIterate;
+  if (solver_plan && config_.lane_change_gap && lane_arc) notes.push_back(keep_lane_for_traffic(in, speed_bound, *lane_arc, fallback));
   if (fallback.empty() && config_.idm_speed && lane_arc) notes.push_back(drive_at_idm_speed(in, speed_bound, *lane_arc));
   if (fallback.empty() && config_.follow_leads) follow_the_lead(in, speed_bound);
   if (fallback.empty() && config_.speed_choice) notes.push_back(choose_the_speed(in, speed_bound));
@@ -842,11 +859,16 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
       *field = value == 1.0;
       return;
     }
-  if (key == "lane_gap_time" || key == "lane_gap_near") {
-    if (value > 100.0) throw std::invalid_argument("planner option '" + key + "': in [0, 100], got '" + text + "'");
-    (key == "lane_gap_time" ? c.lane_change_gap_rule.gap_time : c.lane_change_gap_rule.near_behind) = value;
-    return;
-  }
+  const std::pair<const char*, double*> lane_gap[] = {{"lane_gap_time", &c.lane_change_gap_rule.gap_time},
+                                                       {"lane_gap_near", &c.lane_change_gap_rule.near_behind},
+                                                       {"lane_gap_crossing", &c.lane_change_gap_rule.crossing_distance},
+                                                       {"lane_gap_hold", &c.lane_change_gap_rule.hold}};
+  for (const auto& [name, field] : lane_gap)
+    if (key == name) {
+      if (value > 1000.0) throw std::invalid_argument("planner option '" + key + "': in [0, 1000], got '" + text + "'");
+      *field = value;
+      return;
+    }
   if (key == "idm_speed_margin") {
     if (value > 100.0) throw std::invalid_argument("planner option 'idm_speed_margin': metres in [0, 100], got '" + text + "'");
     c.idm_speed_margin = value;
@@ -873,7 +895,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, "
+                              "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -269,7 +269,10 @@ class HoplanPlanner : public sim::Planner {
   // speed behind the lead on its path (follow_leads); stop_short_of_collision: the stop
   // checks (map, tracked objects).
   std::string solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc);
-  std::string keep_lane_for_traffic(const scene::EgoState& ego, double speed_bound, double lane_arc);
+  // keep_lane_for_traffic: a solution (or the failed solve's fallback, then cleared when the
+  // lane's solve stands in for it) that leaves the ego's lane with a vehicle in the way
+  // there, or within the hold of a refusal to that side, solved again along the lane.
+  std::string keep_lane_for_traffic(const sim::PlannerInput& in, double speed_bound, double lane_arc, std::string& fallback);
   // Both solve again along the route's lane (snap_to_path at tau^'s progress; with
   // `map_points`, as solve_along's, on a collision map of its own), the first solve set
   // aside; `failed` is solve_along's answer. restore puts the first back.
@@ -303,6 +306,7 @@ class HoplanPlanner : public sim::Planner {
   drive::RouteFollower route_;
   PreviousChoice previous_choice_;  // the speed choice at the step before
   std::int64_t plan_contact_us_ = 0;  // when the plan last met a tracked object
+  LaneRefusal lane_refusal_;  // the last lane change refused for traffic (the hold's clock)
   std::vector<scene::TrackedObject> others_;  // the agents the rules see this step
   sim::PlannerStepReport report_;
   std::string picture_dir_;
@@ -314,7 +318,8 @@ class HoplanPlanner : public sim::Planner {
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
 // heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping and map_check_agents (0 or 1), object_horizon (knots), object_front and
-// object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited). An unknown key
+// object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited),
+// lane_gap_time, lane_gap_hold (s), lane_gap_near and lane_gap_crossing (m; LaneChangeGapRule). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

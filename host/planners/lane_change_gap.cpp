@@ -28,23 +28,36 @@ LaneCoordinates lane_coordinates(const scene::Path& lane, double ego_arc, scene:
 
 }  // namespace
 
-std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
-                                                       const std::vector<solver::State>& knots, double dt,
-                                                       std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule) {
-  if (lane.length() <= 0.0 || knots.size() < 2) return std::nullopt;
-  // 1. Does the plan leave the lane, and to which side? The farthest knot decides.
+double gap_time_at(const LaneChangeGapRule& rule, double ego_speed) {
+  const double crossing = ego_speed > 0.0 ? rule.crossing_distance / ego_speed : std::numeric_limits<double>::infinity();
+  return std::min(rule.gap_time, crossing + rule.gap_margin);
+}
+
+int lane_departure(const scene::Path& lane, double ego_arc, const scene::Pose& ego, const std::vector<solver::State>& knots, double dt,
+                   const LaneChangeGapRule& rule) {
+  if (lane.length() <= 0.0 || knots.size() < 2) return 0;
+  // The farthest knot decides.
   double farthest = 0.0;
   for (std::size_t k = 1; k < knots.size() && dt * static_cast<double>(k) <= rule.knots_horizon + 1e-9; ++k) {
     const scene::Point g = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
     const double lateral = lane.project_near(g, ego_arc, 5.0, 200.0).lateral;
     if (std::abs(lateral) > std::abs(farthest)) farthest = lateral;
   }
-  if (std::abs(farthest) < rule.departure) return std::nullopt;
+  if (std::abs(farthest) < rule.departure) return 0;
   const int side = farthest > 0.0 ? 1 : -1;
   const double now = lane.project_near(ego.point(), ego_arc, 5.0, 5.0).lateral;
-  if (side * (farthest - now) < rule.outward) return std::nullopt;
+  return side * (farthest - now) < rule.outward ? 0 : side;
+}
+
+std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
+                                                       const std::vector<solver::State>& knots, double dt,
+                                                       std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule) {
+  // 1. Does the plan leave the lane, and to which side?
+  const int side = lane_departure(lane, ego_arc, ego, knots, dt, rule);
+  if (side == 0) return std::nullopt;
   // 2. Who is in that lane, beside or behind the ego, and how soon does it get here?
   const double ego_rear = ego_arc - scene::kPacifica.rear_length, ego_front = ego_arc + scene::kPacifica.front_length;
+  const double gap_time = gap_time_at(rule, std::max(0.0, ego_speed));
   std::optional<LaneChangeConflict> worst;
   double worst_time = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < objects.size(); ++i) {
@@ -62,14 +75,19 @@ std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, 
     const double closing = along - std::max(0.0, ego_speed);
     double time = std::numeric_limits<double>::infinity();
     if (gap < rule.min_gap) time = 0.0;                                             // alongside
-    else if (closing > 0.0 && gap < closing * rule.gap_time) time = gap / closing;  // closing in
-    else if (gap < rule.near_behind) time = rule.gap_time;                           // close behind
+    else if (closing > 0.0 && gap < closing * gap_time) time = gap / closing;  // closing in
+    else if (gap < rule.near_behind) time = gap_time;                           // close behind
     if (time < worst_time) {
       worst_time = time;
       worst = LaneChangeConflict{i, side, gap, closing, gap < rule.min_gap};
     }
   }
   return worst;
+}
+
+bool refusal_holds(const LaneRefusal& last, int side, std::int64_t now_us, const LaneChangeGapRule& rule) {
+  if (side == 0 || last.side != side || now_us < last.time_us) return false;
+  return 1e-6 * static_cast<double>(now_us - last.time_us) < rule.hold;
 }
 
 std::string describe(const LaneChangeConflict& c) {

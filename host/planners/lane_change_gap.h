@@ -4,6 +4,7 @@
 // (in a replayed log it cannot), and a strike on the ego's side while it is across two
 // lanes is at fault in nuPlan. None of the rules ahead of it sees that car: they skip what
 // is behind the ego, because braking does not avoid it. Keeping the lane does.
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -31,10 +32,23 @@ struct LaneChangeGapRule {
   // or within near_behind whatever its speed now (a car behind that is slow now is often
   // one starting off: its constant-velocity guess says it never comes).
   double min_gap = 3.0;       // m
-  double gap_time = 15.0;     // s: a slow ego takes ~10 s to cross into the lane
+  // The time asked of a closing car: the time the ego takes to cross into the lane (about
+  // crossing_distance of arc) and a margin, at most gap_time: a slow ego takes ~10 s to
+  // cross, one at 8 m/s under 3 s, and asking it for 15 s refuses every gap in traffic.
+  double gap_time = 15.0;            // s
+  double crossing_distance = 20.0;   // m
+  double gap_margin = 3.0;           // s
   double near_behind = 15.0;  // m
   double look_behind = 100.0;  // m
+  // Once refused, a plan leaving to the same side is refused for this long whoever is
+  // there: the car that was in the way drops out of the check as it passes or slows, and a
+  // plan let go between refusals leaves the ego across the line where it comes by.
+  double hold = 3.0;  // s
 };
+
+// The time a vehicle closing from behind must be away for a plan to leave the lane, at the
+// ego's speed (m/s).
+double gap_time_at(const LaneChangeGapRule& rule, double ego_speed);
 
 struct LaneChangeConflict {
   std::size_t object = 0;  // index into the objects
@@ -44,12 +58,25 @@ struct LaneChangeConflict {
   bool alongside = false;  // within min_gap of the ego's rear bumper or beyond it
 };
 
+// The side (+1 left, -1 right) to which the plan (knots in the ego frame of `ego`, dt
+// apart) leaves `lane`, the ego at `ego_arc` on it; 0 when it keeps the lane.
+int lane_departure(const scene::Path& lane, double ego_arc, const scene::Pose& ego, const std::vector<solver::State>& knots, double dt,
+                   const LaneChangeGapRule& rule = {});
+
 // The vehicle that the plan (knots in the ego frame of `ego`, dt apart) would cut in front
 // of, when the plan leaves `lane` (the ego at `ego_arc` on it) to one side; the nearest in
 // time if several. nullopt when the plan stays in its lane or the gap is free.
 std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
                                                        const std::vector<solver::State>& knots, double dt,
                                                        std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule = {});
+
+// The last refusal (its time and side) and whether it still holds for a plan that leaves to
+// `side` (0: none) at `now_us`: rule.hold seconds after it, to the same side.
+struct LaneRefusal {
+  std::int64_t time_us = 0;
+  int side = 0;  // 0: none yet
+};
+bool refusal_holds(const LaneRefusal& last, int side, std::int64_t now_us, const LaneChangeGapRule& rule = {});
 
 // "a vehicle 35 m behind in the lane to the right, closing at 9.1 m/s" for the step record.
 std::string describe(const LaneChangeConflict& c);

@@ -296,15 +296,19 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   EXPECT_TRUE(c.lane_change_gap);
   planners::apply_planner_option(c, "lane_change_gap=0");
   planners::apply_planner_option(c, "lane_gap_time=8");
+  planners::apply_planner_option(c, "lane_gap_crossing=1000");
+  planners::apply_planner_option(c, "lane_gap_hold=0");
   EXPECT_FALSE(c.lane_change_gap);
   EXPECT_EQ(c.lane_change_gap_rule.gap_time, 8.0);
+  EXPECT_EQ(c.lane_change_gap_rule.crossing_distance, 1000.0);
+  EXPECT_EQ(c.lane_change_gap_rule.hold, 0.0);
   EXPECT_TRUE(c.map_check_agents);
   EXPECT_FALSE(c.idm_speed);
   EXPECT_FALSE(c.follow_leads);
   EXPECT_FALSE(c.route_reference);
   EXPECT_EQ(c.idm.headway, 2.0);
   EXPECT_TRUE(std::isinf(c.follow_jerk));
-  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "speed_choice=2", "lateral_choice=0.5", "drop_overlapping=3", "lane_change_gap=0.5", "lane_gap_time=101", "lane_gap_near=200", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
+  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "speed_choice=2", "lateral_choice=0.5", "drop_overlapping=3", "lane_change_gap=0.5", "lane_gap_time=1001", "lane_gap_near=2000", "lane_gap_hold=-1", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
                           "collision_points=2.5", "collision_points=0", "collision_threshold=1.5", "nonsense=1"})
     EXPECT_THROW(planners::apply_planner_option(c, bad), std::invalid_argument) << bad;
   try {

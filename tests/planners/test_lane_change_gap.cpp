@@ -110,7 +110,7 @@ TEST(LaneChangeGap, AheadFarBehindOrTheOtherWayIsNot) {
   const Road s;
   // Its rear beyond the ego's front bumper: the rules that look ahead see it.
   EXPECT_FALSE(check(s, 2.0, -3.5, {moving_car(50.0 + scene::kPacifica.front_length + 2.26, -3.5, 0.0, 10.0)}));
-  // 80 m behind and closing at 1 m/s: 80 s away (the bound is 15 s).
+  // 80 m behind and closing at 1 m/s: 80 s away (the bound at 9 m/s is 20 / 9 + 3 s).
   EXPECT_FALSE(check(s, 9.0, -3.5, {moving_car(50.0 - kRear - 80.0 - 2.25, -3.5, 0.0, 10.0)}));
   // Driving the other way in that lane.
   EXPECT_FALSE(check(s, 2.0, -3.5, {moving_car(20.0, -3.5, M_PI, 10.0)}));
@@ -138,6 +138,46 @@ TEST(LaneChangeGap, ACarBehindWhereTheEgosLaneStartsIsSeen) {
   const auto c = lane_change_conflict(lane, 5.0, ego, 2.0, plan(2.0, -3.5), 0.5, std::vector{moving_car(20.0, -3.5, 0.0, 10.0)});
   ASSERT_TRUE(c);
   EXPECT_NEAR(c->gap, (50.0 - kRear) - (20.0 + 2.25), 1e-6);
+}
+
+TEST(LaneChangeGap, TheTimeAskedIsTheCrossingsAndAMarginAtMostTheBound) {
+  const LaneChangeGapRule rule;  // 20 m of crossing, 3 s of margin, at most 15 s
+  EXPECT_DOUBLE_EQ(gap_time_at(rule, 10.0), 5.0);
+  EXPECT_DOUBLE_EQ(gap_time_at(rule, 4.0), 8.0);
+  EXPECT_DOUBLE_EQ(gap_time_at(rule, 1.0), 15.0);
+  EXPECT_DOUBLE_EQ(gap_time_at(rule, 0.0), 15.0);
+}
+
+TEST(LaneChangeGap, AFastEgoCrossesAheadOfACarThatASlowOneCannot) {
+  const Road s;
+  // 40 m behind the rear bumper, closing at 5 m/s: 8 s away. An ego at 10 m/s is across
+  // in 2 s (asked 5 s); one at 2 m/s takes 10 s (asked 13 s).
+  const double x = 50.0 - kRear - 40.0 - 2.25;
+  EXPECT_FALSE(check(s, 10.0, -3.5, {moving_car(x, -3.5, 0.0, 15.0)}));
+  const auto c = check(s, 2.0, -3.5, {moving_car(x, -3.5, 0.0, 7.0)});
+  ASSERT_TRUE(c);
+  EXPECT_NEAR(c->gap, 40.0, 1e-6);
+  EXPECT_NEAR(c->closing, 5.0, 1e-9);
+}
+
+TEST(LaneChangeGap, TheDepartureSideIsTheFarthestKnots) {
+  const Road s;
+  EXPECT_EQ(lane_departure(s.lane, s.arc, s.ego, plan(2.0, -3.5), 0.5), -1);
+  EXPECT_EQ(lane_departure(s.lane, s.arc, s.ego, plan(2.0, 3.5), 0.5), 1);
+  EXPECT_EQ(lane_departure(s.lane, s.arc, s.ego, plan(2.0, 0.5), 0.5), 0);   // inside the 0.6 m
+  EXPECT_EQ(lane_departure(s.lane, s.arc, s.ego, plan(2.0, -0.7), 0.5), -1);  // just beyond it
+}
+
+TEST(LaneChangeGap, ARefusalHoldsForItsSideAndTime) {
+  const LaneChangeGapRule rule;  // 3 s
+  const LaneRefusal last{10'000'000, -1};
+  EXPECT_TRUE(refusal_holds(last, -1, 10'000'000, rule));
+  EXPECT_TRUE(refusal_holds(last, -1, 12'900'000, rule));
+  EXPECT_FALSE(refusal_holds(last, -1, 13'000'000, rule));  // 3 s on: over
+  EXPECT_FALSE(refusal_holds(last, 1, 11'000'000, rule));   // the other side
+  EXPECT_FALSE(refusal_holds(last, 0, 11'000'000, rule));   // a plan keeping its lane
+  EXPECT_FALSE(refusal_holds(LaneRefusal{}, -1, 1'000'000, rule));  // none yet
+  EXPECT_FALSE(refusal_holds(last, -1, 9'000'000, rule));   // a clock that went back (a new scenario)
 }
 
 TEST(LaneChangeGap, TheNearestInTimeIsNamed) {
