@@ -62,7 +62,7 @@ int Path::segment(double s) const {
   // The last i with s_[i] <= s, clamped to [0, n - 2] (what upper_bound - 1 gives). The
   // knots are nearly 0.5 m apart, so s / spacing lands within a step or two of it.
   const int last = static_cast<int>(s_.size()) - 2;
-  if (last <= 0 || !(s == s)) return std::max(last, 0);
+  if (last <= 0 || std::isnan(s)) return std::max(last, 0);  // as upper_bound: NaN is below no knot
   int i = std::clamp(static_cast<int>(std::clamp(s * inv_spacing_, 0.0, static_cast<double>(last))), 0, last);
   while (i > 0 && s_[static_cast<size_t>(i)] > s) --i;
   while (i < last && s_[static_cast<size_t>(i) + 1] <= s) ++i;
