@@ -608,11 +608,13 @@ std::string HoplanPlanner::keep_lane_for_traffic(const sim::PlannerInput& in, do
   const scene::EgoState& ego = in.ego();
   const LaneChangeGapRule& rule = config_.lane_change_gap_rule;
   const auto& knots = step_.result.trajectory.states;
+  const int side = lane_departure(route_.path(), lane_arc, ego.rear_axle, knots, kKnotDt, rule);
+  if (side == 0) return {};
   std::string why;
-  if (const auto conflict = lane_change_conflict(route_.path(), lane_arc, ego.rear_axle, ego.vx, knots, kKnotDt, others_, rule)) {
-    lane_refusal_ = {in.time_us, conflict->side};
+  if (const auto conflict = vehicle_in_the_way(route_.path(), lane_arc, ego.vx, side, others_, rule)) {
+    lane_refusal_ = {in.time_us, side};
     why = "lane change refused (" + describe(*conflict) + ")";
-  } else if (refusal_holds(lane_refusal_, lane_departure(route_.path(), lane_arc, ego.rear_axle, knots, kKnotDt, rule), in.time_us, rule)) {
+  } else if (refusal_holds(lane_refusal_, side, in.time_us, rule)) {
     why = "lane change refused (held, " + seconds_text(1e-6 * static_cast<double>(in.time_us - lane_refusal_.time_us)) + " after the last refusal)";
   } else {
     return {};

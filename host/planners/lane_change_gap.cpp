@@ -49,13 +49,9 @@ int lane_departure(const scene::Path& lane, double ego_arc, const scene::Pose& e
   return side * (farthest - now) < rule.outward ? 0 : side;
 }
 
-std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
-                                                       const std::vector<solver::State>& knots, double dt,
-                                                       std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule) {
-  // 1. Does the plan leave the lane, and to which side?
-  const int side = lane_departure(lane, ego_arc, ego, knots, dt, rule);
+std::optional<LaneChangeConflict> vehicle_in_the_way(const scene::Path& lane, double ego_arc, double ego_speed, int side,
+                                                     std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule) {
   if (side == 0) return std::nullopt;
-  // 2. Who is in that lane, beside or behind the ego, and how soon does it get here?
   const double ego_rear = ego_arc - scene::kPacifica.rear_length, ego_front = ego_arc + scene::kPacifica.front_length;
   const double gap_time = gap_time_at(rule, std::max(0.0, ego_speed));
   std::optional<LaneChangeConflict> worst;
@@ -83,6 +79,12 @@ std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, 
     }
   }
   return worst;
+}
+
+std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
+                                                       const std::vector<solver::State>& knots, double dt,
+                                                       std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule) {
+  return vehicle_in_the_way(lane, ego_arc, ego_speed, lane_departure(lane, ego_arc, ego, knots, dt, rule), objects, rule);
 }
 
 bool refusal_holds(const LaneRefusal& last, int side, std::int64_t now_us, const LaneChangeGapRule& rule) {

@@ -63,9 +63,15 @@ struct LaneChangeConflict {
 int lane_departure(const scene::Path& lane, double ego_arc, const scene::Pose& ego, const std::vector<solver::State>& knots, double dt,
                    const LaneChangeGapRule& rule = {});
 
+// The vehicle in the lane to `side` of `lane` (the ego at `ego_arc` on it) that a plan
+// leaving to that side would cut in front of: alongside, close behind or closing in; the
+// nearest in time if several. nullopt for side 0 or a free gap.
+std::optional<LaneChangeConflict> vehicle_in_the_way(const scene::Path& lane, double ego_arc, double ego_speed, int side,
+                                                     std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule = {});
+
 // The vehicle that the plan (knots in the ego frame of `ego`, dt apart) would cut in front
-// of, when the plan leaves `lane` (the ego at `ego_arc` on it) to one side; the nearest in
-// time if several. nullopt when the plan stays in its lane or the gap is free.
+// of, when the plan leaves `lane` (the ego at `ego_arc` on it) to one side: vehicle_in_the_way
+// at lane_departure's side.
 std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
                                                        const std::vector<solver::State>& knots, double dt,
                                                        std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule = {});

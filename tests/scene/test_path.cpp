@@ -14,12 +14,10 @@
 namespace hoplan::scene {
 namespace {
 
-TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
-  const synth::Town town = synth::make_town(5);
-  const Map map(town.map);
-  // A long route through a few turns: lanes and connectors on from the first lane.
+// A long route through a few turns: lanes and connectors on from the town's first lane,
+// a connector drawn from `rng` at each lane's end.
+std::vector<MapId> route_through_turns(const synth::Town& town, const Map& map, std::mt19937_64& rng) {
   std::vector<MapId> route{town.map.lanes.front().id};
-  std::mt19937_64 rng(3);
   for (int k = 0; k < 6; ++k) {
     const Lane* l = map.lane(route.back());
     if (l->outgoing.empty()) break;
@@ -27,7 +25,14 @@ TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
     route.push_back(c);
     route.push_back(map.lane_connector(c)->to_lane);
   }
-  const Path path(map, route);
+  return route;
+}
+
+TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
+  const synth::Town town = synth::make_town(5);
+  const Map map(town.map);
+  std::mt19937_64 rng(3);
+  const Path path(map, route_through_turns(town, map, rng));
   ASSERT_GT(path.length(), 300.0);
   std::uniform_real_distribution<double> arc(0.0, path.length()), side(-30.0, 30.0), window(0.0, 120.0);
   for (int i = 0; i < 400; ++i) {
@@ -50,16 +55,8 @@ TEST(Path, APoseLiesOnTheSegmentItsArcFallsIn) {
   // a wrong segment (t clamped to one of its ends) would not be.
   const synth::Town town = synth::make_town(7);
   const Map map(town.map);
-  std::vector<MapId> route{town.map.lanes.front().id};
   std::mt19937_64 rng(11);
-  for (int k = 0; k < 6; ++k) {
-    const Lane* l = map.lane(route.back());
-    if (l->outgoing.empty()) break;
-    const MapId c = l->outgoing[rng() % l->outgoing.size()];
-    route.push_back(c);
-    route.push_back(map.lane_connector(c)->to_lane);
-  }
-  const Path path(map, route);
+  const Path path(map, route_through_turns(town, map, rng));
   ASSERT_GT(path.length(), 100.0);
   std::uniform_real_distribution<double> arc(0.0, path.length());
   for (int i = 0; i < 2000; ++i) {
