@@ -5,6 +5,7 @@
 // threads, same run. Also the other three kernels of the map.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <numbers>
 
 #include "bench/gl_bench.h"
@@ -164,6 +165,33 @@ void BM_select_cpu(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_select_cpu)->Arg(0)->Arg(1)->ArgName("top")->Unit(benchmark::kMicrosecond);
+
+// The planner's heatmap selection: S_h = 20 highest pixels per step on the 448 x 448
+// heatmap grid (0.25 m/px), over a heatmap shaped like the network's: a sigmoid's floor
+// everywhere and a Gaussian bump (sigma 1 m) per step along a path ahead.
+void BM_select_top_heatmap(benchmark::State& state) {
+  const kernels::GridSpec g = kernels::kHeatmapGrid;
+  static const Tensor heatmap = [&g] {
+    Tensor h({1, kSteps, g.rows, g.cols}, 0.0f);
+    testing::Random r(5);
+    for (int t = 0; t < kSteps; ++t) {
+      const double cx = 0.5 * g.cols + 4.0 * t * (1.0 + 0.1 * t), cy = 0.5 * g.rows + 0.3 * t * t;  // px
+      for (int row = 0; row < g.rows; ++row)
+        for (int col = 0; col < g.cols; ++col) {
+          const double d2 = ((col - cx) * (col - cx) + (row - cy) * (row - cy)) * g.resolution * g.resolution;
+          h.at(0, t, row, col) = static_cast<float>(1e-3 * r.uniform(0, 1) + std::exp(-0.5 * d2));
+        }
+    }
+    return h;
+  }();
+  kernels::PointSelection sel;
+  kernels::SelectScratch scratch;
+  for (auto _ : state) {
+    kernels::select_top_cpu(heatmap.view(), g, 20, sel, static_cast<int>(state.range(0)), &scratch);
+    benchmark::DoNotOptimize(sel.points.data());
+  }
+}
+BENCHMARK(BM_select_top_heatmap)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace hoplan::bench

@@ -1,8 +1,11 @@
 // Post-solver solve-time distribution over synthetic problems built through the real
 // collision-map pipeline (host/solver/synthetic_problems.h): T = 16, S_o = S_h = 40.
 //
-//   bench_solver [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE]
+//   bench_solver [--problem-dir DIR [--repeats R]] [--allocator keep|default] [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE]
 //                [--first-seed K] [--collision L] [--sigma-o M] [--points-o S] [--heatmap L] [--sigma-h M] [--points-h S]
+//
+// --problem-dir solves problem files instead (hoplan solve's format; closed-loop ones come
+// from `hoplan simulate --planner-option dump_problems=K`), each R times.
 //
 // Prints the status counts, the solve-time distribution (median, p90, p99, max), Ipopt
 // iterations, the collision-map time per problem (steps 1-5 on the CPU kernels), and what
@@ -54,6 +57,43 @@ double worst(const std::vector<T>& v, double sign) {
   return w;
 }
 
+// Problem files under `dir` (hoplan solve's format, e.g. a run's pictures/ folder written
+// with step_problems=1), each solved
+// `repeats` times with the file's own options; the solve-time and iteration distribution.
+int solve_files(const std::string& dir, int repeats) {
+  std::vector<std::filesystem::path> paths;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
+    if (e.path().extension() == ".json") paths.push_back(e.path());
+  std::sort(paths.begin(), paths.end());
+  if (paths.empty()) {
+    std::fprintf(stderr, "bench_solver: %s: no .json problem files\n", dir.c_str());
+    return 2;
+  }
+  std::vector<solver::ProblemFile> files;
+  for (const auto& p : paths) files.push_back(solver::read_problem(p.string()));
+  std::vector<double> solve_ms, iterations;
+  std::map<std::string, int> statuses;
+  double objective_sum = 0.0;
+  for (int r = 0; r < repeats; ++r)
+    for (const auto& f : files) {
+      const solver::Result res = solver::solve(f.problem, f.options);
+      solve_ms.push_back(res.solve_seconds * 1e3);
+      iterations.push_back(res.iterations);
+      statuses[solver::to_string(res.status)]++;
+      if (r == 0) objective_sum += res.objective;
+    }
+  std::printf("post-solver over %zu problem files from %s, %d round(s)\n", files.size(), dir.c_str(), repeats);
+  std::printf("status:");
+  for (const auto& [k, v] : statuses) std::printf(" %s %d", k.c_str(), v);
+  std::printf("\nsolve time ms: median %.2f  p90 %.2f  p99 %.2f  max %.2f  mean %.2f\n", percentile(solve_ms, 0.5),
+              percentile(solve_ms, 0.9), percentile(solve_ms, 0.99), percentile(solve_ms, 1.0),
+              std::accumulate(solve_ms.begin(), solve_ms.end(), 0.0) / static_cast<double>(solve_ms.size()));
+  std::printf("Ipopt iterations: median %.0f  p90 %.0f  p99 %.0f  max %.0f\n", percentile(iterations, 0.5), percentile(iterations, 0.9),
+              percentile(iterations, 0.99), percentile(iterations, 1.0));
+  std::printf("objective, sum over the files: %.6g\n", objective_sum);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -61,6 +101,9 @@ int main(int argc, char** argv) {
   double time_limit = solver::SolverOptions{}.time_limit;
   std::string examples, csv;
   solver::Weights weights;
+  std::string problem_dir;
+  int repeats = 1;
+  bool keep_freed = true;  // as `hoplan` runs (solver::keep_freed_memory); --allocator default for glibc's own
   int first_seed = 0;  // problems are seeds first_seed .. first_seed + N - 1 (tune on some, judge on others)
   collision::CollisionMapConfig config;
   config.grid = planners::kCollisionGrid;  // the planner's: 120 m ahead
@@ -77,6 +120,16 @@ int main(int argc, char** argv) {
     else if (a == "--time-limit") time_limit = std::stod(next());
     else if (a == "--write-examples") examples = next();
     else if (a == "--csv") csv = next();
+    else if (a == "--problem-dir") problem_dir = next();
+    else if (a == "--repeats") repeats = std::stoi(next());
+    else if (a == "--allocator") {
+      const std::string v = next();
+      if (v != "keep" && v != "default") {
+        std::fprintf(stderr, "bench_solver: --allocator: keep or default, not %s\n", v.c_str());
+        return 2;
+      }
+      keep_freed = v == "keep";
+    }
     else if (a == "--first-seed") first_seed = std::stoi(next());
     else if (a == "--collision") weights.collision = std::stod(next());
     else if (a == "--sigma-o") weights.sigma_collision = std::stod(next());
@@ -87,11 +140,13 @@ int main(int argc, char** argv) {
     else if (a == "--points-h") config.heatmap_points = std::stoi(next());
     else {
       std::fprintf(stderr,
-                   "usage: bench_solver [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE] [--first-seed K] [--collision L] [--sigma-o M]"
+                   "usage: bench_solver [--problem-dir DIR [--repeats R]] [--allocator keep|default] [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE] [--first-seed K] [--collision L] [--sigma-o M]"
                    " [--points-o S] [--heatmap L] [--sigma-h M] [--points-h S] [--imitation L]\n");
       return 2;
     }
   }
+  if (keep_freed && !solver::keep_freed_memory()) std::fprintf(stderr, "bench_solver: glibc refused an allocator setting\n");
+  if (!problem_dir.empty()) return solve_files(problem_dir, repeats);
   ops::RasterOp raster{ops::ComputeDevice()};
   ops::CollisionOps cops{ops::ComputeDevice()};
   solver::SolverOptions options;

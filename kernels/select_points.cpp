@@ -3,8 +3,8 @@
 #include "kernels/detail/parallel.h"
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
-#include <optional>
 #include <string>
 
 namespace hoplan::kernels {
@@ -19,6 +19,28 @@ void check_args(ConstTensorViewF map, const GridSpec& grid, int count) {
     throw SelectInputError("select_points: count must be in [0, " + std::to_string(kSelectMaxCount) + "], got " +
                            std::to_string(count));
   }
+}
+
+// Whether a row holds a NaN, without a branch per pixel (the comparison vectorises).
+bool row_has_nan(const float* v, int n) {
+  int bad = 0;
+  for (int x = 0; x < n; ++x) bad |= v[x] != v[x];
+  return bad != 0;
+}
+
+// The largest value of a row with no NaN (-inf when empty). `x > m ? x : m` is exactly
+// SSE's maxps, which the compiler then uses; 8 lanes keep the reduction in registers.
+float row_max(const float* v, int n) {
+  constexpr int kLanes = 8;
+  float m[kLanes];
+  for (float& l : m) l = -INFINITY;
+  int x = 0;
+  for (; x + kLanes <= n; x += kLanes)
+    for (int j = 0; j < kLanes; ++j) m[j] = v[x + j] > m[j] ? v[x + j] : m[j];
+  float best = -INFINITY;
+  for (float l : m) best = l > best ? l : best;
+  for (; x < n; ++x) best = v[x] > best ? v[x] : best;
+  return best;
 }
 
 // Offers a key to the bounded max-heap of the `count` smallest keys seen so far.
@@ -45,20 +67,37 @@ void write_step(ConstTensorViewF map, const GridSpec& grid, int t, int count, st
   }
 }
 
-// Keeps the `count` smallest keys of step t in a bounded max-heap (one comparison for
-// most pixels) and writes them in key order. Keys are unique, so the set is the same
-// whatever the algorithm, and so is the GPU's.
-template <typename KeyOf>
-void select_step(ConstTensorViewF map, const GridSpec& grid, int t, int count, KeyOf key_of, PointSelection& out,
-                 std::vector<std::uint64_t>& heap) {
-  heap.clear();
-  if (count == 0) return;
+// Each row's maximum of step t into maxima[0, rows), NaN for a row that holds a NaN.
+void row_maxima(ConstTensorViewF map, const GridSpec& grid, int t, std::vector<float>& maxima) {
+  maxima.resize(2 * static_cast<std::size_t>(grid.rows));  // the second half: select_top_step's copy
   for (int row = 0; row < grid.rows; ++row) {
     const float* v = map.row(0, t, row);
-    for (int col = 0; col < grid.cols; ++col) {
-      const auto k = key_of(v[col], row, col);
-      if (k) offer(heap, static_cast<std::size_t>(count), *k);
-    }
+    maxima[static_cast<std::size_t>(row)] = row_has_nan(v, grid.cols) ? NAN : row_max(v, grid.cols);
+  }
+}
+
+// Step t's `count` highest pixels, given its row maxima (no NaN). The count-th largest row
+// maximum is a floor for them: that many rows each hold a pixel at least that high, so a
+// pixel below it is not among the `count` highest. Only the rows that reach the floor are
+// scanned, and only their pixels that reach it are offered to the bounded heap. Keys are
+// unique, so the set and its order are those of offering every pixel, and the GPU's.
+void select_top_step(ConstTensorViewF map, const GridSpec& grid, int t, int count, PointSelection& out,
+                     std::vector<std::uint64_t>& heap, std::vector<float>& maxima) {
+  heap.clear();
+  if (count == 0) return;
+  const auto rows = static_cast<std::size_t>(grid.rows);
+  float floor = -INFINITY;
+  if (static_cast<std::size_t>(count) <= rows) {
+    const auto copy = maxima.begin() + static_cast<std::ptrdiff_t>(rows);
+    std::copy(maxima.begin(), copy, copy);
+    std::nth_element(copy, copy + (count - 1), maxima.end(), std::greater<float>());
+    floor = copy[count - 1];
+  }
+  for (int row = 0; row < grid.rows; ++row) {
+    if (maxima[static_cast<std::size_t>(row)] < floor) continue;
+    const float* v = map.row(0, t, row);
+    for (int col = 0; col < grid.cols; ++col)
+      if (v[col] >= floor) offer(heap, static_cast<std::size_t>(count), top_key(v[col], static_cast<std::uint32_t>(row * grid.cols + col)));
   }
   write_step(map, grid, t, count, heap, out);
 }
@@ -86,6 +125,7 @@ void check_finite_map(ConstTensorViewF map, const char* what) {
   for (int t = 0; t < map.c(); ++t) {
     for (int y = 0; y < map.h(); ++y) {
       const float* v = map.row(0, t, y);
+      if (!row_has_nan(v, map.w())) continue;  // one vectorised pass; the search only on a hit
       for (int x = 0; x < map.w(); ++x) {
         if (std::isnan(v[x])) {
           throw SelectInputError(std::string(what) + ": NaN at step " + std::to_string(t) + ", row " +
@@ -176,14 +216,19 @@ void select_nearest_cpu(ConstTensorViewF map, const GridSpec& grid, std::span<co
 void select_top_cpu(ConstTensorViewF map, const GridSpec& grid, int count, PointSelection& out, int threads,
                     SelectScratch* scratch) {
   check_args(map, grid, count);
-  check_finite_map(map, "heatmap");
-  reset(out, map.c(), count);
   SelectScratch local;
-  auto& keys = step_keys(scratch ? *scratch : local, map.c(), count);
+  SelectScratch& s = scratch ? *scratch : local;
+  const auto steps = static_cast<std::size_t>(map.c());
+  if (s.row_max.size() < steps) s.row_max.resize(steps);
+  // The NaN check rides on the row maxima's pass; `out` is left as it was when it throws.
+  parallel_for(map.c(), threads, [&](int t) { row_maxima(map, grid, t, s.row_max[static_cast<std::size_t>(t)]); });
+  for (std::size_t t = 0; t < steps; ++t)
+    for (int row = 0; row < grid.rows; ++row)
+      if (std::isnan(s.row_max[t][static_cast<std::size_t>(row)])) check_finite_map(map, "heatmap");  // names the first
+  reset(out, map.c(), count);
+  auto& keys = step_keys(s, map.c(), count);
   parallel_for(map.c(), threads, [&](int t) {
-    select_step(map, grid, t, count, [&](float v, int row, int col) -> std::optional<std::uint64_t> {
-      return top_key(v, static_cast<std::uint32_t>(row * grid.cols + col));
-    }, out, keys[static_cast<std::size_t>(t)]);
+    select_top_step(map, grid, t, count, out, keys[static_cast<std::size_t>(t)], s.row_max[static_cast<std::size_t>(t)]);
   });
 }
 

@@ -61,6 +61,7 @@ inline std::uint64_t nearest_key(std::array<std::int32_t, 2> anchor, int row, in
 struct SelectScratch {
   std::vector<std::array<std::int32_t, 2>> anchors;  // quantised (nearest only)
   std::vector<std::vector<std::uint64_t>> keys;      // [steps]: each step's candidate keys
+  std::vector<std::vector<float>> row_max;           // [steps]: row maxima (top only)
 };
 
 class SelectInputError : public std::invalid_argument {

@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "host/cli/commands.h"
+#include "host/solver/post_solver.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"hoplan: Imitation with Spatial-Temporal Heatmap, GLSL compute + reference CPU kernels"};
@@ -11,6 +12,7 @@ int main(int argc, char** argv) {
   // A file-size limit then fails the write that meets it (and names it) instead of
   // killing the process half-way through a run.
   std::signal(SIGXFSZ, SIG_IGN);
+  hoplan::solver::keep_freed_memory();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

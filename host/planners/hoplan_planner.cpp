@@ -10,6 +10,7 @@
 #include "kernels/merge_occupancy.h"
 #include "host/drive/route_path.h"
 #include "host/report/planner_picture.h"
+#include "host/solver/problem_json.h"
 #include "host/scene/vehicle.h"
 
 namespace hoplan::planners {
@@ -516,6 +517,7 @@ std::string HoplanPlanner::solve_along(const std::vector<solver::State>& referen
   }
   p.weights = config_.weights;
   p.bounds.speed = speed_bound;
+  if (config_.step_problems && picture_step_) step_problems_.push_back(p);  // written after the timed stages
   step_.result = solver::solve(p, config_.solver);
   switch (step_.result.status) {
     case solver::Status::InvalidInput: {
@@ -703,6 +705,8 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   const scene::Map& map = *init_.map;
   const scene::EgoState& ego = in.ego();
   report_.clear();
+  picture_step_ = picture_every_ > 0 && !picture_dir_.empty() && in.iteration % picture_every_ == 0;
+  step_problems_.clear();
   auto last = Clock::now();
   auto stage = [&](const char* name) {
     const auto now = Clock::now();
@@ -783,9 +787,12 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   // 7. global frame, 0.1 s
   sim::Trajectory out = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
   stage("trajectory");
-  if (picture_every_ > 0 && !picture_dir_.empty() && in.iteration % picture_every_ == 0) {  // after the timed stages
+  if (picture_step_) {  // after the timed stages
     std::filesystem::create_directories(picture_dir_);
-    report::write_png(picture_dir_ + "/step_" + std::to_string(in.iteration) + ".png", step_picture());
+    const std::string step_name = picture_dir_ + "/step_" + std::to_string(in.iteration);
+    report::write_png(step_name + ".png", step_picture());
+    for (std::size_t j = 0; j < step_problems_.size(); ++j)
+      solver::write_json(step_name + "_solve_" + std::to_string(j) + ".json", solver::problem_to_json(step_problems_[j], config_.solver));
   }
   return out;
 }
@@ -854,7 +861,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"object_check", &c.object_check},
                                                      {"speed_choice", &c.speed_choice},
                                                      {"lateral_choice", &c.lateral_choice},
-                                                     {"drop_overlapping", &c.drop_overlapping}};
+                                                     {"drop_overlapping", &c.drop_overlapping},
+                                                     {"step_problems", &c.step_problems}};
   for (const auto& [name, field] : switches)
     if (key == name) {
       if (value != 0.0 && value != 1.0) throw std::invalid_argument("planner option '" + key + "': 0 or 1, got '" + text + "'");
@@ -897,7 +905,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, "
+                              "occupancy_cut, post_solver, step_problems, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -133,6 +133,10 @@ struct HoplanPlannerConfig {
   // clear of the ego (agents_clear_of_ego); off (the default): all of them. The network sees
   // all. Off for the same reason as lateral_choice.
   bool drop_overlapping = false;
+  // At the steps that get a picture (set_step_pictures), every post-solver problem of the
+  // step is also written beside it as step_<i>_solve_<j>.json (hoplan solve's format), for
+  // `hoplan solve` and `bench_solver --problem-dir`.
+  bool step_problems = false;
   // A solution that leaves the drivable area is solved again along the route's lane
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
@@ -311,13 +315,15 @@ class HoplanPlanner : public sim::Planner {
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;
+  bool picture_step_ = false;                   // this step gets a picture
+  std::vector<solver::Problem> step_problems_;  // its solves' problems (step_problems)
   std::function<void(const char*)> stage_observer_;
 };
 
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping and map_check_agents (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited),
 // lane_gap_time, lane_gap_hold (s), lane_gap_near and lane_gap_crossing (m; LaneChangeGapRule). An unknown key
 // or a value that is not a finite number in range throws, naming both.

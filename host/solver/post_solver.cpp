@@ -3,6 +3,7 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
+#include <malloc.h>
 #include <time.h>
 
 #include <algorithm>
@@ -533,6 +534,15 @@ struct CachedApplication {
 };
 
 }  // namespace
+
+bool keep_freed_memory() {
+  // Heap growth in 64 MiB steps, no trimming below 256 MiB free at the top, and blocks
+  // below 32 MiB (glibc's upper bound) from the heap instead of their own mapping.
+  bool ok = mallopt(M_TOP_PAD, 64 << 20) == 1;
+  ok = mallopt(M_TRIM_THRESHOLD, 256 << 20) == 1 && ok;
+  ok = mallopt(M_MMAP_THRESHOLD, 32 << 20) == 1 && ok;
+  return ok;
+}
 
 Result solve(const Problem& p, const SolverOptions& options, const std::optional<Trajectory>& warm_start) {
   Result result;

@@ -20,6 +20,14 @@ Trajectory guess_from_reference(const Problem& p);
 // pure pursuit with curvature clamped to every bound, integrated with the dynamics.
 Trajectory braking_fallback(const Problem& p);
 
+// Once per process, before the first solve: glibc's allocator keeps the memory a solve
+// frees instead of returning it to the kernel. Ipopt and MUMPS allocate and free their
+// work arrays at every iteration; with glibc's defaults the heap's top is trimmed and
+// re-grown each time, and the page faults cost a quarter of a solve (bench/README.md).
+// Returns false when glibc refused a setting. Memory use: the process keeps up to
+// 256 MiB per allocator arena that it freed (a planner holds far less).
+bool keep_freed_memory();
+
 // Solves. `warm_start` (e.g. the previous step's solution, re-expressed in this step's
 // frame) replaces the guess from tau^ when given and of the right size.
 Result solve(const Problem& p, const SolverOptions& options = {},

@@ -235,5 +235,47 @@ TEST(SelectPoints, RingSearchEqualsFullScan) {
   });
 }
 
+
+TEST(SelectPoints, TopByRowFloorEqualsFullScan) {
+  // select_top_cpu scans only the rows that reach the count-th largest row maximum; the
+  // definition is "the count smallest top keys over the whole map": compare with that on
+  // maps with ties (values on a coarse ladder), negative values and signed zeros, and with
+  // count below, at and above the row count.
+  kernels::SelectScratch scratch;
+  testing::sweep(22, 80, [&scratch](testing::Random& r, int) {
+    const kernels::GridSpec g{r.integer(1, 50), r.integer(1, 70), 0.5, 0.0, 0.0};
+    const int steps = 3;
+    Tensor map({1, steps, g.rows, g.cols}, 0.0f);
+    const int ladder = r.integer(1, 6);  // 1: every pixel the same value
+    for (float& v : map.storage()) {
+      const int rung = r.integer(0, ladder - 1);
+      v = r.chance(0.1) ? -0.0f : static_cast<float>(rung) / static_cast<float>(ladder) - (r.chance(0.2) ? 0.5f : 0.0f);
+    }
+    const int count = r.chance(0.2) ? g.rows : r.integer(0, std::min(kernels::kSelectMaxCount, 2 * g.rows + 3));
+    kernels::PointSelection top;
+    kernels::select_top_cpu(map.view(), g, count, top, 2, &scratch);
+    for (int t = 0; t < steps; ++t) {
+      std::vector<std::uint64_t> keys;
+      for (int row = 0; row < g.rows; ++row)
+        for (int col = 0; col < g.cols; ++col)
+          keys.push_back(kernels::top_key(map.at(0, t, row, col), static_cast<std::uint32_t>(row * g.cols + col)));
+      std::sort(keys.begin(), keys.end());
+      keys.resize(std::min(keys.size(), static_cast<std::size_t>(count)));
+      ASSERT_EQ(top.counts[static_cast<std::size_t>(t)], static_cast<int>(keys.size()));
+      for (std::size_t i = 0; i < keys.size(); ++i) ASSERT_EQ(top.step(t)[i].pixel, static_cast<int>(keys[i] & 0xffffffffu)) << "t " << t << " i " << i;
+    }
+    // A NaN anywhere is named where it is, also past the first vector's lanes.
+    const int t = r.integer(0, steps - 1), row = r.integer(0, g.rows - 1), col = r.integer(0, g.cols - 1);
+    map.at(0, t, row, col) = NAN;
+    try {
+      kernels::select_top_cpu(map.view(), g, count, top, 2, &scratch);
+      FAIL() << "NaN accepted";
+    } catch (const kernels::SelectInputError& e) {
+      const std::string where = "NaN at step " + std::to_string(t) + ", row " + std::to_string(row) + ", col " + std::to_string(col);
+      ASSERT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+    }
+  });
+}
+
 }  // namespace
 }  // namespace hoplan

@@ -4,12 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "host/planners/registry.h"
 #include "host/features/raster_features.h"
 #include "host/nuplan/map_io.h"
 #include "host/nuplan/scenarios.h"
 #include "host/planners/hoplan_planner.h"
+#include "host/solver/problem_json.h"
 #include "host/eval/runner.h"
 #include "tests/support/log_history.h"
 #include "tests/support/tracked_objects.h"
@@ -186,6 +188,38 @@ TEST(HoplanPlanner, StepIsTimedAndCoversEightSeconds) {
   EXPECT_EQ(step.problem.collision.size(), 16u);
   EXPECT_EQ(step.map.overlap.shape(), (Shape{1, 16, kCollisionGrid.rows, kCollisionGrid.cols}));
   EXPECT_LE(step.result.max_dynamics_residual, 1e-6);
+}
+
+TEST(HoplanPlanner, StepProblemsAreWrittenBesideThePictureAndSolveTheSame) {
+  // step_problems=1: a picture step also writes each of its solves' problems, in hoplan
+  // solve's format; read back, the first one is the step's problem and solves to its result.
+  const auto& s = mini().scenarios.front();
+  HoplanPlannerConfig c = random_config();
+  apply_planner_option(c, "step_problems=1");
+  HoplanPlanner planner(c);
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "hoplan_step_problems";
+  std::filesystem::remove_all(dir);
+  planner.set_step_pictures(dir.string(), 2);
+  planner.initialize({s.route_roadblock_ids, s.mission_goal, &mini().map});
+  const LogHistory h(s, 20);
+  sim::PlannerInput odd = h.input;
+  odd.iteration = 3;  // not a picture step: nothing written
+  planner.compute_trajectory(odd);
+  EXPECT_FALSE(std::filesystem::exists(dir / "step_3.png"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "step_3_solve_0.json"));
+  sim::PlannerInput even = h.input;
+  even.iteration = 4;
+  planner.compute_trajectory(even);
+  ASSERT_TRUE(std::filesystem::exists(dir / "step_4.png"));
+  ASSERT_TRUE(std::filesystem::exists(dir / "step_4_solve_0.json"));
+  const solver::ProblemFile f = solver::read_problem((dir / "step_4_solve_0.json").string());
+  const solver::Problem& want = planner.last_step().problem;
+  ASSERT_EQ(f.problem.reference.size(), want.reference.size());
+  ASSERT_EQ(f.problem.collision.size(), want.collision.size());
+  for (std::size_t k = 0; k < want.collision.size(); ++k) EXPECT_EQ(f.problem.collision[k].size(), want.collision[k].size()) << k;
+  EXPECT_DOUBLE_EQ(f.problem.initial.speed, want.initial.speed);
+  EXPECT_DOUBLE_EQ(f.options.time_limit, c.solver.time_limit);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(HoplanPlanner, WithoutThePostSolverTheNetworksTauIsThePlan) {
