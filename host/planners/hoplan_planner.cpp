@@ -891,6 +891,12 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
         jerk && value == 0.0 ? INFINITY : value;
     return;
   }
+  if (key == "random_weights") {  // a network preset timed without trained weights (e.g. hoplan-r50)
+    if (value != std::floor(value) || value > 4294967295.0)
+      throw std::invalid_argument("planner option 'random_weights': a seed, a whole number in [0, 2^32), got '" + text + "'");
+    c.random_seed = static_cast<std::uint32_t>(value);
+    return;
+  }
   if (key == "collision_points" || key == "heatmap_points") {
     if (value != std::floor(value) || value < 1 || value > 4096)
       throw std::invalid_argument("planner option '" + key + "': a whole number in [1, 4096], got '" + text + "'");
@@ -905,7 +911,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, step_problems, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, "
+                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -325,7 +325,8 @@ class HoplanPlanner : public sim::Planner {
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
 // heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited),
-// lane_gap_time, lane_gap_hold (s), lane_gap_near and lane_gap_crossing (m; LaneChangeGapRule). An unknown key
+// lane_gap_time, lane_gap_hold (s), lane_gap_near and lane_gap_crossing (m; LaneChangeGapRule), random_weights (a seed:
+// the preset's network with random weights instead of a file, for timing presets that ship none). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings);

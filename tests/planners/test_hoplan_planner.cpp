@@ -342,7 +342,13 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   EXPECT_FALSE(c.route_reference);
   EXPECT_EQ(c.idm.headway, 2.0);
   EXPECT_TRUE(std::isinf(c.follow_jerk));
-  for (const char* bad : {"follow_leads=0.5", "route_reference=2", "speed_choice=2", "lateral_choice=0.5", "drop_overlapping=3", "lane_change_gap=0.5", "lane_gap_time=1001", "lane_gap_near=2000", "lane_gap_hold=-1", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
+  EXPECT_FALSE(c.random_seed);
+  planners::apply_planner_option(c, "random_weights=7");
+  EXPECT_EQ(c.random_seed, 7u);
+  EXPECT_FALSE(c.step_problems);
+  planners::apply_planner_option(c, "step_problems=1");
+  EXPECT_TRUE(c.step_problems);
+  for (const char* bad : {"random_weights=1.5", "random_weights=-1", "random_weights=5000000000", "step_problems=2", "follow_leads=0.5", "route_reference=2", "speed_choice=2", "lateral_choice=0.5", "drop_overlapping=3", "lane_change_gap=0.5", "lane_gap_time=1001", "lane_gap_near=2000", "lane_gap_hold=-1", "idm_min_gap=101", "heatmap", "=3", "heatmap=", "heatmap=abc", "heatmap=3x", "heatmap=-1", "heatmap=inf", "sigma_heatmap=0",
                           "collision_points=2.5", "collision_points=0", "collision_threshold=1.5", "nonsense=1"})
     EXPECT_THROW(planners::apply_planner_option(c, bad), std::invalid_argument) << bad;
   try {
