@@ -5,6 +5,8 @@
 # build/fuzz/findings/<target>/, and one line per target to build/fuzz/summary.txt:
 # executions, final coverage, findings. Exit status 1 when any target found something.
 #   scripts/fuzz.sh [SECONDS] [TARGET...]
+# HOPLAN_FUZZ_SUMMARY=FILE writes the summary there instead (two runs side by side, one per
+# core, on different targets).
 # HOPLAN_FUZZ_RUNS=N instead runs N inputs per target from a fixed seed: the same inputs on
 # every machine, which is what CI's smoke run uses (a search belongs in a fuzzing session,
 # not in a gate that would fail at random).
@@ -26,7 +28,8 @@ else
   what="${seconds} s"
 fi
 out=build/fuzz
-: > "$out/summary.txt"
+summary=${HOPLAN_FUZZ_SUMMARY:-$out/summary.txt}
+: > "$summary"
 status=0
 for t in "${targets[@]}"; do
   mkdir -p "$out/corpus/$t" "$out/findings/$t"
@@ -44,7 +47,7 @@ for t in "${targets[@]}"; do
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | awk '{print $2}' || true)
   found=$(find "$out/findings/$t" -type f ! -name log.txt | wc -l)
   line="fuzz_$t: ${execs:-0} executions ($what), coverage ${cov:-?} edges, ${found} finding(s), exit ${rc}"
-  echo "$line" | tee -a "$out/summary.txt"
+  echo "$line" | tee -a "$summary"
   if [ "$rc" -ne 0 ] || [ "$found" -ne 0 ]; then
     status=1
     echo "  see $log" >&2
