@@ -40,7 +40,7 @@ hoplan_test(test_host_resnet_names LABEL host SOURCES host/test_resnet_names.cpp
 hoplan_test(test_host_network_allocations LABEL host SOURCES host/test_network_allocations.cpp support/allocation_counter.cpp)
 hoplan_test(test_nuplan_fixture LABEL nuplan SOURCES nuplan/test_fixture_reader.cpp)
 hoplan_test(test_nuplan_roundtrip LABEL nuplan SOURCES nuplan/test_roundtrip.cpp)
-hoplan_test(test_scene LABEL host SOURCES scene/test_path.cpp scene/test_geometry.cpp)
+hoplan_test(test_scene LABEL host SOURCES scene/test_path.cpp scene/test_geometry.cpp scene/test_map.cpp)
 hoplan_test(test_synth LABEL synth SOURCES synth/test_synth.cpp)
 hoplan_test(test_features LABEL features SOURCES features/test_raster_features.cpp)
 hoplan_test(test_training_sample LABEL features SOURCES features/test_training_sample.cpp)

@@ -82,18 +82,39 @@ void Map::index(Layer layer, int i, const Aabb& box) {
   if (box.empty()) return;
   const int e = static_cast<int>(entries_.size());
   entries_.push_back({{layer, i}, box});
+  long long covered = 0;
+  visit_cell_range(box, [&](int cx0, int cx1, int cy0, int cy1) {
+    covered = static_cast<long long>(cx1 - cx0 + 1) * static_cast<long long>(cy1 - cy0 + 1);
+  });
+  if (covered > kMaxCellsPerObject) {
+    wide_.push_back(e);
+    return;
+  }
   visit_cells(box, [&](size_t cell) { cells_[cell].push_back(e); });
 }
 
+std::size_t Map::indexed_cell_entries() const {
+  std::size_t n = 0;
+  for (const auto& c : cells_) n += c.size();
+  return n;
+}
+
 template <class F>
-void Map::visit_cells(const Aabb& q, F&& f) const {
+void Map::visit_cell_range(const Aabb& q, F&& f) const {
+  if (q.x1 < extent_.x0 || q.y1 < extent_.y0 || q.x0 > extent_.x1 || q.y0 > extent_.y1) return;
   const int cx0 = std::clamp(static_cast<int>(std::floor((q.x0 - extent_.x0) / cell_)), 0, nx_ - 1);
   const int cx1 = std::clamp(static_cast<int>(std::floor((q.x1 - extent_.x0) / cell_)), 0, nx_ - 1);
   const int cy0 = std::clamp(static_cast<int>(std::floor((q.y0 - extent_.y0) / cell_)), 0, ny_ - 1);
   const int cy1 = std::clamp(static_cast<int>(std::floor((q.y1 - extent_.y0) / cell_)), 0, ny_ - 1);
-  if (q.x1 < extent_.x0 || q.y1 < extent_.y0 || q.x0 > extent_.x1 || q.y0 > extent_.y1) return;
-  for (int cy = cy0; cy <= cy1; ++cy)
-    for (int cx = cx0; cx <= cx1; ++cx) f(static_cast<size_t>(cy) * static_cast<size_t>(nx_) + static_cast<size_t>(cx));
+  f(cx0, cx1, cy0, cy1);
+}
+
+template <class F>
+void Map::visit_cells(const Aabb& q, F&& f) const {
+  visit_cell_range(q, [&](int cx0, int cx1, int cy0, int cy1) {
+    for (int cy = cy0; cy <= cy1; ++cy)
+      for (int cx = cx0; cx <= cx1; ++cx) f(static_cast<size_t>(cy) * static_cast<size_t>(nx_) + static_cast<size_t>(cx));
+  });
 }
 
 const Polygon& Map::polygon_of(MapObjectRef r) const {
@@ -159,6 +180,10 @@ void Map::objects_in_box(const Aabb& box, Layer layer, std::vector<MapObjectRef>
       if (en.ref.layer == layer && en.box.intersects(box)) out.push_back(en.ref);
     }
   });
+  for (int e : wide_) {
+    const Entry& en = entries_[static_cast<size_t>(e)];
+    if (en.ref.layer == layer && en.box.intersects(box)) out.push_back(en.ref);
+  }
   // An object spanning several cells is met once per cell.
   std::sort(out.begin(), out.end(), [](const MapObjectRef& a, const MapObjectRef& b) { return a.index < b.index; });
   out.erase(std::unique(out.begin(), out.end(), [](const MapObjectRef& a, const MapObjectRef& b) { return a.index == b.index; }), out.end());
@@ -167,15 +192,17 @@ void Map::objects_in_box(const Aabb& box, Layer layer, std::vector<MapObjectRef>
 std::vector<MapObjectRef> Map::objects_at(Point p, Layer layer) const {
   std::vector<MapObjectRef> out;
   const Aabb q{p.x, p.y, p.x, p.y};
+  auto offer = [&](int e) {
+    const Entry& en = entries_[static_cast<size_t>(e)];
+    if (en.ref.layer != layer || en.box.distance_to(p) > 0.0) return;
+    const Polygon& poly = polygon_of(en.ref);
+    if (poly.size() >= 3 && contains(poly, p)) out.push_back(en.ref);
+  };
   visit_cells(q, [&](size_t cell) {
-    for (int e : cells_[cell]) {
-      const Entry& en = entries_[static_cast<size_t>(e)];
-      if (en.ref.layer != layer || en.box.distance_to(p) > 0.0) continue;
-      const Polygon& poly = polygon_of(en.ref);
-      if (poly.size() >= 3 && contains(poly, p)) out.push_back(en.ref);
-    }
+    for (int e : cells_[cell]) offer(e);
   });
-  return out;  // a point lies in exactly one cell: no duplicates
+  for (int e : wide_) offer(e);
+  return out;  // a point lies in exactly one cell, and a wide object is in none: no duplicates
 }
 
 const Lane* Map::lane_at(Point p) const {

@@ -156,6 +156,13 @@ class Map {
   int drivable_polygon_count() const { return static_cast<int>(drivable_.size()); }
   const Polygon& polygon_of(MapObjectRef ref) const;
   MapId id_of(MapObjectRef ref) const;
+  // The spatial index's size: entries listed in grid cells (summed over cells), and
+  // objects too wide for cells (checked by every query instead).
+  std::size_t indexed_cell_entries() const;
+  std::size_t wide_objects() const { return wide_.size(); }
+  // An object whose box covers more cells than this is kept in the wide list: a map with a
+  // few far-flung coordinates would otherwise list each of them in millions of cells.
+  static constexpr long long kMaxCellsPerObject = 65'536;
 
  private:
   struct Entry {
@@ -165,6 +172,8 @@ class Map {
   void index(Layer layer, int i, const Aabb& box);
   template <class F>
   void visit_cells(const Aabb& query, F&& f) const;
+  template <class F>
+  void visit_cell_range(const Aabb& query, F&& f) const;  // f(cx0, cx1, cy0, cy1), not called when outside
 
   MapData data_;
   std::unordered_map<MapId, int> lane_by_id_, connector_by_id_, roadblock_by_id_, rbc_by_id_, stop_by_id_;
@@ -175,6 +184,7 @@ class Map {
   int nx_ = 1, ny_ = 1;
   std::vector<Entry> entries_;
   std::vector<std::vector<int>> cells_;
+  std::vector<int> wide_;  // entries covering more than kMaxCellsPerObject cells
 };
 
 }  // namespace hoplan::scene

@@ -333,6 +333,13 @@ TEST(BadInput, EachNamesTheFileAndTheProblem) {
     EXPECT_NE(e.find("does not project to the map's UTM zone"), std::string::npos) << e;
     EXPECT_NE(e.find("fid"), std::string::npos) << e;
   }
+  // fuzz_map_gpkg's slow inputs: maps spread over thousands of kilometres, whose wide
+  // objects the grid listed in millions of cells; now kept apart (test_map.cpp).
+  for (const char* name : {"regression-slow-far-flung-1.gpkg", "regression-slow-far-flung-2.gpkg"}) {
+    const scene::Map map(read_map_gpkg(std::string(HOPLAN_FIXTURES) + "/../fuzz/corpus/map_gpkg/" + name));
+    EXPECT_GE(map.wide_objects(), 1u) << name;
+    EXPECT_LE(map.indexed_cell_entries(), 20'000'000u) << name;
+  }
   EXPECT_NE(error_of([] { token_blob("abc"); }).find("expected 16 hex characters"), std::string::npos);
   EXPECT_NE(error_of([] { open_dataset("/nonexistent/dir"); }).find("no such directory"), std::string::npos);
 }
