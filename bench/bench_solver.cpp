@@ -60,7 +60,7 @@ double worst(const std::vector<T>& v, double sign) {
 // Problem files under `dir` (hoplan solve's format, e.g. a run's pictures/ folder written
 // with step_problems=1), each solved
 // `repeats` times with the file's own options; the solve-time and iteration distribution.
-int solve_files(const std::string& dir, int repeats) {
+int solve_files(const std::string& dir, int repeats, const std::string& csv) {
   std::vector<std::filesystem::path> paths;
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
     if (e.path().extension() == ".json") paths.push_back(e.path());
@@ -74,13 +74,22 @@ int solve_files(const std::string& dir, int repeats) {
   std::vector<double> solve_ms, iterations;
   std::map<std::string, int> statuses;
   double objective_sum = 0.0;
+  std::ofstream table;
+  if (!csv.empty()) {
+    table.open(csv);
+    table << "file,round,status,iterations,solve_ms,objective\n";
+    table.precision(17);
+  }
   for (int r = 0; r < repeats; ++r)
-    for (const auto& f : files) {
-      const solver::Result res = solver::solve(f.problem, f.options);
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      const solver::Result res = solver::solve(files[i].problem, files[i].options);
       solve_ms.push_back(res.solve_seconds * 1e3);
       iterations.push_back(res.iterations);
       statuses[solver::to_string(res.status)]++;
       if (r == 0) objective_sum += res.objective;
+      if (table)
+        table << paths[i].filename().string() << "," << r << "," << solver::to_string(res.status) << "," << res.iterations << ","
+              << res.solve_seconds * 1e3 << "," << res.objective << "\n";
     }
   std::printf("post-solver over %zu problem files from %s, %d round(s)\n", files.size(), dir.c_str(), repeats);
   std::printf("status:");
@@ -146,7 +155,7 @@ int main(int argc, char** argv) {
     }
   }
   if (keep_freed && !solver::keep_freed_memory()) std::fprintf(stderr, "bench_solver: glibc refused an allocator setting\n");
-  if (!problem_dir.empty()) return solve_files(problem_dir, repeats);
+  if (!problem_dir.empty()) return solve_files(problem_dir, repeats, csv);
   ops::RasterOp raster{ops::ComputeDevice()};
   ops::CollisionOps cops{ops::ComputeDevice()};
   solver::SolverOptions options;

@@ -151,10 +151,19 @@ double cost(const Problem& p, const Layout& l, const double* z, double* grad, He
 
 class PostSolverNlp : public Ipopt::TNLP {
  public:
-  PostSolverNlp(const Problem& p, const Trajectory& start) : p_(p), l_{p.steps()}, start_(pack(l_, start)) {
+  // The problem of the next optimisation, from `start`. `p` is held by reference until the
+  // next load. Returns whether Ipopt sees the same structure as the last problem loaded
+  // (sizes, Hessian pattern, which variables and constraints are fixed or bounded on which
+  // side): then Ipopt's objects built for that one can solve this one (ReOptimizeTNLP).
+  bool load(const Problem& p, const Trajectory& start) {
+    p_ = &p;
+    const bool same_size = l_.steps == p.steps();
+    l_ = Layout{p.steps()};
+    start_ = pack(l_, start);
     // Hessian pattern: the union of every entry cost() and the constraints can touch.
-    auto add = [&](int r, int c) { slots_.try_emplace({std::max(r, c), std::min(r, c)}, 0); };
-    cost(p_, l_, start_.data(), nullptr, [&](int r, int c, double) { add(r, c); });
+    std::map<std::pair<int, int>, int> slots;
+    auto add = [&](int r, int c) { slots.try_emplace({std::max(r, c), std::min(r, c)}, 0); };
+    cost(p, l_, start_.data(), nullptr, [&](int r, int c, double) { add(r, c); });
     for (int k = 0; k <= l_.steps; ++k) {
       add(l_.x(k), l_.x(k));
       add(l_.y(k), l_.x(k));
@@ -165,7 +174,22 @@ class PostSolverNlp : public Ipopt::TNLP {
     }
     for (int k = 0; k < l_.steps; ++k) add(l_.kappa(k), l_.v(k));
     int i = 0;
-    for (auto& [rc, slot] : slots_) slot = i++;
+    for (auto& [rc, slot] : slots) slot = i++;
+    const bool same_pattern = same_size && slots == slots_;
+    slots_ = std::move(slots);
+    // Hessian entries by (row, col) in one flat table: eval_h adds thousands of terms.
+    const auto n = static_cast<std::size_t>(l_.variables());
+    slot_of_.assign(n * n, -1);
+    for (const auto& [rc, slot] : slots_) slot_of_[static_cast<std::size_t>(rc.first) * n + static_cast<std::size_t>(rc.second)] = slot;
+    std::vector<signed char> kinds = bound_kinds();
+    const bool same_bounds = kinds == bound_kinds_;
+    bound_kinds_ = std::move(kinds);
+    status_ = Ipopt::INTERNAL_ERROR;
+    solution_.clear();
+    objective_ = 0;
+    iterations_ = 0;
+    timed_out_ = false;
+    return same_pattern && same_bounds;
   }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_hess, IndexStyleEnum& style) override {
@@ -183,25 +207,25 @@ class PostSolverNlp : public Ipopt::TNLP {
       xl[i] = -inf;
       xu[i] = inf;
     }
-    const State& s0 = p_.initial;
+    const State& s0 = p_->initial;
     const double fixed[4] = {s0.x, s0.y, s0.heading, s0.speed};
     for (int i = 0; i < 4; ++i) xl[i] = xu[i] = fixed[i];
     for (int k = 1; k <= l_.steps; ++k) {
       xl[l_.v(k)] = 0.0;
-      xu[l_.v(k)] = speed_bound(p_, k);
+      xu[l_.v(k)] = speed_bound(*p_, k);
     }
     for (int k = 0; k < l_.steps; ++k) {
-      xl[l_.kappa(k)] = -p_.bounds.curvature;
-      xu[l_.kappa(k)] = p_.bounds.curvature;
-      xl[l_.a(k)] = -p_.bounds.acceleration;
-      xu[l_.a(k)] = p_.bounds.acceleration;
+      xl[l_.kappa(k)] = -p_->bounds.curvature;
+      xu[l_.kappa(k)] = p_->bounds.curvature;
+      xl[l_.a(k)] = -p_->bounds.acceleration;
+      xu[l_.a(k)] = p_->bounds.acceleration;
     }
     for (Index j = 0; j < 4 * l_.steps; ++j) gl[j] = gu[j] = 0.0;
     for (int k = 0; k < l_.steps; ++k) {
-      gl[4 * l_.steps + k] = -p_.bounds.yaw_rate;
-      gu[4 * l_.steps + k] = p_.bounds.yaw_rate;
-      gl[5 * l_.steps + k] = -p_.bounds.lateral_accel;
-      gu[5 * l_.steps + k] = p_.bounds.lateral_accel;
+      gl[4 * l_.steps + k] = -p_->bounds.yaw_rate;
+      gu[4 * l_.steps + k] = p_->bounds.yaw_rate;
+      gl[5 * l_.steps + k] = -p_->bounds.lateral_accel;
+      gu[5 * l_.steps + k] = p_->bounds.lateral_accel;
     }
     (void)m;
     return true;
@@ -216,18 +240,18 @@ class PostSolverNlp : public Ipopt::TNLP {
   }
 
   bool eval_f(Index, const Number* x, bool, Number& f) override {
-    f = cost(p_, l_, x, nullptr, [](int, int, double) {});
+    f = cost(*p_, l_, x, nullptr, [](int, int, double) {});
     return std::isfinite(f);
   }
 
   bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
     std::fill(grad, grad + n, 0.0);
-    cost(p_, l_, x, grad, [](int, int, double) {});
+    cost(*p_, l_, x, grad, [](int, int, double) {});
     return true;
   }
 
   bool eval_g(Index, const Number* z, bool, Index, Number* g) override {
-    const double dt = p_.dt;
+    const double dt = p_->dt;
     for (int k = 0; k < l_.steps; ++k) {
       const double psi = z[l_.psi(k)], v = z[l_.v(k)], kap = z[l_.kappa(k)];
       g[4 * k + 0] = z[l_.x(k + 1)] - z[l_.x(k)] - v * std::cos(psi) * dt;
@@ -241,7 +265,7 @@ class PostSolverNlp : public Ipopt::TNLP {
   }
 
   bool eval_jac_g(Index, const Number* z, bool, Index, Index, Index* rows, Index* cols, Number* values) override {
-    const double dt = p_.dt;
+    const double dt = p_->dt;
     int e = 0;
     auto put = [&](int r, int c, double v) {
       if (rows) {
@@ -288,9 +312,12 @@ class PostSolverNlp : public Ipopt::TNLP {
       return true;
     }
     std::fill(values, values + slots_.size(), 0.0);
-    auto h = [&](int r, int c, double v) { values[slots_.at({std::max(r, c), std::min(r, c)})] += v; };
-    cost(p_, l_, z, nullptr, [&](int r, int c, double v) { h(r, c, obj_factor * v); });
-    const double dt = p_.dt;
+    const auto n = static_cast<std::size_t>(l_.variables());
+    auto h = [&](int r, int c, double v) {
+      values[slot_of_[static_cast<std::size_t>(std::max(r, c)) * n + static_cast<std::size_t>(std::min(r, c))]] += v;
+    };
+    cost(*p_, l_, z, nullptr, [&](int r, int c, double v) { h(r, c, obj_factor * v); });
+    const double dt = p_->dt;
     for (int k = 0; k < l_.steps; ++k) {
       const double psi = z[l_.psi(k)], v = z[l_.v(k)], kap = z[l_.kappa(k)];
       const double c = std::cos(psi), s = std::sin(psi);
@@ -340,10 +367,28 @@ class PostSolverNlp : public Ipopt::TNLP {
   int iterations_ = 0;
 
  private:
-  const Problem& p_;
-  Layout l_;
+  // How Ipopt sees each variable's and constraint's bounds: 0 free, 1 lower only, 2 upper
+  // only, 3 both, 4 fixed (its structure depends on these).
+  std::vector<signed char> bound_kinds() {
+    const int n = l_.variables(), m = l_.constraints();
+    std::vector<double> xl(static_cast<std::size_t>(n)), xu(xl.size()), gl(static_cast<std::size_t>(m)), gu(gl.size());
+    get_bounds_info(n, xl.data(), xu.data(), m, gl.data(), gu.data());
+    std::vector<signed char> kinds;
+    auto kind = [](double lo, double hi) -> signed char {
+      if (lo == hi) return 4;
+      return static_cast<signed char>((lo > -1e19 ? 1 : 0) + (hi < 1e19 ? 2 : 0));
+    };
+    for (std::size_t i = 0; i < xl.size(); ++i) kinds.push_back(kind(xl[i], xu[i]));
+    for (std::size_t j = 0; j < gl.size(); ++j) kinds.push_back(kind(gl[j], gu[j]));
+    return kinds;
+  }
+
+  const Problem* p_ = nullptr;
+  Layout l_{0};
   std::vector<double> start_;
   std::map<std::pair<int, int>, int> slots_;
+  std::vector<int> slot_of_;  // [n * n]: (row, col) with row >= col -> Hessian slot, -1 none
+  std::vector<signed char> bound_kinds_;
 };
 
 double wrap(double a) { return std::remainder(a, 2 * std::numbers::pi); }
@@ -524,12 +569,15 @@ std::mutex& mumps_mutex() {
 struct CachedApplication {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   bool ready = false;
+  Ipopt::SmartPtr<PostSolverNlp> nlp;  // the TNLP `app` solved last
+  bool reusable = false;               // ... and it ended so that ReOptimizeTNLP may follow
   CachedApplication() = default;
   CachedApplication(const CachedApplication&) = delete;
   CachedApplication& operator=(const CachedApplication&) = delete;
   ~CachedApplication() {
     std::lock_guard lock(mumps_mutex());
     app = nullptr;
+    nlp = nullptr;
   }
 };
 
@@ -557,15 +605,19 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   result.initial_guess = warm ? *warm_start : guess_from_reference(p);
   result.initial_guess.states[0] = p.initial;
 
-  Ipopt::SmartPtr<PostSolverNlp> nlp = new PostSolverNlp(p, result.initial_guess);
   // One application per thread, created and initialised once (that costs more than a
-  // solve): per-solve options are set on it before each OptimizeTNLP, which reads them.
+  // solve): per-solve options are set on it before each solve, which reads them. Its TNLP
+  // is kept too: a problem of the same structure as the last one (the planner's always
+  // are) is solved by ReOptimizeTNLP, on the objects Ipopt built for the last one (its
+  // algorithm, spaces, matrices and MUMPS instance) instead of building them again.
   // A journal file or the derivative checker get a fresh application of their own.
   const bool dedicated = options.derivative_check || !options.ipopt_output_file.empty();
   thread_local CachedApplication cached;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = dedicated ? IpoptApplicationFactory() : cached.app;
   bool initialised = !dedicated && cached.ready;
   if (!dedicated && Ipopt::IsNull(cached.app)) app = cached.app = IpoptApplicationFactory();
+  Ipopt::SmartPtr<PostSolverNlp> nlp = dedicated || Ipopt::IsNull(cached.nlp) ? new PostSolverNlp() : cached.nlp;
+  const bool reoptimize = nlp->load(p, result.initial_guess) && !dedicated && cached.reusable;
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");  // no banner
   if (!options.ipopt_output_file.empty()) {
@@ -576,9 +628,11 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   // Solutions must satisfy the dynamics to 1e-6 (what "feasible" means in Result).
   app->Options()->SetNumericValue("constr_viol_tol", 1e-8);
   app->Options()->SetIntegerValue("max_iter", options.max_iterations);
-  // The time limit is checked per iteration on this thread's CPU clock (intermediate_callback);
-  // Ipopt's process-wide max_cpu_time stays as a far backstop.
-  app->Options()->SetNumericValue("max_cpu_time", std::max(1.0, 100.0 * options.time_limit));
+  // The time limit is checked per iteration on this thread's CPU clock (intermediate_callback).
+  // Ipopt's own max_cpu_time is off (its default, 1e6 s): it counts the process's CPU time
+  // from when its objects were built, which ReOptimizeTNLP keeps, so a limit there would
+  // stop every solve once the thread had solved for that long.
+  app->Options()->SetNumericValue("max_cpu_time", 1e6);
   // Monotone barrier updates: ~20% faster here than the adaptive quality-function
   // oracle, whose extra linear solves cost more than the iterations they save.
   app->Options()->SetStringValue("mu_strategy", "monotone");
@@ -595,6 +649,7 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
     if (!dedicated) cached.ready = initialised;
   }
   if (!initialised) {
+    if (!dedicated) cached.reusable = false;  // the TNLP now holds a problem Ipopt never saw
     result.status = Status::Fallback;
     result.message = "Ipopt failed to initialise; braking fallback";
     result.trajectory = braking_fallback(p);
@@ -603,7 +658,16 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
     {
       std::lock_guard lock(mumps_mutex());
       nlp->cpu_deadline_ = PostSolverNlp::thread_cpu_seconds() + options.time_limit;
-      st = app->OptimizeTNLP(nlp);
+      st = reoptimize ? app->ReOptimizeTNLP(nlp) : app->OptimizeTNLP(nlp);
+    }
+    if (!dedicated) {
+      // Kept for the next solve after an ordinary end; after an error in Ipopt or in the
+      // linear solver, the next solve builds everything again.
+      cached.nlp = nlp;
+      cached.reusable = st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level ||
+                        st == Ipopt::Maximum_Iterations_Exceeded || st == Ipopt::Maximum_CpuTime_Exceeded ||
+                        st == Ipopt::User_Requested_Stop || st == Ipopt::Infeasible_Problem_Detected ||
+                        st == Ipopt::Search_Direction_Becomes_Too_Small || st == Ipopt::Restoration_Failed;
     }
     if (st == Ipopt::User_Requested_Stop && nlp->timed_out_) st = Ipopt::Maximum_CpuTime_Exceeded;
     result.iterations = nlp->iterations_;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <thread>
+#include <time.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -215,6 +216,76 @@ void expect_capped(const SolverOptions& o, const std::string& reason) {
   expect_feasible(p, r);
   EXPECT_TRUE(r.status == Status::BestIterate || r.status == Status::Fallback) << to_string(r.status);
   EXPECT_NE(r.message.find(reason), std::string::npos) << r.message;
+}
+
+// Each thread keeps its Ipopt objects and solves a problem of the last one's structure on
+// them (ReOptimizeTNLP), with its own bounds and start; a problem of another structure
+// (here another length) gets them built again. Either way the result is the one a fresh
+// build gives: the same problem solved after one of its structure and after one of another
+// is equal to the bit, also for one whose bounds differ (a 0.5 m/s speed bound from rest).
+TEST(PostSolver, ReusedIpoptObjectsGiveTheResultsOfFreshOnes) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  auto with_points = [&](Problem p) {
+    for (std::size_t k = 0; k < p.reference.size(); ++k) {
+      const auto& ref = p.reference[k];
+      for (int i = 0; i < 12; ++i) p.collision[k].push_back({ref.x + 4 * (u(rng) - 0.5), ref.y + 4 * (u(rng) - 0.5), u(rng)});
+    }
+    return p;
+  };
+  const Problem first = with_points(arc_problem(9.0, 0.03));
+  const Problem again = with_points(arc_problem(6.0, -0.02));
+  const Problem shorter = with_points(arc_problem(6.0, -0.02, 12));
+  Problem slow = again;
+  slow.initial.speed = 0.0;
+  slow.bounds.speed = 0.5;
+  const SolverOptions o = roomy();
+  auto expect_equal = [](const Result& a, const Result& b, const char* what) {
+    ASSERT_EQ(a.status, b.status) << what;
+    ASSERT_EQ(a.iterations, b.iterations) << what;
+    ASSERT_EQ(a.trajectory.states.size(), b.trajectory.states.size()) << what;
+    for (std::size_t k = 0; k < a.trajectory.states.size(); ++k) {
+      ASSERT_EQ(a.trajectory.states[k].x, b.trajectory.states[k].x) << what << " knot " << k;
+      ASSERT_EQ(a.trajectory.states[k].y, b.trajectory.states[k].y) << what << " knot " << k;
+      ASSERT_EQ(a.trajectory.states[k].speed, b.trajectory.states[k].speed) << what << " knot " << k;
+    }
+  };
+  solve(shorter, o);
+  const Result fresh = solve(again, o);  // after another length: built again
+  solve(first, o);
+  const Result reused = solve(again, o);  // after the same structure: reused
+  expect_feasible(again, reused);
+  expect_equal(fresh, reused, "again");
+  const Result slow_reused = solve(slow, o);  // other bounds, same structure: reused
+  expect_feasible(slow, slow_reused);
+  for (const auto& st : slow_reused.trajectory.states) EXPECT_LE(st.speed, 0.5 + 1e-9);
+  solve(shorter, o);
+  expect_equal(solve(slow, o), slow_reused, "slow");
+  expect_equal(solve(again, o), fresh, "again after slow");
+}
+
+// Ipopt counts its max_cpu_time from when its objects were built, and a reused build is
+// never rebuilt: solves must still end by their own limit after the thread has solved for
+// far longer than any one limit (an early version, which kept Ipopt's own limit at 100 of
+// ours, stopped every solve after a few seconds of them).
+TEST(PostSolver, ReusedIpoptObjectsStillSolveAfterLongUse) {
+  const Problem p = arc_problem(8.0, 0.02);
+  SolverOptions o;
+  o.time_limit = 0.02;  // 20 ms a solve; this problem takes a few (ASan builds ~10x more)
+  timespec t0{}, t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
+  auto seconds = [](const timespec& a, const timespec& b) {
+    return static_cast<double>(b.tv_sec - a.tv_sec) + 1e-9 * static_cast<double>(b.tv_nsec - a.tv_nsec);
+  };
+  Result r;
+  int solves = 0;
+  do {
+    r = solve(p, o);
+    ++solves;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  } while (seconds(t0, t) < 6.0 && solves < 100000);  // 300 limits (the early version failed within 6 s)
+  EXPECT_EQ(r.status, Status::Solved) << r.message << " after " << solves << " solves";
+  EXPECT_GT(r.iterations, 0);
 }
 
 TEST(PostSolver, IterationCapStillReturnsAFeasibleTrajectory) {
