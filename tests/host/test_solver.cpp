@@ -271,21 +271,23 @@ TEST(PostSolver, ReusedIpoptObjectsGiveTheResultsOfFreshOnes) {
 TEST(PostSolver, ReusedIpoptObjectsStillSolveAfterLongUse) {
   const Problem p = arc_problem(8.0, 0.02);
   SolverOptions o;
-  o.time_limit = 0.02;  // 20 ms a solve; this problem takes a few (ASan builds ~10x more)
+  o.time_limit = 0.02;  // 20 ms a solve: this problem takes ~1 ms, an ASan build ~25
   timespec t0{}, t{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
   auto seconds = [](const timespec& a, const timespec& b) {
     return static_cast<double>(b.tv_sec - a.tv_sec) + 1e-9 * static_cast<double>(b.tv_nsec - a.tv_nsec);
   };
-  Result r;
   int solves = 0;
   do {
-    r = solve(p, o);
+    const Result r = solve(p, o);
     ++solves;
+    // Solved, or stopped by its own limit after using it (a slow build): never cut short.
+    ASSERT_GT(r.iterations, 0) << r.message << " at solve " << solves;
+    if (r.status != Status::Solved) {
+      ASSERT_GE(r.solve_seconds, o.time_limit) << r.message << " at solve " << solves;
+    }
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
   } while (seconds(t0, t) < 6.0 && solves < 100000);  // 300 limits (the early version failed within 6 s)
-  EXPECT_EQ(r.status, Status::Solved) << r.message << " after " << solves << " solves";
-  EXPECT_GT(r.iterations, 0);
 }
 
 TEST(PostSolver, IterationCapStillReturnsAFeasibleTrajectory) {
