@@ -57,6 +57,15 @@ double worst(const std::vector<T>& v, double sign) {
   return w;
 }
 
+// The status counts and the solve-time distribution, as both modes print them.
+void print_solves(const std::map<std::string, int>& statuses, const std::vector<double>& solve_ms) {
+  std::printf("status:");
+  for (const auto& [k, v] : statuses) std::printf(" %s %d", k.c_str(), v);
+  std::printf("\nsolve time ms: median %.2f  p90 %.2f  p99 %.2f  max %.2f  mean %.2f\n", percentile(solve_ms, 0.5),
+              percentile(solve_ms, 0.9), percentile(solve_ms, 0.99), percentile(solve_ms, 1.0),
+              std::accumulate(solve_ms.begin(), solve_ms.end(), 0.0) / static_cast<double>(solve_ms.size()));
+}
+
 // Problem files under `dir` (hoplan solve's format, e.g. a run's pictures/ folder written
 // with step_problems=1), each solved
 // `repeats` times with the file's own options; the solve-time and iteration distribution.
@@ -92,11 +101,7 @@ int solve_files(const std::string& dir, int repeats, const std::string& csv) {
               << res.solve_seconds * 1e3 << "," << res.objective << "\n";
     }
   std::printf("post-solver over %zu problem files from %s, %d round(s)\n", files.size(), dir.c_str(), repeats);
-  std::printf("status:");
-  for (const auto& [k, v] : statuses) std::printf(" %s %d", k.c_str(), v);
-  std::printf("\nsolve time ms: median %.2f  p90 %.2f  p99 %.2f  max %.2f  mean %.2f\n", percentile(solve_ms, 0.5),
-              percentile(solve_ms, 0.9), percentile(solve_ms, 0.99), percentile(solve_ms, 1.0),
-              std::accumulate(solve_ms.begin(), solve_ms.end(), 0.0) / static_cast<double>(solve_ms.size()));
+  print_solves(statuses, solve_ms);
   std::printf("Ipopt iterations: median %.0f  p90 %.0f  p99 %.0f  max %.0f\n", percentile(iterations, 0.5), percentile(iterations, 0.9),
               percentile(iterations, 0.99), percentile(iterations, 1.0));
   std::printf("objective, sum over the files: %.6g\n", objective_sum);
@@ -217,11 +222,7 @@ int main(int argc, char** argv) {
               config.collision_points, config.heatmap_points, time_limit * 1e3);
   std::printf("weights: imitation %.3g, collision %.3g (sigma %.2f m), heatmap %.3g (sigma %.2f m)\n", weights.imitation, weights.collision,
               weights.sigma_collision, weights.heatmap, weights.sigma_heatmap);
-  std::printf("status:");
-  for (const auto& [k, v] : statuses) std::printf(" %s %d", k.c_str(), v);
-  std::printf("\nsolve time ms: median %.2f  p90 %.2f  p99 %.2f  max %.2f  mean %.2f\n", percentile(solve_ms, 0.5),
-              percentile(solve_ms, 0.9), percentile(solve_ms, 0.99), percentile(solve_ms, 1.0),
-              std::accumulate(solve_ms.begin(), solve_ms.end(), 0.0) / static_cast<double>(solve_ms.size()));
+  print_solves(statuses, solve_ms);
   std::printf("Ipopt iterations: median %.0f  p99 %.0f  max %.0f\n", percentile(iterations, 0.5),
               percentile(iterations, 0.99), percentile(iterations, 1.0));
   std::printf("collision map (steps 1-5, CPU kernels) ms: median %.2f  p99 %.2f\n", percentile(map_ms, 0.5),
