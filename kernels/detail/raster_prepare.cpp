@@ -57,14 +57,23 @@ inline PixelPoint to_pixel_checked(const GridSpec& grid, double inv_res, Vec2 p,
   return {uv.x, uv.y};
 }
 
-double signed_area2(const Contour& c) {
-  double a = 0.0;
-  for (std::size_t i = 0, n = c.size(); i < n; ++i) {
-    const PixelPoint& p = c[i];
-    const PixelPoint& q = c[(i + 1) % n];
-    a += p.u * q.v - q.u * p.v;
+// A primitive's points in pixel space, written field by field (a struct built on the stack
+// and copied in costs a store-forwarding stall per point), then checked in one pass.
+void to_pixels_checked(const GridSpec& grid, double inv_res, const std::vector<Vec2>& points, const char* kind,
+                       std::size_t index, Contour& out) {
+  const std::size_t n = points.size();
+  out.resize(n);
+  PixelPoint* dst = out.data();
+  bool ok = true;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec2 uv = grid.to_pixel(points[k], inv_res);
+    dst[k].u = uv.x;
+    dst[k].v = uv.y;
+    ok &= std::abs(uv.x) <= kMaxPixelCoordinate && std::abs(uv.y) <= kMaxPixelCoordinate;
   }
-  return a;
+  if (!ok) {  // name the first bad point
+    for (std::size_t k = 0; k < n; ++k) to_pixel_checked(grid, inv_res, points[k], kind, index, k);
+  }
 }
 
 // Sutherland-Hodgman against one axis-aligned half-plane. Keeps points with
@@ -100,10 +109,11 @@ std::int64_t floor_div(std::int64_t a, std::int64_t b) {  // b > 0
   return q;
 }
 
-// The builder's clip and snap buffers.
+// The builder's clip buffers.
 struct BuilderScratch {
   Contour a, b;
-  std::vector<std::array<std::int32_t, 2>> snapped;
+  std::vector<std::int32_t> snapped;    // a contour's points on the fixed-point grid, u and v interleaved
+  std::vector<std::int32_t> next_slot;  // the channel sort's cursors
 };
 
 // Builds primitives and edges, in the caller's scratch so repeated calls reuse it.
@@ -118,51 +128,76 @@ class Builder {
   }
 
   // Clip to the guard band, snap to fixed point, append the non-horizontal edges.
-  void add_contour(const Contour& contour) {
-    if (contour.size() < 3) return;
+  void add_contour(const Contour& contour) { add_contour(contour.data(), contour.size()); }
+  void add_contour(const PixelPoint* pts, std::size_t count) {
+    if (count < 3) return;
     const double g = kGuardBandPx;
     const double lo_u = -g, hi_u = grid_.cols + g, lo_v = -g, hi_v = grid_.rows + g;
-    double min_u = contour[0].u, max_u = min_u, min_v = contour[0].v, max_v = min_v;
-    for (const PixelPoint& p : contour) {
-      min_u = std::min(min_u, p.u);
-      max_u = std::max(max_u, p.u);
-      min_v = std::min(min_v, p.v);
-      max_v = std::max(max_v, p.v);
+    double min_u = pts[0].u, max_u = min_u, min_v = pts[0].v, max_v = min_v;
+    for (std::size_t i = 1; i < count; ++i) {
+      min_u = std::min(min_u, pts[i].u);
+      max_u = std::max(max_u, pts[i].u);
+      min_v = std::min(min_v, pts[i].v);
+      max_v = std::max(max_v, pts[i].v);
     }
     if (max_u < lo_u || min_u > hi_u || max_v < lo_v || min_v > hi_v) return;  // wholly outside
-    const Contour* src = &contour;
     if (min_u < lo_u || max_u > hi_u || min_v < lo_v || max_v > hi_v) {  // clip only when needed
-      clip_half_plane(contour, a_, true, lo_u, true);
-      clip_half_plane(a_, b_, true, hi_u, false);
-      clip_half_plane(b_, a_, false, lo_v, true);
-      clip_half_plane(a_, b_, false, hi_v, false);
+      b_.assign(pts, pts + count);
+      // Only against the sides the contour crosses (a pass against a side it lies within
+      // would copy it unchanged).
+      const auto clip = [&](bool needed, bool axis_u, double bound, bool keep_greater) {
+        if (!needed) return;
+        clip_half_plane(b_, a_, axis_u, bound, keep_greater);
+        a_.swap(b_);
+      };
+      clip(min_u < lo_u, true, lo_u, true);
+      clip(max_u > hi_u, true, hi_u, false);
+      clip(min_v < lo_v, false, lo_v, true);
+      clip(max_v > hi_v, false, hi_v, false);
       if (b_.size() < 3) return;
-      src = &b_;
+      pts = b_.data();
+      count = b_.size();
     }
-    snapped_.clear();
-    for (const PixelPoint& p : *src) snapped_.push_back({snap(p.u), snap(p.v)});
-    const std::size_t n = snapped_.size();
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto& p = snapped_[i];
-      const auto& q = snapped_[i + 1 == n ? 0 : i + 1];
-      current_.col0 = std::min(current_.col0, p[0]);
-      current_.col1 = std::max(current_.col1, p[0]);
-      current_.row0 = std::min(current_.row0, p[1]);
-      current_.row1 = std::max(current_.row1, p[1]);
-      if (p[1] == q[1]) continue;  // horizontal: never changes a winding number
-      out_.edges.push_back({p[0], p[1], q[0], q[1]});
-      ++current_.edge_count;
+    // Snap every point first (a loop without branches the compiler vectorises), then
+    // write edge i from point i to point i + 1; a horizontal edge is dropped by not
+    // advancing the write position.
+    snapped_.resize(2 * count + 2);
+    std::int32_t* sp = snapped_.data();
+    for (std::size_t i = 0; i < count; ++i) {
+      sp[2 * i] = snap(pts[i].u);
+      sp[2 * i + 1] = snap(pts[i].v);
     }
+    sp[2 * count] = sp[0];  // the closing edge ends where the contour began
+    sp[2 * count + 1] = sp[1];
+    std::int32_t col0 = current_.col0, col1 = current_.col1, row0 = current_.row0, row1 = current_.row1;
+    for (std::size_t i = 0; i < count; ++i) {
+      col0 = std::min(col0, sp[2 * i]);
+      col1 = std::max(col1, sp[2 * i]);
+      row0 = std::min(row0, sp[2 * i + 1]);
+      row1 = std::max(row1, sp[2 * i + 1]);
+    }
+    const std::size_t first = out_.edges.size();
+    out_.edges.resize(first + count);
+    RasterEdge* e = out_.edges.data() + first;
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < count; ++i) {
+      e[kept] = {sp[2 * i], sp[2 * i + 1], sp[2 * i + 2], sp[2 * i + 3]};
+      kept += sp[2 * i + 1] != sp[2 * i + 3];  // horizontal: never changes a winding number
+    }
+    out_.edges.resize(first + kept);
+    current_.col0 = col0;
+    current_.col1 = col1;
+    current_.row0 = row0;
+    current_.row1 = row1;
+    current_.edge_count += static_cast<std::int32_t>(kept);
   }
 
   // Round half away from zero to the fixed-point grid (|x| is bounded by the clip).
   static std::int32_t snap(double x) {
     const double t = x * kSubpixelOne;
-    std::int64_t i = static_cast<std::int64_t>(t);  // exact: |t| < 2^31
+    const auto i = static_cast<std::int32_t>(t);  // truncation, exact: |t| < 2^31
     const double frac = t - static_cast<double>(i);
-    if (frac >= 0.5) ++i;
-    if (frac <= -0.5) --i;
-    return static_cast<std::int32_t>(i);
+    return i + static_cast<std::int32_t>(frac >= 0.5) - static_cast<std::int32_t>(frac <= -0.5);
   }
 
   // Turns the fixed-point extent into clamped pixel bounds; drops empty primitives.
@@ -189,36 +224,47 @@ class Builder {
   RasterPrimitive current_{};
   Contour& a_;
   Contour& b_;
-  std::vector<std::array<std::int32_t, 2>>& snapped_;
+  std::vector<std::int32_t>& snapped_;
 };
 
 // One rectangle per segment, all of one orientation so their nonzero union is exact.
 // At interior joins each segment is extended by half the width along itself: the
 // overlap of the two extended rectangles covers the outer corner at any angle (it
 // contains the bevel triangle), with no extra primitives; the two ends stay butt.
-void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder, Contour& piece) {
-  if (!(half_width > 0.0)) return;
+void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder, Contour& along) {
+  if (!(half_width > 0.0) || pts.size() < 2) return;
+  // Each segment's direction scaled to half the width, in one pass the compiler vectorises
+  // (the square roots and divides then overlap instead of queueing one segment at a time).
+  const std::size_t segments = pts.size() - 1;
+  along.resize(segments);
+  for (std::size_t i = 0; i < segments; ++i) {
+    const double du = pts[i + 1].u - pts[i].u;
+    const double dv = pts[i + 1].v - pts[i].v;
+    const double len = std::sqrt(du * du + dv * dv);
+    along[i].u = du / len * half_width;  // NaN for a zero-length segment: skipped below
+    along[i].v = dv / len * half_width;
+  }
   // Indices of the points that start a non-degenerate segment.
   std::size_t first = pts.size(), last = 0;
-  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+  for (std::size_t i = 0; i < segments; ++i) {
     if (pts[i + 1].u != pts[i].u || pts[i + 1].v != pts[i].v) {
       first = std::min(first, i);
       last = i;
     }
   }
-  for (std::size_t i = first; i + 1 < pts.size() && i <= last; ++i) {
+  for (std::size_t i = first; i < segments && i <= last; ++i) {
     const double du = pts[i + 1].u - pts[i].u;
     const double dv = pts[i + 1].v - pts[i].v;
-    const double len = std::sqrt(du * du + dv * dv);
-    if (!(len > 0.0)) continue;
-    const double tu = du / len * half_width, tv = dv / len * half_width;  // along, scaled
-    const double nu = -tv, nv = tu;                                        // normal, scaled
+    if (!(du * du + dv * dv > 0.0)) continue;
+    const double tu = along[i].u, tv = along[i].v;  // along, scaled
+    const double nu = -tv, nv = tu;                  // normal, scaled: t turned a quarter towards +v
     const double back = i == first ? 0.0 : 1.0, ahead = i == last ? 0.0 : 1.0;
     const PixelPoint a{pts[i].u - back * tu, pts[i].v - back * tv};
     const PixelPoint b{pts[i + 1].u + ahead * tu, pts[i + 1].v + ahead * tv};
-    piece.assign({{a.u + nu, a.v + nv}, {b.u + nu, b.v + nv}, {b.u - nu, b.v - nv}, {a.u - nu, a.v - nv}});
-    if (signed_area2(piece) < 0.0) std::reverse(piece.begin(), piece.end());  // one orientation: union
-    builder.add_contour(piece);
+    // a - n, b - n, b + n, a + n: every piece wound the same way (the sense of the turn
+    // from t to n), so the pieces' nonzero union is exact.
+    const PixelPoint piece[4] = {{a.u - nu, a.v - nv}, {b.u - nu, b.v - nv}, {b.u + nu, b.v + nv}, {a.u + nu, a.v + nv}};
+    builder.add_contour(piece, 4);
   }
 }
 
@@ -227,7 +273,8 @@ void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder
 struct RasterPrepareBuffers {
   BuilderScratch builder;
   Contour contour;
-  Contour piece;
+  Contour along;                           // polyline segments' scaled directions
+  std::vector<RasterPrimitive> by_channel;  // the counting sort's output
 };
 template class KernelScratch<RasterPrepareBuffers>;
 
@@ -252,16 +299,13 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
   out.primitives.clear();
 
   std::optional<RasterPrepareScratch> local;
-  auto& [scratch, contour, piece] = buffers_of(scratch_in, local);
+  auto& [scratch, contour, along, by_channel] = buffers_of(scratch_in, local);
   Builder builder(grid, out, scratch);
   const double inv_res = 1.0 / grid.resolution;
   for (std::size_t i = 0; i < scene.polygons.size(); ++i) {
     const RasterPolygon& poly = scene.polygons[i];
     check_primitive("polygon", i, poly.channel, channels, poly.value);
-    contour.clear();
-    for (std::size_t k = 0; k < poly.points.size(); ++k) {
-      contour.push_back(to_pixel_checked(grid, inv_res, poly.points[k], "polygon", i, k));
-    }
+    to_pixels_checked(grid, inv_res, poly.points, "polygon", i, contour);
     builder.begin(poly.channel, poly.value);
     builder.add_contour(contour);
     builder.end();
@@ -270,12 +314,9 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
     const RasterPolyline& line = scene.polylines[i];
     check_primitive("polyline", i, line.channel, channels, line.value);
     check_length("polyline", i, "width", line.width);
-    contour.clear();
-    for (std::size_t k = 0; k < line.points.size(); ++k) {
-      contour.push_back(to_pixel_checked(grid, inv_res, line.points[k], "polyline", i, k));
-    }
+    to_pixels_checked(grid, inv_res, line.points, "polyline", i, contour);
     builder.begin(line.channel, line.value);
-    add_polyline_pieces(contour, 0.5 * line.width / grid.resolution, builder, piece);
+    add_polyline_pieces(contour, 0.5 * line.width / grid.resolution, builder, along);
     builder.end();
   }
   for (std::size_t i = 0; i < scene.boxes.size(); ++i) {
@@ -298,14 +339,22 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
     builder.end();
   }
 
-  const auto by_channel = [](const RasterPrimitive& a, const RasterPrimitive& b) { return a.channel < b.channel; };
-  // stable_sort takes a temporary buffer even for sorted input (the footprints' boxes come
-  // one per channel, in order).
-  if (!std::is_sorted(out.primitives.begin(), out.primitives.end(), by_channel))
-    std::stable_sort(out.primitives.begin(), out.primitives.end(), by_channel);
+  // Primitives in channel order, each channel's in the order they were given: a counting
+  // sort (stable), skipped when they already come in order (the footprints' boxes do).
   out.channel_begin.assign(static_cast<std::size_t>(channels) + 1, 0);
-  for (const RasterPrimitive& p : out.primitives) ++out.channel_begin[static_cast<std::size_t>(p.channel) + 1];
+  bool sorted = true;
+  for (std::size_t i = 0; i < out.primitives.size(); ++i) {
+    ++out.channel_begin[static_cast<std::size_t>(out.primitives[i].channel) + 1];
+    sorted = sorted && (i == 0 || out.primitives[i - 1].channel <= out.primitives[i].channel);
+  }
   for (int c = 0; c < channels; ++c) out.channel_begin[c + 1] += out.channel_begin[c];
+  if (!sorted) {
+    by_channel.resize(out.primitives.size());
+    std::vector<std::int32_t>& next = scratch.next_slot;
+    next.assign(out.channel_begin.begin(), out.channel_begin.end() - 1);
+    for (const RasterPrimitive& p : out.primitives) by_channel[static_cast<std::size_t>(next[p.channel]++)] = p;
+    out.primitives.swap(by_channel);
+  }
 }
 
 PreparedRaster prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels, Coverage coverage) {

@@ -293,6 +293,31 @@ TEST(Raster, ThousandsOfPrimitives) {
   EXPECT_TRUE(testing::equivalent(slow, fast, testing::Tolerance::exact()));
 }
 
+TEST(Raster, ConvexRowsAndGeneralRowsBothEqualThePerSamplePredicate) {
+  // The scan takes one of two paths per primitive: convex ones (one down and one up
+  // crossing a sample row) write each anti-aliased pixel row whole, full pixels at once and
+  // only the end pixels counted; the rest sort crossings per row. Slivers thinner than a
+  // sample row (some sample rows of a pixel row have no span), long thin boxes at shallow
+  // angles (end zones as wide as the span), shapes with holes and overlapping polylines
+  // (the general path) must all give the brute force's bits, over a pre-filled output.
+  const GridSpec g{40, 56, 0.5, 0.3, -0.2};
+  RasterScene s;
+  s.boxes.push_back({{1.0, 2.0}, 0.02, 18.0, 0.07, 0, 0.7f});    // a sliver, nearly along the rows
+  s.boxes.push_back({{-3.0, -4.0}, 1.55, 16.0, 0.2, 0, 0.9f});   // nearly along the columns
+  s.boxes.push_back({{4.0, -6.0}, 0.3, 12.0, 5.0, 1, 1.3f});     // wide, full pixels in every row
+  s.polygons.push_back({{{-8, -8}, {8, -8}, {8, 8}, {-8, 8}, {-8, -8}, {-4, -4}, {-4, 4}, {4, 4}, {4, -4}, {-4, -4}}, 1, 0.6f});
+  s.polylines.push_back({{{-9, 9}, {9, -9}, {-9, -9}, {9, 9}}, 0.6, 0, 1.0f});  // crosses itself
+  for (Coverage cov : {Coverage::Hard, Coverage::AntiAlias2, Coverage::AntiAlias4}) {
+    const kernels::PreparedRaster p = kernels::prepare_raster(s, g, 2, cov);
+    Tensor fast({1, 2, g.rows, g.cols}), slow({1, 2, g.rows, g.cols});
+    for (std::size_t i = 0; i < fast.size(); ++i) fast.data()[i] = slow.data()[i] = 0.05f * static_cast<float>(i % 7);
+    kernels::rasterize_cpu(p, fast.view());
+    kernels::rasterize_cpu_bruteforce(p, slow.view());
+    ASSERT_TRUE(testing::equivalent(slow, fast, testing::Tolerance::exact())) << "samples " << static_cast<int>(cov);
+    EXPECT_GT(channel_count(fast, 1), 0);
+  }
+}
+
 TEST(Raster, ScanlineMatchesPerSamplePredicateExactly) {
   // rasterize_cpu (scanline, exact integer stepping) against rasterize_cpu_bruteforce
   // (sample_winding at every sample): identical floats, every mode, random scenes.
