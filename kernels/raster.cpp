@@ -1,5 +1,5 @@
 // The raster kernel's CPU scan: the coverage predicate (sample_winding), the scanline
-// converter with exact integer edge stepping, and the brute-force oracle.
+// converter (exact crossings per edge and row, filed per row), and the brute-force oracle.
 #include <algorithm>
 #include <cmath>
 #include <optional>

@@ -163,7 +163,7 @@ inline std::int64_t sample_position(int pixel, int i, int samples_per_axis) {
 struct RasterScanBuffers;
 using RasterScratch = KernelScratch<RasterScanBuffers>;
 
-// The CPU kernel: scanline conversion with exact integer edge stepping, max-combined
+// The CPU kernel: scanline conversion with each edge's exact crossings per sample row, max-combined
 // into `out` (shape [1, channels, rows, cols]). Single-threaded by design: one scene
 // is a fraction of a millisecond, and callers parallelise over scenes. Without
 // `scratch`, the buffers are allocated for this call.
