@@ -1,3 +1,5 @@
+#include <cstdio>
+#include <cstdlib>
 #include "host/metrics/metrics.h"
 
 #include <algorithm>
@@ -161,6 +163,10 @@ Collisions collisions(const Frames& f, const std::set<std::int64_t>& in_common) 
       else type = CollisionType::ActiveLateral;
       const bool at_fault = type == CollisionType::ActiveFront || type == CollisionType::StoppedTrack ||
                             (type == CollisionType::ActiveLateral && !in_common.count(f.t_us[k]));
+      if (std::getenv("HOPLAN_DEBUG_COLLISIONS"))
+        std::fprintf(stderr, "collision frame %zu track %s type %d at_fault %d ego_speed %.3f track_speed %.3f angle %.1f\n", k,
+                     o.track_token.c_str(), static_cast<int>(type), at_fault ? 1 : 0, ego_speed, o.speed(),
+                     angle_to(e.rear_axle, o.center.point()) * 180.0 / M_PI);
       if (!at_fault) continue;
       c.at_fault_frames.insert(static_cast<int>(k));
       if (is_vru(o.type)) ++c.vru;

@@ -12,6 +12,7 @@
 #include "host/report/planner_picture.h"
 #include "host/solver/problem_json.h"
 #include "host/scene/vehicle.h"
+#include "host/sim/controller.h"
 
 namespace hoplan::planners {
 
@@ -479,6 +480,38 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
   return std::nullopt;
 }
 
+std::optional<TrackedContact> tracked_contact(const scene::EgoState& ego, const sim::Trajectory& plan,
+                                              std::span<const scene::TrackedObject> objects, double knot_dt, const ObjectCheck& check) {
+  constexpr double kStoppedEgo = 0.05;  // m/s: nuPlan's stopped-ego speed
+  const sim::LqrParameters lqr;
+  const int steps = static_cast<int>(std::lround(knot_dt * check.horizon / lqr.discretization_time));
+  const std::vector<scene::EgoState> states = sim::roll_out(ego, plan, steps, lqr);
+  std::vector<const scene::TrackedObject*> ahead;
+  for (const auto& o : objects)
+    if (!behind_ego(ego.rear_axle, o)) ahead.push_back(&o);
+  std::optional<TrackedContact> contact;
+  double arc = 0.0;
+  scene::Point last = ego.rear_axle.point();
+  for (std::size_t i = 0; i < states.size(); ++i) {
+    const scene::EgoState& s = states[i];
+    arc += std::hypot(s.rear_axle.x - last.x, s.rear_axle.y - last.y);
+    last = s.rear_axle.point();
+    if (contact || std::abs(s.vx) <= kStoppedEgo) continue;
+    const auto ego_box = scene::grown_footprint(s.rear_axle, check.front, check.side);
+    const double t = 1e-6 * static_cast<double>(s.timestamp_us - ego.timestamp_us);
+    for (const scene::TrackedObject* o : ahead) {
+      const scene::Pose moved{o->center.x + o->vx * t, o->center.y + o->vy * t, o->center.heading};
+      if (scene::to_local(s.rear_axle, moved.point()).x <= 0.0) continue;  // not ahead of the ego then
+      if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o->length, o->width))) {
+        contact = TrackedContact{static_cast<int>(i) + 1, arc, 0.0};
+        break;
+      }
+    }
+  }
+  if (contact) contact->stop = arc;
+  return contact;
+}
+
 void agents_clear_of_ego(const scene::Pose& ego, std::span<const scene::TrackedObject> objects, std::vector<scene::TrackedObject>& out) {
   out.clear();
   const auto box = scene::footprint(ego);
@@ -700,6 +733,43 @@ std::string HoplanPlanner::stop_short_of_collision(const sim::PlannerInput& in) 
          std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
 }
 
+std::string HoplanPlanner::stop_while_straddling(const sim::PlannerInput& in, double lane_arc) {
+  const scene::EgoState& ego = in.ego();
+  const LaneChangeGapRule& rule = config_.lane_change_gap_rule;
+  if (!(ego.vx < rule.straddle_speed) || !init_.map) return {};
+  const int side = straddled_side(*init_.map, route_.element(), ego.rear_axle);
+  if (side == 0) return {};
+  const auto conflict = vehicle_in_the_way(route_.path(), lane_arc, ego.vx, side, others_, rule);
+  if (!conflict) return {};
+  const bool soon = conflict->alongside || (conflict->closing > 0.0 && conflict->gap < conflict->closing * rule.straddle_time);
+  if (!soon) return {};
+  step_.result.trajectory = stop_along(step_.result.trajectory, 0.0, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
+  return std::string("across the line into the lane to the ") + (side > 0 ? "left" : "right") + " with " + describe(*conflict) +
+         ": stopping until it has passed";
+}
+
+std::string HoplanPlanner::stop_short_of_tracked_contact(const sim::PlannerInput& in) {
+  const scene::EgoState& ego = in.ego();
+  // The plan's stop moves back by what the rollout runs past it, a few times at most: each
+  // rollout of a stop plan tells how far past its stop the controller carries the ego.
+  std::string note;
+  double stop = INFINITY;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const sim::Trajectory global = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
+    const auto contact = tracked_contact(ego, global, others_, kKnotDt, config_.object_check_config);
+    if (!contact) return note;
+    const double planned = KnotPath(step_.result.trajectory.states).length();
+    const double overshoot = std::isfinite(stop) ? std::max(0.0, contact->stop - stop) : std::max(0.0, contact->stop - std::min(planned, contact->stop));
+    const double next = std::max(0.0, contact->arc - kStopMargin - overshoot);
+    if (std::isfinite(stop) && next >= stop - 0.05) return note;  // no nearer stop helps
+    stop = std::min(next, planned);
+    step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
+    note = "tracked rollout meets an object at " + seconds_text(0.1 * contact->step) + ": braking to stop " +
+           std::to_string(static_cast<int>(std::lround(stop))) + " m along the plan";
+  }
+  return note;
+}
+
 sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (!init_.map) throw std::logic_error("hoplan planner: compute_trajectory before initialize");
   const scene::Map& map = *init_.map;
@@ -779,7 +849,9 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (fallback.empty() && config_.idm_speed && lane_arc) notes.push_back(drive_at_idm_speed(in, speed_bound, *lane_arc));
   if (fallback.empty() && config_.follow_leads) follow_the_lead(in, speed_bound);
   if (fallback.empty() && config_.speed_choice) notes.push_back(choose_the_speed(in, speed_bound));
+  if (fallback.empty() && config_.straddle_stop && lane_arc) notes.push_back(stop_while_straddling(in, *lane_arc));
   if (fallback.empty()) fallback = stop_short_of_collision(in);
+  if (config_.object_check && config_.tracked_check) notes.push_back(stop_short_of_tracked_contact(in));
   notes.push_back(fallback);
   for (const std::string& n : notes)
     if (!n.empty()) report_.fallback += (report_.fallback.empty() ? "" : "; ") + n;
@@ -859,6 +931,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"map_check_agents", &c.map_check_agents},
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check},
+                                                     {"tracked_check", &c.tracked_check},
+                                                     {"straddle_stop", &c.straddle_stop},
                                                      {"speed_choice", &c.speed_choice},
                                                      {"lateral_choice", &c.lateral_choice},
                                                      {"drop_overlapping", &c.drop_overlapping},
@@ -872,7 +946,9 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   const std::pair<const char*, double*> lane_gap[] = {{"lane_gap_time", &c.lane_change_gap_rule.gap_time},
                                                        {"lane_gap_near", &c.lane_change_gap_rule.near_behind},
                                                        {"lane_gap_crossing", &c.lane_change_gap_rule.crossing_distance},
-                                                       {"lane_gap_hold", &c.lane_change_gap_rule.hold}};
+                                                       {"lane_gap_hold", &c.lane_change_gap_rule.hold},
+                                                       {"straddle_speed", &c.lane_change_gap_rule.straddle_speed},
+                                                       {"straddle_time", &c.lane_change_gap_rule.straddle_time}};
   for (const auto& [name, field] : lane_gap)
     if (key == name) {
       if (value > 1000.0) throw std::invalid_argument("planner option '" + key + "': in [0, 1000], got '" + text + "'");
@@ -911,7 +987,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, "
+                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, straddle_stop, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -67,6 +67,20 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
                                                 std::span<const scene::TrackedObject> objects, double dt,
                                                 const ObjectCheck& check = {});
 
+// The first contact of the ego as nuPlan's controller moves it along a plan (sim::roll_out:
+// the LQR tracker and the bicycle model's lags, the plan held) with a tracked object ahead
+// moved at constant velocity, while the ego still moves faster than nuPlan's stopped-ego
+// speed (0.05 m/s: a collision of a stopped ego is never at fault). The plan's own knots
+// stop short where the rollout, which brakes later and leaves a slow tail below 0.2 m/s,
+// goes on into a stopped car. `check` gives the margins and the horizon (its knots' time).
+struct TrackedContact {
+  int step = 0;       // rollout step (0.1 s each, from 1)
+  double arc = 0.0;   // m the rolled-out ego has travelled by then
+  double stop = 0.0;  // m it travels in the whole rollout
+};
+std::optional<TrackedContact> tracked_contact(const scene::EgoState& ego, const sim::Trajectory& plan,
+                                              std::span<const scene::TrackedObject> objects, double knot_dt, const ObjectCheck& check = {});
+
 // The lead on a plan's path: the nearest vehicle or bicycle ahead of the ego whose centre
 // lies on the knots' polyline (laterally within the two half widths plus `lateral_margin`,
 // at most `beyond` metres past its end) and heads along it (within `max_heading`). Its
@@ -104,6 +118,12 @@ struct HoplanPlannerConfig {
   // in the collision map keeps the plan off other agents.
   bool object_check = true;
   ObjectCheck object_check_config;
+  // The final plan also rolled out through nuPlan's controller (tracked_contact): where the
+  // rollout meets a tracked object while still moving, the stop is moved back by what the
+  // rollout runs past the plan's stop. Off (the default): the plan's own knots only; on
+  // tune5 it fixed three TTC failures and caused a collision and a TTC failure
+  // (docs/planner.md, third round).
+  bool tracked_check = false;
   // The tracked agents ahead, moved at constant velocity, drawn into the occupancy beside
   // the network's prediction (tracked_agent_scene): the solver then slows for a lead it can
   // see, where a blurred prediction alone leaves it to the stop check. Off: the paper's.
@@ -112,7 +132,11 @@ struct HoplanPlannerConfig {
   // before the checks. Off: the paper's.
   bool follow_leads = true;
   LeadRule lead_rule;
-  drive::IdmParameters idm;
+  // The IDM of the rules above (the lead, the IDM's speed, the speed choice): nuPlan's IDM
+  // planner's but for a 2 m gap at a standstill instead of 1 m. nuPlan's tracker carries a
+  // stopping ego ~0.5-1 m past its plan's stop (tracked_contact), and 1 m left slow creeps
+  // into stopped cars (tune5: 85.70 -> 88.14 CLS-NR, at-fault collisions 5 -> 3).
+  drive::IdmParameters idm = {.target_velocity = 10.0, .min_gap = 2.0, .headway = 1.5, .accel_max = 1.0, .decel_max = 3.0};
   double follow_jerk = INFINITY;  // m/s^3 (option follow_jerk, 0 = none)
   // The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
   // plan to a stop does not by itself fail ego_is_comfortable (option stop_jerk, 0 = none).
@@ -146,6 +170,9 @@ struct HoplanPlannerConfig {
   // (snap_to_path at tau^'s progress): the rules after it look only ahead. Off: the paper's.
   bool lane_change_gap = true;
   LaneChangeGapRule lane_change_gap_rule;
+  // A slow ego across the line into the next lane, with a vehicle there alongside or coming
+  // (lane_change_gap_rule.straddle_*), stops until it has passed. Off: the rules above only.
+  bool straddle_stop = true;
   // A solution whose 8 s path is more than idm_speed_margin metres shorter than the IDM
   // would drive along the route's lane (leads, red lights, the speed limit) is driven at the
   // IDM's speed along its own path, then the lane (retime_along): hoplan's addition, as the
@@ -291,6 +318,8 @@ class HoplanPlanner : public sim::Planner {
   void follow_the_lead(const sim::PlannerInput& in, double speed_bound);
   std::string choose_the_speed(const sim::PlannerInput& in, double speed_bound);
   std::string stop_short_of_collision(const sim::PlannerInput& in);
+  std::string stop_short_of_tracked_contact(const sim::PlannerInput& in);
+  std::string stop_while_straddling(const sim::PlannerInput& in, double lane_arc);
 
   HoplanPlannerConfig config_;
   ops::ComputeDevice device_;

@@ -87,6 +87,17 @@ std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, 
   return vehicle_in_the_way(lane, ego_arc, ego_speed, lane_departure(lane, ego_arc, ego, knots, dt, rule), objects, rule);
 }
 
+int straddled_side(const scene::Map& map, scene::MapId lane_id, const scene::Pose& ego) {
+  const scene::Lane* own = map.lane(lane_id);
+  if (own == nullptr) return 0;
+  for (const scene::Point& corner : scene::footprint(ego)) {
+    const scene::Lane* at = map.lane_at(corner);
+    if (at == nullptr || at->id == own->id || at->roadblock_id != own->roadblock_id) continue;
+    return at->lane_index < own->lane_index ? 1 : -1;  // a smaller index lies further left
+  }
+  return 0;
+}
+
 bool refusal_holds(const LaneRefusal& last, int side, std::int64_t now_us, const LaneChangeGapRule& rule) {
   if (side == 0 || last.side != side || now_us < last.time_us) return false;
   return 1e-6 * static_cast<double>(now_us - last.time_us) < rule.hold;

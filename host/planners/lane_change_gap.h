@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "host/scene/map.h"
 #include "host/scene/path.h"
 #include "host/scene/scenario.h"
 #include "host/solver/problem.h"
@@ -44,6 +45,12 @@ struct LaneChangeGapRule {
   // there: the car that was in the way drops out of the check as it passes or slows, and a
   // plan let go between refusals leaves the ego across the line where it comes by.
   double hold = 3.0;  // s
+  // A slow ego already across the line (a corner in the next lane of its roadblock) with a
+  // vehicle in that lane alongside or reaching it within straddle_time stops there: a
+  // strike on the side of a moving ego across two lanes is at fault, on a stopped ego never,
+  // and below ~3 m/s steering back takes longer than the car takes to come.
+  double straddle_speed = 3.0;  // m/s
+  double straddle_time = 5.0;   // s
 };
 
 // The time a vehicle closing from behind must be away for a plan to leave the lane, at the
@@ -75,6 +82,11 @@ std::optional<LaneChangeConflict> vehicle_in_the_way(const scene::Path& lane, do
 std::optional<LaneChangeConflict> lane_change_conflict(const scene::Path& lane, double ego_arc, const scene::Pose& ego, double ego_speed,
                                                        const std::vector<solver::State>& knots, double dt,
                                                        std::span<const scene::TrackedObject> objects, const LaneChangeGapRule& rule = {});
+
+// The side (+1 left, -1 right) of lane `lane_id` into which the ego's footprint reaches: a
+// corner inside another lane of the same roadblock. 0 when every corner is in the lane or
+// off the lanes, or `lane_id` is not a lane (a connector: no next lane to speak of).
+int straddled_side(const scene::Map& map, scene::MapId lane_id, const scene::Pose& ego);
 
 // The last refusal (its time and side) and whether it still holds for a plan that leaves to
 // `side` (0: none) at `now_us`: rule.hold seconds after it, to the same side.

@@ -72,15 +72,7 @@ double interp(double t, const std::vector<double>& ts, const std::vector<double>
 }
 }  // namespace
 
-Command lqr_track(const scene::EgoState& ego, std::int64_t now_us, const Trajectory& traj, const LqrParameters& p,
-                  const scene::VehicleParameters& vehicle) {
-  // Initial errors in the reference frame at now.
-  const scene::Pose ref0 = traj.at(now_us);
-  const double ex = ego.rear_axle.x - ref0.x, ey = ego.rear_axle.y - ref0.y;
-  const double lateral_error = -ex * std::sin(ref0.heading) + ey * std::cos(ref0.heading);
-  const double heading_error = angle_diff(ego.rear_axle.heading, ref0.heading);
-  const double v0 = ego.vx;
-
+TrackingReference fit_reference(const Trajectory& traj, const LqrParameters& p) {
   // Reference profiles from the trajectory's poses resampled every dt from its start.
   const auto dt_us = static_cast<std::int64_t>(p.discretization_time * 1e6);
   std::vector<std::int64_t> times;
@@ -89,9 +81,28 @@ Command lqr_track(const scene::EgoState& ego, std::int64_t now_us, const Traject
   std::vector<scene::Pose> poses;
   poses.reserve(times.size());
   for (auto t : times) poses.push_back(traj.at(t));
-  const FittedProfiles f = fit_profiles(poses, p.discretization_time, p.jerk_penalty, p.curvature_rate_penalty, p.initial_curvature_penalty);
-  std::vector<double> ts(times.size() - 1);
-  for (size_t i = 0; i + 1 < times.size(); ++i) ts[i] = static_cast<double>(times[i]) * 1e-6;
+  TrackingReference ref;
+  ref.profiles = fit_profiles(poses, p.discretization_time, p.jerk_penalty, p.curvature_rate_penalty, p.initial_curvature_penalty);
+  ref.times_s.resize(times.size() - 1);
+  for (size_t i = 0; i + 1 < times.size(); ++i) ref.times_s[i] = static_cast<double>(times[i]) * 1e-6;
+  return ref;
+}
+
+Command lqr_track(const scene::EgoState& ego, std::int64_t now_us, const Trajectory& traj, const LqrParameters& p,
+                  const scene::VehicleParameters& vehicle) {
+  return lqr_track(ego, now_us, traj, fit_reference(traj, p), p, vehicle);
+}
+
+Command lqr_track(const scene::EgoState& ego, std::int64_t now_us, const Trajectory& traj, const TrackingReference& ref,
+                  const LqrParameters& p, const scene::VehicleParameters& vehicle) {
+  // Initial errors in the reference frame at now.
+  const scene::Pose ref0 = traj.at(now_us);
+  const double ex = ego.rear_axle.x - ref0.x, ey = ego.rear_axle.y - ref0.y;
+  const double lateral_error = -ex * std::sin(ref0.heading) + ey * std::cos(ref0.heading);
+  const double heading_error = angle_diff(ego.rear_axle.heading, ref0.heading);
+  const double v0 = ego.vx;
+  const FittedProfiles& f = ref.profiles;
+  const std::vector<double>& ts = ref.times_s;
   const double now_s = static_cast<double>(now_us) * 1e-6;
   const double v_ref = interp(now_s + p.tracking_horizon * p.discretization_time, ts, f.velocity);
   std::vector<double> kappa(static_cast<size_t>(p.tracking_horizon));
@@ -150,6 +161,20 @@ scene::EgoState propagate(const scene::EgoState& s, const Command& c, std::int64
   n.ax = accel;
   n.ay = 0.0;
   return n;
+}
+
+std::vector<scene::EgoState> roll_out(const scene::EgoState& ego, const Trajectory& traj, int steps, const LqrParameters& p,
+                                      const BicycleParameters& bicycle, const scene::VehicleParameters& vehicle) {
+  const TrackingReference ref = fit_reference(traj, p);
+  const auto dt_us = static_cast<std::int64_t>(p.discretization_time * 1e6);
+  std::vector<scene::EgoState> out;
+  out.reserve(static_cast<std::size_t>(std::max(0, steps)));
+  scene::EgoState s = ego;
+  for (int k = 0; k < steps && traj.covers(s.timestamp_us); ++k) {
+    s = propagate(s, lqr_track(s, s.timestamp_us, traj, ref, p, vehicle), s.timestamp_us + dt_us, bicycle, vehicle);
+    out.push_back(s);
+  }
+  return out;
 }
 
 }  // namespace hoplan::sim

@@ -389,6 +389,49 @@ std::vector<solver::State> straight_knots(double speed, int n = 16) {
 // at 5 m/s reaches a stopped car whose rear is at 20 - 2.25 m once x_k >= 13.2 m: knot 6
 // (15 m). The same car driving away at 5 m/s is never met; nor is a car closing from
 // behind, one in the next lane (3.5 m over: 1.35 + 0.9 < 3.5), or one beyond the 4 s horizon.
+// A plan whose knots stop 1 m short of a stopped car, from 6 m/s: the rollout through the
+// controller brakes later than the knots and reaches the car while still moving, so the
+// check reports a contact the knots' own check does not. The car 6 m farther is clear; a
+// stopped ego beside a car is not a contact (nuPlan's stopped ego is never at fault), nor
+// is a car behind.
+TEST(HoplanPlanner, TrackedContactFindsWhatTheControllerRunsInto) {
+  const double v0 = 6.0;
+  auto stop_plan = [&](double stop) {  // knots at 0.5 s braking uniformly to `stop` m
+    const double decel = v0 * v0 / (2.0 * stop), t_stop = v0 / decel;
+    std::vector<solver::State> k;
+    for (int i = 0; i <= 16; ++i) {
+      const double t = std::min(0.5 * i, t_stop);
+      k.push_back({v0 * t - 0.5 * decel * t * t, 0.0, 0.0, std::max(0.0, v0 - decel * t)});
+    }
+    return k;
+  };
+  auto global_plan = [](const std::vector<solver::State>& knots) {
+    std::vector<sim::TrajectoryPoint> pts;
+    for (std::size_t i = 0; i < knots.size(); ++i) pts.push_back({static_cast<std::int64_t>(i) * 500'000, {knots[i].x, 0.0, 0.0}});
+    return sim::Trajectory(pts);
+  };
+  scene::EgoState ego;
+  ego.rear_axle = {0.0, 0.0, 0.0};
+  ego.vx = v0;
+  // The car's rear 1.5 m past where the ego's front bumper (4.049 m ahead) plus the check's
+  // 0.5 m stops on a 6 m stop: the knots' check is clear, the rollout is not.
+  const double stop = 6.0, rear = stop + scene::kPacifica.front_length + 0.5 + 1.5;
+  const std::vector<scene::TrackedObject> car{car_at(rear + 2.25, 0.0, 0.0)};
+  EXPECT_FALSE(planners::first_object_contact(ego.rear_axle, stop_plan(stop), car, 0.5));
+  const auto contact = planners::tracked_contact(ego, global_plan(stop_plan(stop)), car, 0.5);
+  ASSERT_TRUE(contact.has_value());
+  EXPECT_GT(contact->arc, stop + 1.5);
+  EXPECT_LT(contact->step, 40);
+  const std::vector<scene::TrackedObject> farther{car_at(rear + 6.0 + 2.25, 0.0, 0.0)};
+  EXPECT_FALSE(planners::tracked_contact(ego, global_plan(stop_plan(stop)), farther, 0.5));
+  scene::EgoState stopped = ego;
+  stopped.vx = 0.0;
+  const std::vector<scene::TrackedObject> touching{car_at(scene::kPacifica.front_length + 2.4, 0.0, 0.0)};
+  EXPECT_FALSE(planners::tracked_contact(stopped, global_plan(std::vector<solver::State>(17, solver::State{})), touching, 0.5));
+  const std::vector<scene::TrackedObject> behind{car_at(-8.0, 0.0, 12.0)};
+  EXPECT_FALSE(planners::tracked_contact(ego, global_plan(stop_plan(stop)), behind, 0.5));
+}
+
 TEST(HoplanPlanner, ObjectCheckFindsTheFirstContactAhead) {
   const scene::Pose ego{100.0, 50.0, 0.0};
   const auto knots = straight_knots(5.0);

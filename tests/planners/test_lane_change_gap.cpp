@@ -52,6 +52,33 @@ std::optional<LaneChangeConflict> check(const Road& s, double speed, double shif
 
 const double kRear = scene::kPacifica.rear_length;
 
+// Three 3.5 m lanes of one roadblock along +x (index 0 the left one, centre y = 3.5) and a
+// lane of another roadblock beyond them (y = -7): the ego's corners say which lane it
+// reaches into. The Pacifica is 2.297 m wide: centred in its lane a corner is 0.6 m from
+// the line; 0.8 m off the centre one crosses it.
+TEST(LaneChangeGap, TheStraddledSideIsTheNextLaneOfTheRoadblockACornerIsIn) {
+  scene::MapData m;
+  const double centres[4] = {3.5, 0.0, -3.5, -7.0};
+  for (int i = 0; i < 4; ++i) {
+    scene::Lane l;
+    l.id = 10 + i;
+    l.roadblock_id = i < 3 ? 2 : 3;
+    l.lane_index = i < 3 ? i : 0;
+    const double y = centres[i];
+    l.baseline = {{-100.0, y}, {400.0, y}};
+    l.polygon = {{-100.0, y - 1.75}, {400.0, y - 1.75}, {400.0, y + 1.75}, {-100.0, y + 1.75}};
+    m.lanes.push_back(l);
+  }
+  const scene::Map map(std::move(m));
+  EXPECT_EQ(straddled_side(map, 11, {50.0, 0.0, 0.0}), 0);   // centred in the middle lane
+  EXPECT_EQ(straddled_side(map, 11, {50.0, 0.8, 0.0}), 1);   // across into the left lane
+  EXPECT_EQ(straddled_side(map, 11, {50.0, -0.8, 0.0}), -1);  // into the right one
+  EXPECT_EQ(straddled_side(map, 11, {50.0, 0.0, 0.4}), 1);   // turned: its front-left corner
+  // From the right lane, a corner in the other roadblock's lane is not a next lane.
+  EXPECT_EQ(straddled_side(map, 12, {50.0, -4.3, 0.0}), 0);
+  EXPECT_EQ(straddled_side(map, 999, {50.0, 0.8, 0.0}), 0);  // not a lane (a connector)
+}
+
 TEST(LaneChangeGap, ACarClosingFromBehindInTheLaneEnteredIsInTheWay) {
   const Road s;
   // 30 m behind the rear axle in the right lane at 10 m/s; the ego at 2 m/s.

@@ -95,5 +95,48 @@ TEST(Bicycle, CommandLagsAndKinematics) {
   EXPECT_THROW(propagate(e, {0.0, 0.0}, 0), std::invalid_argument);
 }
 
+TEST(Tracker, ARollOutIsTheTrackerAndTheBicycleModelStepByStep) {
+  // roll_out fits the reference once; stepping lqr_track (which fits it every call) and
+  // propagate by hand must give the same states to the bit. A plan that brakes from 8 m/s
+  // to a stop in 20 m, the ego starting 0.3 m beside it at 7 m/s.
+  std::vector<TrajectoryPoint> pts;
+  for (int k = 0; k <= 16; ++k) {
+    const double t = std::min(0.5 * k, 5.0);
+    pts.push_back({k * 500'000, {8.0 * t - 0.8 * t * t, 0.0, 0.0}});
+  }
+  const Trajectory plan(pts);
+  scene::EgoState e = ego_at(0, 0.0, 0.3, 7.0);
+  const std::vector<scene::EgoState> rolled = roll_out(e, plan, 40);
+  ASSERT_EQ(rolled.size(), 40u);
+  for (const scene::EgoState& r : rolled) {
+    e = propagate(e, lqr_track(e, e.timestamp_us, plan), e.timestamp_us + 100'000);
+    EXPECT_EQ(r.timestamp_us, e.timestamp_us);
+    EXPECT_EQ(r.rear_axle.x, e.rear_axle.x);
+    EXPECT_EQ(r.rear_axle.y, e.rear_axle.y);
+    EXPECT_EQ(r.vx, e.vx);
+    EXPECT_EQ(r.steering_angle, e.steering_angle);
+  }
+  // It ends with the trajectory: from 7.5 s a step starts at each of 7.5 ... 8.0 s, the
+  // trajectory's end, and none after.
+  scene::EgoState late = ego_at(7'500'000, 20.0, 0.0, 0.0);
+  EXPECT_EQ(roll_out(late, plan, 40).size(), 6u);
+}
+
+TEST(Tracker, ARolledOutStopRunsPastThePlansStop) {
+  // The tracker's longitudinal law a = 10/11 (v_ref(t + 1 s) - v) and the 0.2 s command lag
+  // brake later than a plan that stops at 2.5 m/s^2, and below 0.2 m/s the proportional
+  // stop (a = -0.5 v) leaves a tail: the ego goes on past the plan's stop and is still
+  // above nuPlan's stopped speed (0.05 m/s) a second after the plan has stopped.
+  const double v0 = 5.0, decel = 2.5, t_stop = v0 / decel;  // the plan stops 5 m on, at 2 s
+  std::vector<TrajectoryPoint> pts;
+  for (int k = 0; k <= 16; ++k) {
+    const double t = std::min(0.5 * k, t_stop);
+    pts.push_back({k * 500'000, {v0 * t - 0.5 * decel * t * t, 0.0, 0.0}});
+  }
+  const std::vector<scene::EgoState> rolled = roll_out(ego_at(0, 0.0, 0.0, v0), Trajectory(pts), 40);
+  EXPECT_GT(rolled.back().rear_axle.x, 5.0);
+  EXPECT_GT(rolled[29].vx, 0.05);  // at 3 s
+}
+
 }  // namespace
 }  // namespace hoplan::sim
