@@ -741,7 +741,7 @@ std::string HoplanPlanner::stop_while_straddling(const sim::PlannerInput& in, do
   if (side == 0) return {};
   const auto conflict = vehicle_in_the_way(route_.path(), lane_arc, ego.vx, side, others_, rule);
   if (!conflict) return {};
-  const bool soon = conflict->alongside || (conflict->closing > 0.0 && conflict->gap < conflict->closing * rule.straddle_time);
+  const bool soon = conflict->closing > rule.straddle_closing && (conflict->alongside || conflict->gap < conflict->closing * rule.straddle_time);
   if (!soon) return {};
   step_.result.trajectory = stop_along(step_.result.trajectory, 0.0, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
   return std::string("across the line into the lane to the ") + (side > 0 ? "left" : "right") + " with " + describe(*conflict) +
@@ -948,7 +948,8 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                        {"lane_gap_crossing", &c.lane_change_gap_rule.crossing_distance},
                                                        {"lane_gap_hold", &c.lane_change_gap_rule.hold},
                                                        {"straddle_speed", &c.lane_change_gap_rule.straddle_speed},
-                                                       {"straddle_time", &c.lane_change_gap_rule.straddle_time}};
+                                                       {"straddle_time", &c.lane_change_gap_rule.straddle_time},
+                                                       {"straddle_closing", &c.lane_change_gap_rule.straddle_closing}};
   for (const auto& [name, field] : lane_gap)
     if (key == name) {
       if (value > 1000.0) throw std::invalid_argument("planner option '" + key + "': in [0, 1000], got '" + text + "'");
@@ -987,7 +988,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, straddle_stop, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, "
+                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, straddle_stop, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -49,8 +49,11 @@ struct LaneChangeGapRule {
   // vehicle in that lane alongside or reaching it within straddle_time stops there: a
   // strike on the side of a moving ego across two lanes is at fault, on a stopped ego never,
   // and below ~3 m/s steering back takes longer than the car takes to come.
-  double straddle_speed = 3.0;  // m/s
-  double straddle_time = 5.0;   // s
+  // Only for a vehicle faster than the ego by straddle_closing: one that keeps pace behind
+  // or beside it is yielding (CLS-R's IDM agents do), and waiting for it to pass never ends.
+  double straddle_speed = 3.0;    // m/s
+  double straddle_time = 5.0;     // s
+  double straddle_closing = 1.0;  // m/s
 };
 
 // The time a vehicle closing from behind must be away for a plan to leave the lane, at the
