@@ -352,9 +352,10 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems and map_check_agents (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems, tracked_check, straddle_stop and map_check_agents (0 or 1), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited),
-// lane_gap_time, lane_gap_hold (s), lane_gap_near and lane_gap_crossing (m; LaneChangeGapRule), random_weights (a seed:
+// lane_gap_time, lane_gap_hold, straddle_time (s), lane_gap_near and lane_gap_crossing (m), straddle_speed and
+// straddle_closing (m/s; LaneChangeGapRule), random_weights (a seed:
 // the preset's network with random weights instead of a file, for timing presets that ship none). An unknown key
 // or a value that is not a finite number in range throws, naming both.
 void apply_planner_option(HoplanPlannerConfig& config, const std::string& option);
