@@ -159,7 +159,7 @@ __attribute__((always_inline)) inline void scan_primitive(const PreparedRaster& 
   const std::int64_t base = std::int64_t{p.row0} * kSubpixelOne + step / 2;  // sv of sample row 0
 
   const std::size_t stride = static_cast<std::size_t>(n_rows) + 1;
-  if (s.rows.size() < 4 * stride) s.rows.resize(4 * stride);
+  if (s.rows.size() < 3 * stride) s.rows.resize(3 * stride);  // down, up, and the event offsets
   if constexpr (!kHard) {
     if (s.counts.size() < static_cast<std::size_t>(pr.grid.cols)) s.counts.assign(static_cast<std::size_t>(pr.grid.cols), 0);
   }

@@ -459,6 +459,22 @@ solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& l
   return out;
 }
 
+namespace {
+
+// The object checks' contact test: the ego at `pose`, its footprint grown by the check's
+// margins, against each object moved at constant velocity for t seconds and ahead of it.
+bool meets_object_ahead(const scene::Pose& pose, double t, std::span<const scene::TrackedObject* const> ahead, const ObjectCheck& check) {
+  const auto ego_box = scene::grown_footprint(pose, check.front, check.side);
+  for (const scene::TrackedObject* o : ahead) {
+    const scene::Pose moved{o->center.x + o->vx * t, o->center.y + o->vy * t, o->center.heading};
+    if (scene::to_local(pose, moved.point()).x <= 0.0) continue;  // not ahead of the ego there
+    if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o->length, o->width))) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const std::vector<solver::State>& knots,
                                                 std::span<const scene::TrackedObject> objects, double dt, const ObjectCheck& check) {
   const std::size_t last = std::min(knots.size(), static_cast<std::size_t>(check.horizon) + 1);
@@ -468,14 +484,7 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
     if (!behind_ego(ego, o)) ahead.push_back(&o);
   for (std::size_t k = 1; k < last; ++k) {
     const scene::Point at = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
-    const scene::Pose knot{at.x, at.y, ego.heading + knots[k].heading};
-    const auto ego_box = scene::grown_footprint(knot, check.front, check.side);
-    const double t = dt * static_cast<double>(k);
-    for (const scene::TrackedObject* o : ahead) {
-      const scene::Pose moved{o->center.x + o->vx * t, o->center.y + o->vy * t, o->center.heading};
-      if (scene::to_local(knot, moved.point()).x <= 0.0) continue;  // not ahead of the knot
-      if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o->length, o->width))) return k;
-    }
+    if (meets_object_ahead({at.x, at.y, ego.heading + knots[k].heading}, dt * static_cast<double>(k), ahead, check)) return k;
   }
   return std::nullopt;
 }
@@ -497,16 +506,8 @@ std::optional<TrackedContact> tracked_contact(const scene::EgoState& ego, const 
     arc += std::hypot(s.rear_axle.x - last.x, s.rear_axle.y - last.y);
     last = s.rear_axle.point();
     if (contact || std::abs(s.vx) <= kStoppedEgo) continue;
-    const auto ego_box = scene::grown_footprint(s.rear_axle, check.front, check.side);
-    const double t = 1e-6 * static_cast<double>(s.timestamp_us - ego.timestamp_us);
-    for (const scene::TrackedObject* o : ahead) {
-      const scene::Pose moved{o->center.x + o->vx * t, o->center.y + o->vy * t, o->center.heading};
-      if (scene::to_local(s.rear_axle, moved.point()).x <= 0.0) continue;  // not ahead of the ego then
-      if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o->length, o->width))) {
-        contact = TrackedContact{static_cast<int>(i) + 1, arc, 0.0};
-        break;
-      }
-    }
+    if (meets_object_ahead(s.rear_axle, 1e-6 * static_cast<double>(s.timestamp_us - ego.timestamp_us), ahead, check))
+      contact = TrackedContact{static_cast<int>(i) + 1, arc, 0.0};
   }
   if (contact) contact->stop = arc;
   return contact;
@@ -736,7 +737,7 @@ std::string HoplanPlanner::stop_short_of_collision(const sim::PlannerInput& in) 
 std::string HoplanPlanner::stop_while_straddling(const sim::PlannerInput& in, double lane_arc) {
   const scene::EgoState& ego = in.ego();
   const LaneChangeGapRule& rule = config_.lane_change_gap_rule;
-  if (!(ego.vx < rule.straddle_speed) || !init_.map) return {};
+  if (!(ego.vx < rule.straddle_speed)) return {};
   const int side = straddled_side(*init_.map, route_.element(), ego.rear_axle);
   if (side == 0) return {};
   const auto conflict = vehicle_in_the_way(route_.path(), lane_arc, ego.vx, side, others_, rule);
@@ -753,16 +754,16 @@ std::string HoplanPlanner::stop_short_of_tracked_contact(const sim::PlannerInput
   // The plan's stop moves back by what the rollout runs past it, a few times at most: each
   // rollout of a stop plan tells how far past its stop the controller carries the ego.
   std::string note;
-  double stop = INFINITY;
+  // The plan's own stop: where its path ends until a stop is set here.
+  double stop = KnotPath(step_.result.trajectory.states).length();
   for (int attempt = 0; attempt < 3; ++attempt) {
     const sim::Trajectory global = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
     const auto contact = tracked_contact(ego, global, others_, kKnotDt, config_.object_check_config);
     if (!contact) return note;
-    const double planned = KnotPath(step_.result.trajectory.states).length();
-    const double overshoot = std::isfinite(stop) ? std::max(0.0, contact->stop - stop) : std::max(0.0, contact->stop - std::min(planned, contact->stop));
+    const double overshoot = std::max(0.0, contact->stop - stop);
     const double next = std::max(0.0, contact->arc - kStopMargin - overshoot);
-    if (std::isfinite(stop) && next >= stop - 0.05) return note;  // no nearer stop helps
-    stop = std::min(next, planned);
+    if (attempt > 0 && next >= stop - 0.05) return note;  // no nearer stop helps
+    stop = std::min(next, stop);
     step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
     note = "tracked rollout meets an object at " + seconds_text(0.1 * contact->step) + ": braking to stop " +
            std::to_string(static_cast<int>(std::lround(stop))) + " m along the plan";

@@ -136,7 +136,11 @@ struct HoplanPlannerConfig {
   // planner's but for a 2 m gap at a standstill instead of 1 m. nuPlan's tracker carries a
   // stopping ego ~0.5-1 m past its plan's stop (tracked_contact), and 1 m left slow creeps
   // into stopped cars (tune5: 85.70 -> 88.14 CLS-NR, at-fault collisions 5 -> 3).
-  drive::IdmParameters idm = {.target_velocity = 10.0, .min_gap = 2.0, .headway = 1.5, .accel_max = 1.0, .decel_max = 3.0};
+  drive::IdmParameters idm = [] {
+    drive::IdmParameters p;
+    p.min_gap = 2.0;
+    return p;
+  }();
   double follow_jerk = INFINITY;  // m/s^3 (option follow_jerk, 0 = none)
   // The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
   // plan to a stop does not by itself fail ego_is_comfortable (option stop_jerk, 0 = none).
