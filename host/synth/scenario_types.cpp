@@ -70,7 +70,9 @@ struct Builder {
   }
 
   // Random walk on from the end of `route` until it is `length` metres long (or the town ends).
-  void extend(std::vector<MapId>& route, double length) {
+  // Long vehicles go straight where they can: a 10-13 m box turning on a lane's centreline
+  // sweeps over the next lane and the kerb.
+  void extend(std::vector<MapId>& route, double length, bool long_vehicle = false) {
     double total = route_length(route);
     for (int guard = 0; guard < 60 && total < length; ++guard) {
       const scene::Lane* last = map.lane(route.back());
@@ -78,7 +80,8 @@ struct Builder {
       std::vector<double> wts;
       for (MapId c : last->outgoing) {
         const ConnectorInfo* ci = town.connector(c);
-        wts.push_back(ci && ci->turn == Turn::Straight ? 2.0 : 1.0);
+        const bool straight = ci && ci->turn == Turn::Straight;
+        wts.push_back(straight ? (long_vehicle ? 1000.0 : 2.0) : 1.0);
       }
       std::discrete_distribution<size_t> pickc(wts.begin(), wts.end());
       const MapId c = last->outgoing[pickc(rng)];
@@ -86,6 +89,11 @@ struct Builder {
       route.push_back(map.lane_connector(c)->to_lane);
       total += lane_length(map, c) + lane_length(map, route.back());
     }
+  }
+  bool goes_straight(const std::vector<MapId>& route) const {
+    for (MapId id : route)
+      if (const ConnectorInfo* ci = town.connector(id); ci && ci->turn != Turn::Straight) return false;
+    return true;
   }
   // A route that reaches `element` (a lane or connector) `before` metres after its start:
   // walked back through incoming connectors, then on at random. Returns the route and the
@@ -248,9 +256,11 @@ struct Builder {
       for (double s = uniform(3.0, mean_gap); s < len - 8.0; s += 6.0 + std::exponential_distribution<double>(1.0 / mean_gap)(rng)) {
         const Point q = scene::pose_at(lane.baseline, s).point();
         if (scene::distance(q, c) > radius) continue;
-        std::vector<MapId> r{lane.id};
-        extend(r, 450.0);
         const double u = uniform(0.0, 1.0);
+        bool long_vehicle = !(kerb && u < traffic.cyclists) && u < traffic.cyclists + traffic.long_vehicles;
+        std::vector<MapId> r{lane.id};
+        extend(r, 450.0, long_vehicle);
+        long_vehicle = long_vehicle && goes_straight(r);  // where it must turn it is a car
         if (kerb && u < traffic.cyclists) {
           VehicleSpec* v = car(r, s, uniform(3.5, 5.5), 1.8);
           if (v) {
@@ -266,9 +276,10 @@ struct Builder {
         if (map.roadblock(lane.roadblock_id)->lanes.size() >= 2 && len - s > 70.0 && chance(traffic.lane_changers)) {
           to = neighbour_lane(lane);
           r = {lane.id, to};
-          extend(r, 450.0);
+          extend(r, 450.0, long_vehicle);
+          long_vehicle = long_vehicle && goes_straight(r);
         }
-        VehicleSpec* v = car(r, s, lim * uniform(0.5, 0.9), u < traffic.cyclists + traffic.long_vehicles ? uniform(10.0, 13.0) : 0.0);
+        VehicleSpec* v = car(r, s, lim * uniform(0.5, 0.9), long_vehicle ? uniform(10.0, 13.0) : 0.0);
         if (v && to) v->lane_change_after = uniform(0.0, 12.0);
       }
     }

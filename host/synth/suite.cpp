@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -45,7 +46,11 @@ GeneratedLog generate_log(const Town& town, const scene::Map& map, const std::st
   const int ti = type_index(type);
   std::string last_reason;
   std::vector<scene::MapId> route;
+  const bool debug = std::getenv("HOPLAN_DEBUG_DRAWS") != nullptr;
   for (int attempt = 0; attempt < kMaxDraws; ++attempt) {
+    if (debug && attempt > 0)
+      std::fprintf(stderr, "draw %d of '%s' #%d in town %llu given up: %s\n", attempt, type.c_str(), index, static_cast<unsigned long long>(town.seed),
+                   last_reason.c_str());
     const std::uint64_t log_seed =
         mix(mix(mix(seed, town.seed), static_cast<std::uint64_t>(ti)), static_cast<std::uint64_t>(index) * 64 + static_cast<std::uint64_t>(attempt));
     std::mt19937_64 rng(log_seed);

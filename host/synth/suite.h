@@ -30,7 +30,9 @@ struct GeneratedLog {
   int agent_contacts = 0;
 };
 
-inline constexpr int kMaxDraws = 24;
+// Agents that yield at junctions make queues: a right turn behind a busy stop-controlled
+// junction took 39 draws in judge10's towns (most take 1-5).
+inline constexpr int kMaxDraws = 64;
 
 // One scenario's log: plans the type's world, simulates 40 s, tags the first frame in
 // the search window where the trigger holds; retries other draws (up to kMaxDraws) when

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numbers>
 #include <optional>
 #include <set>
@@ -119,6 +121,7 @@ struct Segment {
     MapId connector = 0;
     double waited = 0.0, arrived = -1.0;
     bool served = false, creeping = false;
+    double served_at = 0.0;
   };
   std::vector<StopSign> stop_signs;
   std::vector<double> vmax;  // speed cap every 2 m: limits and curvature
@@ -255,6 +258,8 @@ struct Approach {
 struct Command {
   double a = 0.0, v0 = 0.0;
   std::vector<double> stops;
+  std::vector<const char*> why;  // the rule behind each stop (HOPLAN_TRACE_AGENTS)
+  void stop(double gap, const char* rule) { stops.push_back(gap), why.push_back(rule); }
 };
 
 // The world stepped at 20 Hz: each step places everyone, records the frame, lets every
@@ -268,20 +273,25 @@ class Stepper {
   void locate(double t);
   void record(int k, double t);
   void count_contacts();
+  std::string describe(size_t i) const;
   double command(size_t i, double t);
   void try_lane_change(size_t i, double t);
   // my_lat: the driver's lateral offset from its path as the step began (before a lane change).
   template <class F>
   void for_each_leader(size_t i, double my_lat, F&& f) const;
   void follow_vehicles(size_t i, double my_lat, Command& c) const;
+  std::optional<double> crossing_gap(size_t i, size_t j, double my_lat) const;
+  void watch_crossing(size_t i, double my_lat, Command& c) const;
   void settle_start_speeds();
+  void settle_junctions();
   double pass_statics(size_t i, double my_lat, Command& c);
   void steer_nudge(size_t i, double target, Command& c);
   bool watch_pedestrians(size_t i, double my_lat, Command& c) const;
   void obey_lights(size_t i, double t, Command& c);
   void stop_signs(size_t i, double t, Command& c);
   bool stop_sign_clear(size_t i, const Segment::StopSign& ss, const ConnectorInfo* ci, bool all_way) const;
-  bool give_way(size_t i, double t, Command& c) const;
+  // may_commit: a driver too close to stop goes on (false at the start: nobody has committed yet).
+  bool give_way(size_t i, double t, Command& c, bool may_commit = true) const;
   double resolve(size_t i, const Command& c) const;
   void integrate(double t);
   void walk_pedestrians();
@@ -302,6 +312,7 @@ class Stepper {
   std::vector<std::array<Point, 4>> static_box_;
   std::vector<double> accel_;
   std::vector<Pose> pose_;
+  std::vector<Point> facing_;  // (cos, sin) of each pose's heading, for the pairwise culls
   std::vector<Point> centre_;
   std::vector<std::array<Point, 4>> box_;
   std::vector<Approach> approach_;
@@ -310,6 +321,11 @@ class Stepper {
   size_t ego_ = 0;
   std::unordered_map<MapId, std::vector<int>> on_connector_;
   SimulatedWorld out_;
+  double cur_t_ = 0.0;  // the step's time, for the debug lines
+  // Debugging the world (docs/scenario-world.md): every agent-agent contact, and each step
+  // of the drivers whose tokens are listed ("ego" for the expert).
+  bool debug_contacts_ = std::getenv("HOPLAN_DEBUG_CONTACTS") != nullptr;
+  std::string trace_ = std::getenv("HOPLAN_TRACE_AGENTS") ? std::getenv("HOPLAN_TRACE_AGENTS") : "";
 };
 
 Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec) : town_(town), map_(map), spec_(spec) {
@@ -345,7 +361,7 @@ Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec)
   ped_clock_.assign(spec.pedestrians.size(), 0.0);
   ped_now_.resize(spec.pedestrians.size());
   const size_t n = drivers_.size();
-  accel_.resize(n), pose_.resize(n), centre_.resize(n), box_.resize(n), approach_.resize(n);
+  accel_.resize(n), pose_.resize(n), facing_.resize(n), centre_.resize(n), box_.resize(n), approach_.resize(n);
 }
 
 SimulatedWorld Stepper::run(const GiveUp& give_up) {
@@ -355,8 +371,13 @@ SimulatedWorld Stepper::run(const GiveUp& give_up) {
   for (int k = 0; k < steps; ++k) {
     if (give_up && k > 0 && k % per_second == 0 && give_up(out_.frames)) break;
     const double t = k * kLogDt;
+    cur_t_ = t;
     locate(t);
-    if (k == 0) settle_start_speeds();
+    if (k == 0) {
+      settle_junctions();
+      locate(t);
+      settle_start_speeds();
+    }
     record(k, t);
     count_contacts();
     for (size_t i = 0; i < drivers_.size(); ++i)
@@ -377,6 +398,7 @@ void Stepper::locate(double t) {
     if (d.gone) continue;
     pose_[i] = d.path().pose(d.s, d.lateral(t));
     pose_[i].heading = scene::wrap_angle(pose_[i].heading + std::atan2(d.lateral_rate(t), std::max(d.v, 0.5)));
+    facing_[i] = {std::cos(pose_[i].heading), std::sin(pose_[i].heading)};
     centre_[i] = scene::to_global(pose_[i], {d.center, 0.0});
     box_[i] = scene::box_corners({centre_[i].x, centre_[i].y, pose_[i].heading}, d.length, d.width);
     approach_[i] = {};
@@ -384,7 +406,11 @@ void Stepper::locate(double t) {
     for (const auto& c : d.segs[d.seg].connectors) {
       if (c.a1 < d.s - d.front) continue;  // left behind (rear clear of it)
       if (c.a0 - fs > 50.0) break;
-      approach_[i] = {c.id, std::max(0.0, c.a0 - fs), std::max(0.0, c.a0 - fs) / std::max(d.v, 1.0), c.a0 <= fs};
+      // The time to it, at the acceleration it has now (a driver speeding up gets there
+      // sooner than its speed says; one crawling in a queue does not count as coming).
+      const double dist = std::max(0.0, c.a0 - fs), gain = d.v >= 2.0 ? std::clamp(d.a, 0.0, 1.0) : 0.0;
+      const double eta = gain > 0.05 ? (std::sqrt(d.v * d.v + 2.0 * gain * dist) - d.v) / gain : dist / std::max(d.v, 1.0);
+      approach_[i] = {c.id, dist, std::min(eta, dist / std::max(d.v, 1.0)), c.a0 <= fs};
       on_connector_[c.id].push_back(static_cast<int>(i));
       break;
     }
@@ -450,8 +476,31 @@ void Stepper::count_contacts() {
   for (size_t i = 0; i < n; ++i)
     for (size_t j = i + 1; j < n; ++j)
       if (!drivers_[i].gone && !drivers_[j].gone && !drivers_[i].spec->is_ego && !drivers_[j].spec->is_ego &&
-          near(centre_[i], centre_[j], 0.5 * (drivers_[i].length + drivers_[j].length)) && scene::boxes_overlap(box_[i], box_[j]))
+          near(centre_[i], centre_[j], 0.5 * (drivers_[i].length + drivers_[j].length)) && scene::boxes_overlap(box_[i], box_[j])) {
         ++out_.agent_contacts;
+        if (debug_contacts_)
+          std::fprintf(stderr, "contact t %.2f heading difference %.2f\n  %s\n  %s\n", cur_t_, scene::wrap_angle(pose_[i].heading - pose_[j].heading),
+                       describe(i).c_str(), describe(j).c_str());
+      }
+}
+
+// One driver's state in a line, for HOPLAN_DEBUG_CONTACTS and HOPLAN_TRACE_AGENTS.
+std::string Stepper::describe(size_t i) const {
+  const Driver& d = drivers_[i];
+  const MapId e = d.path().element_at(std::min(d.s, d.path().length()));
+  std::string where = "lane " + std::to_string(e);
+  if (const ConnectorInfo* ci = town_.connector(e)) {
+    const auto* lc = map_.lane_connector(e);
+    const int light = lc && lc->has_traffic_light() ? static_cast<int>(light_at(spec_, e, cur_t_)) : -1;
+    where = "connector " + std::to_string(e) + " junction " + std::to_string(ci->junction) + " control " +
+            std::to_string(static_cast<int>(town_.junctions[static_cast<size_t>(ci->junction)].control)) + " turn " +
+            std::to_string(static_cast<int>(ci->turn)) + " rank " + std::to_string(ci->rank) + " light " + std::to_string(light);
+  }
+  char b[240];
+  std::snprintf(b, sizeof b, "%s type %d length %.1f v %.2f a %.2f at (%.1f, %.1f) heading %.2f nudge %.2f lane change %s, ", d.spec->token.c_str(),
+                static_cast<int>(d.spec->type), d.length, d.v, d.a, pose_[i].x, pose_[i].y, pose_[i].heading, d.nudge,
+                cur_t_ - d.lc_t0 < d.lc_dur ? "under way" : "none");
+  return b + where;
 }
 
 double Stepper::command(size_t i, double t) {
@@ -466,10 +515,11 @@ double Stepper::command(size_t i, double t) {
   c.v0 = std::max(reachable_speed(sg.vmax, sg.path.length(), d.s, vs.desired_speed, 80.0, 1.0), 0.1);
   c.a = std::max(vs.style.accel * (1.0 - std::pow(d.v / c.v0, 4)), -2.0);
   follow_vehicles(i, my_lat, c);
+  watch_crossing(i, my_lat, c);
   steer_nudge(i, pass_statics(i, my_lat, c), c);
   const bool ped_stop = watch_pedestrians(i, my_lat, c);
   obey_lights(i, t, c);
-  if (vs.stop_at && d.seg == 0 && (!vs.stop_until_t || t < *vs.stop_until_t)) c.stops.push_back(*vs.stop_at - fs);
+  if (vs.stop_at && d.seg == 0 && (!vs.stop_until_t || t < *vs.stop_until_t)) c.stop(*vs.stop_at - fs, "scripted stop");
   stop_signs(i, t, c);
   const bool yielding = give_way(i, t, c);
   if (vs.is_ego) {
@@ -480,9 +530,21 @@ double Stepper::command(size_t i, double t) {
   }
   d.was_yielding = yielding;
   // A lane change not yet made: do not run out of lane.
-  if (d.seg + 1 < d.segs.size()) c.stops.push_back(sg.path.length() - fs - 3.0);
+  if (d.seg + 1 < d.segs.size()) c.stop(sg.path.length() - fs - 3.0, "lane change not made");
   // The expert's route ends at the town's edge: it pulls up there rather than drive off the map.
-  else if (vs.is_ego) c.stops.push_back(sg.path.length() - fs - 2.0);
+  else if (vs.is_ego) c.stop(sg.path.length() - fs - 2.0, "route end");
+  if (!trace_.empty() && (trace_.find(vs.token) != std::string::npos || (vs.is_ego && trace_ == "ego"))) {
+    const auto k = std::min_element(c.stops.begin(), c.stops.end());
+    const double nearest = k == c.stops.end() ? INFINITY : *k;
+    const char* rule = k == c.stops.end() ? "-" : c.why[static_cast<size_t>(k - c.stops.begin())];
+    std::string lead = "none";
+    double lead_gap = INFINITY;
+    for_each_leader(i, my_lat, [&](size_t j, double gap) {
+      if (gap < lead_gap) lead_gap = gap, lead = drivers_[j].spec->token;
+    });
+    std::fprintf(stderr, "t %.2f %s; free-road/IDM a %.2f, nearest stop %.2f m (%s), yielding %d, leader %s %.1f m\n", t, describe(i).c_str(), c.a, nearest, rule,
+                 static_cast<int>(yielding), lead.c_str(), lead_gap);
+  }
   return resolve(i, c);
 }
 
@@ -545,8 +607,13 @@ void Stepper::for_each_leader(size_t i, double my_lat, F&& f) const {
     const auto pr = p.project_near(centre_[j], d.s + dist, 8.0, 0.6 * dist + 8.0);
     if (pr.arc <= d.s || pr.distance > 10.0) continue;
     const double half = 0.5 * (d.width + drivers_[j].width) + 0.3;
-    if (std::abs(pr.lateral - my_lat) >= half && std::abs(pr.lateral) >= half) continue;
-    if (std::abs(scene::wrap_angle(pose_[j].heading - p.heading(pr.arc))) > 1.0) continue;
+    const double rel_heading = scene::wrap_angle(pose_[j].heading - p.heading(pr.arc));
+    if (std::abs(rel_heading) > 1.0) continue;
+    // One coming over into the corridor (a nudge, a lane change) counts where it will be in 1.5 s.
+    const double lat_soon = pr.lateral + 1.5 * drivers_[j].v * std::sin(rel_heading);
+    const bool in_corridor = [&](double lat) { return std::abs(lat - my_lat) < half || std::abs(lat) < half; }(pr.lateral);
+    const bool coming = std::abs(lat_soon) < std::abs(pr.lateral) && (std::abs(lat_soon - my_lat) < half || std::abs(lat_soon) < half);
+    if (!in_corridor && !coming) continue;
     f(j, pr.arc - fs - 0.5 * drivers_[j].length);
   }
 }
@@ -558,7 +625,7 @@ void Stepper::follow_vehicles(size_t i, double my_lat, Command& c) const {
   for_each_leader(i, my_lat, [&](size_t j, double gap) {
     const double v_lead = drivers_[j].v;
     if (v_lead < 0.5) {
-      c.stops.push_back(gap - st.min_gap);
+      c.stop(gap - st.min_gap, "standing leader");
       return;
     }
     const double s_star = st.min_gap + std::max(0.0, d.v * st.headway + d.v * (d.v - v_lead) / (2.0 * std::sqrt(st.accel * st.decel)));
@@ -566,18 +633,121 @@ void Stepper::follow_vehicles(size_t i, double my_lat, Command& c) const {
   });
 }
 
+// Agents are placed lane by lane, blind to the junctions they start in or near: at t = 0
+// nobody may be where the rules would not have let it be. Gone: whoever starts inside a
+// junction against a light that is not green, or inside a connector crossing one that a
+// driver placed before it (the ego first) already occupies. Slowed to stop in time
+// (braking 2.5 m/s^2): whoever comes up to a light that is not green, a stop sign, or a
+// junction where it must give way. Followers are then settled behind them.
+void Stepper::settle_junctions() {
+  constexpr double kBrake = 2.5;
+  std::vector<size_t> order{ego_};
+  for (size_t i = 0; i < drivers_.size(); ++i)
+    if (i != ego_) order.push_back(i);
+  std::vector<size_t> inside;  // kept drivers inside a connector, in placement order
+  for (size_t i : order) {
+    Driver& d = drivers_[i];
+    const Approach& me = approach_[i];
+    if (d.gone || !me.id || !me.inside) continue;
+    const auto* lc = map_.lane_connector(me.id);
+    bool drop = lc && lc->has_traffic_light() && light_at(spec_, me.id, 0.0) != scene::LightStatus::Green;
+    if (const ConnectorInfo* ci = town_.connector(me.id))
+      for (size_t j : inside)
+        drop |= std::find(ci->conflicts.begin(), ci->conflicts.end(), approach_[j].id) != ci->conflicts.end();
+    if (drop && i != ego_) d.gone = true;
+    else inside.push_back(i);
+  }
+  // give_way reads who is where: rebuild it without the dropped.
+  locate(0.0);
+  for (size_t i = 0; i < drivers_.size(); ++i) {
+    Driver& d = drivers_[i];
+    const Approach& me = approach_[i];
+    if (d.gone || i == ego_ || !me.id || me.inside) continue;
+    double stop = INFINITY;  // from the front bumper
+    const auto* lc = map_.lane_connector(me.id);
+    if (lc && lc->has_traffic_light() && d.spec->obeys_lights && light_at(spec_, me.id, 0.0) != scene::LightStatus::Green) {
+      if (me.dist < 4.0) {  // past its stop line on red: it would run it
+        d.gone = true;
+        continue;
+      }
+      stop = me.dist - 4.5;
+    }
+    for (const auto& ss : d.segs[d.seg].stop_signs)
+      if (ss.connector == me.id) stop = std::min(stop, ss.arc - (d.s + d.front));
+    Command c;
+    if (give_way(i, 0.0, c, /*may_commit=*/false)) stop = std::min(stop, me.dist - 1.0);
+    if (std::isfinite(stop)) d.v = std::min(d.v, std::sqrt(2.0 * kBrake * std::max(0.0, stop - 0.3)));
+  }
+}
+
+// How far ahead of driver i's front bumper vehicle j's box stands across i's corridor,
+// when j is not heading i's way and will not have cleared the corridor by the time i
+// gets there.
+std::optional<double> Stepper::crossing_gap(size_t i, size_t j, double my_lat) const {
+  const Driver& d = drivers_[i];
+  const Driver& o = drivers_[j];
+  const Point gap_xy = centre_[j] - pose_[i].point();
+  if (std::abs(gap_xy.x) > 40.0 || std::abs(gap_xy.y) > 40.0) return std::nullopt;
+  // Its centre in i's frame, and the heading difference, from the cached (cos, sin).
+  const Point f = facing_[i];
+  const Point rel{f.x * gap_xy.x + f.y * gap_xy.y, -f.y * gap_xy.x + f.x * gap_xy.y};
+  const double reach = 0.5 * o.length + d.front;
+  if (rel.x < -reach || rel.x > 25.0 + reach || std::abs(rel.y) > 0.5 * rel.x + reach + 3.0) return std::nullopt;
+  if (scene::dot(f, facing_[j]) > std::cos(0.5)) return std::nullopt;  // within 0.5 rad: a leader (for_each_leader) or alongside
+  const double half = 0.5 * d.width + 0.3, fs = d.s + d.front;
+  // Wholly to one side of the corridor, however much the path bends within 45 m: not across it.
+  const double bend = std::sin(std::min(d.segs[d.seg].turn_within(d.s, 45.0), 1.5));
+  int left = 0, right = 0;
+  for (const Point& q : box_[j]) {
+    const Point g = q - pose_[i].point();
+    const double x = f.x * g.x + f.y * g.y, y = -f.y * g.x + f.x * g.y;
+    const double bound = half + std::abs(my_lat) + 1.5 + std::max(x, 0.0) * bend;
+    left += y > bound, right += y < -bound;
+  }
+  if (left == 4 || right == 4) return std::nullopt;
+  const Extent e = extent_on(d.path(), box_[j], d.s + std::max(rel.x, 0.0));
+  if (e.dist > 4.0 || e.hi < my_lat - half || e.lo > my_lat + half || e.arc1 < fs || e.arc0 > fs + 25.0) return std::nullopt;
+  // Moving across: cleared before i arrives (with 0.8 s to spare) is no reason to stop.
+  const double gap = std::max(0.0, e.arc0 - fs);
+  const double v_lat = o.v * std::sin(scene::wrap_angle(pose_[j].heading - d.path().heading(std::clamp(e.arc0, 0.0, d.path().length()))));
+  const double to_clear = v_lat > 0.2 ? (my_lat + half - e.lo) / v_lat : v_lat < -0.2 ? (e.hi - (my_lat - half)) / -v_lat : INFINITY;
+  if (to_clear + 0.8 < gap / std::max(d.v, 0.5)) return std::nullopt;
+  return gap;
+}
+
+// Vehicles standing across the corridor ahead (a junction's crossing traffic, a turn
+// swinging wide): stop short of them. Two that stand in each other's way: the nearer
+// one to the other goes on (the other stops), ties to the lower index.
+void Stepper::watch_crossing(size_t i, double my_lat, Command& c) const {
+  for (size_t j = 0; j < drivers_.size(); ++j) {
+    if (j == i || drivers_[j].gone) continue;
+    const auto gap = crossing_gap(i, j, my_lat);
+    if (!gap) continue;
+    const double their_lat = drivers_[j].lateral(cur_t_);
+    if (const auto theirs = crossing_gap(j, i, their_lat); theirs && (*gap < *theirs || (*gap == *theirs && i < j))) continue;
+    c.stop(*gap - 1.0, "vehicle across the path");
+  }
+}
+
 // Start speeds planned one vehicle at a time may not fit together: nobody starts faster
-// than it can stop behind its leader (braking 2.5 m/s^2, the expert 1.5), leaders first.
+// than it can stop behind its leader (braking 2 m/s^2 after 0.4 s, the expert 1.5), leaders first.
 void Stepper::settle_start_speeds() {
-  for (int pass = 0; pass < 3; ++pass)
+  // Until nothing changes: a queue listed back to front needs a pass per car.
+  bool changed = true;
+  for (size_t pass = 0; changed && pass <= drivers_.size(); ++pass) {
+    changed = false;
     for (size_t i = 0; i < drivers_.size(); ++i) {
       Driver& d = drivers_[i];
-      const double b = d.spec->is_ego ? 1.5 : 2.5;
+      if (d.gone) continue;
+      const double b = d.spec->is_ego ? 1.5 : 2.0;
       for_each_leader(i, 0.0, [&](size_t j, double gap) {
-        const double room = std::max(0.0, gap - d.spec->style.min_gap);
-        d.v = std::min(d.v, std::sqrt(drivers_[j].v * drivers_[j].v + 2.0 * b * room));
+        // 0.4 s of its own speed kept for the jerk-limited onset of its braking.
+        const double room = std::max(0.0, gap - d.spec->style.min_gap - 0.4 * d.v);
+        const double v = std::sqrt(drivers_[j].v * drivers_[j].v + 2.0 * b * room);
+        if (v < d.v - 1e-9) d.v = v, changed = true;
       });
     }
+  }
 }
 
 // Static objects: steer around those that stick into the lane where there is room (on the
@@ -604,28 +774,42 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
     const bool pass_left = 0.5 * (e.lo + e.hi) < 0.0;
     const double need = pass_left ? e.hi + half : e.lo - half;
     const double room = nudge_room(town_.lane_width, d.width, d.spec->is_ego);
+    // Already out far enough beside it: carry on past it (stopping now would leave it
+    // stuck alongside for good).
+    if (std::abs(need) <= room && (pass_left ? my_lat >= need - 0.15 : my_lat <= need + 0.15)) {
+      if (std::abs(need) > std::abs(nudge_target)) nudge_target = need;
+      continue;
+    }
     bool ok = std::abs(need) <= room && e.arc0 > d.s - d.length;
     if (ok) {
       const Pose at = p.pose(std::max(e.arc0, d.s), need);
       for (const Point& q : scene::box_corners({at.x, at.y, at.heading}, d.length + 2.0, d.width)) ok &= map_.in_drivable_area(q);
       for (size_t jj = 0; jj < drivers_.size() && ok; ++jj) {
         if (jj == i || drivers_[jj].gone || scene::distance(centre_[jj], at.point()) > 70.0) continue;
-        const auto pr = p.project_near(centre_[jj], d.s, 5.0, 90.0);
+        const auto pr = p.project_near(centre_[jj], d.s, 40.0, 90.0);
         const bool oncoming = std::abs(scene::wrap_angle(pose_[jj].heading - p.heading(pr.arc))) > 2.0;
         const double band = std::abs(pr.lateral - need) - 0.5 * (d.width + drivers_[jj].width);
-        if (oncoming && band < 0.5) ok = false;
-        // Alongside in the lane it would lean into (same direction): wait until it has passed.
-        if (!oncoming && std::abs(pr.lateral) > 0.5 * town_.lane_width && band < 0.3 && pr.arc > d.s - d.length - 8.0 && pr.arc < e.arc1 + 6.0) ok = false;
+        if (oncoming && band < 0.5 && pr.arc > d.s - 5.0) ok = false;  // not yet past
+        // In the lane it would lean into (same direction): alongside, wait until it has
+        // passed. An agent leans up to 1.1 m over the line, into the way of a car coming up
+        // behind; it also waits while one is about to be alongside (the expert, its centre
+        // kept inside its lane, crosses the line by at most ~0.7 m). Those behind see it
+        // coming over (for_each_leader).
+        if (!oncoming && std::abs(pr.lateral) > 0.5 * town_.lane_width && band < 0.3 && pr.arc < e.arc1 + 6.0) {
+          const Driver& o = drivers_[jj];
+          const double behind = (d.s - (d.length - d.front)) - (pr.arc + 0.5 * o.length);
+          if (pr.arc > d.s - d.length - 8.0 || (!d.spec->is_ego && behind < 3.0 + 0.6 * o.v + std::max(0.0, o.v - d.v))) ok = false;
+        }
       }
     }
     if (ok) {
       if (std::abs(need) > std::abs(nudge_target)) nudge_target = need;
-      if (std::abs(my_lat - need) > 0.15) c.stops.push_back(e.arc0 - fs - 1.0);  // not there yet: hold short
+      if (std::abs(my_lat - need) > 0.15) c.stop(e.arc0 - fs - 1.0, "static: swinging out");  // not there yet: hold short
     } else if (std::abs(need) <= room) {
       // Wait far enough back to swing out from a standstill once it can go (0.3 m a metre).
-      c.stops.push_back(e.arc0 - fs - d.spec->style.min_gap - std::abs(need - my_lat) / 0.3);
+      c.stop(e.arc0 - fs - d.spec->style.min_gap - std::abs(need - my_lat) / 0.3, "static: waiting to pass");
     } else {
-      c.stops.push_back(e.arc0 - fs - d.spec->style.min_gap);
+      c.stop(e.arc0 - fs - d.spec->style.min_gap, "static: cannot pass");
     }
   }
   return nudge_target;
@@ -671,11 +855,11 @@ bool Stepper::watch_pedestrians(size_t i, double my_lat, Command& c) const {
       const double back = 8.0 + std::abs(my_lat), ahead = std::max(0.0, std::min(0.6 * dist + 8.0, 60.0 - dist));
       const auto pr = sg.path.project_near(q, d.s + dist, back, ahead);
       // On the path ahead of the front bumper (one beside the car waits for it: walk_pedestrians).
-      if (pr.arc > fs - 0.5 && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) c.stops.push_back(pr.arc - fs - 2.5), held = true;
+      if (pr.arc > fs - 0.5 && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) c.stop(pr.arc - fs - 2.5, "pedestrian on the path"), held = true;
       for (const auto& cw : sg.crosswalks) {
         if (cw.a1 < fs || cw.a0 > d.s + 60.0) continue;
         if (fs > cw.a0 + 0.5) continue;  // already in it: clear it
-        if (scene::contains(*cw.polygon, q)) c.stops.push_back(cw.a0 - fs - 1.0), held = true;
+        if (scene::contains(*cw.polygon, q)) c.stop(cw.a0 - fs - 1.0, "pedestrian in a crosswalk"), held = true;
       }
     }
   }
@@ -691,8 +875,13 @@ void Stepper::obey_lights(size_t i, double t, Command& c) {
   for (const auto& conn : d.segs[d.seg].connectors) {
     if (!conn.signalised) continue;
     const double gap = conn.a0 - 4.5 - fs;
-    if (gap < -0.5 || gap > 100.0) continue;
+    if (gap > 100.0 || conn.a0 < fs) continue;
     const auto status = light_at(spec_, conn.id, t);
+    if (gap < -0.5) {
+      // Past the line, short of the junction (it waited there on green): a slow car holds on red.
+      if (status == scene::LightStatus::Red && d.v < 2.0) c.stop(conn.a0 - fs - 0.3, "red light, past the line");
+      continue;
+    }
     if (status == scene::LightStatus::Green) continue;
     const double need = d.v * d.v / (2.0 * std::max(gap, 0.1));
     if (status == scene::LightStatus::Yellow) {
@@ -702,7 +891,7 @@ void Stepper::obey_lights(size_t i, double t, Command& c) {
     } else if (need > 3.5) {
       continue;  // too late to stop: go
     }
-    c.stops.push_back(gap);
+    c.stop(gap, "light");
   }
 }
 
@@ -717,15 +906,15 @@ void Stepper::stop_signs(size_t i, double t, Command& c) {
     const ConnectorInfo* ci = town_.connector(ss.connector);
     const bool all_way = ci && town_.junctions[static_cast<size_t>(ci->junction)].control == Control::AllWayStop;
     const double conn_start = gap + 3.5;  // the line lies 3-4 m before the junction edge
-    if (!ss.creeping) c.stops.push_back(gap);
-    else c.stops.push_back(conn_start - 0.5), c.v0 = std::min(c.v0, 1.0);
+    if (!ss.creeping) c.stop(gap, "stop sign");
+    else c.stop(conn_start - 0.5, "stop sign: creeping"), c.v0 = std::min(c.v0, 1.0);
     if (!(d.v < 0.05 && (ss.creeping || gap < 1.0))) continue;
     if (ss.arrived < 0.0) ss.arrived = t;
     ss.waited += kLogDt;
     const bool clear = stop_sign_clear(i, ss, ci, all_way);
     const double wait = all_way ? 1.0 : 1.5;
     if (ss.waited >= wait && clear) {
-      ss.served = true;
+      ss.served = true, ss.served_at = t;
       if (d.spec->is_ego) ++out_.expert.stop_signs;
     } else if (ss.waited >= wait + 1.0 && !ss.creeping && conn_start > 1.5) {
       ss.creeping = true;
@@ -746,6 +935,10 @@ bool Stepper::stop_sign_clear(size_t i, const Segment::StopSign& ss, const Conne
       const Approach& aj = approach_[static_cast<size_t>(j)];
       const Driver& dj = drivers_[static_cast<size_t>(j)];
       if (aj.inside) return false;
+      // Released in the last 2 s, at the junction and not in yet: it goes first (two
+      // released at once would meet). One released but held since blocks nobody for long.
+      for (const auto& os : dj.segs[dj.seg].stop_signs)
+        if (os.connector == other && os.served && cur_t_ - os.served_at < 2.0 && aj.dist < 8.0) return false;
       if (!all_way) {
         if (yields_to(ss.connector, other) && aj.eta < drivers_[i].spec->style.critical_gap && dj.v > 0.5) return false;
         continue;
@@ -760,13 +953,13 @@ bool Stepper::stop_sign_clear(size_t i, const Segment::StopSign& ss, const Conne
 
 // Right of way: hold at the junction edge for conflicting traffic with priority (unless
 // a stop sign decides there, or it is too close to stop). Returns whether it holds.
-bool Stepper::give_way(size_t i, double t, Command& c) const {
+bool Stepper::give_way(size_t i, double t, Command& c, bool may_commit) const {
   const Driver& d = drivers_[i];
   const Approach& me = approach_[i];
   if (!me.id || me.inside) return false;
   for (const auto& ss : d.segs[d.seg].stop_signs)
     if (ss.connector == me.id) return false;
-  const bool committed = me.dist < d.v * d.v / (2.0 * 3.0) + 0.5 && d.v > 2.0;
+  const bool committed = may_commit && me.dist < d.v * d.v / (2.0 * 3.0) + 0.5 && d.v > 2.0;
   const ConnectorInfo* ci = town_.connector(me.id);
   if (!ci || committed || me.dist >= 40.0) return false;
   bool yielding = false;
@@ -783,7 +976,7 @@ bool Stepper::give_way(size_t i, double t, Command& c) const {
       if (aj.inside || (due_counts && aj.eta < d.spec->style.critical_gap + std::min(my_eta, 3.0) && drivers_[static_cast<size_t>(j)].v > 0.5)) yielding = true;
     }
   }
-  if (yielding) c.stops.push_back(me.dist - 1.0);
+  if (yielding) c.stop(me.dist - 1.0, "giving way");
   return yielding;
 }
 

@@ -10,6 +10,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <numbers>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -350,6 +351,138 @@ TEST(World, NobodyStartsFasterThanItCanStopBehindItsLeader) {
   const double v_first = out.frames.front().objects[1].speed();
   EXPECT_LE(v_first, std::sqrt(2.0 * 2.5 * (gap - follower.style.min_gap)) + 1e-9);
   EXPECT_GT(v_first, 5.0);
+}
+
+// An agent placed inside a junction against a red light is not there at all; one placed
+// 20 m short of the red light at 14 m/s starts slow enough to stop before it, and does.
+TEST(World, NobodyStartsInsideAJunctionOnRedOrTooFastToStopForIt) {
+  const TestTown w;
+  const MapId c = w.connector([](const scene::LaneConnector& lc, const ConnectorInfo& i) { return lc.has_traffic_light() && i.turn == Turn::Straight; });
+  ASSERT_NE(c, 0);
+  const scene::LaneConnector& lc = *w.map.lane_connector(c);
+  const double len = w.length(lc.from_lane);
+  const std::vector<MapId> route{lc.from_lane, c, lc.to_lane};
+  WorldSpec spec;  // no signal plan: every signalised connector is red
+  spec.vehicles.push_back(ego_on(route, len - 90.0, 0.0, 0.1));
+  VehicleSpec inside, coming;
+  inside.token = "00000000000000f1", coming.token = "00000000000000f2";
+  inside.route = coming.route = route;
+  inside.s0 = len + 0.5 * w.length(c), inside.v0 = 6.0, inside.desired_speed = 6.0;
+  coming.s0 = len - 20.0 - 0.5 * coming.length, coming.v0 = 14.0, coming.desired_speed = 14.0;  // front bumper 20 m out
+  spec.vehicles.push_back(inside);
+  spec.vehicles.push_back(coming);
+  spec.duration_s = 15.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  const scene::Path path(w.map, route);
+  for (const auto& f : out.frames) {
+    for (const auto& o : f.objects) EXPECT_NE(o.track_token, inside.token) << "at " << f.timestamp_us;
+    ASSERT_EQ(f.objects.size(), 1u);
+    const double front = path.project_near(f.objects[0].center.point(), coming.s0, 10.0, 60.0).arc + 0.5 * coming.length;
+    EXPECT_LT(front, len - 4.0) << "over the stop line at " << f.timestamp_us;  // stopped 4.5 m (+0.3) out, behind the line
+  }
+  const double v_first = out.frames.front().objects[0].speed();
+  EXPECT_LE(v_first, std::sqrt(2.0 * 2.5 * (20.0 - 4.5 - 0.3)) + 1e-9);
+  EXPECT_LT(out.frames.back().objects[0].speed(), 1e-9);
+  EXPECT_EQ(out.agent_contacts, 0);
+}
+
+// Two agents that come to an all-way stop's conflicting approaches side by side in time,
+// stop, and are released: one goes first, the other waits for it; both get through.
+TEST(World, TwoCarsAtAnAllWayStopTakeTurns) {
+  // The first town (from seed 5) with an all-way stop where two straight connectors cross.
+  std::unique_ptr<Town> town;
+  std::unique_ptr<scene::Map> map;
+  MapId a = 0, b = 0;
+  for (std::uint64_t seed = 5; seed < 25 && !a; ++seed) {
+    town = std::make_unique<Town>(make_town(seed));
+    map = std::make_unique<scene::Map>(town->map);
+    auto length = [&](MapId id) { return scene::polyline_length(*map->baseline(id)); };
+    for (const auto& lc : town->map.lane_connectors) {
+      const ConnectorInfo& ci = town->connectors.at(lc.id);
+      if (a || town->junctions[static_cast<size_t>(ci.junction)].control != Control::AllWayStop || ci.turn != Turn::Straight || length(lc.from_lane) < 40.0)
+        continue;
+      for (MapId o : ci.conflicts) {
+        const scene::LaneConnector& lo = *map->lane_connector(o);
+        if (town->connectors.at(o).turn == Turn::Straight && length(lo.from_lane) >= 40.0 &&
+            std::abs(scene::wrap_angle(scene::pose_at(lo.baseline, 0.0).heading - scene::pose_at(lc.baseline, 0.0).heading)) > 1.0)
+          a = lc.id, b = o;
+      }
+    }
+  }
+  ASSERT_NE(a, 0) << "no town from seeds 5-24 has an all-way stop with crossing straight connectors";
+  auto length = [&](MapId id) { return scene::polyline_length(*map->baseline(id)); };
+  WorldSpec spec;
+  const scene::LaneConnector& la = *map->lane_connector(a);
+  spec.vehicles.push_back(ego_on({la.from_lane}, length(la.from_lane) - 40.0, 0.0, 0.1));  // standing behind one of them, in sensor range
+  for (const MapId id : {a, b}) {
+    const scene::LaneConnector& lc = *map->lane_connector(id);
+    VehicleSpec v;
+    v.token = id == a ? "00000000000000f3" : "00000000000000f4";
+    v.route = {lc.from_lane, id, lc.to_lane};
+    v.s0 = length(lc.from_lane) - 25.0, v.v0 = 5.0, v.desired_speed = 6.0;  // the same distance out: they arrive together
+    spec.vehicles.push_back(v);
+  }
+  spec.duration_s = 30.0;
+  const SimulatedWorld out = simulate(*town, *map, spec);
+  EXPECT_EQ(out.agent_contacts, 0);
+  // Both through: each is last seen past its connector.
+  for (const MapId id : {a, b}) {
+    const scene::LaneConnector& lc = *map->lane_connector(id);
+    const scene::Path p(*map, {lc.from_lane, id, lc.to_lane});
+    const std::string token = id == a ? "00000000000000f3" : "00000000000000f4";
+    double last_arc = 0.0;
+    for (const auto& f : out.frames)
+      for (const auto& o : f.objects)
+        if (o.track_token == token) last_arc = p.project_near(o.center.point(), last_arc, 5.0, 40.0).arc;
+    EXPECT_GT(last_arc, length(lc.from_lane) + length(id)) << token;
+  }
+}
+
+// An expert too close to stop for the junction edge (committed) still stops short of a
+// car standing across its path inside the junction.
+TEST(World, ACommittedDriverStopsForACarStandingAcrossItsPath) {
+  const TestTown w;
+  // A straight connector without a stop sign or light, and a connector crossing it at
+  // more than 1.2 rad where they meet (no leader, to the following rule).
+  MapId mine = 0, theirs = 0;
+  double cross = 0.0;
+  for (const auto& lc : w.town.map.lane_connectors) {
+    const ConnectorInfo& ci = w.town.connectors.at(lc.id);
+    const Control k = w.town.junctions[static_cast<size_t>(ci.junction)].control;
+    const bool stop_sign = k == Control::AllWayStop || (k == Control::MinorStop && ci.rank < 2);
+    if (mine || lc.has_traffic_light() || stop_sign || ci.turn != Turn::Straight || w.length(lc.from_lane) < 60.0) continue;
+    for (MapId o : ci.conflicts) {
+      const scene::LaneConnector& lo = *w.map.lane_connector(o);
+      if (lo.has_traffic_light() || mine) continue;
+      double at = 0.0, best = INFINITY;
+      for (double u = 0.0; u < w.length(o); u += 0.25) {
+        const double d = scene::project(lc.baseline, scene::pose_at(lo.baseline, u).point()).distance;
+        if (d < best) best = d, at = u;
+      }
+      const scene::Point q = scene::pose_at(lo.baseline, at).point();
+      const double angle = scene::wrap_angle(scene::pose_at(lo.baseline, at).heading - scene::pose_at(lc.baseline, scene::project(lc.baseline, q).arc).heading);
+      if (best < 0.5 && std::abs(angle) > 1.2 && std::abs(angle) < std::numbers::pi - 1.2) mine = lc.id, theirs = o, cross = at;
+    }
+  }
+  ASSERT_NE(mine, 0);
+  const scene::LaneConnector& lm = *w.map.lane_connector(mine);
+  const scene::LaneConnector& lt = *w.map.lane_connector(theirs);
+  WorldSpec spec;
+  // 4 m short of the junction at 6 m/s: committed (it would need 4.5 m/s^2 to stop at the edge).
+  const double len = w.length(lm.from_lane);
+  spec.vehicles.push_back(ego_on({lm.from_lane, mine, lm.to_lane}, len - 4.0 - scene::kPacifica.front_length, 6.0, 6.0));
+  VehicleSpec blocker;
+  blocker.token = "00000000000000f5";
+  blocker.route = {lt.from_lane, theirs, lt.to_lane};
+  blocker.s0 = w.length(lt.from_lane) + cross, blocker.v0 = 0.0, blocker.desired_speed = 0.1;
+  blocker.stop_at = blocker.s0 + 0.5 * blocker.length;  // it stands there
+  spec.vehicles.push_back(blocker);
+  spec.duration_s = 12.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  ASSERT_EQ(out.frames.back().objects.size(), 1u) << "the blocker stays in the world";
+  const ExpertReport r = check_expert(w.map, out.frames);
+  EXPECT_EQ(r.collisions, 0) << r.summary();
+  EXPECT_LT(out.frames.back().ego.speed(), 1e-9);
 }
 
 class GeneratedSuite : public ::testing::Test {
