@@ -424,18 +424,66 @@ struct Builder {
                             (0.5 * scene::kPacifica.width + kExpertPassClearance) - 0.1;
     return uniform(0.8, std::max(0.9, std::min(1.7, passable)));
   }
+  // The expert may change lanes to pass an obstruction on its route (false where a lead
+  // in its lane is what the type is about).
+  bool expert_passes = true;
+  // The ego's route with a lane change from route[k] (a kerb lane) to its left neighbour,
+  // carried on through the same roadblocks by connectors of the same turn, and back into
+  // the route's own lane in the first roadblock where the neighbour has no such way on.
+  // nullopt where there is no neighbour, the route changes lanes after k, or the
+  // neighbour has no way on out of this roadblock.
+  std::optional<std::vector<MapId>> pass_on_the_left(const std::vector<MapId>& route, size_t k) const {
+    const scene::Lane* lane = map.lane(route[k]);
+    if (!lane || lane->lane_index == 0) return std::nullopt;
+    for (size_t i = k + 1; i < route.size(); ++i)
+      if ((map.lane_connector(route[i]) != nullptr) != ((i - k) % 2 == 1)) return std::nullopt;
+    MapId cur = map.roadblock(lane->roadblock_id)->lanes[static_cast<size_t>(lane->lane_index - 1)];
+    std::vector<MapId> out(route.begin(), route.begin() + static_cast<long>(k) + 1);
+    out.push_back(cur);
+    for (size_t i = k + 1; i + 1 < route.size(); i += 2) {
+      const ConnectorInfo* want = town.connector(route[i]);
+      const MapId next_rb = map.lane(route[i + 1])->roadblock_id;
+      MapId found = 0;
+      for (MapId c : map.lane(cur)->outgoing) {
+        const ConnectorInfo* ci = town.connector(c);
+        if (!found && ci && want && ci->turn == want->turn && map.lane(map.lane_connector(c)->to_lane)->roadblock_id == next_rb) found = c;
+      }
+      if (!found) {
+        if (i == k + 1) return std::nullopt;  // it would have to change back before the obstruction
+        out.push_back(route[i - 1]);
+        out.insert(out.end(), route.begin() + static_cast<long>(i), route.end());
+        return out;
+      }
+      const MapId to = map.lane_connector(found)->to_lane;
+      out.push_back(found), out.push_back(to);
+      if (to == route[i + 1]) {
+        out.insert(out.end(), route.begin() + static_cast<long>(i) + 2, route.end());
+        return out;
+      }
+      cur = to;
+    }
+    return out;
+  }
   // Obstructions on the kerb lanes of the ego's route ahead, about traffic.obstructions
   // per km of it over 400 m (none within the stopping distance of the start), and a few
-  // on kerb lanes nearby.
-  void obstructions(const VehicleSpec& e, Point c, double radius) {
+  // on kerb lanes nearby. On a road of two or more lanes the expert plans a lane change
+  // around the first one 70 % of the time (where expert_passes); the world makes it
+  // when the gap comes, and it nudges past where none does.
+  void obstructions(VehicleSpec& e, Point c, double radius) {
     const double mean_gap = 1000.0 / std::max(traffic.obstructions, 1e-3);
     double start = 0.0, next = e.s0 + 15.0 + e.v0 * e.v0 / 2.0 + std::exponential_distribution<double>(1.0 / mean_gap)(rng);
-    for (MapId id : e.route) {
-      const double len = lane_length(map, id);
-      const scene::Lane* lane = map.lane(id);
+    const std::vector<MapId> route = e.route;
+    bool passing = false;
+    for (size_t k = 0; k < route.size(); ++k) {
+      const double len = lane_length(map, route[k]);
+      const scene::Lane* lane = map.lane(route[k]);
       while (next < start + len && next < e.s0 + 400.0) {
         const double s = next - start;
-        if (lane && kerb_lane(*lane) && s > 15.0 && s < len - 20.0) obstruction(*lane, s, protrusion());
+        if (lane && kerb_lane(*lane) && s > 15.0 && s < len - 20.0) {
+          obstruction(*lane, s, protrusion());
+          if (expert_passes && !passing && chance(0.7))
+            if (auto alt = pass_on_the_left(route, k)) e.route = std::move(*alt), passing = e.lane_change_passes = true;
+        }
         next += std::max(30.0, std::exponential_distribution<double>(1.0 / mean_gap)(rng));
       }
       start += len;
@@ -452,7 +500,7 @@ struct Builder {
   }
   // Everything around the ego's first few hundred metres.
   void city(double density = 1.0, bool obstacles_on = true) {
-    const VehicleSpec& e = plan.world.vehicles.front();
+    VehicleSpec& e = plan.world.vehicles.front();
     const scene::Path p(map, {e.route.front()});
     const Point c = p.pose(std::min(e.s0, p.length())).point();
     signals(c, 450.0);
@@ -536,6 +584,7 @@ void place_stopping_with_lead(Placement& pl) {
   b.signal_timed(c, t_arrive - b.uniform(4.5, 6.5), false);
   const double lead_s = e.s0 + kFront + b.uniform(12.0, 22.0);
   b.car_ahead(e.route, lead_s + 2.5, v);
+  b.expert_passes = false;  // the lead in its lane is the point
   b.city();
 }
 
@@ -575,6 +624,7 @@ void place_low_magnitude_speed(Placement& pl) {
   auto* slow = b.car_ahead(route, s0 + kFront + b.uniform(25.0, 40.0), 0.8, 6.5);
   if (slow) slow->desired_speed = b.uniform(0.7, 1.0), slow->width = 2.3;
   (void)e;
+  b.expert_passes = false;  // the lead in its lane is the point
   b.city(0.7);
 }
 
@@ -648,6 +698,7 @@ void place_behind_long_vehicle(Placement& pl) {
   const double bus_len = b.uniform(11.0, 13.5);
   auto* bus = b.car_ahead(route, s0 + kFront + b.uniform(14.0, 28.0) + 0.5 * bus_len, v, bus_len);
   if (bus) bus->desired_speed = v, bus->width = 2.55, bus->height = 3.2;
+  b.expert_passes = false;  // the lead in its lane is the point
   b.city(0.8);
 }
 
@@ -736,6 +787,7 @@ void place_following_lane_with_lead(Placement& pl) {
   e.style.headway = b.uniform(0.55, 0.7), e.style.min_gap = 1.5;
   auto* lead = b.car_ahead(route, s0 + kFront + b.uniform(25.0, 40.0) + 2.4, v);  // closed up on within the window
   if (lead) lead->desired_speed = v;
+  b.expert_passes = false;  // the lead in its lane is the point
   b.city(0.9);
 }
 

@@ -554,8 +554,9 @@ void Stepper::try_lane_change(size_t i, double t) {
   const VehicleSpec& vs = *d.spec;
   const Path& path = d.segs[d.seg].path;
   const double front_s = d.s + d.front;
-  if (!(d.seg + 1 < d.segs.size() && t >= vs.lane_change_after && d.v > 2.5 && d.s >= path.element_start(path.elements().size() - 1) + 2.0 &&
-        path.length() - front_s > 12.0))
+  // Moving (a car standing at the lane's end would slide sideways), and not in the last 6 m.
+  if (!(d.seg + 1 < d.segs.size() && t >= vs.lane_change_after && d.v > 1.0 && d.s >= path.element_start(path.elements().size() - 1) + 2.0 &&
+        path.length() - front_s > 6.0))
     return;
   const Path& next = d.segs[d.seg + 1].path;
   const auto me = next.project_near(pose_[i].point(), 0.0, 0.0, next.length());
@@ -579,7 +580,7 @@ void Stepper::try_lane_change(size_t i, double t) {
     d.lc_from = me.lateral - d.nudge;
     d.lc_t0 = t;
     d.lc_dur = std::clamp(30.0 / std::max(d.v, 1.0), 3.5, 6.0);
-    if (vs.is_ego) ++out_.expert.lane_changes;
+    if (vs.is_ego) ++out_.expert.lane_changes, out_.expert.passes += vs.lane_change_passes && d.seg == 1;
   } else if (vs.is_ego) {
     ++out_.expert.lane_change_waits;
   }

@@ -485,6 +485,59 @@ TEST(World, ACommittedDriverStopsForACarStandingAcrossItsPath) {
   EXPECT_LT(out.frames.back().ego.speed(), 1e-9);
 }
 
+// On a road of two lanes or more, the expert plans a lane change around an obstruction
+// on its kerb lane: its route goes from that lane to the left neighbour and on through the
+// same roadblocks; in the world it changes lanes when a gap comes and never touches it.
+TEST(World, TheExpertChangesLanesAroundAnObstructionOnAMultiLaneRoad) {
+  const Town town = make_town(9001);
+  const scene::Map map(town.map);
+  int planned = 0, made = 0;
+  for (std::uint64_t seed = 1; seed < 400 && made < 2; ++seed) {
+    std::mt19937_64 rng(seed);
+    TokenSource tokens(seed);
+    ScenarioPlan plan;
+    try {
+      plan = plan_scenario(town, map, "high_magnitude_speed", rng, tokens);
+    } catch (const std::invalid_argument&) {
+      continue;
+    }
+    const VehicleSpec& ego = plan.world.vehicles.front();
+    ASSERT_TRUE(ego.is_ego);
+    if (!ego.lane_change_passes) continue;
+    ++planned;
+    // The change: a kerb lane, then its left neighbour; an obstruction stands in the kerb lane.
+    size_t k = 0;
+    while (k + 1 < ego.route.size() && !(map.lane(ego.route[k]) && map.lane(ego.route[k + 1]) &&
+                                          map.lane(ego.route[k])->roadblock_id == map.lane(ego.route[k + 1])->roadblock_id))
+      ++k;
+    ASSERT_LT(k + 1, ego.route.size());
+    const scene::Lane& kerb = *map.lane(ego.route[k]);
+    const scene::Lane& left = *map.lane(ego.route[k + 1]);
+    EXPECT_EQ(left.lane_index + 1, kerb.lane_index);
+    EXPECT_EQ(kerb.lane_index + 1, static_cast<int>(map.roadblock(kerb.roadblock_id)->lanes.size()));
+    bool blocked = false;
+    for (const StaticSpec& st : plan.world.statics)
+      blocked |= std::abs(scene::project(kerb.baseline, st.pose.point()).lateral) < 0.5 * town.lane_width + 0.5 * st.width &&
+                 scene::project(kerb.baseline, st.pose.point()).distance < 3.0;
+    EXPECT_TRUE(blocked);
+    // Every step of the route is a real link: lane -> its connector -> that connector's lane, or a lane change.
+    for (size_t i = 0; i + 1 < ego.route.size(); ++i) {
+      const MapId a = ego.route[i], b = ego.route[i + 1];
+      if (const auto* c = map.lane_connector(b)) EXPECT_EQ(c->from_lane, a);
+      else if (const auto* c2 = map.lane_connector(a)) EXPECT_EQ(c2->to_lane, b);
+      else EXPECT_EQ(map.lane(a)->roadblock_id, map.lane(b)->roadblock_id);
+    }
+    plan.world.duration_s = 30.0;
+    const SimulatedWorld out = simulate(town, map, plan.world);
+    const ExpertReport r = check_expert(map, out.frames);
+    EXPECT_EQ(r.collisions, 0) << r.summary();
+    EXPECT_LE(r.max_corner_outside, 0.0) << r.summary();
+    if (out.expert.passes == 1) ++made;
+  }
+  EXPECT_GE(planned, 2);
+  EXPECT_EQ(made, 2) << "of " << planned << " planned";
+}
+
 class GeneratedSuite : public ::testing::Test {
  protected:
   static inline fs::path dir_;
