@@ -424,8 +424,8 @@ struct Builder {
                             (0.5 * scene::kPacifica.width + kExpertPassClearance) - 0.1;
     return uniform(0.8, std::max(0.9, std::min(1.7, passable)));
   }
-  // The expert may change lanes to pass an obstruction on its route (false where a lead
-  // in its lane is what the type is about).
+  // The expert may change lanes to pass an obstruction or a cyclist on its route (false
+  // where a lead in its lane is what the type is about).
   bool expert_passes = true;
   // The ego's route with a lane change from route[k] (a kerb lane) to its left neighbour,
   // carried on through the same roadblocks by connectors of the same turn, and back into
@@ -498,6 +498,23 @@ struct Builder {
       obstruction(lane, uniform(20.0, len - 25.0), protrusion());
     }
   }
+  // A cyclist ahead on a kerb lane of the ego's route (within 300 m) is overtaken the same
+  // way, 70 % of the time, where no pass is planned yet.
+  void overtake_cyclist() {
+    VehicleSpec& e = plan.world.vehicles.front();  // re-read: placing traffic grew the vector
+    if (!expert_passes || e.lane_change_passes) return;
+    double start = 0.0;
+    for (size_t k = 0; k < e.route.size() && start < e.s0 + 300.0; start += lane_length(map, e.route[k]), ++k) {
+      const scene::Lane* lane = map.lane(e.route[k]);
+      if (!lane || !kerb_lane(*lane)) continue;
+      for (const VehicleSpec& v : plan.world.vehicles)
+        if (v.type == scene::ObjectType::Bicycle && v.route.front() == e.route[k] && (k > 0 || v.s0 > e.s0 + 5.0)) {
+          if (chance(0.7))
+            if (auto alt = pass_on_the_left(e.route, k)) e.route = std::move(*alt), e.lane_change_passes = true;
+          return;
+        }
+    }
+  }
   // Everything around the ego's first few hundred metres.
   void city(double density = 1.0, bool obstacles_on = true) {
     VehicleSpec& e = plan.world.vehicles.front();
@@ -507,6 +524,7 @@ struct Builder {
     parked_cars(c, 130.0);
     if (obstacles_on) obstructions(e, c, 130.0);
     traffic_around(c, 130.0, density);
+    overtake_cyclist();
     people(c, 90.0);
   }
 };

@@ -127,7 +127,7 @@ std::string format_stats(const std::vector<TownStats>& towns, const std::vector<
   }
   std::snprintf(buf, sizeof buf,
                 "  windows with |a| never above 0.1 m/s^2: %d of %zu; never moving: %d\n"
-                "decisions of the expert over the 40 s logs (sums): lane changes %d (around an obstruction %d; logs where it waited for a gap %d), yields %d,\n"
+                "decisions of the expert over the 40 s logs (sums): lane changes %d (passing an obstruction or a cyclist %d; logs where it waited for a gap %d), yields %d,\n"
                 "  stop-sign stops %d (crept on %d), yellow: stopped %d / went %d, nudges %d, stops for pedestrians %d\n"
                 "  agent-agent contact frames (20 Hz, all logs): %d\n",
                 calm, logs.size(), parked, d.lane_changes, d.passes, waited_for_gap, d.yields, d.stop_signs, d.creeps, d.yellow_stops, d.yellow_goes,

@@ -53,7 +53,7 @@ struct VehicleSpec {
   double desired_speed = 10.0;  // cruise speed (capped by limits and curvature)
   DrivingStyle style;
   double lane_change_after = 0.0;  // earliest time (s) a lane change may start
-  bool lane_change_passes = false;  // the (first) lane change goes around an obstruction (counted apart)
+  bool lane_change_passes = false;  // the (first) lane change goes around an obstruction or a cyclist (counted apart)
   std::optional<double> stop_at;       // stop the front bumper at this arc length (first segment)
   std::optional<double> stop_until_t;  // ... and hold until this time (then go)
   bool obeys_lights = true;
@@ -95,7 +95,7 @@ struct SimulatedWorld {
   // What the expert decided, counted over the log.
   struct Decisions {
     int lane_changes = 0, lane_change_waits = 0;  // changes made; steps it waited for a gap
-    int passes = 0;                               // of the changes, those around an obstruction
+    int passes = 0;                               // of the changes, those around an obstruction or a cyclist
     int yields = 0;                               // times it held at a junction for traffic with right of way
     int stop_signs = 0, creeps = 0;               // full stops made; stops it crept on from
     int yellow_stops = 0, yellow_goes = 0;        // yellow: stopped for it, or too close and went
