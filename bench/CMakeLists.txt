@@ -58,6 +58,12 @@ hoplan_set_warnings(bench_solver)
 
 hoplan_benchmark(bench_nn_ops)
 
+# The simulator's controller: one step's tracking, and the planner's rollout through it.
+add_executable(bench_sim bench_sim.cpp)
+target_link_libraries(bench_sim PRIVATE hoplan_host benchmark::benchmark)
+target_include_directories(bench_sim PRIVATE ${CMAKE_SOURCE_DIR})
+hoplan_set_warnings(bench_sim)
+
 hoplan_benchmark(bench_features)
 target_compile_definitions(bench_features PRIVATE HOPLAN_FIXTURES="${CMAKE_SOURCE_DIR}/tests/fixtures")
 
