@@ -758,6 +758,13 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
   const Path& p = d.path();
   const double fs = d.s + d.front;
   double nudge_target = 0.0;
+  // Obstacles beyond the next junction are passed after it: nobody crosses a junction leaning out.
+  double junction_ahead = INFINITY;
+  for (const auto& conn : d.segs[d.seg].connectors)
+    if (conn.a0 > fs) {
+      junction_ahead = conn.a0;
+      break;
+    }
   for (size_t j = 0; j < spec_.statics.size(); ++j) {
     const StaticSpec& sto = spec_.statics[j];
     if (std::abs(sto.pose.x - centre_[i].x) > 60.0 || std::abs(sto.pose.y - centre_[i].y) > 60.0) continue;
@@ -765,7 +772,7 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
     if (rel.x < -d.length - 3.0 || rel.x > 55.0 || std::abs(rel.y) > 0.3 * std::max(rel.x, 0.0) + 0.5 * sto.length + 4.5) continue;
     if (!d.static_extent[j]) d.static_extent[j] = extent_on(p, static_box_[j], d.s);
     const Extent& e = *d.static_extent[j];
-    if (e.arc1 <= d.s - d.length || e.arc0 > d.s + 50.0 || e.dist > 6.0) continue;
+    if (e.arc1 <= d.s - d.length || e.arc0 > d.s + 50.0 || e.arc0 > junction_ahead || e.dist > 6.0) continue;
     // Clearance kept from it: the expert 0.6 m (room for a tracking controller replaying
     // it, and for nuPlan's time-to-collision projection), agents 0.35 m.
     const double half = 0.5 * d.width + (d.spec->is_ego ? kExpertPassClearance : 0.35);
@@ -777,7 +784,7 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
     const double room = nudge_room(town_.lane_width, d.width, d.spec->is_ego);
     // Already out far enough beside it: carry on past it (stopping now would leave it
     // stuck alongside for good).
-    if (std::abs(need) <= room && (pass_left ? my_lat >= need - 0.15 : my_lat <= need + 0.15)) {
+    if (e.arc0 < fs && std::abs(need) <= room && (pass_left ? my_lat >= need - 0.15 : my_lat <= need + 0.15)) {
       if (std::abs(need) > std::abs(nudge_target)) nudge_target = need;
       continue;
     }

@@ -112,10 +112,11 @@ inline constexpr double kLogDt = 0.05;  // nuPlan's lidar_pc rate
 inline constexpr double kSensorRange = 100.0;
 
 // Nudging past a static object: a driver leans at most kNudgeOverLine over its lane line;
-// the expert also keeps its centre kExpertCentreInside inside its own lane (nuPlan scores
-// a centre in the oncoming lane as driving against traffic) and kExpertPassClearance from
+// the expert also keeps its rear axle kExpertCentreInside inside its own lane (nuPlan
+// scores a centre in the oncoming lane as driving against traffic; 0.5 m leaves room for the
+// tracking controller that replays the log, 0.3 m did not) and kExpertPassClearance from
 // the object.
-inline constexpr double kNudgeOverLine = 1.1, kExpertCentreInside = 0.3, kExpertPassClearance = 0.6;
+inline constexpr double kNudgeOverLine = 1.1, kExpertCentreInside = 0.5, kExpertPassClearance = 0.6;
 // The largest lateral offset from the lane's middle a nudge may take.
 double nudge_room(double lane_width, double width, bool is_ego);
 

@@ -272,7 +272,8 @@ TEST(World, TheExpertSteersAroundACarStickingIntoItsLane) {
   // Its centre stays kExpertCentreInside inside its own lane, and clear of the car by kExpertPassClearance.
   for (const auto& f : out.frames) {
     const scene::Pose c = scene::center_pose(f.ego.rear_axle);
-    EXPECT_LE(std::abs(scene::project(lane->baseline, c.point()).lateral), 0.5 * w.town.lane_width - kExpertCentreInside + 0.02);
+    // (+0.1: the nudge holds the rear axle there; the centre, 1.4 m ahead of it, swings out while the car steers.)
+    EXPECT_LE(std::abs(scene::project(lane->baseline, c.point()).lateral), 0.5 * w.town.lane_width - kExpertCentreInside + 0.1);
     EXPECT_GE(scene::convex_distance(scene::footprint(f.ego.rear_axle), f.objects.front().corners()), kExpertPassClearance - 0.1);
   }
   // Past it, and moving.
