@@ -720,7 +720,10 @@ std::optional<double> Stepper::crossing_gap(size_t i, size_t j, double my_lat) c
 // swinging wide): stop short of them. Two that stand in each other's way: the nearer
 // one to the other goes on (the other stops), ties to the lower index.
 void Stepper::watch_crossing(size_t i, double my_lat, Command& c) const {
+  const Point me = pose_[i].point();
   for (size_t j = 0; j < drivers_.size(); ++j) {
+    // The cheapest cull first, inline: nobody 40 m away on either axis stands across the next 25 m.
+    if (std::abs(centre_[j].x - me.x) > 40.0 || std::abs(centre_[j].y - me.y) > 40.0) continue;
     if (j == i || drivers_[j].gone) continue;
     const auto gap = crossing_gap(i, j, my_lat);
     if (!gap) continue;
@@ -794,7 +797,9 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
       for (const Point& q : scene::box_corners({at.x, at.y, at.heading}, d.length + 2.0, d.width)) ok &= map_.in_drivable_area(q);
       for (size_t jj = 0; jj < drivers_.size() && ok; ++jj) {
         if (jj == i || drivers_[jj].gone || scene::distance(centre_[jj], at.point()) > 70.0) continue;
-        const auto pr = p.project_near(centre_[jj], d.s, 40.0, 90.0);
+        // Looking 40 m back only for those behind (a car coming up in the next lane).
+        const bool coming_up = scene::to_local(pose_[i], centre_[jj]).x < -3.0;
+        const auto pr = p.project_near(centre_[jj], d.s, coming_up ? 40.0 : 5.0, 90.0);
         const bool oncoming = std::abs(scene::wrap_angle(pose_[jj].heading - p.heading(pr.arc))) > 2.0;
         const double band = std::abs(pr.lateral - need) - 0.5 * (d.width + drivers_[jj].width);
         if (oncoming && band < 0.5 && pr.arc > d.s - 5.0) ok = false;  // not yet past
