@@ -271,6 +271,12 @@ TEST(PostSolver, ReusedIpoptObjectsGiveTheResultsOfFreshOnes) {
 TEST(PostSolver, ReusedIpoptObjectsStillSolveAfterLongUse) {
   const Problem p = arc_problem(8.0, 0.02);
   SolverOptions o;
+  // The process's first solve loads and sets up Ipopt and its linear solver: under ASan,
+  // beside another test, that alone took over 20 ms before the first iteration. Warm up
+  // once with room to spare; the long use below is what this test is about.
+  SolverOptions warm_up = o;
+  warm_up.time_limit = 2.0;
+  ASSERT_GT(solve(p, warm_up).iterations, 0);
   o.time_limit = 0.02;  // 20 ms a solve: this problem takes ~1 ms, an ASan build ~25
   timespec t0{}, t{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
