@@ -258,8 +258,12 @@ struct Approach {
 struct Command {
   double a = 0.0, v0 = 0.0;
   std::vector<double> stops;
-  std::vector<const char*> why;  // the rule behind each stop (HOPLAN_TRACE_AGENTS)
-  void stop(double gap, const char* rule) { stops.push_back(gap), why.push_back(rule); }
+  bool traced = false;           // HOPLAN_TRACE_AGENTS lists this driver: keep `why`
+  std::vector<const char*> why;  // the rule behind each stop, when traced (no allocation otherwise)
+  void stop(double gap, const char* rule) {
+    stops.push_back(gap);
+    if (traced) why.push_back(rule);
+  }
 };
 
 // The world stepped at 20 Hz: each step places everyone, records the frame, lets every
@@ -511,6 +515,7 @@ double Stepper::command(size_t i, double t) {
   const Segment& sg = d.segs[d.seg];
   const double fs = d.s + d.front;
   Command c;
+  c.traced = !trace_.empty() && (trace_.find(vs.token) != std::string::npos || (vs.is_ego && trace_ == "ego"));
   // Desired speed: cruise, the limits and curvature ahead (braking 1 m/s^2 to them).
   c.v0 = std::max(reachable_speed(sg.vmax, sg.path.length(), d.s, vs.desired_speed, 80.0, 1.0), 0.1);
   c.a = std::max(vs.style.accel * (1.0 - std::pow(d.v / c.v0, 4)), -2.0);
@@ -533,7 +538,7 @@ double Stepper::command(size_t i, double t) {
   if (d.seg + 1 < d.segs.size()) c.stop(sg.path.length() - fs - 3.0, "lane change not made");
   // The expert's route ends at the town's edge: it pulls up there rather than drive off the map.
   else if (vs.is_ego) c.stop(sg.path.length() - fs - 2.0, "route end");
-  if (!trace_.empty() && (trace_.find(vs.token) != std::string::npos || (vs.is_ego && trace_ == "ego"))) {
+  if (c.traced) {
     const auto k = std::min_element(c.stops.begin(), c.stops.end());
     const double nearest = k == c.stops.end() ? INFINITY : *k;
     const char* rule = k == c.stops.end() ? "-" : c.why[static_cast<size_t>(k - c.stops.begin())];

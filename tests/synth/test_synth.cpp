@@ -135,6 +135,10 @@ struct TestTown {
       if (f(c, town.connectors.at(c.id)) && scene::polyline_length(map.lane(c.from_lane)->baseline) >= min_lane) return c.id;
     return 0;
   }
+  // A straight signalised connector whose inbound lane is long enough to come up to it.
+  MapId straight_signalised() const {
+    return connector([](const scene::LaneConnector& lc, const ConnectorInfo& i) { return lc.has_traffic_light() && i.turn == Turn::Straight; });
+  }
   double length(MapId lane) const { return scene::polyline_length(*map.baseline(lane)); }
   // The last lane of the town longer than `min_length` (nullptr if none).
   const scene::Lane* lane_longer_than(double min_length) const {
@@ -164,7 +168,7 @@ TEST(World, ACarAtConstantSpeedCoversSpeedTimesTime) {
 
 TEST(World, ACarStopsAtARedLightBehindTheStopLineAndDecidesOnYellow) {
   const TestTown w;
-  const MapId c = w.connector([](const scene::LaneConnector& lc, const ConnectorInfo& i) { return lc.has_traffic_light() && i.turn == Turn::Straight; });
+  const MapId c = w.straight_signalised();
   ASSERT_NE(c, 0);
   const scene::LaneConnector& lc = *w.map.lane_connector(c);
   const double len = w.length(lc.from_lane);
@@ -358,7 +362,7 @@ TEST(World, NobodyStartsFasterThanItCanStopBehindItsLeader) {
 // 20 m short of the red light at 14 m/s starts slow enough to stop before it, and does.
 TEST(World, NobodyStartsInsideAJunctionOnRedOrTooFastToStopForIt) {
   const TestTown w;
-  const MapId c = w.connector([](const scene::LaneConnector& lc, const ConnectorInfo& i) { return lc.has_traffic_light() && i.turn == Turn::Straight; });
+  const MapId c = w.straight_signalised();
   ASSERT_NE(c, 0);
   const scene::LaneConnector& lc = *w.map.lane_connector(c);
   const double len = w.length(lc.from_lane);
