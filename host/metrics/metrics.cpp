@@ -178,6 +178,7 @@ Collisions collisions(const Frames& f, const std::set<std::int64_t>& in_common) 
 }
 
 // ---------------------------------------------------------------- TTC
+constexpr double kMinTtcS = 0.95;  // nuPlan's least_min_ttc
 std::array<Point, 4> moved(const std::array<Point, 4>& b, Point d) {
   return {b[0] + d, b[1] + d, b[2] + d, b[3] + d};
 }
@@ -211,6 +212,7 @@ std::vector<double> time_to_collision(const scene::Map& map, const Frames& f, co
     struct Track {
       std::array<Point, 4> box;
       Point velocity;
+      const std::string* token;
     };
     std::vector<Track> tracks;
     for (const auto& o : f.objects[k]) {
@@ -223,16 +225,19 @@ std::vector<double> time_to_collision(const scene::Map& map, const Frames& f, co
       const auto swept = scene::box_corners({o.center.x + od.x * v * 1.5, o.center.y + od.y * v * 1.5, o.center.heading},
                                             o.length + v * 3.0, o.width);
       if (!scene::boxes_overlap(ego_swept, swept)) continue;
-      tracks.push_back({o.corners(), v * od});
+      tracks.push_back({o.corners(), v * od, &o.track_token});
     }
     if (tracks.empty()) continue;
     for (double t : steps) {
       const auto eb = moved(ebox, t * speed * dir);
-      bool hit = false;
+      const Track* hit = nullptr;
       for (const auto& tr : tracks)
-        if (scene::boxes_overlap(eb, moved(tr.box, t * tr.velocity))) hit = true;
+        if (!hit && scene::boxes_overlap(eb, moved(tr.box, t * tr.velocity))) hit = &tr;
       if (hit) {
         ttc[k] = t;
+        if (t <= kMinTtcS && std::getenv("HOPLAN_DEBUG_COLLISIONS"))
+          std::fprintf(stderr, "ttc frame %zu track %s t %.1f s ego_speed %.3f track_speed %.3f\n", k, hit->token->c_str(), t, speed,
+                       std::hypot(hit->velocity.x, hit->velocity.y));
         break;
       }
     }
@@ -269,6 +274,8 @@ double worst_backward_progress(const scene::Map& map, const Frames& f, const std
     const RouteObject obj = ego_route[k][0];
     const double arc = scene::project(baseline(map, obj), f.centers[k]).arc;
     if (prev_obj && *prev_obj == obj && arc != 0.0) progress[k] = arc - prev_arc;
+    if (progress[k] < -0.05 && std::getenv("HOPLAN_DEBUG_COLLISIONS"))
+      std::fprintf(stderr, "backward frame %zu %s %lld progress %.3f m\n", k, obj.connector ? "connector" : "lane", static_cast<long long>(obj.id), progress[k]);
     prev_arc = arc;
     prev_obj = obj;
   }
@@ -388,7 +395,6 @@ MetricResult collision_metric(const Collisions& col) {
 }
 
 // time_to_collision_within_bound: every step's TTC above kMinTtcS.
-constexpr double kMinTtcS = 0.95;
 constexpr ScoreRole kTtcRole{"time_to_collision_within_bound", false, 5.0};
 MetricResult ttc_metric(const std::vector<double>& ttc) {
   const double min_ttc = *std::min_element(ttc.begin(), ttc.end());

@@ -191,6 +191,8 @@ struct Builder {
     c.height = c.length > 7.0 ? 3.2 : uniform(1.4, 1.9);
     double factor = 1.0;
     c.style = style(false, factor);
+    if (c.length > 7.0) factor = uniform(0.6, 0.8);  // a truck or a bus
+    else if (chance(traffic.slow_drivers)) factor = uniform(0.45, 0.65);
     c.desired_speed = limit_at(c.route.front()) * factor;
     if (s_center < 0.5 * c.length + 1.0 || s_center > lane_length(map, c.route.front()) - 0.5 * c.length) return nullptr;
     const auto b = box_at(c.route, s_center, c.length, c.width);
@@ -391,6 +393,7 @@ struct Builder {
   // zone (a barrier across the closed strip and a line of cones along it). Returns
   // whether it was placed (the spot may be taken).
   bool obstruction(const scene::Lane& lane, double s, double into) {
+    if (bend_curvature(lane.baseline, s - 8.0, s + 22.0) > kNoParkingCurvature) return false;  // not on a bend
     const double half_lane = 0.5 * town.lane_width;
     const Pose p = scene::pose_at(lane.baseline, s);
     if (chance(0.65)) {
@@ -417,12 +420,10 @@ struct Builder {
     return true;
   }
   // How far an obstruction sticks into the lane: enough that a car keeping to the lane's
-  // middle hits it, little enough that the expert passes it by a nudge (world.h) with
-  // 0.1 m to spare.
+  // middle hits it, little enough that the expert passes it by a nudge (world.h).
   double protrusion() {
-    const double passable = 0.5 * town.lane_width + nudge_room(town.lane_width, scene::kPacifica.width, true) -
-                            (0.5 * scene::kPacifica.width + kExpertPassClearance) - 0.1;
-    return uniform(0.8, std::max(0.9, std::min(1.7, passable)));
+    const double least = least_blocking_protrusion(town.lane_width);
+    return uniform(least, std::max(least + 0.05, std::min(1.7, most_passable_protrusion(town.lane_width))));
   }
   // The expert may change lanes to pass an obstruction or a cyclist on its route (false
   // where a lead in its lane is what the type is about).
@@ -480,8 +481,7 @@ struct Builder {
       while (next < start + len && next < e.s0 + 400.0) {
         const double s = next - start;
         if (lane && kerb_lane(*lane) && s > 15.0 && s < len - 20.0) {
-          obstruction(*lane, s, protrusion());
-          if (expert_passes && !passing && chance(0.7))
+          if (obstruction(*lane, s, protrusion()) && expert_passes && !passing && chance(0.7))
             if (auto alt = pass_on_the_left(route, k)) e.route = std::move(*alt), passing = e.lane_change_passes = true;
         }
         next += std::max(30.0, std::exponential_distribution<double>(1.0 / mean_gap)(rng));
@@ -498,21 +498,25 @@ struct Builder {
       obstruction(lane, uniform(20.0, len - 25.0), protrusion());
     }
   }
-  // A cyclist ahead on a kerb lane of the ego's route (within 300 m) is overtaken the same
-  // way, 70 % of the time, where no pass is planned yet.
-  void overtake_cyclist() {
+  // A slow vehicle ahead on a kerb lane of the ego's route (within 300 m: a cyclist, or a
+  // vehicle that wants under 75 % of the ego's speed) is overtaken the same way, 70 % of
+  // the time, where no pass is planned yet; the world makes the change once the ego has
+  // come up behind it (world.cpp, try_lane_change).
+  void overtake_slow_vehicle() {
     VehicleSpec& e = plan.world.vehicles.front();  // re-read: placing traffic grew the vector
     if (!expert_passes || e.lane_change_passes) return;
     double start = 0.0;
     for (size_t k = 0; k < e.route.size() && start < e.s0 + 300.0; start += lane_length(map, e.route[k]), ++k) {
       const scene::Lane* lane = map.lane(e.route[k]);
       if (!lane || !kerb_lane(*lane)) continue;
-      for (const VehicleSpec& v : plan.world.vehicles)
-        if (v.type == scene::ObjectType::Bicycle && v.route.front() == e.route[k] && (k > 0 || v.s0 > e.s0 + 5.0)) {
+      for (const VehicleSpec& v : plan.world.vehicles) {
+        const bool slow = v.type == scene::ObjectType::Bicycle || v.desired_speed < 0.75 * e.desired_speed;
+        if (!v.is_ego && slow && v.route.front() == e.route[k] && (k > 0 || v.s0 > e.s0 + 5.0)) {
           if (chance(0.7))
             if (auto alt = pass_on_the_left(e.route, k)) e.route = std::move(*alt), e.lane_change_passes = true;
           return;
         }
+      }
     }
   }
   // Everything around the ego's first few hundred metres.
@@ -524,7 +528,7 @@ struct Builder {
     parked_cars(c, 130.0);
     if (obstacles_on) obstructions(e, c, 130.0);
     traffic_around(c, 130.0, density);
-    overtake_cyclist();
+    overtake_slow_vehicle();
     people(c, 90.0);
   }
 };
@@ -892,16 +896,21 @@ struct TriggerFrame {
 
 // ---------------------------------------------------------------- each type's trigger
 
+// A turn starts as the front bumper enters the turn's connector: the log's first frame
+// is the tag's, and a replay that starts there has its wheels straight (nuPlan starts
+// the ego with steering 0), so the tag comes before the bend does.
+scene::Point front_bumper(const EgoView& e) { return scene::to_global(e.rear, {scene::kPacifica.front_length, 0.0}); }
+
 bool holds_starting_left_turn(const TriggerFrame& t) {
   const scene::Map& map = t.map;
   const EgoView& e = t.e;
-  return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::Left);
+  return e.speed > 0.3 && in_connector_of(map, front_bumper(e), TurnKind::Left);
 }
 
 bool holds_starting_right_turn(const TriggerFrame& t) {
   const scene::Map& map = t.map;
   const EgoView& e = t.e;
-  return e.speed > 0.3 && in_connector_of(map, e.rear.point(), TurnKind::Right);
+  return e.speed > 0.3 && in_connector_of(map, front_bumper(e), TurnKind::Right);
 }
 
 bool holds_starting_straight_traffic_light_intersection_traversal(const TriggerFrame& t) {

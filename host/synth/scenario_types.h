@@ -63,6 +63,7 @@ struct TrafficParams {
   double cyclists = 0.06;           // share of kerb-lane vehicles that are bicycles
   double lane_changers = 0.15;      // share of vehicles on multi-lane roads that change lanes on the way
   double long_vehicles = 0.05;      // share of buses and trucks
+  double slow_drivers = 0.1;        // share of cars driven at 45-65 % of the limit (trucks and buses at 60-80 %)
   double parking_occupancy = 0.6;   // kerbside slots taken
   double pedestrians = 14.0;        // walkers near the ego (crossers are half as many again)
   int jaywalkers = 2;

@@ -121,16 +121,16 @@ std::string format_stats(const std::vector<TownStats>& towns, const std::vector<
     calm += l.calm, parked += l.parked, contacts += l.agent_contacts;
     const auto& x = l.decisions;
     waited_for_gap += x.lane_change_waits > 0;
-    d.lane_changes += x.lane_changes, d.passes += x.passes, d.yields += x.yields, d.stop_signs += x.stop_signs;
+    d.lane_changes += x.lane_changes, d.passes += x.passes, d.overtakes += x.overtakes, d.yields += x.yields, d.stop_signs += x.stop_signs;
     d.creeps += x.creeps, d.yellow_stops += x.yellow_stops, d.yellow_goes += x.yellow_goes, d.nudges += x.nudges;
     d.pedestrian_stops += x.pedestrian_stops;
   }
   std::snprintf(buf, sizeof buf,
                 "  windows with |a| never above 0.1 m/s^2: %d of %zu; never moving: %d\n"
-                "decisions of the expert over the 40 s logs (sums): lane changes %d (passing an obstruction or a cyclist %d; logs where it waited for a gap %d), yields %d,\n"
-                "  stop-sign stops %d (crept on %d), yellow: stopped %d / went %d, nudges %d, stops for pedestrians %d\n"
+                "decisions of the expert over the 40 s logs (sums): lane changes %d (passing an obstruction or a slow vehicle %d, of them overtaking %d;\n"
+                "  logs where it waited for a gap %d), yields %d, stop-sign stops %d (crept on %d), yellow: stopped %d / went %d, nudges %d, stops for pedestrians %d\n"
                 "  agent-agent contact frames (20 Hz, all logs): %d\n",
-                calm, logs.size(), parked, d.lane_changes, d.passes, waited_for_gap, d.yields, d.stop_signs, d.creeps, d.yellow_stops, d.yellow_goes,
+                calm, logs.size(), parked, d.lane_changes, d.passes, d.overtakes, waited_for_gap, d.yields, d.stop_signs, d.creeps, d.yellow_stops, d.yellow_goes,
                 d.nudges, d.pedestrian_stops, contacts);
   o << buf;
   // Where the tags fall, per type.

@@ -437,6 +437,7 @@ void lay_road(Town& t, size_t r, Ids& ids, Rng& rng) {
     if (!(side == 0 ? road.parking_fwd : road.parking_bwd)) continue;
     const double lat = side == 0 ? -(er - 0.5 * kParking - 0.05) : (el - 0.5 * kParking - 0.05);
     for (double s = 22.0; s < len - 22.0; s += 6.5) {
+      if (bend_curvature(road.ref, s - 6.0, s + 6.0) > kNoParkingCurvature) continue;  // no parking on bends
       const scene::Pose p = scene::pose_at(road.ref, s);
       const Point c = scene::to_global(p, {0.0, lat});
       t.parking.push_back({{c.x, c.y, side == 0 ? p.heading : scene::wrap_angle(p.heading + kPi)}});
@@ -780,6 +781,19 @@ double road_extent_right(const RoadInfo& r, double w) {
   const double lanes = r.lanes_bwd == 0 ? 0.5 * r.lanes_fwd * w : r.lanes_fwd * w;
   return lanes + (r.parking_fwd ? kParking : kGutter);
 }
+double bend_curvature(const scene::Polyline& line, double s0, double s1) {
+  const double len = scene::polyline_length(line);
+  s0 = std::clamp(s0, 0.0, len), s1 = std::clamp(s1, 0.0, len);
+  if (s1 - s0 < 1.0) return 0.0;
+  double turn = 0.0, prev = scene::pose_at(line, s0).heading;
+  for (double s = s0 + 1.0; s <= s1 + 1e-9; s += 1.0) {  // summed in 1 m steps: an S-bend counts both ways
+    const double h = scene::pose_at(line, std::min(s, s1)).heading;
+    turn += std::abs(scene::wrap_angle(h - prev));
+    prev = h;
+  }
+  return turn / (s1 - s0);
+}
+
 double road_extent_left(const RoadInfo& r, double w) {
   const double lanes = r.lanes_bwd == 0 ? 0.5 * r.lanes_fwd * w : r.lanes_bwd * w;
   return lanes + (r.parking_bwd ? kParking : kGutter);

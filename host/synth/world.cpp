@@ -97,10 +97,22 @@ double nudge_room(double lane_width, double width, bool is_ego) {
   return is_ego ? std::min(over_line, 0.5 * lane_width - kExpertCentreInside) : over_line;
 }
 
+double least_blocking_protrusion(double lane_width) { return 0.5 * (lane_width - scene::kPacifica.width) + 0.1; }
+
+double most_passable_protrusion(double lane_width) {
+  return 0.5 * lane_width + nudge_room(lane_width, scene::kPacifica.width, true) - (0.5 * scene::kPacifica.width + kExpertPassClearance) - 0.1;
+}
+
 namespace {
 
-// The lateral acceleration drivers hold in curves: the expert 2.3 m/s^2, agents 2.8.
-double lat_max_of(bool is_ego) { return is_ego ? 2.3 : 2.8; }
+// How drivers take curves: the expert holds at most 2.3 m/s^2 of lateral acceleration and
+// turns its wheels at most 0.25 rad/s (half the rate nuPlan's replaying tracker may use:
+// where a turn asks for more, the tracker lags it and runs wide, measured on judge10's
+// right turns); agents 2.8 m/s^2 at any rate.
+struct Cornering {
+  double lat_max, steer_rate_max;
+};
+Cornering cornering_of(bool is_ego) { return is_ego ? Cornering{2.3, 0.25} : Cornering{2.8, INFINITY}; }
 
 // One stretch of a route without a lane change, with what lies along it.
 struct Segment {
@@ -151,6 +163,9 @@ struct Driver {
   // Episode flags for the expert's decision counts.
   bool was_yielding = false, was_nudging = false, was_ped_stopped = false;
   std::set<MapId> yellow_seen;
+  // The expert leans into bends: its rear axle runs `bend` inside the path (bend_target).
+  bool leans_into_bends = false;
+  double bend = 0.0, bend_rate = 0.0;
   const Path& path() const { return segs[seg].path; }
   double lateral(double t) const { return lc_from * (1.0 - smoothstep5((t - lc_t0) / lc_dur)) + nudge; }
   double lateral_rate(double t) const { return -lc_from * smoothstep5_rate((t - lc_t0) / lc_dur) / lc_dur + nudge_rate; }
@@ -158,17 +173,48 @@ struct Driver {
 
 // Speed cap every 2 m along a path: the lane's or connector's limit and lat_max of
 // lateral acceleration in its curvature.
-std::vector<double> speed_caps(const scene::Map& map, const Path& p, double lat_max) {
+std::vector<double> speed_caps(const scene::Map& map, const Path& p, const Cornering& how) {
   std::vector<double> vmax;
+  const double wb = scene::kPacifica.wheel_base;
   for (double s = 0.0; s <= p.length() + 2.0; s += 2.0) {
     double lim = 40.0;
-    const MapId e = p.element_at(std::min(s, p.length()));
+    const double at = std::min(s, p.length());
+    const MapId e = p.element_at(at);
     if (const auto* lane = map.lane(e); lane && lane->speed_limit) lim = *lane->speed_limit;
     if (const auto* c = map.lane_connector(e); c && c->speed_limit) lim = std::min(lim, *c->speed_limit);
-    lim = std::min(lim, std::sqrt(lat_max / std::max(std::abs(p.curvature(std::min(s, p.length()))), 1e-4)));
+    // The curvature the driver steers: the heading's turn over 1.5 m (the path's own
+    // curvature is smoothed over 4 m, which halves a tight turn's peak).
+    auto turn_rate = [&](double u) {
+      const double a = std::clamp(u - 0.75, 0.0, p.length()), b = std::clamp(u + 0.75, 0.0, p.length());
+      return b > a ? scene::wrap_angle(p.heading(b) - p.heading(a)) / (b - a) : 0.0;
+    };
+    const double k = std::max(std::abs(p.curvature(at)), std::abs(turn_rate(at)));
+    lim = std::min(lim, std::sqrt(how.lat_max / std::max(k, 1e-4)));
+    // The steering angle atan(wb k) changes at wb k' v / (1 + (wb k)^2) rad/s.
+    if (std::isfinite(how.steer_rate_max)) {
+      const double dk = std::abs(turn_rate(at + 1.0) - turn_rate(at - 1.0)) / 2.0;
+      if (dk > 1e-6) lim = std::min(lim, std::max(how.steer_rate_max * (1.0 + wb * wb * k * k) / (wb * dk), 1.0));
+    }
     vmax.push_back(lim);
   }
   return vmax;
+}
+
+// The expert leans into bends, as a driver keeps the car's body (not its rear axle) in the
+// lane. A rear axle on a path of curvature k has the front bumper (f ahead) k f^2 / 2
+// outside the path and its own sides on it, so the body is centred when the rear axle runs
+// k f^2 / 4 inside. The target reads the curvature where the front will be in a moment
+// (2 m plus the filter's lag ahead), capped smoothly to keep 0.1 m of lane beside the
+// body, and the offset follows it critically damped (kBendOmega): a smooth heading.
+// Measured on the tuning suites (seeds 55 and 56): log replay's CLS-NR +0.4 to +0.9.
+constexpr double kBendLead = 2.0, kBendOmega = 3.0;
+double bend_target(const Driver& d, double lane_width) {
+  const double cap = std::max(0.0, 0.5 * (lane_width - d.width) - 0.1);
+  if (cap <= 0.0) return 0.0;
+  const Path& p = d.path();
+  const double lead = kBendLead + 2.0 / kBendOmega * d.v;
+  const double raw = p.curvature(std::min(d.s + lead, p.length())) * d.front * d.front * 0.25;
+  return cap * std::tanh(raw / cap);
 }
 
 // The highest speed at arc s, at most v, from which every cap within `horizon` ahead
@@ -182,7 +228,7 @@ double reachable_speed(const std::vector<double>& vmax, double path_length, doub
   return v;
 }
 
-Segment make_segment(const scene::Map& map, std::vector<MapId> elements, double lat_max) {
+Segment make_segment(const scene::Map& map, std::vector<MapId> elements, const Cornering& how) {
   Segment g;
   g.path = Path(map, std::move(elements));
   const Path& p = g.path;
@@ -215,7 +261,7 @@ Segment make_segment(const scene::Map& map, std::vector<MapId> elements, double 
       if (st.connector) g.stop_signs.push_back(st);
     }
   }
-  g.vmax = speed_caps(map, p, lat_max);
+  g.vmax = speed_caps(map, p, how);
   for (double s = 0.0; s <= p.length() + 2.0; s += 2.0) {
     const double h = p.heading(std::min(s, p.length()));
     g.heading.push_back(g.heading.empty() ? h : g.heading.back() + scene::wrap_angle(h - g.heading.back()));
@@ -241,7 +287,7 @@ std::vector<std::vector<MapId>> split_route(const scene::Map& map, const std::ve
 
 double safe_start_speed(const scene::Map& map, const std::vector<MapId>& route, double s0, double v, bool is_ego) {
   const Path path(map, split_route(map, route).front());
-  return reachable_speed(speed_caps(map, path, lat_max_of(is_ego)), path.length(), s0, v, 120.0, 0.8);
+  return reachable_speed(speed_caps(map, path, cornering_of(is_ego)), path.length(), s0, v, 120.0, 0.8);
 }
 
 namespace {
@@ -339,7 +385,7 @@ Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec)
     Driver d;
     d.spec = &v;
     try {
-      for (auto& elements : split_route(map, v.route)) d.segs.push_back(make_segment(map, std::move(elements), lat_max_of(v.is_ego)));
+      for (auto& elements : split_route(map, v.route)) d.segs.push_back(make_segment(map, std::move(elements), cornering_of(v.is_ego)));
     } catch (const std::exception& e) {
       throw std::invalid_argument("vehicle " + v.token + ": " + e.what());
     }
@@ -350,6 +396,8 @@ Stepper::Stepper(const Town& town, const scene::Map& map, const WorldSpec& spec)
       d.front = scene::kPacifica.front_length;
       d.center = scene::kPacifica.center_offset();
       d.length = scene::kPacifica.length(), d.width = scene::kPacifica.width;
+      d.leans_into_bends = true;
+      d.bend = bend_target(d, town.lane_width);
     } else {
       d.front = 0.5 * v.length;
       d.length = v.length, d.width = v.width;
@@ -400,8 +448,8 @@ void Stepper::locate(double t) {
   for (size_t i = 0; i < drivers_.size(); ++i) {
     Driver& d = drivers_[i];
     if (d.gone) continue;
-    pose_[i] = d.path().pose(d.s, d.lateral(t));
-    pose_[i].heading = scene::wrap_angle(pose_[i].heading + std::atan2(d.lateral_rate(t), std::max(d.v, 0.5)));
+    pose_[i] = d.path().pose(d.s, d.lateral(t) + d.bend);
+    pose_[i].heading = scene::wrap_angle(pose_[i].heading + std::atan2(d.lateral_rate(t) + d.bend_rate, std::max(d.v, 0.5)));
     facing_[i] = {std::cos(pose_[i].heading), std::sin(pose_[i].heading)};
     centre_[i] = scene::to_global(pose_[i], {d.center, 0.0});
     box_[i] = scene::box_corners({centre_[i].x, centre_[i].y, pose_[i].heading}, d.length, d.width);
@@ -409,7 +457,7 @@ void Stepper::locate(double t) {
     const double fs = d.s + d.front;
     for (const auto& c : d.segs[d.seg].connectors) {
       if (c.a1 < d.s - d.front) continue;  // left behind (rear clear of it)
-      if (c.a0 - fs > 50.0) break;
+      if (c.a0 - fs > 90.0) break;  // far enough to see priority traffic 7 s out at 12 m/s
       // The time to it, at the acceleration it has now (a driver speeding up gets there
       // sooner than its speed says; one crawling in a queue does not count as coming).
       const double dist = std::max(0.0, c.a0 - fs), gain = d.v >= 2.0 ? std::clamp(d.a, 0.0, 1.0) : 0.0;
@@ -501,8 +549,8 @@ std::string Stepper::describe(size_t i) const {
             std::to_string(static_cast<int>(ci->turn)) + " rank " + std::to_string(ci->rank) + " light " + std::to_string(light);
   }
   char b[240];
-  std::snprintf(b, sizeof b, "%s type %d length %.1f v %.2f a %.2f at (%.1f, %.1f) heading %.2f nudge %.2f lane change %s, ", d.spec->token.c_str(),
-                static_cast<int>(d.spec->type), d.length, d.v, d.a, pose_[i].x, pose_[i].y, pose_[i].heading, d.nudge,
+  std::snprintf(b, sizeof b, "%s type %d length %.1f v %.2f (wants %.1f) a %.2f at (%.1f, %.1f) heading %.2f nudge %.2f lane change %s, ", d.spec->token.c_str(),
+                static_cast<int>(d.spec->type), d.length, d.v, d.spec->desired_speed, d.a, pose_[i].x, pose_[i].y, pose_[i].heading, d.nudge,
                 cur_t_ - d.lc_t0 < d.lc_dur ? "under way" : "none");
   return b + where;
 }
@@ -563,6 +611,19 @@ void Stepper::try_lane_change(size_t i, double t) {
   if (!(d.seg + 1 < d.segs.size() && t >= vs.lane_change_after && d.v > 1.0 && d.s >= path.element_start(path.elements().size() - 1) + 2.0 &&
         path.length() - front_s > 6.0))
     return;
+  // A pass is made once what it passes is near: a vehicle ahead in the lane, or a static
+  // object in it, within 25 m + 2.5 s at the current speed, or the lane's end that near.
+  bool behind_vehicle = false;
+  if (vs.lane_change_passes && d.seg == 0) {
+    const double reach = 25.0 + 2.5 * d.v;
+    bool near = path.length() - front_s < reach;
+    for_each_leader(i, d.lateral(t), [&](size_t j, double gap) {
+      if (gap < reach) near = true, behind_vehicle |= drivers_[j].v > 0.5;
+    });
+    for (const auto& e : d.static_extent)
+      if (e && e->arc0 > front_s - 1.0 && e->arc0 - front_s < reach && e->lo < 0.5 * town_.lane_width && e->hi > -0.5 * town_.lane_width) near = true;
+    if (!near) return;
+  }
   const Path& next = d.segs[d.seg + 1].path;
   const auto me = next.project_near(pose_[i].point(), 0.0, 0.0, next.length());
   bool room = me.distance < 6.0;
@@ -585,7 +646,11 @@ void Stepper::try_lane_change(size_t i, double t) {
     d.lc_from = me.lateral - d.nudge;
     d.lc_t0 = t;
     d.lc_dur = std::clamp(30.0 / std::max(d.v, 1.0), 3.5, 6.0);
-    if (vs.is_ego) ++out_.expert.lane_changes, out_.expert.passes += vs.lane_change_passes && d.seg == 1;
+    if (vs.is_ego) {
+      ++out_.expert.lane_changes;
+      out_.expert.passes += vs.lane_change_passes && d.seg == 1;
+      out_.expert.overtakes += vs.lane_change_passes && d.seg == 1 && behind_vehicle;
+    }
   } else if (vs.is_ego) {
     ++out_.expert.lane_change_waits;
   }
@@ -958,7 +1023,10 @@ bool Stepper::stop_sign_clear(size_t i, const Segment::StopSign& ss, const Conne
       for (const auto& os : dj.segs[dj.seg].stop_signs)
         if (os.connector == other && os.served && cur_t_ - os.served_at < 2.0 && aj.dist < 8.0) return false;
       if (!all_way) {
-        if (yields_to(ss.connector, other) && aj.eta < drivers_[i].spec->style.critical_gap && dj.v > 0.5) return false;
+        // From a standstill a car needs longer to clear the junction than one rolling
+        // through: the gap it wants is 2 s longer (a two-way stop's 6-7 s in traffic manuals).
+        // A priority car standing at the junction's edge may pull away at any moment.
+        if (yields_to(ss.connector, other) && ((aj.eta < drivers_[i].spec->style.critical_gap + 2.0 && dj.v > 0.5) || aj.dist < 6.0)) return false;
         continue;
       }
       for (const auto& os : dj.segs[dj.seg].stop_signs)
@@ -1038,6 +1106,11 @@ void Stepper::integrate(double t) {
     d.v = v1;
     d.a = a;
     d.nudge += d.nudge_rate * kLogDt;
+    if (d.leans_into_bends) {  // critically damped towards the bend's target: a smooth heading
+      constexpr double w = kBendOmega;
+      d.bend_rate += (w * w * (bend_target(d, town_.lane_width) - d.bend) - 2.0 * w * d.bend_rate) * kLogDt;
+      d.bend += d.bend_rate * kLogDt;
+    }
     if (d.s + d.front >= d.path().length() - 0.5) {
       if (d.spec->is_ego) throw std::invalid_argument("world: the ego reached the end of its route at t = " + std::to_string(t) + " s");
       d.gone = true;  // agents leave the map

@@ -53,7 +53,7 @@ struct VehicleSpec {
   double desired_speed = 10.0;  // cruise speed (capped by limits and curvature)
   DrivingStyle style;
   double lane_change_after = 0.0;  // earliest time (s) a lane change may start
-  bool lane_change_passes = false;  // the (first) lane change goes around an obstruction or a cyclist (counted apart)
+  bool lane_change_passes = false;  // the (first) lane change goes around an obstruction or a slow vehicle (made once near it)
   std::optional<double> stop_at;       // stop the front bumper at this arc length (first segment)
   std::optional<double> stop_until_t;  // ... and hold until this time (then go)
   bool obeys_lights = true;
@@ -95,7 +95,8 @@ struct SimulatedWorld {
   // What the expert decided, counted over the log.
   struct Decisions {
     int lane_changes = 0, lane_change_waits = 0;  // changes made; steps it waited for a gap
-    int passes = 0;                               // of the changes, those around an obstruction or a cyclist
+    int passes = 0;                               // of the changes, those around an obstruction or a slow vehicle
+    int overtakes = 0;                            // ... of those, the ones made behind a slower vehicle
     int yields = 0;                               // times it held at a junction for traffic with right of way
     int stop_signs = 0, creeps = 0;               // full stops made; stops it crept on from
     int yellow_stops = 0, yellow_goes = 0;        // yellow: stopped for it, or too close and went
@@ -115,10 +116,17 @@ inline constexpr double kSensorRange = 100.0;
 // the expert also keeps its rear axle kExpertCentreInside inside its own lane (nuPlan
 // scores a centre in the oncoming lane as driving against traffic; 0.5 m leaves room for the
 // tracking controller that replays the log, 0.3 m did not) and kExpertPassClearance from
-// the object.
-inline constexpr double kNudgeOverLine = 1.1, kExpertCentreInside = 0.5, kExpertPassClearance = 0.6;
+// the object (0.8 m: the replaying tracker lags a nudge by up to ~0.3 m and nuPlan's
+// time-to-collision projects the ego's heading 1 s on; at 0.6 m the replayed expert
+// failed it beside cars in the pick-up zones).
+inline constexpr double kNudgeOverLine = 1.1, kExpertCentreInside = 0.5, kExpertPassClearance = 0.8;
 // The largest lateral offset from the lane's middle a nudge may take.
 double nudge_room(double lane_width, double width, bool is_ego);
+// How far into a lane (from its kerb edge) an obstruction may stick: at least enough that
+// a car keeping to the lane's middle hits it (0.1 m more than the room beside it), at most
+// what the expert passes by a nudge with kExpertPassClearance and 0.1 m to spare.
+double least_blocking_protrusion(double lane_width);
+double most_passable_protrusion(double lane_width);
 
 // Steps the world; throws std::invalid_argument naming the vehicle if a route is broken.
 // `give_up`, when given, is asked after every simulated second with the frames so far;

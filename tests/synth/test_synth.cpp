@@ -252,6 +252,49 @@ TEST(World, ALaneChangeWaitsForAGapInTheTargetLane) {
   EXPECT_EQ(check_expert(w.map, out.frames).collisions, 0);
 }
 
+// An overtake: the expert's route passes a slow car on the left, and it makes the change
+// only once it has come up behind it (within 25 m + 2.5 s of it), not where the route
+// allows it first; then it drives by.
+TEST(World, TheExpertOvertakesASlowCarOnceItHasComeUpBehindIt) {
+  const TestTown w;
+  const scene::Roadblock* rb = nullptr;
+  for (const auto& r : w.town.map.roadblocks)
+    if (r.lanes.size() >= 2 && w.length(r.lanes[0]) > 250.0) rb = &r;
+  ASSERT_NE(rb, nullptr);
+  const MapId kerb = rb->lanes.back(), left = rb->lanes[rb->lanes.size() - 2];
+  WorldSpec spec;
+  auto ego = ego_on({kerb, left}, 5.0, 9.0, 9.0);
+  ego.lane_change_passes = true;
+  spec.vehicles.push_back(ego);
+  VehicleSpec slow;
+  slow.token = "00000000000000a2";
+  slow.route = {kerb};
+  slow.s0 = 110.0, slow.v0 = 3.5, slow.desired_speed = 3.5;
+  spec.vehicles.push_back(slow);
+  spec.duration_s = 24.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  EXPECT_EQ(out.expert.lane_changes, 1);
+  EXPECT_EQ(out.expert.overtakes, 1);
+  // Where the change began: the first frame whose rear axle has left the kerb lane's middle by 0.3 m.
+  const scene::Path kerb_path(w.map, {kerb});
+  int k_change = -1;
+  for (size_t k = 0; k < out.frames.size() && k_change < 0; ++k)
+    if (kerb_path.project_near(out.frames[k].ego.rear_axle.point(), 0.0, 0.0, kerb_path.length()).lateral > 0.3) k_change = static_cast<int>(k);
+  ASSERT_GT(k_change, 0);
+  const scene::Frame& f = out.frames[static_cast<size_t>(k_change)];
+  const double ego_front = kerb_path.project_near(scene::to_global(f.ego.rear_axle, {scene::kPacifica.front_length, 0.0}), 0.0, 0.0, kerb_path.length()).arc;
+  ASSERT_FALSE(f.objects.empty());
+  const double slow_rear = kerb_path.project_near(f.objects.front().center.point(), 0.0, 0.0, kerb_path.length()).arc - 0.5 * f.objects.front().length;
+  EXPECT_GT(k_change * kLogDt, 3.0);  // not at once: the slow car was 100 m ahead
+  EXPECT_LT(slow_rear - ego_front, 25.0 + 2.5 * f.ego.speed() + 2.0);
+  // And it went by.
+  const scene::Frame& last = out.frames.back();
+  const double ego_end = kerb_path.project_near(last.ego.rear_axle.point(), 0.0, 0.0, kerb_path.length()).arc;
+  const double slow_end = kerb_path.project_near(last.objects.front().center.point(), 0.0, 0.0, kerb_path.length()).arc;
+  EXPECT_GT(ego_end, slow_end + 5.0);
+  EXPECT_EQ(check_expert(w.map, out.frames).collisions, 0);
+}
+
 TEST(World, TheExpertSteersAroundACarStickingIntoItsLane) {
   const TestTown w;
   const scene::Lane* lane = nullptr;
@@ -262,9 +305,11 @@ TEST(World, TheExpertSteersAroundACarStickingIntoItsLane) {
   ASSERT_NE(lane, nullptr);
   WorldSpec spec;
   spec.vehicles.push_back(ego_on({lane->id}, 10.0, 6.0, 7.0));
-  // Double-parked: 0.9 m of its width inside the lane from the kerb side.
+  // Double-parked: midway between what blocks a car in the lane's middle and what the expert can pass.
+  const double into = 0.5 * (least_blocking_protrusion(w.town.lane_width) + most_passable_protrusion(w.town.lane_width));
+  ASSERT_GT(most_passable_protrusion(w.town.lane_width), least_blocking_protrusion(w.town.lane_width) + 0.1);
   const scene::Pose p = scene::pose_at(lane->baseline, 70.0);
-  const scene::Point q = scene::to_global(p, {0.0, -0.5 * w.town.lane_width - 0.95 + 0.9});
+  const scene::Point q = scene::to_global(p, {0.0, -0.5 * w.town.lane_width - 0.95 + into});
   spec.statics.push_back({"00000000000000b1", scene::ObjectType::Vehicle, {q.x, q.y, p.heading}, 4.6, 1.9, 1.5});
   spec.duration_s = 20.0;
   const SimulatedWorld out = simulate(w.town, w.map, spec);
@@ -283,6 +328,47 @@ TEST(World, TheExpertSteersAroundACarStickingIntoItsLane) {
   // Past it, and moving.
   const double arc = scene::project(lane->baseline, out.frames.back().ego.rear_axle.point()).arc;
   EXPECT_GT(arc, 80.0);
+}
+
+// Through a right turn the expert leans in: a rear axle on the connector's centre line
+// would put the body's middle k f^2 / 4 outside it (0.5 m in this turn), towards the
+// oncoming lane; the expert's rear axle runs inside by that much, read ahead of the car.
+TEST(World, TheExpertLeansIntoATurn) {
+  const TestTown w;
+  const MapId c = w.connector([](const scene::LaneConnector&, const ConnectorInfo& i) { return i.turn == Turn::Right; }, 60.0);
+  ASSERT_NE(c, 0);
+  const scene::LaneConnector& lc = *w.map.lane_connector(c);
+  WorldSpec spec;
+  spec.vehicles.push_back(ego_on({lc.from_lane, c, lc.to_lane}, w.length(lc.from_lane) - 40.0, 5.0, 8.0));
+  spec.lights[c] = {{0.0, 60.0, scene::LightStatus::Green}};  // where the junction has lights
+  spec.duration_s = 25.0;
+  const SimulatedWorld out = simulate(w.town, w.map, spec);
+  const scene::Path path(w.map, {lc.from_lane, c, lc.to_lane});
+  const double f2 = 0.25 * scene::kPacifica.front_length * scene::kPacifica.front_length;
+  double worst_axle_rule = 0.0, worst_mid = 0.0, hint = 0.0;
+  int in_turn = 0;
+  for (const auto& f : out.frames) {
+    const auto box = scene::footprint(f.ego.rear_axle);
+    const auto centre = path.project_near(scene::center_of(f.ego.rear_axle), hint, 10.0, 20.0);
+    hint = centre.arc;
+    const double k = std::abs(path.curvature(centre.arc));
+    if (k * f2 < 0.15) continue;  // not in the turn
+    ++in_turn;
+    // The body's lateral span about the path, its edges sampled every 0.1 m.
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t e = 0; e < 4; ++e)
+      for (double u = 0.0; u <= 1.0; u += 0.02) {
+        const scene::Point q = box[e] + u * (box[(e + 1) % 4] - box[e]);
+        const double lat = path.project_near(q, centre.arc, 8.0, 8.0).lateral;
+        lo = std::min(lo, lat), hi = std::max(hi, lat);
+      }
+    worst_mid = std::max(worst_mid, std::abs(0.5 * (lo + hi)));
+    worst_axle_rule = std::max(worst_axle_rule, k * f2);
+  }
+  EXPECT_GT(in_turn, 20);
+  EXPECT_GT(worst_axle_rule, 0.5);  // the rear axle on the centre line would put the body's middle this far out
+  EXPECT_LT(worst_mid, 0.4);        // measured 0.34 (where the turn ends: the lean reads ahead), 0.53 without it
+  EXPECT_TRUE(check_expert(w.map, out.frames).clean()) << check_expert(w.map, out.frames).summary();
 }
 
 // A pedestrian whose walk runs through a car standing in its way waits beside it and
@@ -510,7 +596,7 @@ TEST(World, TheExpertChangesLanesAroundAnObstructionOnAMultiLaneRoad) {
     ASSERT_TRUE(ego.is_ego);
     if (!ego.lane_change_passes) continue;
     ++planned;
-    // The change: a kerb lane, then its left neighbour; an obstruction stands in the kerb lane.
+    // The change: a kerb lane, then its left neighbour; an obstruction stands in the kerb lane, or a cyclist rides it.
     size_t k = 0;
     while (k + 1 < ego.route.size() && !(map.lane(ego.route[k]) && map.lane(ego.route[k + 1]) &&
                                           map.lane(ego.route[k])->roadblock_id == map.lane(ego.route[k + 1])->roadblock_id))
@@ -524,6 +610,8 @@ TEST(World, TheExpertChangesLanesAroundAnObstructionOnAMultiLaneRoad) {
     for (const StaticSpec& st : plan.world.statics)
       blocked |= std::abs(scene::project(kerb.baseline, st.pose.point()).lateral) < 0.5 * town.lane_width + 0.5 * st.width &&
                  scene::project(kerb.baseline, st.pose.point()).distance < 3.0;
+    for (const VehicleSpec& v : plan.world.vehicles)  // or a cyclist rides there (overtake_cyclist)
+      blocked |= v.type == scene::ObjectType::Bicycle && v.route.front() == kerb.id;
     EXPECT_TRUE(blocked);
     // Every step of the route is a real link: lane -> its connector -> that connector's lane, or a lane change.
     for (size_t i = 0; i + 1 < ego.route.size(); ++i) {
