@@ -3,9 +3,9 @@
 # machines that do not keep their files: the training set and its cache are rebuilt from
 # their seeds (byte-identical), and a run's latest checkpoint is kept in the repository
 # under models/ablation/<run>/ so that the next machine resumes it.
-#   scripts/ablation.sh train base|perturbation   build what is missing, then train (resumes)
-#   scripts/ablation.sh save base|perturbation    copy the run's checkpoint, model and curves
-#                                                 into models/ablation/<run>/ (to commit)
+#   scripts/ablation.sh train base|perturbation|w5   build what is missing, then train (resumes)
+#   scripts/ablation.sh save base|perturbation|w5    copy the run's checkpoint, model and curves
+#                                                    into models/ablation/<run>/ (w5: models/retrain/) to commit
 #   scripts/ablation.sh judge base|perturbation|heatmap|post-solver
 #                                                 Table 1's row on judge10, all three challenges
 #                                                 (heatmap: the shipped model's tau^; post-solver:
@@ -14,7 +14,7 @@
 # directories; a resume must see the cache at the same path as the run that started it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: scripts/ablation.sh train|save|judge base|perturbation (judge also: heatmap|post-solver)"
+usage="usage: scripts/ablation.sh train|save base|perturbation|w5, or judge base|perturbation|heatmap|post-solver"
 action=${1:?$usage}
 run=${2:?$usage}
 data=${HOPLAN_ABLATION_DATA:-/work/data}
@@ -45,13 +45,19 @@ if [ "$action" = judge ]; then
   exec build/release/hoplan simulate --planner hoplan --model hoplan-r18-small "${opts[@]}" --scenarios "$suite" \
     --out "$data/table1-$run" --challenge all --workers 2
 fi
+# The training set of Table 1's runs is the world of 2026-12-17 (rebuild it with that
+# commit's binary); `w5` is the shipped model's recipe on today's world (commit db4a10e
+# and after), in its own training set, kept under models/retrain/.
+train_set=train
 case "$run" in
   base) flags=(--no-perturbation --no-heatmap) ;;
   perturbation) flags=(--no-heatmap) ;;
-  *) echo "ablation.sh: unknown run '$run' (base, perturbation)" >&2; exit 2 ;;
+  w5) flags=(); train_set=train-w5 ;;
+  *) echo "ablation.sh: unknown run '$run' (base, perturbation, w5)" >&2; exit 2 ;;
 esac
 name=r18-small-$run
 keep=models/ablation/$name
+[ "$run" = w5 ] && keep=models/retrain/$name
 dir=$data/runs/$name
 
 if [ "$action" = save ]; then
@@ -67,12 +73,12 @@ fi
 
 [ -x build/release/hoplan-train ] || { cmake --preset release && cmake --build --preset release -j2; }
 mkdir -p "$data/runs"
-if [ ! -d "$data/train" ]; then
+if [ ! -d "$data/$train_set" ]; then
   build/release/hoplan synth --types all --per-type 40 --seed 1 --town-seed 100 --towns 20 --layout towns \
-    --out "$data/train" --threads 2
+    --out "$data/$train_set" --threads 2
 fi
-if [ ! -f "$data/train.cache" ]; then
-  build/release/hoplan cache "$data/train" --out "$data/train.cache" --every 5 --split val=0.1 --seed 1 --threads 2
+if [ ! -f "$data/$train_set.cache" ]; then
+  build/release/hoplan cache "$data/$train_set" --out "$data/$train_set.cache" --every 5 --split val=0.1 --seed 1 --threads 2
 fi
 resume=()
 if [ -f "$dir/checkpoint.pt" ]; then
@@ -84,5 +90,5 @@ elif [ -f "$keep/checkpoint.pt" ]; then
   done
   resume=(--resume)
 fi
-exec build/release/hoplan-train "$data/train.cache" --out "$dir" --preset hoplan-r18-small --epochs 4 --batch 32 --seed 1 \
+exec build/release/hoplan-train "$data/$train_set.cache" --out "$dir" --preset hoplan-r18-small --epochs 4 --batch 32 --seed 1 \
   "${flags[@]}" --threads 2 --workers 2 --checkpoint-minutes 8 --val-frames 512 "${resume[@]}"
