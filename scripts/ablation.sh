@@ -48,16 +48,15 @@ fi
 # The training set of Table 1's runs is the world of 2026-12-17 (rebuild it with that
 # commit's binary); `w5` is the shipped model's recipe on today's world (commit db4a10e
 # and after), in its own training set, kept under models/retrain/.
+name=r18-small-$run
 train_set=train
+keep=models/ablation/$name
 case "$run" in
   base) flags=(--no-perturbation --no-heatmap) ;;
   perturbation) flags=(--no-heatmap) ;;
-  w5) flags=(); train_set=train-w5 ;;
+  w5) flags=(); train_set=train-w5; keep=models/retrain/$name ;;
   *) echo "ablation.sh: unknown run '$run' (base, perturbation, w5)" >&2; exit 2 ;;
 esac
-name=r18-small-$run
-keep=models/ablation/$name
-[ "$run" = w5 ] && keep=models/retrain/$name
 dir=$data/runs/$name
 
 if [ "$action" = save ]; then

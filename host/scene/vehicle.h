@@ -23,6 +23,10 @@ inline constexpr VehicleParameters kPacifica{4.049, 1.127, 2.297, 3.089};
 inline Point center_of(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
   return to_global(rear_axle, {v.center_offset(), 0.0});
 }
+// The middle of the front bumper at a rear-axle pose.
+inline Point front_of(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
+  return to_global(rear_axle, {v.front_length, 0.0});
+}
 inline Pose center_pose(const Pose& rear_axle, const VehicleParameters& v = kPacifica) {
   const Point c = center_of(rear_axle, v);
   return {c.x, c.y, rear_axle.heading};

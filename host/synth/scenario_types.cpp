@@ -899,18 +899,17 @@ struct TriggerFrame {
 // A turn starts as the front bumper enters the turn's connector: the log's first frame
 // is the tag's, and a replay that starts there has its wheels straight (nuPlan starts
 // the ego with steering 0), so the tag comes before the bend does.
-scene::Point front_bumper(const EgoView& e) { return scene::to_global(e.rear, {scene::kPacifica.front_length, 0.0}); }
 
 bool holds_starting_left_turn(const TriggerFrame& t) {
   const scene::Map& map = t.map;
   const EgoView& e = t.e;
-  return e.speed > 0.3 && in_connector_of(map, front_bumper(e), TurnKind::Left);
+  return e.speed > 0.3 && in_connector_of(map, scene::front_of(e.rear), TurnKind::Left);
 }
 
 bool holds_starting_right_turn(const TriggerFrame& t) {
   const scene::Map& map = t.map;
   const EgoView& e = t.e;
-  return e.speed > 0.3 && in_connector_of(map, front_bumper(e), TurnKind::Right);
+  return e.speed > 0.3 && in_connector_of(map, scene::front_of(e.rear), TurnKind::Right);
 }
 
 bool holds_starting_straight_traffic_light_intersection_traversal(const TriggerFrame& t) {

@@ -110,7 +110,7 @@ double road_extent_right(const RoadInfo& road, double lane_width);
 double one_way_shift(const RoadInfo& road, double lane_width);
 
 // Nothing stands at the kerb on a bend: no parking slot, obstruction or pick-up car where
-// the road turns faster than this (1/100 m) within a few metres. A replaying tracker cuts
+// the road turns faster than this (1/200 m) within a few metres. A replaying tracker cuts
 // a bend's inside by up to ~1 m (measured on judge10, 2026-12-24), and so does a driver.
 inline constexpr double kNoParkingCurvature = 0.005;
 // The mean absolute curvature of a polyline between arcs s0 and s1 (clamped to it): its

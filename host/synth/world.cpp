@@ -647,9 +647,10 @@ void Stepper::try_lane_change(size_t i, double t) {
     d.lc_t0 = t;
     d.lc_dur = std::clamp(30.0 / std::max(d.v, 1.0), 3.5, 6.0);
     if (vs.is_ego) {
+      const bool pass = vs.lane_change_passes && d.seg == 1;  // the route's first change
       ++out_.expert.lane_changes;
-      out_.expert.passes += vs.lane_change_passes && d.seg == 1;
-      out_.expert.overtakes += vs.lane_change_passes && d.seg == 1 && behind_vehicle;
+      out_.expert.passes += pass;
+      out_.expert.overtakes += pass && behind_vehicle;
     }
   } else if (vs.is_ego) {
     ++out_.expert.lane_change_waits;

@@ -140,6 +140,13 @@ struct TestTown {
     return connector([](const scene::LaneConnector& lc, const ConnectorInfo& i) { return lc.has_traffic_light() && i.turn == Turn::Straight; });
   }
   double length(MapId lane) const { return scene::polyline_length(*map.baseline(lane)); }
+  // The last roadblock of two lanes or more whose first lane is longer than `min_length` (nullptr if none).
+  const scene::Roadblock* multi_lane_roadblock(double min_length) const {
+    const scene::Roadblock* rb = nullptr;
+    for (const auto& r : town.map.roadblocks)
+      if (r.lanes.size() >= 2 && length(r.lanes[0]) > min_length) rb = &r;
+    return rb;
+  }
   // The last lane of the town longer than `min_length` (nullptr if none).
   const scene::Lane* lane_longer_than(double min_length) const {
     const scene::Lane* lane = nullptr;
@@ -181,7 +188,7 @@ TEST(World, ACarStopsAtARedLightBehindTheStopLineAndDecidesOnYellow) {
     const scene::Frame& last = out.frames.back();
     EXPECT_LT(last.ego.speed(), 1e-9);
     // The front bumper waits 4.5 m (+0.3 margin) before the connector, behind the stop line 3-4 m before it.
-    const scene::Point front = scene::to_global(last.ego.rear_axle, {scene::kPacifica.front_length, 0.0});
+    const scene::Point front = scene::front_of(last.ego.rear_axle);
     const double to_end = len - scene::project(w.map.lane(lc.from_lane)->baseline, front).arc;
     EXPECT_GT(to_end, 4.0);
     EXPECT_LT(to_end, 5.5);
@@ -229,9 +236,7 @@ TEST(World, AtAStopSignACarStopsWaitsThenGoes) {
 
 TEST(World, ALaneChangeWaitsForAGapInTheTargetLane) {
   const TestTown w;
-  const scene::Roadblock* rb = nullptr;
-  for (const auto& r : w.town.map.roadblocks)
-    if (r.lanes.size() >= 2 && w.length(r.lanes[0]) > 180.0) rb = &r;
+  const scene::Roadblock* rb = w.multi_lane_roadblock(180.0);
   ASSERT_NE(rb, nullptr);
   WorldSpec spec;
   auto ego = ego_on({rb->lanes[0], rb->lanes[1]}, 5.0, 6.0, 6.0);
@@ -257,9 +262,7 @@ TEST(World, ALaneChangeWaitsForAGapInTheTargetLane) {
 // allows it first; then it drives by.
 TEST(World, TheExpertOvertakesASlowCarOnceItHasComeUpBehindIt) {
   const TestTown w;
-  const scene::Roadblock* rb = nullptr;
-  for (const auto& r : w.town.map.roadblocks)
-    if (r.lanes.size() >= 2 && w.length(r.lanes[0]) > 250.0) rb = &r;
+  const scene::Roadblock* rb = w.multi_lane_roadblock(250.0);
   ASSERT_NE(rb, nullptr);
   const MapId kerb = rb->lanes.back(), left = rb->lanes[rb->lanes.size() - 2];
   WorldSpec spec;
@@ -282,7 +285,7 @@ TEST(World, TheExpertOvertakesASlowCarOnceItHasComeUpBehindIt) {
     if (kerb_path.project_near(out.frames[k].ego.rear_axle.point(), 0.0, 0.0, kerb_path.length()).lateral > 0.3) k_change = static_cast<int>(k);
   ASSERT_GT(k_change, 0);
   const scene::Frame& f = out.frames[static_cast<size_t>(k_change)];
-  const double ego_front = kerb_path.project_near(scene::to_global(f.ego.rear_axle, {scene::kPacifica.front_length, 0.0}), 0.0, 0.0, kerb_path.length()).arc;
+  const double ego_front = kerb_path.project_near(scene::front_of(f.ego.rear_axle), 0.0, 0.0, kerb_path.length()).arc;
   ASSERT_FALSE(f.objects.empty());
   const double slow_rear = kerb_path.project_near(f.objects.front().center.point(), 0.0, 0.0, kerb_path.length()).arc - 0.5 * f.objects.front().length;
   EXPECT_GT(k_change * kLogDt, 3.0);  // not at once: the slow car was 100 m ahead
