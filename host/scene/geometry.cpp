@@ -239,7 +239,23 @@ Polyline resample(std::span<const Point> line, double step) {
   const int n = std::max(1, static_cast<int>(std::ceil(total / step)));
   Polyline out;
   out.reserve(static_cast<size_t>(n) + 1);
-  for (int i = 0; i <= n; ++i) out.push_back(pose_at(line, total * i / n).point());
+  if (line.size() < 2) {
+    for (int i = 0; i <= n; ++i) out.push_back(pose_at(line, total * i / n).point());
+    return out;
+  }
+  // pose_at for each sample, with each segment's length computed once: the same
+  // subtractions in the same order, so the same bits (a running offset would round
+  // differently). Still a walk from the start per sample, but one subtraction a step.
+  std::vector<double> len(line.size() - 1);
+  for (size_t k = 0; k < len.size(); ++k) len[k] = norm(line[k + 1] - line[k]);
+  for (int i = 0; i <= n; ++i) {
+    double s = std::max(total * i / n, 0.0);
+    size_t k = 0;
+    while (!(s <= len[k] || k + 2 == line.size())) s -= len[k++];
+    const Point d = line[k + 1] - line[k];
+    const double t = len[k] > 0.0 ? std::min(s / len[k], 1.0) : 0.0;
+    out.push_back({line[k].x + t * d.x, line[k].y + t * d.y});
+  }
   return out;
 }
 

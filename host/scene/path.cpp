@@ -46,16 +46,22 @@ Path::Path(const Map& map, std::vector<MapId> elements) : elements_(std::move(el
     }
     curvature_[i] = sum / c;
   }
-  for (size_t b = 0; b * kBlock + 1 < n; ++b) {
+  blocks_ = bounding_circles(pts_, kBlock);
+  spans_ = bounding_circles(pts_, kSpan);
+}
+
+std::vector<Path::Circle> Path::bounding_circles(const std::vector<Point>& pts, size_t per) {
+  std::vector<Circle> out;
+  const size_t n = pts.size();
+  for (size_t b = 0; b * per + 1 < n; ++b) {
     Aabb box;
-    const size_t last = std::min(n - 1, (b + 1) * kBlock);
-    for (size_t i = b * kBlock; i <= last; ++i) box.add(pts_[i]);
-    const Point c{0.5 * (box.x0 + box.x1), 0.5 * (box.y0 + box.y1)};
-    double r = 0.0;
-    for (size_t i = b * kBlock; i <= last; ++i) r = std::max(r, distance(pts_[i], c));
-    block_centre_.push_back(c);
-    block_radius_.push_back(r);
+    const size_t last = std::min(n - 1, (b + 1) * per);  // a block of segments holds its end knot
+    for (size_t i = b * per; i <= last; ++i) box.add(pts[i]);
+    Circle c{{0.5 * (box.x0 + box.x1), 0.5 * (box.y0 + box.y1)}, 0.0};
+    for (size_t i = b * per; i <= last; ++i) c.radius = std::max(c.radius, distance(pts[i], c.centre));
+    out.push_back(c);
   }
+  return out;
 }
 
 int Path::segment(double s) const {
@@ -96,29 +102,53 @@ MapId Path::element_at(double s) const {
   return elements_[k];
 }
 
-Projection Path::project_near(Point p, double hint, double back, double ahead) const {
+Projection Path::project_near(Point p, double hint, double back, double ahead, double within) const {
   const int i0 = segment(hint - back), i1 = segment(hint + ahead) + 1;
-  Projection best{0.0, 0.0, INFINITY};
-  for (int i = i0; i < i1; ++i) {
-    if (i % kBlock == 0 && best.distance < INFINITY) {
-      // Every point of this block's segments lies within its circle: skip it whole when
-      // even the circle is farther than the best (exact: the minimum and the first index
-      // reaching it are unchanged; the margin covers rounding).
-      const auto b = static_cast<size_t>(i / kBlock);
-      const double lower = distance(p, block_centre_[b]) - block_radius_[b];
-      if (lower > 0.0 && lower * lower > best.distance * (1.0 + 1e-9) + 1e-12) {
-        i += kBlock - 1;
-        continue;
-      }
-    }
+  // Squared distance to segment i, and the projection it gives.
+  auto to_segment = [&](int i) {
     const auto u = static_cast<size_t>(i);
     const Point a = pts_[u], ab = pts_[u + 1] - a;
     const double len2 = dot(ab, ab);
     const double t = len2 > 0.0 ? std::clamp(dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
     const Point q = p - (a + t * ab);
-    const double d2 = dot(q, q);  // squared: one square root for the winner only
-    if (d2 < best.distance) best = {s_[u] + t * std::sqrt(len2), cross(ab, p - a) >= 0.0 ? 1.0 : -1.0, d2};
+    return Projection{s_[u] + t * std::sqrt(len2), cross(ab, p - a) >= 0.0 ? 1.0 : -1.0, dot(q, q)};
+  };
+  // Squared distances throughout: one square root for the winner only. Where the caller
+  // bounds the distance, start from that bound (a little over it, so a point exactly at
+  // it is still found).
+  Projection best{0.0, 0.0, within < INFINITY ? within * within * (1.0 + 1e-9) + 1e-12 : INFINITY};
+  int best_i = -1;
+  // The segment at the hint first: it is usually the nearest or close to it, so the block
+  // test below skips most of the window. Ties go to the lower index, so the answer is the
+  // first nearest segment in arc order, as a plain scan finds it.
+  const int h = std::clamp(segment(hint), i0, std::max(i0, i1 - 1));
+  if (h < i1) {
+    const Projection ph = to_segment(h);
+    if (ph.distance < best.distance) best = ph, best_i = h;
   }
+  // Every point of a block's segments lies within its circle: skip the block whole when
+  // even the circle is farther than the best (exact: the minimum and the first index
+  // reaching it are unchanged; the margin covers rounding).
+  auto beyond = [&](const Circle& c) {
+    const double lower = distance(p, c.centre) - c.radius;
+    return lower > 0.0 && lower * lower > best.distance * (1.0 + 1e-9) + 1e-12;
+  };
+  for (int i = i0; i < i1; ++i) {
+    if (i % kBlock == 0 && best.distance < INFINITY) {
+      if (i % kSpan == 0 && beyond(spans_[static_cast<size_t>(i / kSpan)])) {
+        i += kSpan - 1;
+        continue;
+      }
+      if (beyond(blocks_[static_cast<size_t>(i / kBlock)])) {
+        i += kBlock - 1;
+        continue;
+      }
+    }
+    if (i == h) continue;
+    const Projection pi = to_segment(i);
+    if (pi.distance < best.distance || (pi.distance == best.distance && i < best_i)) best = pi, best_i = i;
+  }
+  if (best_i < 0) return {0.0, 0.0, INFINITY};  // nothing within the bound
   best.distance = std::sqrt(best.distance);
   best.lateral *= best.distance;
   return best;

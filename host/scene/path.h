@@ -21,8 +21,11 @@ class Path {
   MapId element_at(double s) const;
   const std::vector<MapId>& elements() const { return elements_; }
   double element_start(size_t i) const { return element_start_[i]; }
-  // Projection of p onto the path near arc s_hint (searching [s_hint - back, s_hint + ahead]).
-  Projection project_near(Point p, double s_hint, double back, double ahead) const;
+  // Projection of p onto the path near arc s_hint (searching [s_hint - back, s_hint + ahead]):
+  // the first nearest point in arc order. A caller that rejects projections farther than
+  // `within` may say so: when nothing in the window is that near, the answer is any
+  // projection with distance > within (the search stops early), otherwise the same one.
+  Projection project_near(Point p, double s_hint, double back, double ahead, double within = INFINITY) const;
 
  private:
   int segment(double s) const;
@@ -31,11 +34,15 @@ class Path {
   std::vector<Point> pts_;
   std::vector<double> s_, heading_, curvature_;
   double inv_spacing_ = 0.0;  // knots per metre of arc, on average (segment's first guess)
-  // Bounding circles of blocks of kBlock segments: project_near skips the blocks that
-  // cannot hold a nearer point than the best so far.
-  static constexpr int kBlock = 16;
-  std::vector<Point> block_centre_;
-  std::vector<double> block_radius_;
+  // Bounding circles of blocks of kBlock segments, and of spans of kSpan: project_near
+  // skips the spans, then the blocks, that cannot hold a nearer point than the best so far.
+  struct Circle {
+    Point centre;
+    double radius = 0.0;
+  };
+  static constexpr int kBlock = 4, kSpan = 32;
+  static std::vector<Circle> bounding_circles(const std::vector<Point>& pts, size_t per);
+  std::vector<Circle> blocks_, spans_;
 };
 
 }  // namespace hoplan::scene

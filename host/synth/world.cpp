@@ -78,11 +78,18 @@ Point pedestrian_at(const PedestrianSpec& p, double t) {
 // Lateral extent [lo, hi] of a box relative to a path near arc s.
 struct Extent {
   double arc0 = INFINITY, arc1 = -INFINITY, lo = INFINITY, hi = -INFINITY, dist = INFINITY;
+  double last_distance = INFINITY;  // the last corner's, while they are projected
 };
 Extent extent_on(const Path& p, const std::array<Point, 4>& box, double s_hint) {
   Extent e;
-  for (const Point& c : box) {
-    const auto pr = p.project_near(c, s_hint, 10.0, 90.0);
+  for (size_t k = 0; k < box.size(); ++k) {
+    const Point c = box[k];
+    // The previous corner's nearest point lies in the same window, so this corner's
+    // nearest is no farther than that point (triangle inequality): a bound that only
+    // shortens the search, never changes its answer.
+    const double within = k == 0 ? INFINITY : e.last_distance + scene::distance(c, box[k - 1]);
+    const auto pr = p.project_near(c, s_hint, 10.0, 90.0, within);
+    e.last_distance = pr.distance;
     e.arc0 = std::min(e.arc0, pr.arc), e.arc1 = std::max(e.arc1, pr.arc);
     e.lo = std::min(e.lo, pr.lateral), e.hi = std::max(e.hi, pr.lateral);
     e.dist = std::min(e.dist, pr.distance);
@@ -363,6 +370,12 @@ class Stepper {
   std::vector<double> accel_;
   std::vector<Pose> pose_;
   std::vector<Point> facing_;  // (cos, sin) of each pose's heading, for the pairwise culls
+  // scene::to_local(pose_[i], p) from the cached (cos, sin): the same bits, no sincos.
+  Point local(size_t i, Point p) const {
+    const Point f = facing_[i];
+    const double dx = p.x - pose_[i].x, dy = p.y - pose_[i].y;
+    return {f.x * dx + f.y * dy, -f.y * dx + f.x * dy};
+  }
   std::vector<Point> centre_;
   std::vector<std::array<Point, 4>> box_;
   std::vector<Approach> approach_;
@@ -630,7 +643,7 @@ void Stepper::try_lane_change(size_t i, double t) {
   for (size_t j = 0; j < drivers_.size() && room; ++j) {
     const Driver& o = drivers_[j];
     if (j == i || o.gone || scene::distance(centre_[j], centre_[i]) > 80.0) continue;
-    const auto pr = next.project_near(centre_[j], me.arc, 80.0, 80.0);
+    const auto pr = next.project_near(centre_[j], me.arc, 80.0, 80.0, 4.0);
     if (std::abs(pr.lateral) > 0.5 * (town_.lane_width + o.width) || pr.distance > 4.0) continue;
     if (pr.arc >= me.arc) room = pr.arc - 0.5 * o.length - (me.arc + d.front) >= 3.0 + 0.8 * d.v + 2.0 * std::max(0.0, d.v - o.v);
     else room = (me.arc - (d.length - d.front)) - (pr.arc + 0.5 * o.length) >= 3.0 + 0.9 * o.v + 2.5 * std::max(0.0, o.v - d.v);
@@ -673,10 +686,10 @@ void Stepper::for_each_leader(size_t i, double my_lat, F&& f) const {
     if (j == i || drivers_[j].gone) continue;
     if (std::abs(centre_[j].x - centre_[i].x) > 90.0 || std::abs(centre_[j].y - centre_[i].y) > 90.0) continue;
     if (max_dev < std::numbers::pi && std::abs(scene::wrap_angle(pose_[j].heading - here)) > max_dev) continue;
-    const Point rel = scene::to_local(pose_[i], centre_[j]);
+    const Point rel = local(i, centre_[j]);
     if (rel.x < -2.0 || rel.x > 90.0 || std::abs(rel.y) > 0.5 * rel.x + 8.0) continue;
     const double dist = scene::norm(rel);  // the arc to it is at least this
-    const auto pr = p.project_near(centre_[j], d.s + dist, 8.0, 0.6 * dist + 8.0);
+    const auto pr = p.project_near(centre_[j], d.s + dist, 8.0, 0.6 * dist + 8.0, 10.0);
     if (pr.arc <= d.s || pr.distance > 10.0) continue;
     const double half = 0.5 * (d.width + drivers_[j].width) + 0.3;
     const double rel_heading = scene::wrap_angle(pose_[j].heading - p.heading(pr.arc));
@@ -842,7 +855,7 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
   for (size_t j = 0; j < spec_.statics.size(); ++j) {
     const StaticSpec& sto = spec_.statics[j];
     if (std::abs(sto.pose.x - centre_[i].x) > 60.0 || std::abs(sto.pose.y - centre_[i].y) > 60.0) continue;
-    const Point rel = scene::to_local(pose_[i], sto.pose.point());
+    const Point rel = local(i, sto.pose.point());
     if (rel.x < -d.length - 3.0 || rel.x > 55.0 || std::abs(rel.y) > 0.3 * std::max(rel.x, 0.0) + 0.5 * sto.length + 4.5) continue;
     if (!d.static_extent[j]) d.static_extent[j] = extent_on(p, static_box_[j], d.s);
     const Extent& e = *d.static_extent[j];
@@ -869,7 +882,7 @@ double Stepper::pass_statics(size_t i, double my_lat, Command& c) {
       for (size_t jj = 0; jj < drivers_.size() && ok; ++jj) {
         if (jj == i || drivers_[jj].gone || scene::distance(centre_[jj], at.point()) > 70.0) continue;
         // Looking 40 m back only for those behind (a car coming up in the next lane).
-        const bool coming_up = scene::to_local(pose_[i], centre_[jj]).x < -3.0;
+        const bool coming_up = local(i, centre_[jj]).x < -3.0;
         const auto pr = p.project_near(centre_[jj], d.s, coming_up ? 40.0 : 5.0, 90.0);
         const bool oncoming = std::abs(scene::wrap_angle(pose_[jj].heading - p.heading(pr.arc))) > 2.0;
         const double band = std::abs(pr.lateral - need) - 0.5 * (d.width + drivers_[jj].width);
@@ -929,15 +942,16 @@ bool Stepper::watch_pedestrians(size_t i, double my_lat, Command& c) const {
   for (size_t pi = 0; pi < spec_.pedestrians.size(); ++pi) {
     const Point q0 = ped_now_[pi];
     if (std::abs(q0.x - centre_[i].x) > 65.0 || std::abs(q0.y - centre_[i].y) > 65.0) continue;
-    const Point rel = scene::to_local(pose_[i], q0);
+    const Point rel = local(i, q0);
     if (rel.x < -8.0 || rel.x > 65.0 || std::abs(rel.y) > 0.6 * std::max(rel.x, 0.0) + 10.0) continue;
     for (double dt = 0.0; dt <= horizon + 1e-9; dt += 0.5) {
       const Point q = pedestrian(pi, dt);
-      if (scene::to_local(pose_[i], q).x < -3.0) continue;
+      if (local(i, q).x < -3.0) continue;
       // The arc to its nearest path point is at least the distance less the lateral band.
       const double dist = scene::distance(q, pose_[i].point());
       const double back = 8.0 + std::abs(my_lat), ahead = std::max(0.0, std::min(0.6 * dist + 8.0, 60.0 - dist));
-      const auto pr = sg.path.project_near(q, d.s + dist, back, ahead);
+      // Only a pedestrian within the band below stops the car: nothing farther is searched for.
+      const auto pr = sg.path.project_near(q, d.s + dist, back, ahead, std::abs(my_lat) + 0.5 * d.width + 1.0);
       // On the path ahead of the front bumper (one beside the car waits for it: walk_pedestrians).
       if (pr.arc > fs - 0.5 && std::abs(pr.lateral - my_lat) < 0.5 * d.width + 1.0) c.stop(pr.arc - fs - 2.5, "pedestrian on the path"), held = true;
       for (const auto& cw : sg.crosswalks) {

@@ -1,6 +1,7 @@
 // Paths and polyline geometry: project_near (which skips blocks of segments that cannot
-// hold a nearer point) equals the exhaustive per-segment minimum, and peak curvature has
-// its closed forms.
+// hold a nearer point) equals the exhaustive per-segment minimum and, given a bound, the
+// same projection or one beyond the bound; resample is pose_at at even steps, to the bit;
+// peak curvature has its closed forms.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -47,6 +48,70 @@ TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
     EXPECT_NEAR(got.distance, best, 1e-12) << "point " << i;
     EXPECT_NEAR(distance(path.pose(got.arc).point(), p), got.distance, 1e-6) << "point " << i;  // the arc names the nearest point
   }
+}
+
+TEST(Path, ProjectNearWithinFindsTheSameNearestOrSaysItIsFarther) {
+  // The bound only lets the search stop early: within it, the same projection bit for bit;
+  // beyond it, an answer the caller rejects (its distance over the bound).
+  const synth::Town town = synth::make_town(6);
+  const Map map(town.map);
+  std::mt19937_64 rng(9);
+  const Path path(map, route_through_turns(town, map, rng));
+  ASSERT_GT(path.length(), 300.0);
+  std::uniform_real_distribution<double> arc(0.0, path.length()), side(-15.0, 15.0), off(-40.0, 40.0), window(0.0, 90.0),
+      bound(0.2, 12.0);
+  int inside = 0, beyond = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const double s = arc(rng);
+    const Point p = to_global(path.pose(s), {side(rng), side(rng)});
+    const double hint = s + off(rng), back = window(rng), ahead = window(rng), within = bound(rng);
+    const Projection all = path.project_near(p, hint, back, ahead);
+    const Projection near = path.project_near(p, hint, back, ahead, within);
+    if (all.distance <= within) {
+      ++inside;
+      EXPECT_EQ(near.arc, all.arc) << "point " << i;
+      EXPECT_EQ(near.lateral, all.lateral) << "point " << i;
+      EXPECT_EQ(near.distance, all.distance) << "point " << i;
+    } else {
+      ++beyond;
+      EXPECT_GT(near.distance, within) << "point " << i;
+    }
+  }
+  EXPECT_GT(inside, 100);  // both cases were exercised
+  EXPECT_GT(beyond, 100);
+  // A point exactly on the path at the bound's edge is found: distance 0 <= any bound.
+  const Pose on = path.pose(0.5 * path.length());
+  EXPECT_NEAR(path.project_near(on.point(), 0.5 * path.length(), 5.0, 5.0, 0.0).distance, 0.0, 1e-9);
+}
+
+TEST(Geometry, ResampleIsPoseAtAtEvenArcSteps) {
+  // resample walks the segments itself (lengths computed once): it must give pose_at's
+  // points to the bit, since the world's paths, and so every log it writes, are built on it.
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> step_len(0.05, 7.0), turn(-0.8, 0.8), spacing(0.2, 3.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    Polyline line{{100.0 * turn(rng), 100.0 * turn(rng)}};
+    double h = 3.0 * turn(rng);
+    const int n = 2 + static_cast<int>(rng() % 60);
+    for (int k = 0; k < n; ++k) {
+      h += turn(rng);
+      const double l = trial % 7 == 0 && k == 3 ? 0.0 : step_len(rng);  // a repeated point now and then
+      line.push_back(line.back() + Point{l * std::cos(h), l * std::sin(h)});
+    }
+    const double step = spacing(rng);
+    const Polyline got = resample(line, step);
+    const double total = polyline_length(line);
+    const int m = std::max(1, static_cast<int>(std::ceil(total / step)));
+    ASSERT_EQ(got.size(), static_cast<size_t>(m) + 1);
+    for (int i = 0; i <= m; ++i) {
+      const Point want = pose_at(line, total * i / m).point();
+      EXPECT_EQ(got[static_cast<size_t>(i)].x, want.x) << "trial " << trial << " sample " << i;
+      EXPECT_EQ(got[static_cast<size_t>(i)].y, want.y) << "trial " << trial << " sample " << i;
+    }
+  }
+  // Degenerate lines: a single point and none.
+  EXPECT_EQ(resample(Polyline{{3.0, 4.0}}, 1.0).front().x, 3.0);
+  EXPECT_EQ(resample(Polyline{}, 1.0).size(), 2u);
 }
 
 TEST(Path, APoseLiesOnTheSegmentItsArcFallsIn) {
