@@ -3,26 +3,40 @@
 # machines that do not keep their files: the training set and its cache are rebuilt from
 # their seeds (byte-identical), and a run's latest checkpoint is kept in the repository
 # under models/ablation/<run>/ so that the next machine resumes it.
-#   scripts/ablation.sh train base|perturbation|w5   build what is missing, then train (resumes)
-#   scripts/ablation.sh save base|perturbation|w5    copy the run's checkpoint, model and curves
-#                                                    into models/ablation/<run>/ (w5: models/retrain/) to commit
-#   scripts/ablation.sh judge base|perturbation|heatmap|post-solver
-#                                                 Table 1's row on judge10, all three challenges
-#                                                 (heatmap: the shipped model's tau^; post-solver:
-#                                                 the shipped model, the paper's planner)
-# HOPLAN_ABLATION_DATA (default /work/data) holds the suite, the cache and the run
+#   scripts/ablation.sh train RUN    build what is missing, then train (resumes)
+#   scripts/ablation.sh save RUN     copy the run's checkpoint, model and curves into
+#                                    models/ablation/r18-small-RUN/ (w5: models/retrain/) to commit
+#     RUN: base | perturbation (the world of 2026-12-17's training set), w5 (the shipped
+#     recipe on today's world: the shipped model since 2026-12-24), base-w5 | perturbation-w5
+#     (Table 1's two extra trainings on today's world)
+#   scripts/ablation.sh judge ROW    Table 1's row, all three challenges
+#     ROW: base | perturbation | heatmap | post-solver on the world of 2026-12-17's judge10
+#     (heatmap: that world's model's tau^; post-solver: the paper's planner on it), or the
+#     same four with -w5 on today's judge10 (w5-judge10) with today's models
+# HOPLAN_ABLATION_DATA (default /work/data) holds the suites, the caches and the run
 # directories; a resume must see the cache at the same path as the run that started it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: scripts/ablation.sh train|save base|perturbation|w5, or judge base|perturbation|heatmap|post-solver"
+usage="usage: scripts/ablation.sh train|save base|perturbation|w5|base-w5|perturbation-w5, or judge base|perturbation|heatmap|post-solver[-w5]"
 action=${1:?$usage}
 run=${2:?$usage}
 data=${HOPLAN_ABLATION_DATA:-/work/data}
 
 if [ "$action" = judge ]; then
   # Table 1 (docs/results.md): each row on judge10, towns 9201-9204 (never trained or tuned on).
+  # The world of 2026-12-17's judge10 is written by that commit's binary (e800b88 or
+  # before); today's, w5-judge10, by today's.
   [ -x build/release/hoplan ] || { cmake --preset release && cmake --build --preset release -j2; }
   suite=$data/judge10
+  world=${run%-w5}
+  previous=models/previous/hoplan-r18-small-20261217.safetensors
+  shipped=()
+  if [ "$world" != "$run" ]; then
+    suite=$data/w5-judge10
+  else
+    # That world's rows with that world's model: the one shipped until 2026-12-24.
+    shipped=(--weights "$previous")
+  fi
   if [ ! -d "$suite" ]; then
     build/release/hoplan synth --types all --per-type 10 --seed 88 --town-seed 9201 --towns 4 --layout towns \
       --out "$suite" --threads 2
@@ -32,14 +46,14 @@ if [ "$action" = judge ]; then
          --planner-option lateral_choice=0 --planner-option drop_overlapping=0 --planner-option map_check_agents=1)
   # (lateral_choice acts only within the speed choice, and drop_overlapping only on the rules
   # switched off above: both are named so that the paper's planner reads off this line.)
-  case "$run" in
+  case "$world" in
     base|perturbation)
       weights=models/ablation/r18-small-$run/model.safetensors
       [ -f "$weights" ] || { echo "ablation.sh: $weights is missing: train and save the $run run first" >&2; exit 1; }
       opts=(--weights "$weights" --planner-option post_solver=0) ;;
-    heatmap) opts=(--planner-option post_solver=0) ;;
-    post-solver) opts=("${paper[@]}") ;;
-    *) echo "ablation.sh: unknown row '$run' (base, perturbation, heatmap, post-solver)" >&2; exit 2 ;;
+    heatmap) opts=("${shipped[@]}" --planner-option post_solver=0) ;;
+    post-solver) opts=("${shipped[@]}" "${paper[@]}") ;;
+    *) echo "ablation.sh: unknown row '$run' (base, perturbation, heatmap, post-solver, each also with -w5)" >&2; exit 2 ;;
   esac
   # simulate resumes a run directory, so an interrupted row picks up where it stopped.
   exec build/release/hoplan simulate --planner hoplan --model hoplan-r18-small "${opts[@]}" --scenarios "$suite" \
@@ -47,7 +61,8 @@ if [ "$action" = judge ]; then
 fi
 # The training set of Table 1's runs is the world of 2026-12-17 (rebuild it with that
 # commit's binary); `w5` is the shipped model's recipe on today's world (commit db4a10e
-# and after), in its own training set, kept under models/retrain/.
+# and after), in its own training set, kept under models/retrain/; base-w5 and
+# perturbation-w5 are Table 1's two extra trainings on that training set.
 name=r18-small-$run
 train_set=train
 keep=models/ablation/$name
@@ -55,7 +70,9 @@ case "$run" in
   base) flags=(--no-perturbation --no-heatmap) ;;
   perturbation) flags=(--no-heatmap) ;;
   w5) flags=(); train_set=train-w5; keep=models/retrain/$name ;;
-  *) echo "ablation.sh: unknown run '$run' (base, perturbation, w5)" >&2; exit 2 ;;
+  base-w5) flags=(--no-perturbation --no-heatmap); train_set=train-w5 ;;
+  perturbation-w5) flags=(--no-heatmap); train_set=train-w5 ;;
+  *) echo "ablation.sh: unknown run '$run' (base, perturbation, w5, base-w5, perturbation-w5)" >&2; exit 2 ;;
 esac
 dir=$data/runs/$name
 

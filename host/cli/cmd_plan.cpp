@@ -45,6 +45,7 @@ void run_plan(const PlanArgs& a) {
   }
   const scene::Frame& now = s.at(a.iteration);
   const sim::PlannerInput in{a.iteration, now.timestamp_us, egos, objects, now.lights};
+  planner.keep_maps_on_host(true);  // the table below reads the step's maps
   planner.compute_trajectory(in);  // once to allocate, then the timed step
   const sim::Trajectory plan = planner.compute_trajectory(in);
   const auto& step = planner.last_step();

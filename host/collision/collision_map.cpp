@@ -23,22 +23,23 @@ void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, c
 
 void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, const Tensor& agent,
                          const Tensor& static_occupancy, const Tensor& drivable, const Tensor& heatmap,
-                         const std::vector<solver::State>& tau, CollisionMap& out) {
-  // 2. merge
-  ops.merge(agent, static_occupancy, drivable, out.non_drivable);
-  // 3. footprints at the predicted headings
+                         const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps,
+                         const gl::Buffer* heatmap_on_device) {
+  // The inputs of 3 and 5: tau^'s headings and positions.
   out.headings.clear();
   out.anchors.clear();
   for (const auto& s : tau) {
     out.headings.push_back(s.heading);
     out.anchors.push_back({s.x, s.y});
   }
-  ops.footprints(out.headings, c.footprint, out.footprints);
-  // 4. group convolution
-  ops.group_conv(out.non_drivable, out.footprints, out.overlap);
-  // 5. point selection
-  ops.select_nearest(out.overlap, c.grid, out.anchors, c.collision_threshold, c.collision_points, out.collision);
-  ops.select_top(heatmap, c.heatmap_grid, c.heatmap_points, out.heatmap);
+  // 2. merge, 3. footprints at the predicted headings, 4. group convolution, 5. the
+  // collision points nearest tau^ (one chain: on a GPU it stays there)
+  ops.collision_chain(agent, static_occupancy, drivable, out.headings, c.footprint, c.grid, out.anchors, c.collision_threshold,
+                      c.collision_points, read_maps, {out.non_drivable, out.footprints, out.overlap}, out.collision);
+  out.maps_on_host = read_maps || !ops.device().uses_gl();
+  // 5. the heatmap's peak points
+  if (heatmap_on_device) ops.select_top(*heatmap_on_device, heatmap.shape(), c.heatmap_grid, c.heatmap_points, out.heatmap);
+  else ops.select_top(heatmap, c.heatmap_grid, c.heatmap_points, out.heatmap);
 }
 
 std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s, const kernels::GridSpec& grid) {

@@ -39,13 +39,20 @@ struct CollisionMap {
   // planner step reuses their storage.
   std::vector<double> headings;
   std::vector<kernels::Vec2> anchors;
+  // False where a GL build left O_nd, W and O^ on the device (read_maps = false): the three
+  // tensors then have their shapes but not this step's values.
+  bool maps_on_host = true;
 };
 
 // Steps 2-5 from rasters already made. tau: the T predicted poses (x, y, heading) in the
 // grid's frame; agent [1, T, H, W], static and drivable [1, 1, H, W], heatmap [1, T, ...].
+// On a GL device steps 2-5 stay on the GPU and only the points come back, with the maps
+// too where read_maps says so (on the CPU they are always there); heatmap_on_device, where
+// given (GL), is the heatmap where the network left it, and `heatmap` then only its shape.
 void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& config, const Tensor& agent,
                          const Tensor& static_occupancy, const Tensor& drivable, const Tensor& heatmap,
-                         const std::vector<solver::State>& tau, CollisionMap& out);
+                         const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps = true,
+                         const gl::Buffer* heatmap_on_device = nullptr);
 
 // Step 1: drivable-area polygons and static objects (boxes, polygons) as [1, 1, H, W] maps.
 // Anti-aliased by default; Hard (pixel centres) leaves no seam between polygons that share an edge.

@@ -1,10 +1,27 @@
 #include "host/gl/buffer.h"
 
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
 namespace hoplan::gl {
+namespace {
+thread_local TransferCounts transfers;
+
+void count_transfer(bool up, GLuint id, std::size_t bytes) {
+  static const bool debug = [] {
+    const char* v = std::getenv("HOPLAN_DEBUG_TRANSFERS");
+    return v && *v && std::string(v) != "0";
+  }();
+  (up ? transfers.uploads : transfers.downloads) += 1;
+  (up ? transfers.upload_bytes : transfers.download_bytes) += bytes;
+  if (debug) std::fprintf(stderr, "[transfer] %s buffer %u: %zu bytes\n", up ? "upload" : "download", id, bytes);
+}
+}  // namespace
+
+TransferCounts transfer_counts() { return transfers; }
 
 Buffer::Buffer(std::size_t bytes) { reserve(bytes); }
 
@@ -41,6 +58,7 @@ void Buffer::upload(const void* data, std::size_t bytes, std::size_t offset) {
   gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
   gl.BufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(offset), static_cast<GLsizeiptr>(bytes), data);
   check_error("glBufferSubData");
+  count_transfer(true, id_, bytes);
 }
 
 void Buffer::download(void* data, std::size_t bytes, std::size_t offset) const {
@@ -51,6 +69,7 @@ void Buffer::download(void* data, std::size_t bytes, std::size_t offset) const {
   gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
   gl.GetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(offset), static_cast<GLsizeiptr>(bytes), data);
   check_error("glGetBufferSubData");
+  count_transfer(false, id_, bytes);
 }
 
 void Buffer::fill_zero() {

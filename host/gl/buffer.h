@@ -46,6 +46,14 @@ class Buffer {
   std::size_t bytes_ = 0;
 };
 
+// Every upload to and download from a Buffer on this thread (each thread drives its own GL
+// context), counted so that tests and `HOPLAN_DEBUG_TRANSFERS=1` (each one printed to stderr)
+// can say what crosses the bus per planner step.
+struct TransferCounts {
+  std::uint64_t uploads = 0, upload_bytes = 0, downloads = 0, download_bytes = 0;
+};
+TransferCounts transfer_counts();
+
 enum class DType { F32, U8 };
 
 // An NCHW tensor in an SSBO. U8 tensors are packed 4 per uint; shaders unpack.

@@ -312,7 +312,8 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
     g.download_f32(t.data());
   };
   down(gpu_.trajectory, cpu_.trajectory);
-  down(gpu_.heatmap, cpu_.heatmap);
+  if (download_heatmap_) down(gpu_.heatmap, cpu_.heatmap);
+  else cpu_.heatmap.resize(gpu_.heatmap.shape);
   down(gpu_.occupancy, cpu_.occupancy);
   if (download_features_) {
     for (std::size_t i = 0; i < 5; ++i) down(gpu_.features[i], cpu_.features[i]);

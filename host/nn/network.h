@@ -76,6 +76,11 @@ class Network {
 
   // GL: whether forward also reads C1..C5 back (on by default; the three outputs always are).
   void set_download_features(bool on) { download_features_ = on; }
+  // GL: whether forward reads the heatmap back (on by default). Off, outputs().heatmap has
+  // its shape but not this forward's values: the heatmap is read where it lies, in
+  // gpu_heatmap() (valid after a GL forward).
+  void set_download_heatmap(bool on) { download_heatmap_ = on; }
+  const gl::GpuTensor& gpu_heatmap() const { return gpu_.heatmap; }
   // When on, each forward records every step's wall time (after a device sync on GL).
   void set_profiling(bool on) { profiling_ = on; }
   const std::vector<LayerTiming>& layer_timings() const { return timings_; }
@@ -144,6 +149,7 @@ class Network {
   gl::GpuTensor g_fc1_w_, g_fc2_w_;
   gl::Buffer g_fc1_b_, g_fc2_b_;
   bool download_features_ = true;
+  bool download_heatmap_ = true;
   bool bottleneck_ = true;
   bool profiling_ = false;
   double flops_ = 0;

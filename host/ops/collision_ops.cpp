@@ -7,53 +7,70 @@
 #include "kernels/merge_occupancy.h"
 
 namespace hoplan::ops {
+void CollisionOps::check_merge(const Tensor& agent, const Tensor& st, const Tensor& drivable) {
+  const Shape plane{1, 1, agent.shape()[2], agent.shape()[3]};
+  if (agent.shape()[0] != 1 || st.shape() != plane || drivable.shape() != plane) {
+    Tensor probe(agent.shape());
+    kernels::merge_occupancy_cpu(agent.view(), st.view(), drivable.view(), probe.view());  // throws the message
+  }
+}
+
+void CollisionOps::gl_merge(const Tensor& agent, const Tensor& st, const Tensor& drivable, gl::Buffer& out) {
+  check_merge(agent, st, drivable);
+  gl::Runtime& rt = device_.runtime();
+  a_.assign(agent.data(), agent.size() * 4);
+  b_.assign(st.data(), st.size() * 4);
+  c_.assign(drivable.data(), drivable.size() * 4);
+  out.reserve(agent.size() * 4);
+  const gl::Program& prog = rt.programs().get("merge_occupancy", {std::min(256, rt.limits().max_workgroup_invocations), 1, 1});
+  rt.use(prog, {&a_, &b_, &c_, &out});
+  const int plane_size = agent.shape()[2] * agent.shape()[3];
+  gl::api().Uniform1i(prog.uniform("u_plane"), plane_size);
+  gl::api().Uniform1i(prog.uniform("u_steps"), agent.shape()[1]);
+  rt.dispatch(prog, {plane_size, agent.shape()[1], 1});
+}
+
 void CollisionOps::merge(const Tensor& agent, const Tensor& st, const Tensor& drivable, Tensor& out) {
   out.resize(agent.shape());
   if (!device_.uses_gl()) {
     kernels::merge_occupancy_cpu(agent.view(), st.view(), drivable.view(), out.view());
     return;
   }
-  // Shapes are checked by the CPU kernel's rules before touching the GPU.
-  const Shape plane{1, 1, agent.shape()[2], agent.shape()[3]};
-  if (agent.shape()[0] != 1 || st.shape() != plane || drivable.shape() != plane) {
-    kernels::merge_occupancy_cpu(agent.view(), st.view(), drivable.view(), out.view());  // throws the message
-  }
-  gl::Runtime& rt = device_.runtime();
-  a_.assign(agent.data(), agent.size() * 4);
-  b_.assign(st.data(), st.size() * 4);
-  c_.assign(drivable.data(), drivable.size() * 4);
-  d_.reserve(out.size() * 4);
-  const gl::Program& prog = rt.programs().get("merge_occupancy", {std::min(256, rt.limits().max_workgroup_invocations), 1, 1});
-  rt.use(prog, {&a_, &b_, &c_, &d_});
-  const int plane_size = agent.shape()[2] * agent.shape()[3];
-  gl::api().Uniform1i(prog.uniform("u_plane"), plane_size);
-  gl::api().Uniform1i(prog.uniform("u_steps"), agent.shape()[1]);
-  rt.dispatch(prog, {plane_size, agent.shape()[1], 1});
+  gl_merge(agent, st, drivable, d_);
   d_.download(out.data(), out.size() * 4);
 }
 
-void CollisionOps::footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, Tensor& out) {
+void CollisionOps::gl_footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, gl::Buffer& out, Shape& shape) {
   kernels::prepare_footprints(headings, spec, footprint_boxes_, footprint_raster_, &prepare_scratch_);
   const kernels::PreparedRaster& p = footprint_raster_;
   const int k = p.grid.rows, steps = p.channels;
-  out.resize({1, steps, k, k});
-  if (!device_.uses_gl()) {
-    kernels::footprint_cpu(p, out.view(), &scan_scratch_);
-    return;
-  }
+  shape = {1, steps, k, k};
   gl::Runtime& rt = device_.runtime();
   const int local = std::min(256, rt.limits().max_workgroup_invocations);
   if (k * k > 8 * local) throw std::invalid_argument("footprint: kernel of " + std::to_string(k) + " px is too large for the GPU path");
   a_.assign(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
   b_.assign(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
   c_.assign(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
-  d_.reserve(out.size() * 4);
+  out.reserve(shape_count(shape) * 4);
   const gl::Program& prog =
       rt.programs().get("footprint", {local, 1, 1}, {{"SAMPLES", std::to_string(p.samples_per_axis)}});
-  rt.use(prog, {&a_, &b_, &c_, &d_});
+  rt.use(prog, {&a_, &b_, &c_, &out});
   gl::api().Uniform1i(prog.uniform("u_size"), k);
   gl::api().Uniform1i(prog.uniform("u_steps"), steps);
   rt.dispatch(prog, {steps * local, 1, 1});
+}
+
+void CollisionOps::footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, Tensor& out) {
+  if (!device_.uses_gl()) {
+    kernels::prepare_footprints(headings, spec, footprint_boxes_, footprint_raster_, &prepare_scratch_);
+    const kernels::PreparedRaster& p = footprint_raster_;
+    out.resize({1, p.channels, p.grid.rows, p.grid.rows});
+    kernels::footprint_cpu(p, out.view(), &scan_scratch_);
+    return;
+  }
+  Shape shape{};
+  gl_footprints(headings, spec, d_, shape);
+  out.resize(shape);
   d_.download(out.data(), out.size() * 4);
 }
 
@@ -63,14 +80,17 @@ void CollisionOps::gl_group_conv_upload(const Tensor& in, const Tensor& kern) {
   c_.reserve(in.size() * 4);
 }
 
-void CollisionOps::gl_group_conv_dispatch(std::array<int, 4> s, int ksize) {
+void CollisionOps::gl_group_conv(const gl::Buffer& in, const gl::Buffer& kern, std::array<int, 4> s, int ksize, gl::Buffer& out) {
   gl::Runtime& rt = device_.runtime();
+  out.reserve(shape_count(s) * 4);
   const gl::Program& prog = rt.programs().get("group_conv", rt.local_size_2d(16), {{"KSIZE", std::to_string(ksize)}});
-  rt.use(prog, {&a_, &b_, &c_});
+  rt.use(prog, {&in, &kern, &out});
   gl::api().Uniform2i(prog.uniform("u_size"), s[3], s[2]);
   gl::api().Uniform1i(prog.uniform("u_steps"), s[1]);
   rt.dispatch(prog, {s[3], s[2], s[1]});
 }
+
+void CollisionOps::gl_group_conv_dispatch(std::array<int, 4> s, int ksize) { gl_group_conv(a_, b_, s, ksize, c_); }
 
 void CollisionOps::group_conv(const Tensor& in, const Tensor& kern, Tensor& out, int cpu_threads) {
   out.resize(in.shape());
@@ -87,39 +107,56 @@ void CollisionOps::group_conv(const Tensor& in, const Tensor& kern, Tensor& out,
   c_.download(out.data(), out.size() * 4);
 }
 
-void CollisionOps::gl_select(const Tensor& map, const kernels::GridSpec& grid,
+void CollisionOps::gl_select(const gl::Buffer& map, const kernels::GridSpec& grid,
                              const std::vector<std::array<std::int32_t, 2>>& anchors, int mode, float threshold,
                              int count, kernels::PointSelection& out) {
   gl::Runtime& rt = device_.runtime();
-  const int steps = map.shape()[1];
-  a_.assign(map.data(), map.size() * 4);
+  const int steps = static_cast<int>(anchors.size());
   b_.assign(anchors.data(), anchors.size() * sizeof(anchors[0]));
   c_.reserve(static_cast<std::size_t>(steps) * std::max(count, 1) * 4);
   d_.reserve(static_cast<std::size_t>(steps) * std::max(count, 1) * 4);
   e_.reserve(static_cast<std::size_t>(steps) * 4);
   const int local = std::min(256, rt.limits().max_workgroup_invocations);
   const gl::Program& prog = rt.programs().get("select_points", {local, 1, 1}, {{"MODE", std::to_string(mode)}});
-  rt.use(prog, {&a_, &b_, &c_, &d_, &e_});
+  rt.use(prog, {&map, &b_, &c_, &d_, &e_});
   gl::api().Uniform2i(prog.uniform("u_size"), grid.cols, grid.rows);
   gl::api().Uniform1i(prog.uniform("u_count"), count);
   if (mode == 0) gl::api().Uniform1f(prog.uniform("u_threshold"), threshold);
   rt.dispatch(prog, {steps * local, 1, 1});
-  std::vector<int> index(static_cast<std::size_t>(steps) * count), counts(static_cast<std::size_t>(steps));
-  std::vector<float> value(index.size());
-  c_.download(index.data(), index.size() * 4);
-  d_.download(value.data(), value.size() * 4);
-  e_.download(counts.data(), counts.size() * 4);
+  select_index_.resize(static_cast<std::size_t>(steps) * count);
+  select_value_.resize(select_index_.size());
+  select_counts_.resize(static_cast<std::size_t>(steps));
+  c_.download(select_index_.data(), select_index_.size() * 4);
+  d_.download(select_value_.data(), select_value_.size() * 4);
+  e_.download(select_counts_.data(), select_counts_.size() * 4);
   out.steps = steps;
   out.per_step = count;
-  out.counts = counts;
-  out.points.assign(index.size(), kernels::SelectedPoint{});
+  out.counts = select_counts_;
+  out.points.assign(select_index_.size(), kernels::SelectedPoint{});
   for (int t = 0; t < steps; ++t) {
-    for (int i = 0; i < counts[static_cast<std::size_t>(t)]; ++i) {
+    for (int i = 0; i < select_counts_[static_cast<std::size_t>(t)]; ++i) {
       const std::size_t at = static_cast<std::size_t>(t) * count + i;
-      const int pixel = index[at];
-      out.points[at] = {grid.pixel_center(pixel / grid.cols, pixel % grid.cols), value[at], pixel};
+      const int pixel = select_index_[at];
+      out.points[at] = {grid.pixel_center(pixel / grid.cols, pixel % grid.cols), select_value_[at], pixel};
     }
   }
+}
+
+void CollisionOps::check_nearest(const Shape& map, const kernels::GridSpec& grid, std::size_t anchors, float threshold, int count) {
+  if (map[0] != 1 || map[2] != grid.rows || map[3] != grid.cols || anchors != static_cast<std::size_t>(map[1]) || count < 0 ||
+      count > kernels::kSelectMaxCount || std::isnan(threshold)) {
+    // Validation is the CPU kernel's (shapes, NaN, anchors), run on an empty selection.
+    const Tensor probe(map);
+    kernels::PointSelection none;
+    const std::vector<kernels::Vec2> a(anchors);
+    kernels::select_nearest_cpu(probe.view(), grid, a, threshold, count, none);  // throws the message
+  }
+}
+
+std::vector<std::array<std::int32_t, 2>>& CollisionOps::quantized(const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors) {
+  quantized_.clear();
+  for (const auto& a : anchors) quantized_.push_back(kernels::quantize_anchor(grid, a));
+  return quantized_;
 }
 
 void CollisionOps::select_nearest(const Tensor& map, const kernels::GridSpec& grid,
@@ -129,17 +166,10 @@ void CollisionOps::select_nearest(const Tensor& map, const kernels::GridSpec& gr
     kernels::select_nearest_cpu(map.view(), grid, anchors, threshold, count, out, 0, &select_scratch_);
     return;
   }
-  // Validation is the CPU kernel's (shapes, NaN, anchors), run on an empty selection.
-  kernels::PointSelection probe;
-  if (map.shape()[0] != 1 || map.shape()[2] != grid.rows || map.shape()[3] != grid.cols ||
-      static_cast<int>(anchors.size()) != map.shape()[1] || count < 0 || count > kernels::kSelectMaxCount ||
-      std::isnan(threshold)) {
-    kernels::select_nearest_cpu(map.view(), grid, anchors, threshold, count, probe);  // throws the message
-  }
+  check_nearest(map.shape(), grid, anchors.size(), threshold, count);
   kernels::check_finite_map(map.view(), "collision map");
-  std::vector<std::array<std::int32_t, 2>> q;
-  for (const auto& a : anchors) q.push_back(kernels::quantize_anchor(grid, a));
-  gl_select(map, grid, q, 0, threshold, count, out);
+  a_.assign(map.data(), map.size() * 4);
+  gl_select(a_, grid, quantized(grid, anchors), 0, threshold, count, out);
 }
 
 void CollisionOps::select_top(const Tensor& map, const kernels::GridSpec& grid, int count,
@@ -154,8 +184,60 @@ void CollisionOps::select_top(const Tensor& map, const kernels::GridSpec& grid, 
     kernels::select_top_cpu(map.view(), grid, count, probe);  // throws the message
   }
   kernels::check_finite_map(map.view(), "heatmap");
-  std::vector<std::array<std::int32_t, 2>> q(static_cast<std::size_t>(map.shape()[1]), {0, 0});
-  gl_select(map, grid, q, 1, 0.0f, count, out);
+  quantized_.assign(static_cast<std::size_t>(map.shape()[1]), {0, 0});
+  a_.assign(map.data(), map.size() * 4);
+  gl_select(a_, grid, quantized_, 1, 0.0f, count, out);
+}
+
+void CollisionOps::select_top(const gl::Buffer& map, const Shape& shape, const kernels::GridSpec& grid, int count,
+                              kernels::PointSelection& out) {
+  if (!device_.uses_gl()) throw std::logic_error("select_top: a device map on a CPU device");
+  if (shape[0] != 1 || shape[2] != grid.rows || shape[3] != grid.cols || count < 0 || count > kernels::kSelectMaxCount ||
+      map.bytes() < shape_count(shape) * 4) {
+    const Tensor probe(shape);
+    kernels::PointSelection none;
+    kernels::select_top_cpu(probe.view(), grid, count, none);  // throws the message
+    throw std::invalid_argument("select_top: the device map holds " + std::to_string(map.bytes()) + " bytes for " + shape_string(shape));
+  }
+  quantized_.assign(static_cast<std::size_t>(shape[1]), {0, 0});
+  gl_select(map, grid, quantized_, 1, 0.0f, count, out);
+}
+
+void CollisionOps::collision_chain(const Tensor& agent, const Tensor& st, const Tensor& drivable, std::span<const double> headings,
+                                   const kernels::FootprintSpec& spec, const kernels::GridSpec& grid,
+                                   std::span<const kernels::Vec2> anchors, float threshold, int count, bool read_maps, ChainMaps maps,
+                                   kernels::PointSelection& out) {
+  if (!device_.uses_gl()) {
+    merge(agent, st, drivable, maps.non_drivable);
+    footprints(headings, spec, maps.footprints);
+    group_conv(maps.non_drivable, maps.footprints, maps.overlap);
+    select_nearest(maps.overlap, grid, anchors, threshold, count, out);
+    return;
+  }
+  // The checks the ops make on their host inputs, made here on what goes up: the maps
+  // between them never come back to be checked. A finite O_agent, static and drivable map
+  // give a finite O_nd and O^ (a max, then a weighted sum with finite footprints).
+  check_merge(agent, st, drivable);
+  if (headings.size() != static_cast<std::size_t>(agent.shape()[1]))
+    throw std::invalid_argument("collision map: " + std::to_string(headings.size()) + " headings for " + std::to_string(agent.shape()[1]) +
+                                " occupancy steps");
+  check_nearest(agent.shape(), grid, anchors.size(), threshold, count);
+  kernels::check_finite_map(agent.view(), "agent occupancy");
+  kernels::check_finite_map(st.view(), "static occupancy");
+  kernels::check_finite_map(drivable.view(), "drivable map");
+  gl_merge(agent, st, drivable, nd_);
+  Shape fp_shape{};
+  gl_footprints(headings, spec, fp_, fp_shape);
+  gl_group_conv(nd_, fp_, agent.shape(), fp_shape[2], ov_);
+  gl_select(ov_, grid, quantized(grid, anchors), 0, threshold, count, out);
+  maps.non_drivable.resize(agent.shape());
+  maps.footprints.resize(fp_shape);
+  maps.overlap.resize(agent.shape());
+  if (read_maps) {
+    nd_.download(maps.non_drivable.data(), maps.non_drivable.size() * 4);
+    fp_.download(maps.footprints.data(), maps.footprints.size() * 4);
+    ov_.download(maps.overlap.data(), maps.overlap.size() * 4);
+  }
 }
 
 }  // namespace hoplan::ops

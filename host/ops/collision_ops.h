@@ -25,6 +25,24 @@ class CollisionOps {
   void select_nearest(const Tensor& map, const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors,
                       float threshold, int count, kernels::PointSelection& out);
   void select_top(const Tensor& map, const kernels::GridSpec& grid, int count, kernels::PointSelection& out);
+  // GL only: the same on a map [1, T, H, W] already on the device (the network's heatmap,
+  // where its forward left it). Its values are not checked for NaN here: the network's
+  // sigmoid of a checked input gives none.
+  void select_top(const gl::Buffer& map, const Shape& shape, const kernels::GridSpec& grid, int count, kernels::PointSelection& out);
+
+  // Eq. 1-2 and the collision points in one go: merge -> footprints -> group convolution ->
+  // nearest selection. On the GPU each op reads the one before where it lies: the inputs go
+  // up once and only the points come back, with the three maps (O_nd, W, O^) read back into
+  // their tensors only where `read_maps` asks (they are otherwise resized, their values
+  // left as they were). On the CPU the ops run in turn and the maps are always filled.
+  struct ChainMaps {
+    Tensor& non_drivable;
+    Tensor& footprints;
+    Tensor& overlap;
+  };
+  void collision_chain(const Tensor& agent, const Tensor& static_occupancy, const Tensor& drivable, std::span<const double> headings,
+                       const kernels::FootprintSpec& spec, const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors,
+                       float threshold, int count, bool read_maps, ChainMaps maps, kernels::PointSelection& out);
 
   const ComputeDevice& device() const { return device_; }
   // For benchmarks: dispatch the group conv on inputs already resident on the GPU.
@@ -32,10 +50,23 @@ class CollisionOps {
   void gl_group_conv_dispatch(std::array<int, 4> in_shape, int ksize);
 
  private:
-  void gl_select(const Tensor& map, const kernels::GridSpec& grid, const std::vector<std::array<std::int32_t, 2>>& anchors,
+  // The GL halves of the ops: each writes its output buffer and reads nothing back.
+  void gl_merge(const Tensor& agent, const Tensor& static_occupancy, const Tensor& drivable, gl::Buffer& out);
+  void gl_footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, gl::Buffer& out, Shape& shape);
+  void gl_group_conv(const gl::Buffer& in, const gl::Buffer& kernels, std::array<int, 4> in_shape, int ksize, gl::Buffer& out);
+  void gl_select(const gl::Buffer& map, const kernels::GridSpec& grid, const std::vector<std::array<std::int32_t, 2>>& anchors,
                  int mode, float threshold, int count, kernels::PointSelection& out);
+  // The shape rules of each op, checked by its CPU kernel (which throws the message).
+  static void check_merge(const Tensor& agent, const Tensor& static_occupancy, const Tensor& drivable);
+  static void check_nearest(const Shape& map, const kernels::GridSpec& grid, std::size_t anchors, float threshold, int count);
+  std::vector<std::array<std::int32_t, 2>>& quantized(const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors);
   ComputeDevice device_;
   gl::Buffer a_, b_, c_, d_, e_;
+  // The chain's maps on the device: O_nd, W, O^.
+  gl::Buffer nd_, fp_, ov_;
+  std::vector<std::array<std::int32_t, 2>> quantized_;
+  std::vector<int> select_index_, select_counts_;
+  std::vector<float> select_value_;
   // The CPU kernels' scratch and the footprints' boxes and prepared raster, kept so that a
   // planner step reuses their storage (tests/planners/test_planner_allocations.cpp).
   kernels::RasterScratch scan_scratch_;

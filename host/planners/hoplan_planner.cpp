@@ -526,7 +526,13 @@ HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
       features_(device_),
       network_(load_network(config_, device_)),
       raster_(device_),
-      collision_ops_(device_) {}
+      collision_ops_(device_) {
+  network_.set_download_features(false);  // the planner reads the three heads only
+}
+
+const gl::Buffer* HoplanPlanner::heatmap_on_device() const {
+  return device_.uses_gl() && !read_maps() ? &network_.gpu_heatmap().buffer : nullptr;
+}
 
 void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
   if (!init.map) throw std::invalid_argument("hoplan planner: initialize without a map");
@@ -615,7 +621,7 @@ HoplanPlanner::FirstSolve HoplanPlanner::solve_on_lane_aside(const scene::EgoSta
   if (map_points) {
     std::swap(step_.map, spare_map_);
     collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                   lane_ref, step_.map);
+                                   lane_ref, step_.map, read_maps(), heatmap_on_device());
   }
   failed = solve_along(lane_ref, ego, speed_bound, map_points);
   return first;
@@ -790,7 +796,8 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   const features::FeatureInput& fin = fin_;
   features_.build(map, fin, step_.raster);
   stage("features");
-  // 2. network
+  // 2. network (on GL the heatmap is selected where it lies; read back for a picture only)
+  network_.set_download_heatmap(!device_.uses_gl() || read_maps());
   outputs_ = &network_.forward(step_.raster);
   decode_trajectory(outputs_->trajectory, step_.tau);
   stage("network");
@@ -834,7 +841,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   stage("non_drivable");
   // 4-5. the collision map by the group convolution, and the points
   collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                 step_.tau, step_.map);
+                                 step_.tau, step_.map, read_maps(), heatmap_on_device());
   stage("collision_map");
   // 6. post-solver, then hoplan's longitudinal rules (each named in the step record when it
   // acts) and the stop checks
@@ -871,6 +878,8 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
 }
 
 report::RgbImage HoplanPlanner::step_picture() const {
+  if (!step_.map.maps_on_host)
+    throw std::logic_error("hoplan planner: step_picture on a GL step whose maps stayed on the device (keep_maps_on_host or a picture step)");
   report::PlannerStepView v;
   v.raster = &step_.raster;
   v.raster_grid = kernels::kRasterGrid;

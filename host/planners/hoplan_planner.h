@@ -278,11 +278,16 @@ class HoplanPlanner : public sim::Planner {
     solver::Result result;
   };
   const StepState& last_step() const { return step_; }
+  // On a GL device the collision maps (O_nd, W, O^) stay on the GPU and only the points come
+  // back, except at picture steps and where the stop check reads O_nd (map_check_agents).
+  // A caller that reads last_step().map itself keeps them on the host every step.
+  void keep_maps_on_host(bool on) { maps_on_host_ = on; }
   const nn::NetworkOutputs& last_outputs() const { return *outputs_; }
   // Called as each stage of compute_trajectory ends, with the stage's name (the step
   // record's), after its time is taken: lets a test attribute heap allocations per stage.
   void set_stage_observer(std::function<void(const char* stage)> observer) { stage_observer_ = std::move(observer); }
   const HoplanPlannerConfig& config() const { return config_; }
+  const ops::ComputeDevice& device() const { return device_; }
 
  private:
   // Step 6 on a reference: fills step_.problem and step_.result; the fallback's reason, or
@@ -349,6 +354,9 @@ class HoplanPlanner : public sim::Planner {
   std::string picture_dir_;
   int picture_every_ = 0;
   bool picture_step_ = false;                   // this step gets a picture
+  bool maps_on_host_ = false;                   // keep_maps_on_host
+  bool read_maps() const { return maps_on_host_ || picture_step_ || config_.map_check_agents; }
+  const gl::Buffer* heatmap_on_device() const;  // the network's heatmap where it lies (GL, maps not read back)
   std::vector<solver::Problem> step_problems_;  // its solves' problems (step_problems)
   std::function<void(const char*)> stage_observer_;
 };

@@ -10,6 +10,8 @@
 #include "host/features/raster_features.h"
 #include "host/nuplan/map_io.h"
 #include "host/nuplan/scenarios.h"
+#include "host/gl/buffer.h"
+#include "host/gl/context.h"
 #include "host/planners/hoplan_planner.h"
 #include "host/solver/problem_json.h"
 #include "host/eval/runner.h"
@@ -292,6 +294,93 @@ TEST(HoplanPlanner, DrivesClosedLoopWithTheShippedModel) {
   ASSERT_FALSE(h.failed) << h.failure;
   EXPECT_EQ(h.samples.size(), s.frames.size() - 1);
   EXPECT_EQ(h.step_reports.size(), h.samples.size());
+}
+
+TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
+  // The planner on the GLSL kernels (llvmpipe here) against the same planner on the CPU
+  // kernels, two consecutive steps of a real-format scenario with the shipped model. The
+  // raster is the same bits (its kernels are bit-exact); the network's float sums differ
+  // in order (occupancy within 1e-4), and so the maps within 1e-4 (O^, a sum over the
+  // footprint) and the plan within 5 cm. The solver's CPU-time limit is lifted: under load it
+  // would cut one solve and not the other. On the GPU the collision chain reads back only
+  // its points, and the heatmap is selected where the network left it: against a GL
+  // planner that keeps its maps on the host, exactly those transfers fewer.
+  HoplanPlannerConfig base;
+  base.solver.time_limit = 1e9;
+  HoplanPlannerConfig on_gl = base;
+  on_gl.settings.backend = "gl";
+  std::unique_ptr<HoplanPlanner> gl_planner, gl_host_maps;
+  try {
+    gl_planner = std::make_unique<HoplanPlanner>(on_gl);
+    gl_host_maps = std::make_unique<HoplanPlanner>(on_gl);
+  } catch (const gl::Unavailable& e) {
+    FAIL() << "no GL context opened (GL tests fail rather than skip; CI=" << (std::getenv("CI") ? std::getenv("CI") : "unset")
+           << "): " << e.what();
+  }
+  std::printf("[ GL       ] %s\n", gl_planner->device().describe().c_str());
+  gl_host_maps->keep_maps_on_host(true);
+  HoplanPlanner cpu(base);
+  const auto& s = mini().scenarios.front();
+  for (HoplanPlanner* p : {gl_planner.get(), gl_host_maps.get(), &cpu}) p->initialize({s.route_roadblock_ids, s.mission_goal, &mini().map});
+  const int map_floats = 16 * kCollisionGrid.rows * kCollisionGrid.cols;
+  for (int iteration : {20, 21}) {
+    const LogHistory h(s, iteration);
+    const gl::TransferCounts t0 = gl::transfer_counts();
+    const sim::Trajectory on_device = gl_planner->compute_trajectory(h.input);
+    const gl::TransferCounts t1 = gl::transfer_counts();
+    gl_host_maps->compute_trajectory(h.input);
+    const gl::TransferCounts t2 = gl::transfer_counts();
+    const sim::Trajectory on_cpu = cpu.compute_trajectory(h.input);
+    const auto& g = gl_planner->last_step();
+    const auto& c = cpu.last_step();
+    SCOPED_TRACE("iteration " + std::to_string(iteration));
+    EXPECT_FALSE(g.map.maps_on_host);
+    ASSERT_TRUE(gl_host_maps->last_step().map.maps_on_host);
+    // The same raster, bit for bit.
+    ASSERT_EQ(g.raster.shape(), c.raster.shape());
+    EXPECT_EQ(g.raster.storage(), c.raster.storage());
+    // The maps, where the GL planner that keeps them shows them.
+    const auto& kept = gl_host_maps->last_step().map;
+    auto max_diff = [](const Tensor& a, const Tensor& b) {
+      EXPECT_EQ(a.shape(), b.shape());
+      float d = 0.0f;
+      for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) d = std::max(d, std::abs(a.storage()[i] - b.storage()[i]));
+      return d;
+    };
+    EXPECT_LE(max_diff(kept.non_drivable, c.map.non_drivable), 1e-4f);
+    EXPECT_LE(max_diff(kept.footprints, c.map.footprints), 1e-5f);
+    EXPECT_LE(max_diff(kept.overlap, c.map.overlap), 1e-4f);
+    EXPECT_EQ(g.map.non_drivable.shape(), c.map.non_drivable.shape());  // shaped, though not read back
+    // The same points chosen, the same solve, nearly the same plan.
+    EXPECT_EQ(g.map.collision.counts, c.map.collision.counts);
+    EXPECT_EQ(g.map.heatmap.counts, c.map.heatmap.counts);
+    EXPECT_EQ(g.result.status, c.result.status);
+    ASSERT_EQ(on_device.points().size(), on_cpu.points().size());
+    double worst = 0.0;
+    for (std::size_t k = 0; k < on_cpu.points().size(); ++k)
+      worst = std::max(worst, scene::distance(on_device.points()[k].rear_axle.point(), on_cpu.points()[k].rear_axle.point()));
+    EXPECT_LE(worst, 0.05);
+    // What crossed the bus. The planner that keeps its maps reads back O_nd, W and O^ at
+    // every map it builds, and the heatmap once, which it then sends up again for each
+    // selection; the other selects the heatmap where the network left it.
+    const std::uint64_t ups = t1.uploads - t0.uploads, kept_ups = t2.uploads - t1.uploads;
+    const std::uint64_t up_bytes = t1.upload_bytes - t0.upload_bytes, kept_up_bytes = t2.upload_bytes - t1.upload_bytes;
+    const std::uint64_t downloads = t1.downloads - t0.downloads, kept_downloads = t2.downloads - t1.downloads;
+    const std::uint64_t bytes = t1.download_bytes - t0.download_bytes, kept_bytes = t2.download_bytes - t1.download_bytes;
+    std::printf("[ GL step  ] iteration %d: uploads %llu (%llu bytes), downloads %llu (%llu bytes); maps kept on the host: "
+                "uploads %llu (%llu bytes), downloads %llu (%llu bytes)\n",
+                iteration, static_cast<unsigned long long>(ups), static_cast<unsigned long long>(up_bytes),
+                static_cast<unsigned long long>(downloads), static_cast<unsigned long long>(bytes), static_cast<unsigned long long>(kept_ups),
+                static_cast<unsigned long long>(kept_up_bytes), static_cast<unsigned long long>(kept_downloads),
+                static_cast<unsigned long long>(kept_bytes));
+    ASSERT_GT(kept_ups, ups);
+    const std::uint64_t builds = kept_ups - ups;
+    const std::uint64_t heatmap_bytes = 4ull * cpu.last_outputs().heatmap.size();
+    const std::uint64_t per_build = 4ull * (2 * map_floats + c.map.footprints.size());
+    EXPECT_EQ(kept_up_bytes - up_bytes, builds * heatmap_bytes);
+    EXPECT_EQ(kept_downloads - downloads, 3 * builds + 1);
+    EXPECT_EQ(kept_bytes - bytes, builds * per_build + heatmap_bytes);
+  }
 }
 
 }  // namespace
