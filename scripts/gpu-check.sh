@@ -3,7 +3,8 @@
 # equivalence tests on the hardware GPU through EGL device (the libtorch reference check
 # of the network included), the GL benchmarks (FP32 peak, conv2d layers resident on the
 # device, the whole network, GPU memory sampled while it runs), `hoplan infer --profile`
-# and `hoplan info`, all written under $OUT (or ./gpu-check-out). PyTorch CUDA is not on
+# and `hoplan info`, the planner step in closed loop on the GPU against the CPU (each stage's
+# median) with one GL step's buffer transfers, all written under $OUT (or ./gpu-check-out). PyTorch CUDA is not on
 # those machines (no network to fetch it): its row stays to be measured elsewhere.
 #
 #   scripts/gpu-check.sh            # on the GPU machine, from the repository root
@@ -56,3 +57,23 @@ echo "GPU memory used during the network benchmark: max $(sort -n "$out/gpu_memo
 build/release/hoplan infer --model hoplan-r50 --random-weights 1 --backend gl --gl-device gpu --profile --repeat 5 --out "$out/infer" \
   > "$out/infer_profile.txt" 2>&1
 grep -E "forward|kind|convolution|total" "$out/infer_profile.txt"
+# The planner step on the GPU against the CPU: the shipped model in closed loop on
+# nuplan-mini (CLS-NR, one worker), each stage's median time per step from the run files;
+# then one GL step's transfers against the CPU step (the planner test's own lines).
+for b in gl cpu; do
+  build/release/hoplan simulate --planner hoplan --backend "$b" --scenarios tests/fixtures/nuplan-mini --out "$out/mini-$b" \
+    --challenge cls-nr --workers 1 > "$out/mini-$b.txt" 2>&1
+  python3 - "$out/mini-$b" "$b" <<'PY'
+import glob, json, statistics, sys
+runs = [json.load(open(f)) for f in glob.glob(sys.argv[1] + "/scenarios/*/*/*.json")]
+per = {}
+for r in runs:
+    for s in r.get("planner_stages_s", []):
+        per.setdefault(s["stage"], []).extend(s["seconds"])
+steps = [sum(v) for v in zip(*per.values())] if per else []
+print(sys.argv[2] + ": " + ", ".join(f"{k} {1e3 * statistics.median(v):.2f} ms" for k, v in per.items())
+      + (f"; step median {1e3 * statistics.median(steps):.2f} ms over {len(steps)} steps" if steps else ""))
+PY
+done
+build/release/tests/test_hoplan_planner --gtest_filter='*OnGl*' > "$out/planner_gl_step.log" 2>&1
+grep -E "GL step|OK|FAILED" "$out/planner_gl_step.log"
