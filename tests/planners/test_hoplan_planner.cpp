@@ -351,7 +351,16 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
     EXPECT_LE(max_diff(kept.footprints, c.map.footprints), 1e-5f);
     EXPECT_LE(max_diff(kept.overlap, c.map.overlap), 1e-4f);
     EXPECT_EQ(g.map.non_drivable.shape(), c.map.non_drivable.shape());  // shaped, though not read back
-    // The same points chosen, the same solve, nearly the same plan.
+    // Read back or left on the device, the same GL maps give the same points, to the bit.
+    auto same_points = [](const kernels::PointSelection& a, const kernels::PointSelection& b) {
+      if (a.counts != b.counts || a.points.size() != b.points.size()) return false;
+      for (std::size_t i = 0; i < a.points.size(); ++i)
+        if (a.points[i].pixel != b.points[i].pixel || a.points[i].weight != b.points[i].weight) return false;
+      return true;
+    };
+    EXPECT_TRUE(same_points(g.map.collision, kept.collision));
+    EXPECT_TRUE(same_points(g.map.heatmap, kept.heatmap));
+    // The same points chosen as on the CPU, the same solve, nearly the same plan.
     EXPECT_EQ(g.map.collision.counts, c.map.collision.counts);
     EXPECT_EQ(g.map.heatmap.counts, c.map.heatmap.counts);
     EXPECT_EQ(g.result.status, c.result.status);
