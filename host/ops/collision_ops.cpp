@@ -184,9 +184,8 @@ void CollisionOps::select_top(const Tensor& map, const kernels::GridSpec& grid, 
     kernels::select_top_cpu(map.view(), grid, count, probe);  // throws the message
   }
   kernels::check_finite_map(map.view(), "heatmap");
-  quantized_.assign(static_cast<std::size_t>(map.shape()[1]), {0, 0});
   a_.assign(map.data(), map.size() * 4);
-  gl_select(a_, grid, quantized_, 1, 0.0f, count, out);
+  select_top(a_, map.shape(), grid, count, out);
 }
 
 void CollisionOps::select_top(const gl::Buffer& map, const Shape& shape, const kernels::GridSpec& grid, int count,

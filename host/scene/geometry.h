@@ -47,10 +47,13 @@ inline double norm(Point a) { return std::sqrt(a.x * a.x + a.y * a.y); }
 inline double distance(Point a, Point b) { return norm(a - b); }
 
 // Frame changes: `frame` is a pose in the outer frame; local x forward, y left.
-inline Point to_local(const Pose& frame, Point p) {
-  const double c = std::cos(frame.heading), s = std::sin(frame.heading);
+// `facing` = (cos, sin) of frame.heading, for callers that keep it per pose.
+inline Point to_local(const Pose& frame, Point facing, Point p) {
   const double dx = p.x - frame.x, dy = p.y - frame.y;
-  return {c * dx + s * dy, -s * dx + c * dy};
+  return {facing.x * dx + facing.y * dy, -facing.y * dx + facing.x * dy};
+}
+inline Point to_local(const Pose& frame, Point p) {
+  return to_local(frame, {std::cos(frame.heading), std::sin(frame.heading)}, p);
 }
 inline Point to_global(const Pose& frame, Point p) {
   const double c = std::cos(frame.heading), s = std::sin(frame.heading);

@@ -78,18 +78,18 @@ Point pedestrian_at(const PedestrianSpec& p, double t) {
 // Lateral extent [lo, hi] of a box relative to a path near arc s.
 struct Extent {
   double arc0 = INFINITY, arc1 = -INFINITY, lo = INFINITY, hi = -INFINITY, dist = INFINITY;
-  double last_distance = INFINITY;  // the last corner's, while they are projected
 };
 Extent extent_on(const Path& p, const std::array<Point, 4>& box, double s_hint) {
   Extent e;
+  double previous = INFINITY;  // the previous corner's distance
   for (size_t k = 0; k < box.size(); ++k) {
     const Point c = box[k];
     // The previous corner's nearest point lies in the same window, so this corner's
     // nearest is no farther than that point (triangle inequality): a bound that only
     // shortens the search, never changes its answer.
-    const double within = k == 0 ? INFINITY : e.last_distance + scene::distance(c, box[k - 1]);
+    const double within = k == 0 ? INFINITY : previous + scene::distance(c, box[k - 1]);
     const auto pr = p.project_near(c, s_hint, 10.0, 90.0, within);
-    e.last_distance = pr.distance;
+    previous = pr.distance;
     e.arc0 = std::min(e.arc0, pr.arc), e.arc1 = std::max(e.arc1, pr.arc);
     e.lo = std::min(e.lo, pr.lateral), e.hi = std::max(e.hi, pr.lateral);
     e.dist = std::min(e.dist, pr.distance);
@@ -370,12 +370,8 @@ class Stepper {
   std::vector<double> accel_;
   std::vector<Pose> pose_;
   std::vector<Point> facing_;  // (cos, sin) of each pose's heading, for the pairwise culls
-  // scene::to_local(pose_[i], p) from the cached (cos, sin): the same bits, no sincos.
-  Point local(size_t i, Point p) const {
-    const Point f = facing_[i];
-    const double dx = p.x - pose_[i].x, dy = p.y - pose_[i].y;
-    return {f.x * dx + f.y * dy, -f.y * dx + f.x * dy};
-  }
+  // p in driver i's frame, from the cached (cos, sin).
+  Point local(size_t i, Point p) const { return scene::to_local(pose_[i], facing_[i], p); }
   std::vector<Point> centre_;
   std::vector<std::array<Point, 4>> box_;
   std::vector<Approach> approach_;
@@ -774,18 +770,16 @@ std::optional<double> Stepper::crossing_gap(size_t i, size_t j, double my_lat) c
   const Point gap_xy = centre_[j] - pose_[i].point();
   if (std::abs(gap_xy.x) > 40.0 || std::abs(gap_xy.y) > 40.0) return std::nullopt;
   // Its centre in i's frame, and the heading difference, from the cached (cos, sin).
-  const Point f = facing_[i];
-  const Point rel{f.x * gap_xy.x + f.y * gap_xy.y, -f.y * gap_xy.x + f.x * gap_xy.y};
+  const Point rel = local(i, centre_[j]);
   const double reach = 0.5 * o.length + d.front;
   if (rel.x < -reach || rel.x > 25.0 + reach || std::abs(rel.y) > 0.5 * rel.x + reach + 3.0) return std::nullopt;
-  if (scene::dot(f, facing_[j]) > std::cos(0.5)) return std::nullopt;  // within 0.5 rad: a leader (for_each_leader) or alongside
+  if (scene::dot(facing_[i], facing_[j]) > std::cos(0.5)) return std::nullopt;  // within 0.5 rad: a leader (for_each_leader) or alongside
   const double half = 0.5 * d.width + 0.3, fs = d.s + d.front;
   // Wholly to one side of the corridor, however much the path bends within 45 m: not across it.
   const double bend = std::sin(std::min(d.segs[d.seg].turn_within(d.s, 45.0), 1.5));
   int left = 0, right = 0;
   for (const Point& q : box_[j]) {
-    const Point g = q - pose_[i].point();
-    const double x = f.x * g.x + f.y * g.y, y = -f.y * g.x + f.x * g.y;
+    const auto [x, y] = local(i, q);
     const double bound = half + std::abs(my_lat) + 1.5 + std::max(x, 0.0) * bend;
     left += y > bound, right += y < -bound;
   }

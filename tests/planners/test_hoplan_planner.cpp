@@ -322,7 +322,6 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
   HoplanPlanner cpu(base);
   const auto& s = mini().scenarios.front();
   for (HoplanPlanner* p : {gl_planner.get(), gl_host_maps.get(), &cpu}) p->initialize({s.route_roadblock_ids, s.mission_goal, &mini().map});
-  const int map_floats = 16 * kCollisionGrid.rows * kCollisionGrid.cols;
   for (int iteration : {20, 21}) {
     const LogHistory h(s, iteration);
     const gl::TransferCounts t0 = gl::transfer_counts();
@@ -385,7 +384,7 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
     ASSERT_GT(kept_ups, ups);
     const std::uint64_t builds = kept_ups - ups;
     const std::uint64_t heatmap_bytes = 4ull * cpu.last_outputs().heatmap.size();
-    const std::uint64_t per_build = 4ull * (2 * map_floats + c.map.footprints.size());
+    const std::uint64_t per_build = 4ull * (c.map.non_drivable.size() + c.map.footprints.size() + c.map.overlap.size());
     EXPECT_EQ(kept_up_bytes - up_bytes, builds * heatmap_bytes);
     EXPECT_EQ(kept_downloads - downloads, 3 * builds + 1);
     EXPECT_EQ(kept_bytes - bytes, builds * per_build + heatmap_bytes);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <random>
 
@@ -29,11 +30,16 @@ std::vector<MapId> route_through_turns(const synth::Town& town, const Map& map, 
   return route;
 }
 
-TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
-  const synth::Town town = synth::make_town(5);
+// That route's path in town `town_seed` (a Path keeps no reference to its map).
+Path path_through_turns(std::uint64_t town_seed, std::mt19937_64& rng) {
+  const synth::Town town = synth::make_town(town_seed);
   const Map map(town.map);
+  return Path(map, route_through_turns(town, map, rng));
+}
+
+TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
   std::mt19937_64 rng(3);
-  const Path path(map, route_through_turns(town, map, rng));
+  const Path path = path_through_turns(5, rng);
   ASSERT_GT(path.length(), 300.0);
   std::uniform_real_distribution<double> arc(0.0, path.length()), side(-30.0, 30.0), window(0.0, 120.0);
   for (int i = 0; i < 400; ++i) {
@@ -53,10 +59,8 @@ TEST(Path, ProjectNearEqualsTheExhaustiveMinimumOverItsWindow) {
 TEST(Path, ProjectNearWithinFindsTheSameNearestOrSaysItIsFarther) {
   // The bound only lets the search stop early: within it, the same projection bit for bit;
   // beyond it, an answer the caller rejects (its distance over the bound).
-  const synth::Town town = synth::make_town(6);
-  const Map map(town.map);
   std::mt19937_64 rng(9);
-  const Path path(map, route_through_turns(town, map, rng));
+  const Path path = path_through_turns(6, rng);
   ASSERT_GT(path.length(), 300.0);
   std::uniform_real_distribution<double> arc(0.0, path.length()), side(-15.0, 15.0), off(-40.0, 40.0), window(0.0, 90.0),
       bound(0.2, 12.0);
@@ -118,10 +122,8 @@ TEST(Path, APoseLiesOnTheSegmentItsArcFallsIn) {
   // segment() guesses the knot from the mean spacing and walks to it: wherever the knots
   // are unevenly spaced (joins, connectors), pose(s) must still be s along the path, which
   // a wrong segment (t clamped to one of its ends) would not be.
-  const synth::Town town = synth::make_town(7);
-  const Map map(town.map);
   std::mt19937_64 rng(11);
-  const Path path(map, route_through_turns(town, map, rng));
+  const Path path = path_through_turns(7, rng);
   ASSERT_GT(path.length(), 100.0);
   std::uniform_real_distribution<double> arc(0.0, path.length());
   for (int i = 0; i < 2000; ++i) {
