@@ -5,7 +5,8 @@
 # under models/ablation/<run>/ so that the next machine resumes it.
 #   scripts/ablation.sh train RUN    build what is missing, then train (resumes)
 #   scripts/ablation.sh save RUN     copy the run's checkpoint, model and curves into
-#                                    models/ablation/r18-small-RUN/ (w5: models/retrain/) to commit
+#                                    models/ablation/r18-small-RUN/ (w5: models/retrain/) to commit;
+#                                    a finished run's checkpoint is then deleted there, not committed
 #     RUN: base | perturbation (the world of 2026-12-17's training set), w5 (the shipped
 #     recipe on today's world: the shipped model since 2026-12-24), base-w5 | perturbation-w5
 #     (Table 1's two extra trainings on today's world)
@@ -15,18 +16,21 @@
 #     same four with -w5 on today's judge10 (w5-judge10) with today's models
 # HOPLAN_ABLATION_DATA (default /work/data) holds the suites, the caches and the run
 # directories; a resume must see the cache at the same path as the run that started it.
+# HOPLAN_BIN (default build/release) is where hoplan and hoplan-train are taken from: a
+# copy of them keeps a long run on one binary while the tree is rebuilt.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 usage="usage: scripts/ablation.sh train|save base|perturbation|w5|base-w5|perturbation-w5, or judge base|perturbation|heatmap|post-solver[-w5]"
 action=${1:?$usage}
 run=${2:?$usage}
 data=${HOPLAN_ABLATION_DATA:-/work/data}
+bin=${HOPLAN_BIN:-build/release}
 
 if [ "$action" = judge ]; then
   # Table 1 (docs/results.md): each row on judge10, towns 9201-9204 (never trained or tuned on).
   # The world of 2026-12-17's judge10 is written by that commit's binary (e800b88 or
   # before); today's, w5-judge10, by today's.
-  [ -x build/release/hoplan ] || { cmake --preset release && cmake --build --preset release -j2; }
+  [ -x "$bin/hoplan" ] || { cmake --preset release && cmake --build --preset release -j2; }
   suite=$data/judge10
   world=${run%-w5}
   previous=models/previous/hoplan-r18-small-20261217.safetensors
@@ -38,7 +42,7 @@ if [ "$action" = judge ]; then
     shipped=(--weights "$previous")
   fi
   if [ ! -d "$suite" ]; then
-    build/release/hoplan synth --types all --per-type 10 --seed 88 --town-seed 9201 --towns 4 --layout towns \
+    "$bin/hoplan" synth --types all --per-type 10 --seed 88 --town-seed 9201 --towns 4 --layout towns \
       --out "$suite" --threads 2
   fi
   paper=(--planner-option tracked_occupancy=0 --planner-option object_check=0 --planner-option follow_leads=0
@@ -56,7 +60,7 @@ if [ "$action" = judge ]; then
     *) echo "ablation.sh: unknown row '$run' (base, perturbation, heatmap, post-solver, each also with -w5)" >&2; exit 2 ;;
   esac
   # simulate resumes a run directory, so an interrupted row picks up where it stopped.
-  exec build/release/hoplan simulate --planner hoplan --model hoplan-r18-small "${opts[@]}" --scenarios "$suite" \
+  exec "$bin/hoplan" simulate --planner hoplan --model hoplan-r18-small "${opts[@]}" --scenarios "$suite" \
     --out "$data/table1-$run" --challenge all --workers 2
 fi
 # The training set of Table 1's runs is the world of 2026-12-17 (rebuild it with that
@@ -87,14 +91,19 @@ if [ "$action" = save ]; then
 fi
 [ "$action" = train ] || { echo "ablation.sh: unknown action '$action' (train, save)" >&2; exit 2; }
 
-[ -x build/release/hoplan-train ] || { cmake --preset release && cmake --build --preset release -j2; }
+[ -x "$bin/hoplan-train" ] || { cmake --preset release && cmake --build --preset release -j2; }
 mkdir -p "$data/runs"
 if [ ! -d "$data/$train_set" ]; then
-  build/release/hoplan synth --types all --per-type 40 --seed 1 --town-seed 100 --towns 20 --layout towns \
+  "$bin/hoplan" synth --types all --per-type 40 --seed 1 --town-seed 100 --towns 20 --layout towns \
     --out "$data/$train_set" --threads 2
 fi
 if [ ! -f "$data/$train_set.cache" ]; then
-  build/release/hoplan cache "$data/$train_set" --out "$data/$train_set.cache" --every 5 --split val=0.1 --seed 1 --threads 2
+  "$bin/hoplan" cache "$data/$train_set" --out "$data/$train_set.cache" --every 5 --split val=0.1 --seed 1 --threads 2
+fi
+if [ ! -f "$dir/checkpoint.pt" ] && [ ! -f "$keep/checkpoint.pt" ] && [ -f "$keep/model.safetensors" ]; then
+  # A finished run keeps its model and curves, not its checkpoint (the repository's size).
+  echo "ablation.sh: $run is finished ($keep/model.safetensors); delete that model to train it again" >&2
+  exit 1
 fi
 resume=()
 if [ -f "$dir/checkpoint.pt" ]; then
@@ -106,5 +115,5 @@ elif [ -f "$keep/checkpoint.pt" ]; then
   done
   resume=(--resume)
 fi
-exec build/release/hoplan-train "$data/$train_set.cache" --out "$dir" --preset hoplan-r18-small --epochs 4 --batch 32 --seed 1 \
+exec "$bin/hoplan-train" "$data/$train_set.cache" --out "$dir" --preset hoplan-r18-small --epochs 4 --batch 32 --seed 1 \
   "${flags[@]}" --threads 2 --workers 2 --checkpoint-minutes 8 --val-frames 512 "${resume[@]}"
