@@ -59,6 +59,7 @@ hoplan_embed_shaders(hoplan_shaders
 add_library(hoplan_kernels STATIC
   kernels/raster.cpp kernels/detail/raster_prepare.cpp
   kernels/merge_occupancy.cpp
+  kernels/place_occupancy.cpp
   kernels/footprint.cpp
   kernels/group_conv.cpp
   kernels/select_points.cpp
@@ -121,7 +122,7 @@ hoplan_library(hoplan_synth SOURCES host/synth/town.cpp host/synth/world.cpp hos
 hoplan_library(hoplan_train_cache SOURCES host/train/cache.cpp DEPS hoplan_features hoplan_nuplan ZLIB::ZLIB)
 hoplan_library(hoplan_planners SOURCES host/planners/log_replay.cpp host/planners/idm_planner.cpp host/planners/pdm_closed.cpp
   host/planners/hoplan_planner.cpp host/planners/speed_choice.cpp host/planners/lane_change_gap.cpp host/planners/nn_copy.cpp host/planners/registry.cpp
-  DEPS hoplan_collision hoplan_drive hoplan_features hoplan_nn hoplan_ops hoplan_pictures hoplan_scene hoplan_sim hoplan_solver
+  DEPS hoplan_collision hoplan_drive hoplan_features hoplan_metrics hoplan_nn hoplan_ops hoplan_pictures hoplan_scene hoplan_sim hoplan_solver
   hoplan_train_cache)
 hoplan_library(hoplan_eval SOURCES host/eval/runner.cpp host/eval/synthetic_problems.cpp
   DEPS hoplan_collision hoplan_io hoplan_metrics hoplan_nuplan hoplan_planners hoplan_sim)

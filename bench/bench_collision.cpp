@@ -14,6 +14,7 @@
 #include "host/scene/vehicle.h"
 #include "kernels/group_conv.h"
 #include "kernels/merge_occupancy.h"
+#include "kernels/place_occupancy.h"
 #include "kernels/select_points.h"
 #include "tests/support/collision_random.h"
 
@@ -147,6 +148,43 @@ void BM_merge_cpu(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_merge_cpu)->Unit(benchmark::kMicrosecond);
+
+// The agent term on the planner's grid: the network's 16 x 224 x 224 occupancy placed
+// 128 rows down on the 280 x 224 collision grid and max-combined with the tracked boxes.
+void BM_place_occupancy_cpu(benchmark::State& state) {
+  const Inputs& in = inputs();
+  const Tensor tracked({1, kSteps, 280, kSide}, 0.25f);
+  const kernels::ConstTensorViewF tv = tracked.view();
+  Tensor out(tracked.shape());
+  for (auto _ : state) {
+    kernels::place_occupancy_cpu(in.occupancy.view(), {128, 0}, 0.0f, &tv, out.view());
+    benchmark::DoNotOptimize(out.data());
+  }
+}
+BENCHMARK(BM_place_occupancy_cpu)->Unit(benchmark::kMicrosecond);
+
+void BM_place_occupancy_gl_kernel(benchmark::State& state) {
+  auto rt = gl_runtime(state);
+  if (!rt) return;
+  const Inputs& in = inputs();
+  ops::CollisionOps op(ops::ComputeDevice::on(rt));
+  const Shape agent{1, kSteps, 280, kSide};
+  gl::Buffer occupancy;
+  occupancy.assign(in.occupancy.data(), in.occupancy.size() * 4);
+  op.resident().tracked.reserve(shape_count(agent) * 4);
+  op.resident().tracked.fill_zero();
+  op.place_resident(occupancy, in.occupancy.shape(), {128, 0}, 0.0f, true, agent);
+  rt->finish();
+  gl::GpuTimer timer;
+  for (auto _ : state) {
+    timer.start();
+    op.place_resident(occupancy, in.occupancy.shape(), {128, 0}, 0.0f, true, agent);
+    timer.stop();
+    state.SetIterationTime(timer.elapsed_ns() * 1e-9);
+  }
+  state.SetLabel(rt->info().renderer);
+}
+BENCHMARK(BM_place_occupancy_gl_kernel)->UseManualTime()->Iterations(3)->Unit(benchmark::kMillisecond);
 
 void BM_select_cpu(benchmark::State& state) {
   const Inputs& in = inputs();

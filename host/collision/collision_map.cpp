@@ -12,34 +12,60 @@ CollisionMapConfig::CollisionMapConfig() {
   footprint = {v.front_length, v.rear_length, v.width, grid.resolution, 0, kernels::Coverage::AntiAlias4};
 }
 
-void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
-                     Tensor& out, kernels::Coverage coverage) {
-  kernels::RasterScene one = scene;
+namespace {
+
+// The plane's primitives all on channel 0, in a scene kept between calls.
+const kernels::RasterScene& on_one_channel(const kernels::RasterScene& scene) {
+  thread_local kernels::RasterScene one;
+  one = scene;
   for (auto& p : one.polygons) p.channel = 0;
   for (auto& l : one.polylines) l.channel = 0;
   for (auto& b : one.boxes) b.channel = 0;
-  raster.run(one, grid, 1, coverage, out);
+  return one;
 }
 
-void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, const Tensor& agent,
-                         const Tensor& static_occupancy, const Tensor& drivable, const Tensor& heatmap,
-                         const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps,
-                         const gl::Buffer* heatmap_on_device) {
-  // The inputs of 3 and 5: tau^'s headings and positions.
+void fill_tau_inputs(const std::vector<solver::State>& tau, CollisionMap& out) {
   out.headings.clear();
   out.anchors.clear();
   for (const auto& s : tau) {
     out.headings.push_back(s.heading);
     out.anchors.push_back({s.x, s.y});
   }
+}
+
+}  // namespace
+
+void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
+                     Tensor& out, kernels::Coverage coverage) {
+  raster.run(on_one_channel(scene), grid, 1, coverage, out);
+}
+
+void rasterize_plane_on_device(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid, gl::Buffer& out,
+                               kernels::Coverage coverage) {
+  raster.run_on_device(on_one_channel(scene), grid, 1, coverage, out);
+}
+
+void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, const Tensor& agent,
+                         const Tensor& static_occupancy, const Tensor& drivable, const Tensor& heatmap,
+                         const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps) {
+  // The inputs of 3 and 5: tau^'s headings and positions.
+  fill_tau_inputs(tau, out);
   // 2. merge, 3. footprints at the predicted headings, 4. group convolution, 5. the
   // collision points nearest tau^ (one chain: on a GPU it stays there)
   ops.collision_chain(agent, static_occupancy, drivable, out.headings, c.footprint, c.grid, out.anchors, c.collision_threshold,
                       c.collision_points, read_maps, {out.non_drivable, out.footprints, out.overlap}, out.collision);
   out.maps_on_host = read_maps || !ops.device().uses_gl();
   // 5. the heatmap's peak points
-  if (heatmap_on_device) ops.select_top(*heatmap_on_device, heatmap.shape(), c.heatmap_grid, c.heatmap_points, out.heatmap);
-  else ops.select_top(heatmap, c.heatmap_grid, c.heatmap_points, out.heatmap);
+  ops.select_top(heatmap, c.heatmap_grid, c.heatmap_points, out.heatmap);
+}
+
+void build_collision_map_resident(ops::CollisionOps& ops, const CollisionMapConfig& c, const Shape& agent_shape, const gl::Buffer& heatmap,
+                                  const Shape& heatmap_shape, const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps) {
+  fill_tau_inputs(tau, out);
+  ops.collision_chain_resident(agent_shape, out.headings, c.footprint, c.grid, out.anchors, c.collision_threshold, c.collision_points,
+                               read_maps, {out.non_drivable, out.footprints, out.overlap}, out.collision);
+  out.maps_on_host = read_maps;
+  ops.select_top(heatmap, heatmap_shape, c.heatmap_grid, c.heatmap_points, out.heatmap);
 }
 
 std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s, const kernels::GridSpec& grid) {

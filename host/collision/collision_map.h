@@ -46,18 +46,25 @@ struct CollisionMap {
 
 // Steps 2-5 from rasters already made. tau: the T predicted poses (x, y, heading) in the
 // grid's frame; agent [1, T, H, W], static and drivable [1, 1, H, W], heatmap [1, T, ...].
-// On a GL device steps 2-5 stay on the GPU and only the points come back, with the maps
-// too where read_maps says so (on the CPU they are always there); heatmap_on_device, where
-// given (GL), is the heatmap where the network left it, and `heatmap` then only its shape.
+// On a GL device they go up, steps 2-5 stay on the GPU and only the points come back, with
+// the maps too where read_maps says so (on the CPU they are always there).
 void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& config, const Tensor& agent,
                          const Tensor& static_occupancy, const Tensor& drivable, const Tensor& heatmap,
-                         const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps = true,
-                         const gl::Buffer* heatmap_on_device = nullptr);
+                         const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps = true);
+// GL only: the same from what the ops before left on the device: the agent term [agent_shape]
+// and the static and drivable planes in ops.resident(), the heatmap [heatmap_shape] where the
+// network left it. Nothing goes up but the footprints' primitives and the anchors.
+void build_collision_map_resident(ops::CollisionOps& ops, const CollisionMapConfig& config, const Shape& agent_shape,
+                                  const gl::Buffer& heatmap, const Shape& heatmap_shape, const std::vector<solver::State>& tau,
+                                  CollisionMap& out, bool read_maps);
 
 // Step 1: drivable-area polygons and static objects (boxes, polygons) as [1, 1, H, W] maps.
 // Anti-aliased by default; Hard (pixel centres) leaves no seam between polygons that share an edge.
 void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
                      Tensor& out, kernels::Coverage coverage = kernels::Coverage::AntiAlias2);
+// GL only: the same plane drawn into a device buffer, left there (ops.resident()'s planes).
+void rasterize_plane_on_device(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
+                               gl::Buffer& out, kernels::Coverage coverage = kernels::Coverage::AntiAlias2);
 
 // The selections as the solver's per-step point lists: weight = the map's value x the
 // pixel's area (m^2) of `grid`, so the solver's sum of normalised Gaussians is the map

@@ -172,4 +172,12 @@ void FeatureBuilder::build(const scene::Map& map, const FeatureInput& in, Tensor
   std::fill_n(out.data() + kChannelSpeed * plane, plane, v);
 }
 
+void FeatureBuilder::build_on_device(const scene::Map& map, const FeatureInput& in, gl::GpuTensor& out) {
+  build_raster_scene(map, in, grid_, scene_, &scratch_);
+  out.allocate({1, kRasterChannels, grid_.rows, grid_.cols}, gl::DType::F32);
+  op_.run_on_device(scene_, grid_, kRasterChannels, coverage_, out.buffer);
+  const std::size_t plane = static_cast<std::size_t>(grid_.rows) * static_cast<std::size_t>(grid_.cols) * sizeof(float);
+  out.buffer.fill_float(speed_value(in), kChannelSpeed * plane, plane);
+}
+
 }  // namespace hoplan::features

@@ -95,6 +95,9 @@ class FeatureBuilder {
                           kernels::Coverage coverage = kernels::Coverage::Hard)
       : op_(std::move(device)), grid_(grid), coverage_(coverage) {}
   void build(const scene::Map& map, const FeatureInput& in, Tensor& out);
+  // GL only: the same raster into out, on the device (out is allocated [1, 6, rows, cols]):
+  // only the primitives go up, and the speed plane is set there.
+  void build_on_device(const scene::Map& map, const FeatureInput& in, gl::GpuTensor& out);
   const kernels::RasterScene& last_scene() const { return scene_; }
 
  private:

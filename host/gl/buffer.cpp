@@ -80,6 +80,22 @@ void Buffer::fill_zero() {
   check_error("glClearBufferSubData");
 }
 
+void Buffer::fill_zero(std::size_t offset, std::size_t bytes) { fill_float(0.0f, offset, bytes); }
+
+void Buffer::fill_float(float value, std::size_t offset, std::size_t bytes) {
+  if (bytes == 0) return;
+  if (offset % 4 != 0 || bytes % 4 != 0 || offset + bytes > bytes_)
+    throw std::out_of_range("Buffer::fill: " + std::to_string(bytes) + " bytes at " + std::to_string(offset) + " in a buffer of " +
+                            std::to_string(bytes_));
+  Api& gl = api();
+  // Buffer updates wait on the shader writes before the barrier (glMemoryBarrier).
+  gl.MemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  gl.ClearBufferSubData(GL_SHADER_STORAGE_BUFFER, GL_R32F, static_cast<GLintptr>(offset), static_cast<GLsizeiptr>(bytes), GL_RED, GL_FLOAT,
+                        &value);
+  check_error("glClearBufferSubData");
+}
+
 void Buffer::bind(GLuint binding, std::int64_t max_ssbo_size) const {
   if (static_cast<std::int64_t>(bytes_) > max_ssbo_size) {
     throw std::runtime_error("buffer of " + std::to_string(bytes_) +

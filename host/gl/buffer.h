@@ -38,6 +38,10 @@ class Buffer {
   // Reads back after the barrier that makes shader writes visible to glGetBufferSubData.
   void download(void* data, std::size_t bytes, std::size_t offset = 0) const;
   void fill_zero();
+  // Sets `bytes` from `offset` (multiples of 4) on the device: to zero, or to a float value
+  // repeated. Ordered after earlier shader writes; nothing crosses the bus.
+  void fill_zero(std::size_t offset, std::size_t bytes);
+  void fill_float(float value, std::size_t offset, std::size_t bytes);
   // Binds to an SSBO binding point; throws if larger than GL_MAX_SHADER_STORAGE_BLOCK_SIZE.
   void bind(GLuint binding, std::int64_t max_ssbo_size) const;
 

@@ -183,16 +183,59 @@ std::array<Point, 4> moved(const std::array<Point, 4>& b, Point d) {
   return {b[0] + d, b[1] + d, b[2] + d, b[3] + d};
 }
 
+}  // namespace
+
+double frame_time_to_collision(const scene::Pose& ego, double speed, std::span<const scene::TrackedObject> objects, bool wide,
+                               const std::function<bool(const scene::TrackedObject&)>& skip, const scene::TrackedObject** hit) {
+  static const std::vector<double> steps = [] {
+    std::vector<double> s;
+    for (int i = 1; i * 0.1 < 3.0 - 1e-9; ++i) s.push_back(0.1 * i);
+    return s;
+  }();
+  if (speed <= 0.005) return kInf;
+  const Point dir{std::cos(ego.heading), std::sin(ego.heading)};
+  const auto ebox = scene::footprint(ego);
+  // Swept boxes over 3 s.
+  const Point ec = scene::center_of(ego);
+  const auto ego_swept = scene::box_corners({ec.x + dir.x * speed * 1.5, ec.y + dir.y * speed * 1.5, ego.heading},
+                                            scene::kPacifica.length() + speed * 3.0, scene::kPacifica.width);
+  struct Track {
+    std::array<Point, 4> box;
+    Point velocity;
+    const scene::TrackedObject* object;
+  };
+  thread_local std::vector<Track> tracks;
+  tracks.clear();
+  for (const auto& o : objects) {
+    if (skip && skip(o)) continue;
+    const double a = angle_to(ego, o.center.point());
+    const bool keep = a < 30.0 * M_PI / 180.0 || (a <= 150.0 * M_PI / 180.0 && wide);
+    if (!keep) continue;
+    const double v = scene::is_agent(o.type) ? o.speed() : 0.0;
+    const Point od{std::cos(o.center.heading), std::sin(o.center.heading)};
+    const auto swept = scene::box_corners({o.center.x + od.x * v * 1.5, o.center.y + od.y * v * 1.5, o.center.heading},
+                                          o.length + v * 3.0, o.width);
+    if (!scene::boxes_overlap(ego_swept, swept)) continue;
+    tracks.push_back({o.corners(), v * od, &o});
+  }
+  for (double t : steps) {
+    const auto eb = moved(ebox, t * speed * dir);
+    for (const auto& tr : tracks)
+      if (scene::boxes_overlap(eb, moved(tr.box, t * tr.velocity))) {
+        if (hit) *hit = tr.object;
+        return t;
+      }
+  }
+  return kInf;
+}
+
+namespace {
+
 std::vector<double> time_to_collision(const scene::Map& map, const Frames& f, const Collisions& col,
                                       const std::set<std::int64_t>& in_common) {
   std::vector<double> ttc(f.ego.size(), kInf);
   std::map<std::string, int> collided_at;
   for (const auto& [k, track] : col.all) collided_at.emplace(track, k);
-  const std::vector<double> steps = [] {
-    std::vector<double> s;
-    for (int i = 1; i * 0.1 < 3.0 - 1e-9; ++i) s.push_back(0.1 * i);
-    return s;
-  }();
   for (size_t k = 0; k < f.ego.size(); ++k) {
     if (col.at_fault_frames.count(static_cast<int>(k))) {
       ttc[k] = 0.0;
@@ -203,44 +246,15 @@ std::vector<double> time_to_collision(const scene::Map& map, const Frames& f, co
     if (speed <= 0.005) continue;
     const bool in_intersection = map.in_layer(e.rear_axle.point(), scene::Layer::Intersection);
     const bool off_common = !in_common.count(f.t_us[k]);
-    const Point dir{std::cos(e.rear_axle.heading), std::sin(e.rear_axle.heading)};
-    const auto& ebox = f.corners[k];
-    // Swept boxes over 3 s.
-    const Point ec = f.centers[k];
-    const auto ego_swept = scene::box_corners({ec.x + dir.x * speed * 1.5, ec.y + dir.y * speed * 1.5, e.rear_axle.heading},
-                                              scene::kPacifica.length() + speed * 3.0, scene::kPacifica.width);
-    struct Track {
-      std::array<Point, 4> box;
-      Point velocity;
-      const std::string* token;
+    const auto collided_before = [&](const scene::TrackedObject& o) {
+      const auto it = collided_at.find(o.track_token);
+      return it != collided_at.end() && it->second <= static_cast<int>(k);
     };
-    std::vector<Track> tracks;
-    for (const auto& o : f.objects[k]) {
-      if (auto it = collided_at.find(o.track_token); it != collided_at.end() && it->second <= static_cast<int>(k)) continue;
-      const double a = angle_to(e.rear_axle, o.center.point());
-      const bool keep = a < 30.0 * M_PI / 180.0 || (a <= 150.0 * M_PI / 180.0 && (off_common || in_intersection));
-      if (!keep) continue;
-      const double v = scene::is_agent(o.type) ? o.speed() : 0.0;
-      const Point od{std::cos(o.center.heading), std::sin(o.center.heading)};
-      const auto swept = scene::box_corners({o.center.x + od.x * v * 1.5, o.center.y + od.y * v * 1.5, o.center.heading},
-                                            o.length + v * 3.0, o.width);
-      if (!scene::boxes_overlap(ego_swept, swept)) continue;
-      tracks.push_back({o.corners(), v * od, &o.track_token});
-    }
-    if (tracks.empty()) continue;
-    for (double t : steps) {
-      const auto eb = moved(ebox, t * speed * dir);
-      const Track* hit = nullptr;
-      for (const auto& tr : tracks)
-        if (!hit && scene::boxes_overlap(eb, moved(tr.box, t * tr.velocity))) hit = &tr;
-      if (hit) {
-        ttc[k] = t;
-        if (t <= kMinTtcS && std::getenv("HOPLAN_DEBUG_COLLISIONS"))
-          std::fprintf(stderr, "ttc frame %zu track %s t %.1f s ego_speed %.3f track_speed %.3f\n", k, hit->token->c_str(), t, speed,
-                       std::hypot(hit->velocity.x, hit->velocity.y));
-        break;
-      }
-    }
+    const scene::TrackedObject* hit = nullptr;
+    ttc[k] = frame_time_to_collision(e.rear_axle, speed, f.objects[k], off_common || in_intersection, collided_before, &hit);
+    if (hit && ttc[k] <= kMinTtcS && std::getenv("HOPLAN_DEBUG_COLLISIONS"))
+      std::fprintf(stderr, "ttc frame %zu track %s t %.1f s ego_speed %.3f track_speed %.3f\n", k, hit->track_token.c_str(), ttc[k], speed,
+                   scene::is_agent(hit->type) ? hit->speed() : 0.0);
   }
   return ttc;
 }

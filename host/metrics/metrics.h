@@ -2,9 +2,11 @@
 // nuPlan's scenario metrics (docs/simulation.md, Metrics), computed from a simulation history, the
 // scenario (the expert) and the map, with the devkit's thresholds and mechanics, and
 // aggregated into the scenario score as the weighted-average aggregator does.
+#include <functional>
 #include <limits>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,17 @@ struct ScenarioMetrics {
   std::map<std::string, std::vector<double>> series;
   const MetricResult& metric(const std::string& name) const;
 };
+
+// nuPlan's time to collision of one frame (time_to_collision_within_bound's): the ego's box
+// (rear axle `ego`) moving at `speed` along its heading and each object's box at its
+// constant velocity (agents; other objects stand), stepped 0.1 s up to 3 s: the first time
+// they meet. Only objects ahead of the ego (within 30 degrees of its heading) count, or with
+// `wide` (the ego in an intersection or off the route's lanes) those within 150 degrees;
+// `skip` drops more (the metric: tracks already collided with). Infinity when nothing
+// meets it or the ego stands (speed <= 0.005 m/s); `hit`, if given, is set to what it meets.
+double frame_time_to_collision(const scene::Pose& ego, double speed, std::span<const scene::TrackedObject> objects, bool wide,
+                               const std::function<bool(const scene::TrackedObject&)>& skip = {},
+                               const scene::TrackedObject** hit = nullptr);
 
 ScenarioMetrics closed_loop_metrics(const scene::Scenario& s, const scene::Map& map, const sim::SimulationHistory& h);
 ScenarioMetrics open_loop_metrics(const scene::Scenario& s, const scene::Map& map, const sim::SimulationHistory& h);

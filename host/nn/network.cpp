@@ -287,12 +287,15 @@ void Network::conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* r
   });
 }
 
-const NetworkOutputs& Network::forward(const Tensor& input) {
-  const Shape& s = input.shape();
+void Network::check_input_shape(const Shape& s) const {
   if (s[0] != 1 || s[1] != config_.encoder.in_channels || s[2] % 32 != 0 || s[3] % 32 != 0 || s[2] < 32 || s[3] < 32) {
     throw std::invalid_argument("network input must be [1, " + std::to_string(config_.encoder.in_channels) +
                                 ", H, W] with H and W multiples of 32, got " + shape_string(s));
   }
+}
+
+const NetworkOutputs& Network::forward(const Tensor& input) {
+  check_input_shape(input.shape());
   for (std::size_t i = 0; i < input.size(); ++i) {
     if (!std::isfinite(input.data()[i])) {
       throw std::invalid_argument("network input holds NaN or Inf at flat index " + std::to_string(i));
@@ -306,6 +309,25 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
   }
   // GL: the input goes up, every step stays on the device, the outputs come down once.
   gpu_.input.upload_f32(input.data(), input.shape());
+  return forward_on_gpu();
+}
+
+gl::GpuTensor& Network::device_input(const Shape& shape) {
+  if (!device_.uses_gl()) throw std::logic_error("Network::device_input on a CPU network");
+  check_input_shape(shape);
+  gpu_.input.allocate(shape, gl::DType::F32);
+  return gpu_.input;
+}
+
+const NetworkOutputs& Network::forward_resident() {
+  if (!device_.uses_gl()) throw std::logic_error("Network::forward_resident on a CPU network");
+  check_input_shape(gpu_.input.shape);
+  timings_.clear();
+  flops_ = 0;
+  return forward_on_gpu();
+}
+
+const NetworkOutputs& Network::forward_on_gpu() {
   run_graph(gpu_.input, gpu_);
   auto down = [](const gl::GpuTensor& g, Tensor& t) {
     t.resize(g.shape);
@@ -314,7 +336,8 @@ const NetworkOutputs& Network::forward(const Tensor& input) {
   down(gpu_.trajectory, cpu_.trajectory);
   if (download_heatmap_) down(gpu_.heatmap, cpu_.heatmap);
   else cpu_.heatmap.resize(gpu_.heatmap.shape);
-  down(gpu_.occupancy, cpu_.occupancy);
+  if (download_occupancy_) down(gpu_.occupancy, cpu_.occupancy);
+  else cpu_.occupancy.resize(gpu_.occupancy.shape);
   if (download_features_) {
     for (std::size_t i = 0; i < 5; ++i) down(gpu_.features[i], cpu_.features[i]);
   }

@@ -67,6 +67,12 @@ class Network {
   // input [1, in_channels, H, W] with H, W multiples of 32. Throws std::invalid_argument
   // for a wrong shape or NaN/Inf in the input.
   const NetworkOutputs& forward(const Tensor& input);
+  // GL only: the input buffer of the next forward_resident, shaped [1, in_channels, H, W]
+  // (checked as forward checks), for an op that writes it on the device (the feature raster).
+  gl::GpuTensor& device_input(const Shape& shape);
+  // GL only: forward on what device_input() holds, which never crossed the bus and is not
+  // checked for NaN here (the raster op validates its primitives).
+  const NetworkOutputs& forward_resident();
   const NetworkConfig& config() const { return config_; }
 
   // The neck's levels of the last forward, coarse to fine: "neck.level5" (C5's lateral),
@@ -81,6 +87,9 @@ class Network {
   // gpu_heatmap() (valid after a GL forward).
   void set_download_heatmap(bool on) { download_heatmap_ = on; }
   const gl::GpuTensor& gpu_heatmap() const { return gpu_.heatmap; }
+  // GL: the same for the occupancy head (on by default), read where it lies in gpu_occupancy().
+  void set_download_occupancy(bool on) { download_occupancy_ = on; }
+  const gl::GpuTensor& gpu_occupancy() const { return gpu_.occupancy; }
   // When on, each forward records every step's wall time (after a device sync on GL).
   void set_profiling(bool on) { profiling_ = on; }
   const std::vector<LayerTiming>& layer_timings() const { return timings_; }
@@ -114,6 +123,9 @@ class Network {
   template <typename F>
   void for_each_conv(F&& f);
   void upload_weights();
+  void check_input_shape(const Shape& s) const;
+  // GL: after the input is on the device, the graph and the outputs asked for read back.
+  const NetworkOutputs& forward_on_gpu();
   // The graph, once for both devices (the steps below pick the device by argument type).
   template <typename T>
   void run_graph(const T& input, Activations<T>& x);
@@ -150,6 +162,7 @@ class Network {
   gl::Buffer g_fc1_b_, g_fc2_b_;
   bool download_features_ = true;
   bool download_heatmap_ = true;
+  bool download_occupancy_ = true;
   bool bottleneck_ = true;
   bool profiling_ = false;
   double flops_ = 0;

@@ -17,17 +17,70 @@ void CollisionOps::check_merge(const Tensor& agent, const Tensor& st, const Tens
 
 void CollisionOps::gl_merge(const Tensor& agent, const Tensor& st, const Tensor& drivable, gl::Buffer& out) {
   check_merge(agent, st, drivable);
-  gl::Runtime& rt = device_.runtime();
   a_.assign(agent.data(), agent.size() * 4);
   b_.assign(st.data(), st.size() * 4);
   c_.assign(drivable.data(), drivable.size() * 4);
-  out.reserve(agent.size() * 4);
+  gl_merge(a_, b_, c_, agent.shape(), out);
+}
+
+void CollisionOps::gl_merge(const gl::Buffer& agent, const gl::Buffer& st, const gl::Buffer& drivable, const Shape& shape, gl::Buffer& out) {
+  gl::Runtime& rt = device_.runtime();
+  const int plane_size = shape[2] * shape[3];
+  out.reserve(shape_count(shape) * 4);
   const gl::Program& prog = rt.programs().get("merge_occupancy", {std::min(256, rt.limits().max_workgroup_invocations), 1, 1});
-  rt.use(prog, {&a_, &b_, &c_, &out});
-  const int plane_size = agent.shape()[2] * agent.shape()[3];
+  rt.use(prog, {&agent, &st, &drivable, &out});
   gl::api().Uniform1i(prog.uniform("u_plane"), plane_size);
-  gl::api().Uniform1i(prog.uniform("u_steps"), agent.shape()[1]);
-  rt.dispatch(prog, {plane_size, agent.shape()[1], 1});
+  gl::api().Uniform1i(prog.uniform("u_steps"), shape[1]);
+  rt.dispatch(prog, {plane_size, shape[1], 1});
+}
+
+void CollisionOps::gl_place(const gl::Buffer& occupancy, const Shape& occ_shape, kernels::GridOffset offset, float cut,
+                            const gl::Buffer* tracked, const Shape& out_shape, gl::Buffer& out) {
+  if (occupancy.bytes() < shape_count(occ_shape) * 4 || (tracked && tracked->bytes() < shape_count(out_shape) * 4))
+    throw std::invalid_argument("place_occupancy: a device buffer is smaller than its shape");
+  gl::Runtime& rt = device_.runtime();
+  const int plane_size = out_shape[2] * out_shape[3];
+  out.reserve(shape_count(out_shape) * 4);
+  const gl::Program& prog = rt.programs().get("place_occupancy", {std::min(256, rt.limits().max_workgroup_invocations), 1, 1});
+  // Without tracked agents the occupancy stands in at binding 1: bound, never read.
+  rt.use(prog, {&occupancy, tracked ? tracked : &occupancy, &out});
+  gl::Api& gl = gl::api();
+  gl.Uniform2i(prog.uniform("u_src"), occ_shape[3], occ_shape[2]);
+  gl.Uniform2i(prog.uniform("u_dst"), out_shape[3], out_shape[2]);
+  gl.Uniform2i(prog.uniform("u_offset"), offset.rows, offset.cols);
+  gl.Uniform1i(prog.uniform("u_steps"), out_shape[1]);
+  gl.Uniform1f(prog.uniform("u_cut"), cut);
+  gl.Uniform1i(prog.uniform("u_tracked"), tracked ? 1 : 0);
+  rt.dispatch(prog, {plane_size, out_shape[1], 1});
+}
+
+void CollisionOps::place_occupancy(const Tensor& occupancy, kernels::GridOffset offset, float cut, const Tensor* tracked, Tensor& out) {
+  if (out.shape()[1] != occupancy.shape()[1] || out.shape()[0] != 1)
+    throw std::invalid_argument("place_occupancy: out " + shape_string(out.shape()) + " has not the occupancy's steps " +
+                                shape_string(occupancy.shape()));
+  const kernels::ConstTensorViewF tracked_view = tracked ? tracked->view() : kernels::ConstTensorViewF{};
+  if (!device_.uses_gl()) {
+    kernels::place_occupancy_cpu(occupancy.view(), offset, cut, tracked ? &tracked_view : nullptr, out.view());
+    return;
+  }
+  if (tracked && tracked->shape() != out.shape())
+    throw std::invalid_argument("place_occupancy: tracked " + shape_string(tracked->shape()) + " is not shaped like out " +
+                                shape_string(out.shape()));
+  if (!(cut >= 0.0f)) throw std::invalid_argument("place_occupancy: cut " + std::to_string(cut) + " is negative");
+  a_.assign(occupancy.data(), occupancy.size() * 4);
+  if (tracked) b_.assign(tracked->data(), tracked->size() * 4);
+  gl_place(a_, occupancy.shape(), offset, cut, tracked ? &b_ : nullptr, out.shape(), d_);
+  d_.download(out.data(), out.size() * 4);
+}
+
+void CollisionOps::place_resident(const gl::Buffer& occupancy, const Shape& occ_shape, kernels::GridOffset offset, float cut,
+                                  bool with_tracked, const Shape& agent_shape) {
+  if (!device_.uses_gl()) throw std::logic_error("place_resident: a device buffer on a CPU device");
+  if (!(cut >= 0.0f)) throw std::invalid_argument("place_occupancy: cut " + std::to_string(cut) + " is negative");
+  if (occ_shape[0] != 1 || agent_shape[0] != 1 || occ_shape[1] != agent_shape[1])
+    throw std::invalid_argument("place_occupancy: occupancy " + shape_string(occ_shape) + " and agent " + shape_string(agent_shape) +
+                                " differ in steps");
+  gl_place(occupancy, occ_shape, offset, cut, with_tracked ? &resident_.tracked : nullptr, agent_shape, resident_.agent);
 }
 
 void CollisionOps::merge(const Tensor& agent, const Tensor& st, const Tensor& drivable, Tensor& out) {
@@ -224,14 +277,57 @@ void CollisionOps::collision_chain(const Tensor& agent, const Tensor& st, const 
   kernels::check_finite_map(agent.view(), "agent occupancy");
   kernels::check_finite_map(st.view(), "static occupancy");
   kernels::check_finite_map(drivable.view(), "drivable map");
-  gl_merge(agent, st, drivable, nd_);
+  a_.assign(agent.data(), agent.size() * 4);
+  b_.assign(st.data(), st.size() * 4);
+  c_.assign(drivable.data(), drivable.size() * 4);
+  gl_chain(a_, b_, c_, agent.shape(), headings, spec, grid, anchors, threshold, count, read_maps, maps, out);
+}
+
+void CollisionOps::collision_chain_resident(const Shape& agent_shape, std::span<const double> headings, const kernels::FootprintSpec& spec,
+                                            const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors, float threshold,
+                                            int count, bool read_maps, ChainMaps maps, kernels::PointSelection& out) {
+  if (!device_.uses_gl()) throw std::logic_error("collision_chain_resident on a CPU device");
+  const Shape plane{1, 1, agent_shape[2], agent_shape[3]};
+  if (agent_shape[0] != 1 || resident_.agent.bytes() < shape_count(agent_shape) * 4 ||
+      resident_.static_occupancy.bytes() < shape_count(plane) * 4 || resident_.drivable.bytes() < shape_count(plane) * 4)
+    throw std::invalid_argument("collision map: the resident inputs do not hold agent " + shape_string(agent_shape) +
+                                " and two planes of its size");
+  if (headings.size() != static_cast<std::size_t>(agent_shape[1]))
+    throw std::invalid_argument("collision map: " + std::to_string(headings.size()) + " headings for " + std::to_string(agent_shape[1]) +
+                                " occupancy steps");
+  check_nearest(agent_shape, grid, anchors.size(), threshold, count);
+  // What lies there came from the raster op (validated primitives) and the network's
+  // sigmoid; it is not read back to be checked for NaN.
+  gl_chain(resident_.agent, resident_.static_occupancy, resident_.drivable, agent_shape, headings, spec, grid, anchors, threshold, count,
+           read_maps, maps, out);
+}
+
+void CollisionOps::resident_static_map(const Shape& plane, Tensor& out) {
+  if (!device_.uses_gl()) throw std::logic_error("resident_static_map on a CPU device");
+  if (plane[0] != 1 || plane[1] != 1 || resident_.static_occupancy.bytes() < shape_count(plane) * 4 ||
+      resident_.drivable.bytes() < shape_count(plane) * 4)
+    throw std::invalid_argument("static map: the resident planes do not hold " + shape_string(plane));
+  if (no_agent_.bytes() < shape_count(plane) * 4) {
+    no_agent_.reserve(shape_count(plane) * 4);
+    no_agent_.fill_zero();
+  }
+  gl_merge(no_agent_, resident_.static_occupancy, resident_.drivable, plane, e_);
+  out.resize(plane);
+  e_.download(out.data(), out.size() * 4);
+}
+
+void CollisionOps::gl_chain(const gl::Buffer& agent, const gl::Buffer& st, const gl::Buffer& drivable, const Shape& agent_shape,
+                            std::span<const double> headings, const kernels::FootprintSpec& spec, const kernels::GridSpec& grid,
+                            std::span<const kernels::Vec2> anchors, float threshold, int count, bool read_maps, ChainMaps maps,
+                            kernels::PointSelection& out) {
+  gl_merge(agent, st, drivable, agent_shape, nd_);
   Shape fp_shape{};
   gl_footprints(headings, spec, fp_, fp_shape);
-  gl_group_conv(nd_, fp_, agent.shape(), fp_shape[2], ov_);
+  gl_group_conv(nd_, fp_, agent_shape, fp_shape[2], ov_);
   gl_select(ov_, grid, quantized(grid, anchors), 0, threshold, count, out);
-  maps.non_drivable.resize(agent.shape());
+  maps.non_drivable.resize(agent_shape);
   maps.footprints.resize(fp_shape);
-  maps.overlap.resize(agent.shape());
+  maps.overlap.resize(agent_shape);
   if (read_maps) {
     nd_.download(maps.non_drivable.data(), maps.non_drivable.size() * 4);
     fp_.download(maps.footprints.data(), maps.footprints.size() * 4);

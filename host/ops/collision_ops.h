@@ -8,6 +8,7 @@
 #include "host/tensor/tensor.h"
 #include "kernels/footprint.h"
 #include "kernels/group_conv.h"
+#include "kernels/place_occupancy.h"
 #include "kernels/select_points.h"
 
 namespace hoplan::ops {
@@ -18,6 +19,9 @@ class CollisionOps {
 
   // out [1, T, H, W] = max(agent[t], static, 1 - drivable).
   void merge(const Tensor& agent, const Tensor& static_occupancy, const Tensor& drivable, Tensor& out);
+  // out [1, T, H, W]: the network's occupancy placed on the collision grid, cut and
+  // max-combined with `tracked` (nullptr: none), kernels/place_occupancy.h.
+  void place_occupancy(const Tensor& occupancy, kernels::GridOffset offset, float cut, const Tensor* tracked, Tensor& out);
   // out [1, T, K, K]: normalised ego footprints for the headings.
   void footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, Tensor& out);
   // out [1, T, H, W] = per-timestep cross-correlation of in with kernels.
@@ -44,6 +48,27 @@ class CollisionOps {
                        const kernels::FootprintSpec& spec, const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors,
                        float threshold, int count, bool read_maps, ChainMaps maps, kernels::PointSelection& out);
 
+  // GL: the chain's inputs where the ops before it leave them on the device: the raster op
+  // draws the static and drivable planes (and the tracked agents) into them, and
+  // place_resident writes the agent term from the network's occupancy buffer. A planner
+  // step then sends up only primitives and reads back only points (docs/planner.md).
+  struct Resident {
+    gl::Buffer agent, static_occupancy, drivable, tracked;
+  };
+  Resident& resident() { return resident_; }
+  // GL only: place_occupancy from the network's occupancy buffer (shape [1, T, Hs, Ws]) and,
+  // with `with_tracked`, resident().tracked [1, T, H, W], into resident().agent.
+  void place_resident(const gl::Buffer& occupancy, const Shape& occupancy_shape, kernels::GridOffset offset, float cut, bool with_tracked,
+                      const Shape& agent_shape);
+  // GL only: collision_chain on resident(): agent [agent_shape], static and drivable
+  // [1, 1, H, W]. Nothing goes up but the footprints' primitives and the anchors.
+  void collision_chain_resident(const Shape& agent_shape, std::span<const double> headings, const kernels::FootprintSpec& spec,
+                                const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors, float threshold, int count,
+                                bool read_maps, ChainMaps maps, kernels::PointSelection& out);
+  // GL only: max(static, 1 - drivable) of resident() (the merge with no agent term), read
+  // back into out [1, 1, H, W]: the stop check's map.
+  void resident_static_map(const Shape& plane_shape, Tensor& out);
+
   const ComputeDevice& device() const { return device_; }
   // For benchmarks: dispatch the group conv on inputs already resident on the GPU.
   void gl_group_conv_upload(const Tensor& in, const Tensor& kernels);
@@ -52,6 +77,15 @@ class CollisionOps {
  private:
   // The GL halves of the ops: each writes its output buffer and reads nothing back.
   void gl_merge(const Tensor& agent, const Tensor& static_occupancy, const Tensor& drivable, gl::Buffer& out);
+  void gl_merge(const gl::Buffer& agent, const gl::Buffer& static_occupancy, const gl::Buffer& drivable, const Shape& agent_shape,
+                gl::Buffer& out);
+  void gl_place(const gl::Buffer& occupancy, const Shape& occupancy_shape, kernels::GridOffset offset, float cut, const gl::Buffer* tracked,
+                const Shape& out_shape, gl::Buffer& out);
+  // The chain after its inputs are on the device.
+  void gl_chain(const gl::Buffer& agent, const gl::Buffer& static_occupancy, const gl::Buffer& drivable, const Shape& agent_shape,
+                std::span<const double> headings, const kernels::FootprintSpec& spec, const kernels::GridSpec& grid,
+                std::span<const kernels::Vec2> anchors, float threshold, int count, bool read_maps, ChainMaps maps,
+                kernels::PointSelection& out);
   void gl_footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, gl::Buffer& out, Shape& shape);
   void gl_group_conv(const gl::Buffer& in, const gl::Buffer& kernels, std::array<int, 4> in_shape, int ksize, gl::Buffer& out);
   void gl_select(const gl::Buffer& map, const kernels::GridSpec& grid, const std::vector<std::array<std::int32_t, 2>>& anchors,
@@ -64,6 +98,8 @@ class CollisionOps {
   gl::Buffer a_, b_, c_, d_, e_;
   // The chain's maps on the device: O_nd, W, O^.
   gl::Buffer nd_, fp_, ov_;
+  Resident resident_;
+  gl::Buffer no_agent_;  // a zero plane: the agent term of resident_static_map
   std::vector<std::array<std::int32_t, 2>> quantized_;
   std::vector<int> select_index_, select_counts_;
   std::vector<float> select_value_;

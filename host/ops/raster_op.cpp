@@ -8,8 +8,27 @@ void RasterOp::run(const kernels::RasterScene& scene, const kernels::GridSpec& g
                    kernels::Coverage coverage, Tensor& out) {
   kernels::prepare_raster(scene, grid, channels, coverage, prepared_, &prepare_scratch_);
   out.resize({1, channels, grid.rows, grid.cols});
-  out.fill(0.0f);
-  run_prepared(prepared_, out);
+  if (!device_.uses_gl()) {
+    out.fill(0.0f);
+    kernels::rasterize_cpu(prepared_, out.view(), &scan_scratch_);
+    return;
+  }
+  gl_upload(prepared_, true);  // cleared on the device: no zeros go up
+  gl_dispatch(prepared_);
+  gl_download(out);
+}
+
+void RasterOp::run_on_device(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels, kernels::Coverage coverage,
+                             gl::Buffer& out) {
+  if (!device_.uses_gl()) throw std::logic_error("RasterOp::run_on_device on a CPU device");
+  kernels::prepare_raster(scene, grid, channels, coverage, prepared_, &prepare_scratch_);
+  edges_.assign(prepared_.edges.data(), prepared_.edges.size() * sizeof(kernels::RasterEdge));
+  prims_.assign(prepared_.primitives.data(), prepared_.primitives.size() * sizeof(kernels::RasterPrimitive));
+  channel_begin_.assign(prepared_.channel_begin.data(), prepared_.channel_begin.size() * sizeof(std::int32_t));
+  const std::size_t bytes = static_cast<std::size_t>(channels) * grid.rows * grid.cols * sizeof(float);
+  out.reserve(bytes);
+  out.fill_zero(0, bytes);
+  gl_dispatch(prepared_, out);
 }
 
 void RasterOp::run_prepared(const kernels::PreparedRaster& prepared, Tensor& out) {
@@ -35,11 +54,13 @@ void RasterOp::gl_upload(const kernels::PreparedRaster& p, bool clear_output) {
   if (clear_output) raster_.fill_zero();
 }
 
-void RasterOp::gl_dispatch(const kernels::PreparedRaster& p) {
+void RasterOp::gl_dispatch(const kernels::PreparedRaster& p) { gl_dispatch(p, raster_); }
+
+void RasterOp::gl_dispatch(const kernels::PreparedRaster& p, gl::Buffer& out) {
   gl::Runtime& rt = device_.runtime();
   const gl::Program& prog =
       rt.programs().get("raster", rt.local_size_2d(16), {{"SAMPLES", std::to_string(p.samples_per_axis)}});
-  rt.use(prog, {&edges_, &prims_, &channel_begin_, &raster_});
+  rt.use(prog, {&edges_, &prims_, &channel_begin_, &out});
   gl::Api& gl = gl::api();
   gl.Uniform2i(prog.uniform("u_size"), p.grid.cols, p.grid.rows);
   gl.Uniform1i(prog.uniform("u_channels"), p.channels);

@@ -16,12 +16,17 @@ class RasterOp {
   // Rasterizes `scene` into `out` (resized to [1, channels, rows, cols] and cleared).
   void run(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels,
            kernels::Coverage coverage, Tensor& out);
+  // GL only: the same into a device buffer (grown to fit, cleared there), left on the device
+  // for the op that reads it next: only the primitives go up.
+  void run_on_device(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels, kernels::Coverage coverage,
+                     gl::Buffer& out);
   // Same, from an already prepared scene, max-combined into out's current contents.
   void run_prepared(const kernels::PreparedRaster& prepared, Tensor& out);
 
   // GPU only, for benchmarks: upload, dispatch and leave the result on the device.
   void gl_upload(const kernels::PreparedRaster& prepared, bool clear_output);
   void gl_dispatch(const kernels::PreparedRaster& prepared);
+  void gl_dispatch(const kernels::PreparedRaster& prepared, gl::Buffer& out);
   void gl_download(Tensor& out) const;
 
   const gl::Buffer& gl_raster_buffer() const { return raster_; }

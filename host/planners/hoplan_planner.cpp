@@ -6,8 +6,10 @@
 #include <stdexcept>
 #include <utility>
 
+#include "host/metrics/metrics.h"
 #include "host/planners/planners.h"
 #include "kernels/merge_occupancy.h"
+#include "kernels/place_occupancy.h"
 #include "host/drive/route_path.h"
 #include "host/report/planner_picture.h"
 #include "host/solver/problem_json.h"
@@ -178,27 +180,10 @@ void place_on_grid(const Tensor& src, const kernels::GridSpec& sg, const kernels
     throw std::invalid_argument("place_on_grid: source " + shape_string(src.shape()) + " is not [1, T, " + std::to_string(sg.rows) + ", " +
                                 std::to_string(sg.cols) + "]");
   if (std::abs(sg.resolution - dg.resolution) > 1e-12) throw std::invalid_argument("place_on_grid: the grids' resolutions differ");
-  const double dr = (dg.top_x() - sg.top_x()) / dg.resolution, dc = (dg.left_y() - sg.left_y()) / dg.resolution;
-  const int row_off = static_cast<int>(std::lround(dr)), col_off = static_cast<int>(std::lround(dc));
-  if (std::abs(dr - row_off) > 1e-9 || std::abs(dc - col_off) > 1e-9)
-    throw std::invalid_argument("place_on_grid: the grids are not a whole number of pixels apart");
+  const kernels::GridOffset offset = kernels::grid_offset(sg, dg);
   const int steps = src.shape()[1];
-  // Zeroed in place when the shape holds (every step of a planner): no allocation.
-  if (dst.shape() == Shape{1, steps, dg.rows, dg.cols}) std::fill(dst.storage().begin(), dst.storage().end(), 0.0f);
-  else dst = Tensor({1, steps, dg.rows, dg.cols}, 0.0f);
-  // Source row r lies at destination row r + row_off.
-  const int r0 = std::max(0, row_off), r1 = std::min(dg.rows, sg.rows + row_off);
-  const int c0 = std::max(0, col_off), c1 = std::min(dg.cols, sg.cols + col_off);
-  if (r0 >= r1 || c0 >= c1) return;
-  auto offset = [](int t, int r, int c, int rows, int cols) {
-    return (static_cast<std::size_t>(t) * static_cast<std::size_t>(rows) + static_cast<std::size_t>(r)) * static_cast<std::size_t>(cols) +
-           static_cast<std::size_t>(c);
-  };
-  for (int t = 0; t < steps; ++t)
-    for (int r = r0; r < r1; ++r) {
-      const float* from = src.data() + offset(t, r - row_off, c0 - col_off, sg.rows, sg.cols);
-      std::copy(from, from + (c1 - c0), dst.data() + offset(t, r, c0, dg.rows, dg.cols));
-    }
+  dst.resize({1, steps, dg.rows, dg.cols});  // in place when the shape holds (every step of a planner): no allocation
+  kernels::place_occupancy_cpu(src.view(), offset, 0.0f, nullptr, dst.view());
 }
 
 void decode_trajectory(const Tensor& trajectory, std::vector<solver::State>& tau) {
@@ -530,8 +515,13 @@ HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
   network_.set_download_features(false);  // the planner reads the three heads only
 }
 
-const gl::Buffer* HoplanPlanner::heatmap_on_device() const {
-  return device_.uses_gl() && !read_maps() ? &network_.gpu_heatmap().buffer : nullptr;
+void HoplanPlanner::build_map(const std::vector<solver::State>& reference) {
+  if (device_.uses_gl())
+    collision::build_collision_map_resident(collision_ops_, config_.collision, agent_shape_, network_.gpu_heatmap().buffer,
+                                            network_.gpu_heatmap().shape, reference, step_.map, read_maps());
+  else
+    collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
+                                   reference, step_.map);
 }
 
 void HoplanPlanner::initialize(const sim::PlannerInitialization& init) {
@@ -620,8 +610,7 @@ HoplanPlanner::FirstSolve HoplanPlanner::solve_on_lane_aside(const scene::EgoSta
   FirstSolve first{std::move(step_.problem), std::move(step_.result), map_points};
   if (map_points) {
     std::swap(step_.map, spare_map_);
-    collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                   lane_ref, step_.map, read_maps(), heatmap_on_device());
+    build_map(lane_ref);
   }
   failed = solve_along(lane_ref, ego, speed_bound, map_points);
   return first;
@@ -777,6 +766,54 @@ std::string HoplanPlanner::stop_short_of_tracked_contact(const sim::PlannerInput
   return note;
 }
 
+std::string HoplanPlanner::keep_time_to_collision(const sim::PlannerInput& in) {
+  const scene::EgoState& ego = in.ego();
+  const scene::Map& map = *init_.map;
+  const int states = static_cast<int>(std::lround(config_.ttc_horizon / 0.1));
+  std::vector<scene::TrackedObject>& moved = ttc_objects_;
+  // The first state (0.1 s steps) at which the plan's ego sees a TTC within the bound; its
+  // time, TTC and arc along the plan. None: -1.
+  struct Breach {
+    int state = -1;
+    double ttc = 0.0, arc = 0.0;
+  };
+  auto first_breach = [&]() {
+    const sim::Trajectory global = to_global_trajectory(ego.rear_axle, in.time_us, step_.result.trajectory, kKnotDt);
+    const auto& p = global.points();
+    double arc = 0.0;
+    for (int j = 1; j <= states && j + 1 < static_cast<int>(p.size()); ++j) {
+      arc += scene::distance(p[j - 1].rear_axle.point(), p[j].rear_axle.point());
+      const double dt = 1e-6 * static_cast<double>(p[j + 1].time_us - p[j - 1].time_us);
+      const double speed = scene::distance(p[j - 1].rear_axle.point(), p[j + 1].rear_axle.point()) / dt;
+      const double t = 1e-6 * static_cast<double>(p[j].time_us - in.time_us);
+      moved.assign(others_.begin(), others_.end());
+      for (scene::TrackedObject& o : moved)
+        if (scene::is_agent(o.type)) {
+          o.center.x += o.vx * t;
+          o.center.y += o.vy * t;
+        }
+      const bool wide = map.in_layer(p[j].rear_axle.point(), scene::Layer::Intersection);
+      const double ttc = metrics::frame_time_to_collision(p[j].rear_axle, speed, moved, wide);
+      if (ttc <= config_.ttc_bound) return Breach{j, ttc, arc};
+    }
+    return Breach{};
+  };
+  Breach breach = first_breach();
+  if (breach.state < 0) return {};
+  // Brake: first to stop where the breach was, then sooner, at most three times.
+  const Breach first = breach;
+  double stop = breach.arc;
+  for (int attempt = 0; attempt < 3 && breach.state >= 0; ++attempt) {
+    stop = attempt == 0 ? std::max(0.0, breach.arc - kStopMargin) : attempt == 1 ? 0.5 * stop : 0.0;
+    step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
+    breach = first_breach();
+  }
+  char text[160];
+  std::snprintf(text, sizeof text, "TTC %.1f s at %.1f s ahead: braking to stop %.0f m along the plan%s", first.ttc, 0.1 * first.state, stop,
+                breach.state >= 0 ? " (still within the bound)" : "");
+  return text;
+}
+
 sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (!init_.map) throw std::logic_error("hoplan planner: compute_trajectory before initialize");
   const scene::Map& map = *init_.map;
@@ -791,14 +828,24 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     if (stage_observer_) stage_observer_(name);
     last = Clock::now();
   };
-  // 1. features
+  // 1. features (on GL drawn into the network's input buffer; read back for a picture only)
   history_feature_input(in, init_.route_roadblock_ids, frames_, fin_);
   const features::FeatureInput& fin = fin_;
-  features_.build(map, fin, step_.raster);
+  const bool on_gl = device_.uses_gl();
+  if (on_gl) {
+    gl::GpuTensor& input = network_.device_input({1, features::kRasterChannels, kernels::kRasterGrid.rows, kernels::kRasterGrid.cols});
+    features_.build_on_device(map, fin, input);
+    step_.raster.resize(input.shape);
+    if (read_maps()) input.download_f32(step_.raster.data());
+  } else {
+    features_.build(map, fin, step_.raster);
+  }
   stage("features");
-  // 2. network (on GL the heatmap is selected where it lies; read back for a picture only)
-  network_.set_download_heatmap(!device_.uses_gl() || read_maps());
-  outputs_ = &network_.forward(step_.raster);
+  // 2. network (on GL the heatmap and the occupancy stay where they lie, read back for a
+  // picture only)
+  network_.set_download_heatmap(!on_gl || read_maps());
+  network_.set_download_occupancy(!on_gl || read_maps());
+  outputs_ = on_gl ? &network_.forward_resident() : &network_.forward(step_.raster);
   decode_trajectory(outputs_->trajectory, step_.tau);
   stage("network");
   if (!config_.post_solver) {
@@ -815,33 +862,44 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   const kernels::GridSpec& grid = config_.collision.grid;
   if (config_.drop_overlapping) agents_clear_of_ego(ego.rear_axle, in.objects(), others_);
   else others_.assign(in.objects().begin(), in.objects().end());
-  drivable_scene(map, fin, grid, scene_);
-  // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
-  collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
-  static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
-  collision::rasterize_plane(raster_, scene_, grid, step_.statics);
-  place_on_grid(outputs_->occupancy, kernels::kRasterGrid, grid, step_.agent);
-  if (config_.occupancy_cut > 0.0f)
-    for (float& v : step_.agent.storage()) v = v >= config_.occupancy_cut ? 1.0f : 0.0f;
-  if (config_.tracked_occupancy) {
-    const int steps = step_.agent.shape()[1];
-    tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
-    raster_.run(scene_, grid, steps, kernels::Coverage::AntiAlias2, step_.tracked);
-    auto& a = step_.agent.storage();
-    const auto& b = step_.tracked.storage();
-    for (std::size_t i = 0; i < a.size(); ++i) a[i] = std::max(a[i], b[i]);
-  }
-  // The map's static part (not drivable, static objects), for the stop check without the
-  // agents: eq. 1's merge with no agent term.
-  if (!config_.map_check_agents) {
-    if (static_nd_.shape() != step_.drivable.shape()) no_agents_ = static_nd_ = Tensor(step_.drivable.shape(), 0.0f);
-    const Tensor& none = no_agents_;
-    kernels::merge_occupancy_cpu(none.view(), std::as_const(step_.statics).view(), std::as_const(step_.drivable).view(), static_nd_.view());
+  const int steps = outputs_->occupancy.shape()[1];
+  agent_shape_ = {1, steps, grid.rows, grid.cols};
+  const Shape plane{1, 1, grid.rows, grid.cols};
+  const kernels::GridOffset offset = kernels::grid_offset(kernels::kRasterGrid, grid);
+  if (config_.tracked_occupancy) tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
+  if (on_gl) {
+    // Drawn where the merge reads them; the agent term placed from the occupancy head's
+    // buffer. Only the map's static part comes back (the stop check reads it).
+    ops::CollisionOps::Resident& r = collision_ops_.resident();
+    if (config_.tracked_occupancy) raster_.run_on_device(scene_, grid, steps, kernels::Coverage::AntiAlias2, r.tracked);
+    collision_ops_.place_resident(network_.gpu_occupancy().buffer, network_.gpu_occupancy().shape, offset,
+                                  std::max(0.0f, config_.occupancy_cut), config_.tracked_occupancy, agent_shape_);
+    drivable_scene(map, fin, grid, scene_);
+    // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
+    collision::rasterize_plane_on_device(raster_, scene_, grid, r.drivable, kernels::Coverage::Hard);
+    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
+    collision::rasterize_plane_on_device(raster_, scene_, grid, r.static_occupancy);
+    if (!config_.map_check_agents) collision_ops_.resident_static_map(plane, static_nd_);
+  } else {
+    if (config_.tracked_occupancy) raster_.run(scene_, grid, steps, kernels::Coverage::AntiAlias2, step_.tracked);
+    step_.agent.resize(agent_shape_);
+    collision_ops_.place_occupancy(outputs_->occupancy, offset, std::max(0.0f, config_.occupancy_cut),
+                                   config_.tracked_occupancy ? &step_.tracked : nullptr, step_.agent);
+    drivable_scene(map, fin, grid, scene_);
+    collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
+    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
+    collision::rasterize_plane(raster_, scene_, grid, step_.statics);
+    // The map's static part (not drivable, static objects), for the stop check without the
+    // agents: eq. 1's merge with no agent term.
+    if (!config_.map_check_agents) {
+      if (static_nd_.shape() != plane) no_agents_ = static_nd_ = Tensor(plane, 0.0f);
+      const Tensor& none = no_agents_;
+      kernels::merge_occupancy_cpu(none.view(), std::as_const(step_.statics).view(), std::as_const(step_.drivable).view(), static_nd_.view());
+    }
   }
   stage("non_drivable");
   // 4-5. the collision map by the group convolution, and the points
-  collision::build_collision_map(collision_ops_, config_.collision, step_.agent, step_.statics, step_.drivable, outputs_->heatmap,
-                                 step_.tau, step_.map, read_maps(), heatmap_on_device());
+  build_map(step_.tau);
   stage("collision_map");
   // 6. post-solver, then hoplan's longitudinal rules (each named in the step record when it
   // acts) and the stop checks
@@ -860,6 +918,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (fallback.empty() && config_.straddle_stop && lane_arc) notes.push_back(stop_while_straddling(in, *lane_arc));
   if (fallback.empty()) fallback = stop_short_of_collision(in);
   if (config_.object_check && config_.tracked_check) notes.push_back(stop_short_of_tracked_contact(in));
+  if (config_.ttc_guard) notes.push_back(keep_time_to_collision(in));
   notes.push_back(fallback);
   for (const std::string& n : notes)
     if (!n.empty()) report_.fallback += (report_.fallback.empty() ? "" : "; ") + n;
@@ -943,6 +1002,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"object_check", &c.object_check},
                                                      {"tracked_check", &c.tracked_check},
                                                      {"straddle_stop", &c.straddle_stop},
+                                                     {"ttc_guard", &c.ttc_guard},
                                                      {"speed_choice", &c.speed_choice},
                                                      {"lateral_choice", &c.lateral_choice},
                                                      {"drop_overlapping", &c.drop_overlapping},
@@ -966,6 +1026,11 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
       *field = value;
       return;
     }
+  if (key == "ttc_horizon" || key == "ttc_bound") {
+    if (value > 3.0) throw std::invalid_argument("planner option '" + key + "': seconds in [0, 3], got '" + text + "'");
+    (key == "ttc_horizon" ? c.ttc_horizon : c.ttc_bound) = value;
+    return;
+  }
   if (key == "idm_speed_margin") {
     if (value > 100.0) throw std::invalid_argument("planner option 'idm_speed_margin': metres in [0, 100], got '" + text + "'");
     c.idm_speed_margin = value;
@@ -998,7 +1063,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, straddle_stop, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
+                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, straddle_stop, ttc_guard, ttc_horizon, ttc_bound, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -124,6 +124,15 @@ struct HoplanPlannerConfig {
   // tune5 it fixed three TTC failures and caused a collision and a TTC failure
   // (docs/planner.md, third round).
   bool tracked_check = false;
+  // nuPlan's time-to-collision test on the plan's own next states (ttc_guard): where the
+  // ego, at the state the plan gives it within ttc_horizon, would see a TTC at or under
+  // ttc_bound (metrics::frame_time_to_collision, the metric's own, with the objects moved
+  // there at constant velocity), the plan brakes. The metric projects the ego straight
+  // along its heading, so in a turn it meets what the plan's curved path passes by: the
+  // object check does not see it (docs/planner.md, "The TTC guard").
+  bool ttc_guard = true;
+  double ttc_horizon = 1.0;  // s of the plan checked
+  double ttc_bound = 1.1;    // s: the metric's 0.95 and a margin
   // The tracked agents ahead, moved at constant velocity, drawn into the occupancy beside
   // the network's prediction (tracked_agent_scene): the solver then slows for a lead it can
   // see, where a blurred prediction alone leaves it to the stop check. Off: the paper's.
@@ -271,7 +280,9 @@ class HoplanPlanner : public sim::Planner {
   struct StepState {
     Tensor raster;                   // [1, 6, 224, 224]
     std::vector<solver::State> tau;  // tau^
-    Tensor agent, statics, drivable; // on the collision grid
+    // On the collision grid (CPU; on GL they are drawn and placed on the device and these
+    // stay as they were: collision_ops' resident inputs hold them)
+    Tensor agent, statics, drivable;
     Tensor tracked;                  // the tracked agents at constant velocity [1, T, H, W]
     collision::CollisionMap map;
     solver::Problem problem;
@@ -329,6 +340,7 @@ class HoplanPlanner : public sim::Planner {
   std::string stop_short_of_collision(const sim::PlannerInput& in);
   std::string stop_short_of_tracked_contact(const sim::PlannerInput& in);
   std::string stop_while_straddling(const sim::PlannerInput& in, double lane_arc);
+  std::string keep_time_to_collision(const sim::PlannerInput& in);
 
   HoplanPlannerConfig config_;
   ops::ComputeDevice device_;
@@ -350,13 +362,17 @@ class HoplanPlanner : public sim::Planner {
   std::int64_t plan_contact_us_ = 0;  // when the plan last met a tracked object
   LaneRefusal lane_refusal_;  // the last lane change refused for traffic (the hold's clock)
   std::vector<scene::TrackedObject> others_;  // the agents the rules see this step
+  std::vector<scene::TrackedObject> ttc_objects_;  // others_ moved to a plan state's time (the TTC guard)
   sim::PlannerStepReport report_;
   std::string picture_dir_;
   int picture_every_ = 0;
   bool picture_step_ = false;                   // this step gets a picture
   bool maps_on_host_ = false;                   // keep_maps_on_host
   bool read_maps() const { return maps_on_host_ || picture_step_ || config_.map_check_agents; }
-  const gl::Buffer* heatmap_on_device() const;  // the network's heatmap where it lies (GL, maps not read back)
+  // Steps 4-5 on `reference` into step_.map: from the host tensors (CPU) or from what the
+  // step left on the device (GL).
+  void build_map(const std::vector<solver::State>& reference);
+  Shape agent_shape_{};  // this step's agent term [1, T, H, W] on the collision grid
   std::vector<solver::Problem> step_problems_;  // its solves' problems (step_problems)
   std::function<void(const char*)> stage_observer_;
 };
@@ -364,7 +380,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems, tracked_check, straddle_stop and map_check_agents (0 or 1), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems, tracked_check, straddle_stop, ttc_guard and map_check_agents (0 or 1), ttc_horizon and ttc_bound (s), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited),
 // lane_gap_time, lane_gap_hold, straddle_time (s), lane_gap_near and lane_gap_crossing (m), straddle_speed and
 // straddle_closing (m/s; LaneChangeGapRule), random_weights (a seed:

@@ -2,6 +2,7 @@
 //
 // Tolerances:
 //   merge_occupancy  exact: max and 1 - x round identically on both devices.
+//   place_occupancy  exact: a copy, a compare and a max.
 //   footprint        |err| <= 1e-6 relative: counts and their sum are exact integers on
 //                    both sides; only the normalisation 1 / sum differs (GLSL division
 //                    may be 2.5 ULP off, C++'s is correctly rounded).
@@ -37,6 +38,32 @@ TEST(CollisionEquivalence, MergeOccupancyExact) {
     Tensor a, b;
     cpu.merge(agent, st, dr, a);
     gpu.merge(agent, st, dr, b);
+    ASSERT_TRUE(testing::equivalent(a, b, testing::Tolerance::exact()));
+  });
+}
+
+TEST(CollisionEquivalence, PlaceOccupancyExact) {
+  // Random shapes and offsets (inside, across and past the edges), with and without the cut
+  // and the tracked boxes; one full-size case: the network's 224 x 224 onto the planner's
+  // 280 x 224 collision grid (128 rows down: it reaches 120 m ahead, the raster 56 m), 16 steps.
+  HOPLAN_REQUIRE_GL(rt);
+  ops::CollisionOps cpu{ops::ComputeDevice()}, gpu{testing::shared_gl_device()};
+  testing::sweep(5, 16, [&](testing::Random& r, int i) {
+    const bool full = i == 0;
+    const int steps = full ? 16 : r.integer(1, 17);
+    const int hs = full ? 224 : r.integer(1, 60), ws = full ? 224 : r.integer(1, 60);
+    const int h = full ? 280 : r.integer(1, 60), w = full ? 224 : r.integer(1, 60);
+    const kernels::GridOffset offset = full ? kernels::GridOffset{128, 0} : kernels::GridOffset{r.integer(-hs - 2, h + 2), r.integer(-ws - 2, w + 2)};
+    const float cut = r.chance(0.5) ? 0.0f : static_cast<float>(r.uniform(0.05, 0.95));
+    const Tensor occ = testing::random_occupancy(r, steps, hs, ws);
+    const Tensor tracked = testing::random_occupancy(r, steps, h, w);
+    const bool with_tracked = full || r.chance(0.5);
+    Tensor a({1, steps, h, w}), b({1, steps, h, w});
+    cpu.place_occupancy(occ, offset, cut, with_tracked ? &tracked : nullptr, a);
+    gpu.place_occupancy(occ, offset, cut, with_tracked ? &tracked : nullptr, b);
+    SCOPED_TRACE("steps " + std::to_string(steps) + ", " + std::to_string(hs) + "x" + std::to_string(ws) + " onto " + std::to_string(h) +
+                 "x" + std::to_string(w) + " at (" + std::to_string(offset.rows) + ", " + std::to_string(offset.cols) + "), cut " +
+                 std::to_string(cut) + (with_tracked ? ", tracked" : ""));
     ASSERT_TRUE(testing::equivalent(a, b, testing::Tolerance::exact()));
   });
 }

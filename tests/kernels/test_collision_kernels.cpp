@@ -11,6 +11,7 @@
 #include "kernels/footprint.h"
 #include "kernels/group_conv.h"
 #include "kernels/merge_occupancy.h"
+#include "kernels/place_occupancy.h"
 #include "kernels/select_points.h"
 #include "tests/support/collision_random.h"
 
@@ -39,6 +40,43 @@ TEST(MergeOccupancy, MaxOfAgentStaticAndOffRoad) {
   Tensor wrong({1, 1, 1, 4});
   EXPECT_THROW(kernels::merge_occupancy_cpu(agent.view(), wrong.view(), drivable.view(), out.view()),
                std::invalid_argument);
+}
+
+TEST(PlaceOccupancy, ShiftedCutAndMaxedWithTracked) {
+  // A 2 x 2 occupancy on a 3 x 3 grid at offset (1, 1): source (r, c) lands at (r + 1, c + 1).
+  Tensor occ({1, 1, 2, 2}), out({1, 1, 3, 3}), tracked({1, 1, 3, 3}, 0.0f);
+  occ.storage() = {0.1f, 0.4f, 0.5f, 0.9f};
+  kernels::place_occupancy_cpu(occ.view(), {1, 1}, 0.0f, nullptr, out.view());
+  EXPECT_EQ(out.storage(), (std::vector<float>{0, 0, 0, 0, 0.1f, 0.4f, 0, 0.5f, 0.9f}));
+  // Cut at 0.45: the values at or over it become 1, the rest (and the unseen zeros) 0.
+  kernels::place_occupancy_cpu(occ.view(), {1, 1}, 0.45f, nullptr, out.view());
+  EXPECT_EQ(out.storage(), (std::vector<float>{0, 0, 0, 0, 0, 0, 0, 1, 1}));
+  // The tracked boxes are max-combined after the cut.
+  tracked.at(0, 0, 0, 0) = 0.25f;
+  tracked.at(0, 0, 1, 1) = 0.75f;
+  const kernels::ConstTensorViewF tv = std::as_const(tracked).view();
+  kernels::place_occupancy_cpu(occ.view(), {1, 1}, 0.45f, &tv, out.view());
+  EXPECT_EQ(out.storage(), (std::vector<float>{0.25f, 0, 0, 0, 0.75f, 0, 0, 1, 1}));
+  // Off the grid: a negative offset drops the first source rows and columns; one beyond
+  // the grid leaves it empty.
+  kernels::place_occupancy_cpu(occ.view(), {-1, -1}, 0.0f, nullptr, out.view());
+  EXPECT_EQ(out.storage(), (std::vector<float>{0.9f, 0, 0, 0, 0, 0, 0, 0, 0}));
+  kernels::place_occupancy_cpu(occ.view(), {3, 0}, 0.0f, nullptr, out.view());
+  EXPECT_EQ(out.storage(), std::vector<float>(9, 0.0f));
+  // The grids' offset in pixels, and what is refused.
+  const kernels::GridSpec a{4, 4, 0.5, 0.0, 0.0}, b{8, 8, 0.5, 1.0, -0.5};
+  const kernels::GridOffset o = kernels::grid_offset(a, b);
+  EXPECT_EQ(o.rows, 4);  // b's top edge (x = 3 m) lies 2 m = 4 px above a's (1 m)
+  EXPECT_EQ(o.cols, 1);  // its left edge (y = 1.5 m) 0.5 m = 1 px beyond a's (1 m)
+  kernels::GridSpec off = b;
+  off.center_x += 0.1;
+  EXPECT_THROW(kernels::grid_offset(a, off), std::invalid_argument);
+  off = b;
+  off.resolution = 0.25;
+  EXPECT_THROW(kernels::grid_offset(a, off), std::invalid_argument);
+  Tensor wrong({1, 2, 3, 3});
+  EXPECT_THROW(kernels::place_occupancy_cpu(occ.view(), {0, 0}, 0.0f, nullptr, wrong.view()), std::invalid_argument);
+  EXPECT_THROW(kernels::place_occupancy_cpu(occ.view(), {0, 0}, -1.0f, nullptr, out.view()), std::invalid_argument);
 }
 
 TEST(Footprint, PacificaSizeSumAndPlacement) {

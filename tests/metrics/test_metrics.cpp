@@ -189,6 +189,36 @@ TEST(Metrics, TimeToCollisionThreshold) {
   EXPECT_NEAR(m.metric("time_to_collision_within_bound").statistic("min_time_to_collision"), 0.5, 0.101);
 }
 
+TEST(Metrics, FrameTimeToCollisionClosedForm) {
+  // The ego's rear axle at the origin heading +x at 10 m/s, its front bumper 4.049 m ahead.
+  // A stopped car whose back lies 10.05 m beyond the bumper is met at the first 0.1 s step
+  // past 1.005 s: 1.1 s. One coming the other way at 10 m/s closes at 20 m/s: 0.6 s.
+  const double front = scene::kPacifica.front_length;
+  std::vector<scene::TrackedObject> objects{object("00000000000000e1", scene::ObjectType::Vehicle, front + 10.05 + 2.25, 0.0, 0.0)};
+  const scene::Pose ego{0.0, 0.0, 0.0};
+  EXPECT_NEAR(metrics::frame_time_to_collision(ego, 10.0, objects, false), 1.1, 1e-9);
+  EXPECT_TRUE(std::isinf(metrics::frame_time_to_collision(ego, 0.0, objects, false)));  // a standing ego
+  const scene::TrackedObject* hit = nullptr;
+  objects[0].center.heading = M_PI;
+  objects[0].vx = -10.0;
+  EXPECT_NEAR(metrics::frame_time_to_collision(ego, 10.0, objects, false, {}, &hit), 0.6, 1e-9);
+  EXPECT_EQ(hit, &objects[0]);
+  // A pedestrian 4 m beyond the bumper and 4 m to the left (26 degrees off the heading from
+  // the rear axle: counted) walks right across the path at 2 m/s while the ego goes 3 m/s:
+  // the ego's front reaches its near side (7.75 m) after 1.23 s, its near side the ego's
+  // left (1.15 m) after 1.28 s: met at the 1.3 s step. At 45 degrees (8.05 m to the left,
+  // walking 4 m/s: met at the 1.7 s step) it counts only with `wide`.
+  scene::TrackedObject ped = object("00000000000000e2", scene::ObjectType::Pedestrian, front + 4.0, 4.0, 0.0);
+  ped.length = ped.width = 0.6;
+  ped.center.heading = -M_PI / 2;
+  ped.vy = -2.0;
+  EXPECT_NEAR(metrics::frame_time_to_collision(ego, 3.0, std::span(&ped, 1), false), 1.3, 1e-9);
+  ped.center.y = front + 4.0;
+  ped.vy = -4.0;
+  EXPECT_TRUE(std::isinf(metrics::frame_time_to_collision(ego, 3.0, std::span(&ped, 1), false)));
+  EXPECT_NEAR(metrics::frame_time_to_collision(ego, 3.0, std::span(&ped, 1), true), 1.7, 1e-9);
+}
+
 TEST(Metrics, DrivableAreaToleranceIs30cm) {
   const scene::Map map = road();
   const auto s = expert();

@@ -302,9 +302,11 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
   // raster is the same bits (its kernels are bit-exact); the network's float sums differ
   // in order (occupancy within 1e-4), and so the maps within 1e-4 (O^, a sum over the
   // footprint) and the plan within 5 cm. The solver's CPU-time limit is lifted: under load it
-  // would cut one solve and not the other. On the GPU the collision chain reads back only
-  // its points, and the heatmap is selected where the network left it: against a GL
-  // planner that keeps its maps on the host, exactly those transfers fewer.
+  // would cut one solve and not the other. On the GPU the step stays on the device from the
+  // raster to the point selection: only primitives go up, and only tau^, the points and the
+  // map's static part (the stop check's) come back. A GL planner that keeps its maps on
+  // the host reads the raster, the heads and the maps back as well, and must pick the same
+  // points from them.
   HoplanPlannerConfig base;
   base.solver.time_limit = 1e9;
   HoplanPlannerConfig on_gl = base;
@@ -335,9 +337,11 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
     SCOPED_TRACE("iteration " + std::to_string(iteration));
     EXPECT_FALSE(g.map.maps_on_host);
     ASSERT_TRUE(gl_host_maps->last_step().map.maps_on_host);
-    // The same raster, bit for bit.
-    ASSERT_EQ(g.raster.shape(), c.raster.shape());
-    EXPECT_EQ(g.raster.storage(), c.raster.storage());
+    // The same raster, bit for bit, where the GL planner reads it back.
+    const auto& kept_raster = gl_host_maps->last_step().raster;
+    ASSERT_EQ(kept_raster.shape(), c.raster.shape());
+    EXPECT_EQ(kept_raster.storage(), c.raster.storage());
+    EXPECT_EQ(g.raster.shape(), c.raster.shape());  // shaped, though not read back
     // The maps, where the GL planner that keeps them shows them.
     const auto& kept = gl_host_maps->last_step().map;
     auto max_diff = [](const Tensor& a, const Tensor& b) {
@@ -368,26 +372,38 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
     for (std::size_t k = 0; k < on_cpu.points().size(); ++k)
       worst = std::max(worst, scene::distance(on_device.points()[k].rear_axle.point(), on_cpu.points()[k].rear_axle.point()));
     EXPECT_LE(worst, 0.05);
-    // What crossed the bus. The planner that keeps its maps reads back O_nd, W and O^ at
-    // every map it builds, and the heatmap once, which it then sends up again for each
-    // selection; the other selects the heatmap where the network left it.
-    const std::uint64_t ups = t1.uploads - t0.uploads, kept_ups = t2.uploads - t1.uploads;
-    const std::uint64_t up_bytes = t1.upload_bytes - t0.upload_bytes, kept_up_bytes = t2.upload_bytes - t1.upload_bytes;
-    const std::uint64_t downloads = t1.downloads - t0.downloads, kept_downloads = t2.downloads - t1.downloads;
-    const std::uint64_t bytes = t1.download_bytes - t0.download_bytes, kept_bytes = t2.download_bytes - t1.download_bytes;
+    // What crossed the bus.
+    const std::uint64_t ups = t1.uploads - t0.uploads, up_bytes = t1.upload_bytes - t0.upload_bytes;
+    const std::uint64_t downloads = t1.downloads - t0.downloads, bytes = t1.download_bytes - t0.download_bytes;
+    const std::uint64_t kept_downloads = t2.downloads - t1.downloads, kept_bytes = t2.download_bytes - t1.download_bytes;
     std::printf("[ GL step  ] iteration %d: uploads %llu (%llu bytes), downloads %llu (%llu bytes); maps kept on the host: "
                 "uploads %llu (%llu bytes), downloads %llu (%llu bytes)\n",
                 iteration, static_cast<unsigned long long>(ups), static_cast<unsigned long long>(up_bytes),
-                static_cast<unsigned long long>(downloads), static_cast<unsigned long long>(bytes), static_cast<unsigned long long>(kept_ups),
-                static_cast<unsigned long long>(kept_up_bytes), static_cast<unsigned long long>(kept_downloads),
-                static_cast<unsigned long long>(kept_bytes));
-    ASSERT_GT(kept_ups, ups);
-    const std::uint64_t builds = kept_ups - ups;
-    const std::uint64_t heatmap_bytes = 4ull * cpu.last_outputs().heatmap.size();
-    const std::uint64_t per_build = 4ull * (c.map.non_drivable.size() + c.map.footprints.size() + c.map.overlap.size());
-    EXPECT_EQ(kept_up_bytes - up_bytes, builds * heatmap_bytes);
-    EXPECT_EQ(kept_downloads - downloads, 3 * builds + 1);
-    EXPECT_EQ(kept_bytes - bytes, builds * per_build + heatmap_bytes);
+                static_cast<unsigned long long>(downloads), static_cast<unsigned long long>(bytes),
+                static_cast<unsigned long long>(t2.uploads - t1.uploads), static_cast<unsigned long long>(t2.upload_bytes - t1.upload_bytes),
+                static_cast<unsigned long long>(kept_downloads), static_cast<unsigned long long>(kept_bytes));
+    // Down: tau^ (T x 3 floats), the static map (one plane of the collision grid), and per
+    // map built (the lane's solve may build a second) the nearest points and the heatmap's
+    // top points, each an index list, a value list and the counts.
+    const std::uint64_t builds = (downloads - 2) / 6;
+    ASSERT_GE(builds, 1u);
+    EXPECT_EQ(downloads, 2 + 6 * builds);
+    const std::uint64_t steps = static_cast<std::uint64_t>(c.map.non_drivable.shape()[1]);
+    const std::uint64_t plane = static_cast<std::uint64_t>(c.map.non_drivable.shape()[2] * c.map.non_drivable.shape()[3]);
+    const std::uint64_t points = 4 * steps * static_cast<std::uint64_t>(base.collision.collision_points + base.collision.heatmap_points);
+    EXPECT_EQ(bytes, 4 * 3 * steps + 4 * plane + builds * (2 * points + 2 * 4 * steps));
+    // Up: primitives, footprint boxes, anchors and parameters only: no map, raster or zeros
+    // (a map plane alone is 250,880 bytes).
+    EXPECT_LT(up_bytes, 64u * 1024u);
+    // The planner that keeps its maps also reads back the raster, the heatmap and the
+    // occupancy once, and O_nd, W and O^ at every map it builds (from the same GL maps it
+    // builds as many).
+    const std::uint64_t heads = cpu.last_outputs().heatmap.size() + cpu.last_outputs().occupancy.size();
+    const std::uint64_t per_build = c.map.non_drivable.size() + c.map.footprints.size() + c.map.overlap.size();
+    const std::uint64_t kept_builds = (kept_downloads - 5) / 9;
+    EXPECT_EQ(kept_builds, builds);
+    EXPECT_EQ(kept_downloads, 5 + 9 * kept_builds);
+    EXPECT_EQ(kept_bytes, 4 * 3 * steps + 4 * plane + 4 * (c.raster.size() + heads) + kept_builds * (4 * per_build + 2 * points + 2 * 4 * steps));
   }
 }
 
