@@ -129,8 +129,9 @@ struct HoplanPlannerConfig {
   // ttc_bound (metrics::frame_time_to_collision, the metric's own, with the objects moved
   // there at constant velocity), the plan brakes. The metric projects the ego straight
   // along its heading, so in a turn it meets what the plan's curved path passes by: the
-  // object check does not see it (docs/planner.md, "The TTC guard").
-  bool ttc_guard = true;
+  // object check does not see it. Off: on tune-turns it lifted CLS-NR and CLS-R by 6 points,
+  // on tune3 it lost in all three challenges (docs/planner.md, "The TTC guard").
+  bool ttc_guard = false;
   double ttc_horizon = 1.0;  // s of the plan checked
   double ttc_bound = 1.1;    // s: the metric's 0.95 and a margin
   // The tracked agents ahead, moved at constant velocity, drawn into the occupancy beside
