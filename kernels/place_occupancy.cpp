@@ -23,12 +23,16 @@ GridOffset grid_offset(const GridSpec& from, const GridSpec& to) {
   return o;
 }
 
-void place_occupancy_cpu(ConstTensorViewF occupancy, GridOffset offset, float cut, const ConstTensorViewF* tracked, TensorViewF out) {
-  const int steps = occupancy.c(), rows = out.h(), cols = out.w();
-  if (occupancy.n() != 1 || out.n() != 1 || out.c() != steps || (tracked && tracked->shape != out.shape))
+void check_place_occupancy(const std::array<int, 4>& occupancy, const std::array<int, 4>& out, const std::array<int, 4>* tracked, float cut) {
+  if (occupancy[0] != 1 || out[0] != 1 || out[1] != occupancy[1] || (tracked && *tracked != out))
     throw std::invalid_argument("place_occupancy: expected occupancy [1, T, Hs, Ws], out [1, T, H, W] and tracked like out; got occupancy " +
-                                dims(occupancy.shape) + ", out " + dims(out.shape) + (tracked ? ", tracked " + dims(tracked->shape) : ""));
+                                dims(occupancy) + ", out " + dims(out) + (tracked ? ", tracked " + dims(*tracked) : ""));
   if (!(cut >= 0.0f)) throw std::invalid_argument("place_occupancy: cut " + std::to_string(cut) + " is negative");
+}
+
+void place_occupancy_cpu(ConstTensorViewF occupancy, GridOffset offset, float cut, const ConstTensorViewF* tracked, TensorViewF out) {
+  check_place_occupancy(occupancy.shape, out.shape, tracked ? &tracked->shape : nullptr, cut);
+  const int steps = occupancy.c(), rows = out.h(), cols = out.w();
   // The destination rows and columns that a source pixel covers.
   const int r0 = std::clamp(offset.rows, 0, rows), r1 = std::clamp(occupancy.h() + offset.rows, r0, rows);
   const int c0 = std::clamp(offset.cols, 0, cols), c1 = std::clamp(occupancy.w() + offset.cols, c0, cols);

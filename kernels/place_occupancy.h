@@ -21,6 +21,10 @@ struct GridOffset {
 // resolutions differ or they are not a whole number of pixels apart.
 GridOffset grid_offset(const GridSpec& from, const GridSpec& to);
 
+// The shape and cut rules of place_occupancy_cpu (tracked may be nullptr): throws
+// std::invalid_argument naming what is wrong. The GL op checks its device inputs by it too.
+void check_place_occupancy(const std::array<int, 4>& occupancy, const std::array<int, 4>& out, const std::array<int, 4>* tracked, float cut);
+
 // occupancy [1, T, Hs, Ws]; tracked nullptr or [1, T, H, W]; out [1, T, H, W] (every pixel
 // written). Throws std::invalid_argument on mismatched shapes or a negative cut.
 void place_occupancy_cpu(ConstTensorViewF occupancy, GridOffset offset, float cut, const ConstTensorViewF* tracked, TensorViewF out);

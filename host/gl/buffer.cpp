@@ -72,13 +72,7 @@ void Buffer::download(void* data, std::size_t bytes, std::size_t offset) const {
   count_transfer(false, id_, bytes);
 }
 
-void Buffer::fill_zero() {
-  Api& gl = api();
-  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
-  gl.ClearBufferSubData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, 0, static_cast<GLsizeiptr>(bytes_), GL_RED_INTEGER,
-                        GL_UNSIGNED_INT, nullptr);
-  check_error("glClearBufferSubData");
-}
+void Buffer::fill_zero() { fill_float(0.0f, 0, bytes_); }
 
 void Buffer::fill_zero(std::size_t offset, std::size_t bytes) { fill_float(0.0f, offset, bytes); }
 

@@ -55,18 +55,12 @@ void CollisionOps::gl_place(const gl::Buffer& occupancy, const Shape& occ_shape,
 }
 
 void CollisionOps::place_occupancy(const Tensor& occupancy, kernels::GridOffset offset, float cut, const Tensor* tracked, Tensor& out) {
-  if (out.shape()[1] != occupancy.shape()[1] || out.shape()[0] != 1)
-    throw std::invalid_argument("place_occupancy: out " + shape_string(out.shape()) + " has not the occupancy's steps " +
-                                shape_string(occupancy.shape()));
   const kernels::ConstTensorViewF tracked_view = tracked ? tracked->view() : kernels::ConstTensorViewF{};
   if (!device_.uses_gl()) {
     kernels::place_occupancy_cpu(occupancy.view(), offset, cut, tracked ? &tracked_view : nullptr, out.view());
     return;
   }
-  if (tracked && tracked->shape() != out.shape())
-    throw std::invalid_argument("place_occupancy: tracked " + shape_string(tracked->shape()) + " is not shaped like out " +
-                                shape_string(out.shape()));
-  if (!(cut >= 0.0f)) throw std::invalid_argument("place_occupancy: cut " + std::to_string(cut) + " is negative");
+  kernels::check_place_occupancy(occupancy.shape(), out.shape(), tracked ? &tracked->shape() : nullptr, cut);
   a_.assign(occupancy.data(), occupancy.size() * 4);
   if (tracked) b_.assign(tracked->data(), tracked->size() * 4);
   gl_place(a_, occupancy.shape(), offset, cut, tracked ? &b_ : nullptr, out.shape(), d_);
@@ -76,10 +70,7 @@ void CollisionOps::place_occupancy(const Tensor& occupancy, kernels::GridOffset 
 void CollisionOps::place_resident(const gl::Buffer& occupancy, const Shape& occ_shape, kernels::GridOffset offset, float cut,
                                   bool with_tracked, const Shape& agent_shape) {
   if (!device_.uses_gl()) throw std::logic_error("place_resident: a device buffer on a CPU device");
-  if (!(cut >= 0.0f)) throw std::invalid_argument("place_occupancy: cut " + std::to_string(cut) + " is negative");
-  if (occ_shape[0] != 1 || agent_shape[0] != 1 || occ_shape[1] != agent_shape[1])
-    throw std::invalid_argument("place_occupancy: occupancy " + shape_string(occ_shape) + " and agent " + shape_string(agent_shape) +
-                                " differ in steps");
+  kernels::check_place_occupancy(occ_shape, agent_shape, with_tracked ? &agent_shape : nullptr, cut);
   gl_place(occupancy, occ_shape, offset, cut, with_tracked ? &resident_.tracked : nullptr, agent_shape, resident_.agent);
 }
 

@@ -22,9 +22,7 @@ void RasterOp::run_on_device(const kernels::RasterScene& scene, const kernels::G
                              gl::Buffer& out) {
   if (!device_.uses_gl()) throw std::logic_error("RasterOp::run_on_device on a CPU device");
   kernels::prepare_raster(scene, grid, channels, coverage, prepared_, &prepare_scratch_);
-  edges_.assign(prepared_.edges.data(), prepared_.edges.size() * sizeof(kernels::RasterEdge));
-  prims_.assign(prepared_.primitives.data(), prepared_.primitives.size() * sizeof(kernels::RasterPrimitive));
-  channel_begin_.assign(prepared_.channel_begin.data(), prepared_.channel_begin.size() * sizeof(std::int32_t));
+  upload_primitives(prepared_);
   const std::size_t bytes = static_cast<std::size_t>(channels) * grid.rows * grid.cols * sizeof(float);
   out.reserve(bytes);
   out.fill_zero(0, bytes);
@@ -46,10 +44,14 @@ void RasterOp::run_prepared(const kernels::PreparedRaster& prepared, Tensor& out
   gl_download(out);
 }
 
-void RasterOp::gl_upload(const kernels::PreparedRaster& p, bool clear_output) {
+void RasterOp::upload_primitives(const kernels::PreparedRaster& p) {
   edges_.assign(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
   prims_.assign(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
   channel_begin_.assign(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
+}
+
+void RasterOp::gl_upload(const kernels::PreparedRaster& p, bool clear_output) {
+  upload_primitives(p);
   raster_.reserve(static_cast<std::size_t>(p.channels) * p.grid.rows * p.grid.cols * sizeof(float));
   if (clear_output) raster_.fill_zero();
 }

@@ -34,6 +34,7 @@ class RasterOp {
   const kernels::PreparedRaster& last_prepared() const { return prepared_; }
 
  private:
+  void upload_primitives(const kernels::PreparedRaster& prepared);  // edges, primitives, channel ranges
   ComputeDevice device_;
   kernels::PreparedRaster prepared_;  // storage reused between calls
   kernels::RasterScratch scan_scratch_;

@@ -866,32 +866,39 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   agent_shape_ = {1, steps, grid.rows, grid.cols};
   const Shape plane{1, 1, grid.rows, grid.cols};
   const kernels::GridOffset offset = kernels::grid_offset(kernels::kRasterGrid, grid);
-  if (config_.tracked_occupancy) tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
+  // Each raster drawn where the next op reads it: on GL into collision_ops' resident inputs
+  // (nothing comes back), on the CPU into the step's tensors. Planes take every primitive
+  // on channel 0.
+  ops::CollisionOps::Resident& resident = collision_ops_.resident();
+  auto draw = [&](int channels, kernels::Coverage coverage, Tensor& host, gl::Buffer& device) {
+    if (channels == 1 && on_gl) collision::rasterize_plane_on_device(raster_, scene_, grid, device, coverage);
+    else if (channels == 1) collision::rasterize_plane(raster_, scene_, grid, host, coverage);
+    else if (on_gl) raster_.run_on_device(scene_, grid, channels, coverage, device);
+    else raster_.run(scene_, grid, channels, coverage, host);
+  };
+  if (config_.tracked_occupancy) {
+    tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
+    draw(steps, kernels::Coverage::AntiAlias2, step_.tracked, resident.tracked);
+  }
+  const float cut = std::max(0.0f, config_.occupancy_cut);
   if (on_gl) {
-    // Drawn where the merge reads them; the agent term placed from the occupancy head's
-    // buffer. Only the map's static part comes back (the stop check reads it).
-    ops::CollisionOps::Resident& r = collision_ops_.resident();
-    if (config_.tracked_occupancy) raster_.run_on_device(scene_, grid, steps, kernels::Coverage::AntiAlias2, r.tracked);
-    collision_ops_.place_resident(network_.gpu_occupancy().buffer, network_.gpu_occupancy().shape, offset,
-                                  std::max(0.0f, config_.occupancy_cut), config_.tracked_occupancy, agent_shape_);
-    drivable_scene(map, fin, grid, scene_);
-    // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
-    collision::rasterize_plane_on_device(raster_, scene_, grid, r.drivable, kernels::Coverage::Hard);
-    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
-    collision::rasterize_plane_on_device(raster_, scene_, grid, r.static_occupancy);
-    if (!config_.map_check_agents) collision_ops_.resident_static_map(plane, static_nd_);
+    collision_ops_.place_resident(network_.gpu_occupancy().buffer, network_.gpu_occupancy().shape, offset, cut, config_.tracked_occupancy,
+                                  agent_shape_);
   } else {
-    if (config_.tracked_occupancy) raster_.run(scene_, grid, steps, kernels::Coverage::AntiAlias2, step_.tracked);
     step_.agent.resize(agent_shape_);
-    collision_ops_.place_occupancy(outputs_->occupancy, offset, std::max(0.0f, config_.occupancy_cut),
-                                   config_.tracked_occupancy ? &step_.tracked : nullptr, step_.agent);
-    drivable_scene(map, fin, grid, scene_);
-    collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
-    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
-    collision::rasterize_plane(raster_, scene_, grid, step_.statics);
-    // The map's static part (not drivable, static objects), for the stop check without the
-    // agents: eq. 1's merge with no agent term.
-    if (!config_.map_check_agents) {
+    collision_ops_.place_occupancy(outputs_->occupancy, offset, cut, config_.tracked_occupancy ? &step_.tracked : nullptr, step_.agent);
+  }
+  drivable_scene(map, fin, grid, scene_);
+  // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
+  draw(1, kernels::Coverage::Hard, step_.drivable, resident.drivable);
+  static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
+  draw(1, kernels::Coverage::AntiAlias2, step_.statics, resident.static_occupancy);
+  // The map's static part (not drivable, static objects), for the stop check without the
+  // agents: eq. 1's merge with no agent term (on GL merged there, one plane read back).
+  if (!config_.map_check_agents) {
+    if (on_gl) {
+      collision_ops_.resident_static_map(plane, static_nd_);
+    } else {
       if (static_nd_.shape() != plane) no_agents_ = static_nd_ = Tensor(plane, 0.0f);
       const Tensor& none = no_agents_;
       kernels::merge_occupancy_cpu(none.view(), std::as_const(step_.statics).view(), std::as_const(step_.drivable).view(), static_nd_.view());
