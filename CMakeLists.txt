@@ -73,6 +73,10 @@ add_library(hoplan_kernels STATIC
   kernels/linear.cpp
   kernels/concat.cpp
   kernels/activation.cpp)
+# Setup's AVX clones must round as the baseline one does (the rasters are the same on every
+# machine, and a training cache with them): no fused multiply-adds there. (No errno from
+# sqrt either: its square roots are of sums of squares, and they vectorise without it.)
+set_source_files_properties(kernels/detail/raster_prepare.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno")
 target_include_directories(hoplan_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hoplan_kernels PUBLIC Eigen3::Eigen Threads::Threads)
 hoplan_set_warnings(hoplan_kernels)

@@ -63,6 +63,30 @@ void BM_raster_cpu_kernel_only(benchmark::State& state) {
 }
 BENCHMARK(BM_raster_cpu_kernel_only)->Arg(1)->Arg(2)->Arg(4)->ArgName("samples")->Unit(benchmark::kMicrosecond);
 
+// Where the time goes: the same scene's lane polygons, polylines or boxes alone (setup,
+// clear and kernel, as BM_raster_cpu). range(1): 0 polygons, 1 polylines, 2 boxes.
+void BM_raster_cpu_by_kind(benchmark::State& state) {
+  kernels::RasterScene scene = features::make_benchmark_scene(1);
+  const int kind = static_cast<int>(state.range(1));
+  if (kind != 0) scene.polygons.clear();
+  if (kind != 1) scene.polylines.clear();
+  if (kind != 2) scene.boxes.clear();
+  kernels::PreparedRaster prepared;
+  kernels::RasterPrepareScratch prepare_scratch;
+  kernels::RasterScratch scan_scratch;
+  Tensor out({1, kChannels, 224, 224});
+  for (auto _ : state) {
+    kernels::prepare_raster(scene, kernels::kRasterGrid, kChannels, coverage_arg(state), prepared, &prepare_scratch);
+    out.fill(0.0f);
+    kernels::rasterize_cpu(prepared, out.view(), &scan_scratch);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  label(state, prepared);
+  state.SetLabel(kind == 0 ? "polygons" : kind == 1 ? "polylines" : "boxes");
+}
+BENCHMARK(BM_raster_cpu_by_kind)->ArgsProduct({{1, 2}, {0, 1, 2}})->ArgNames({"samples", "kind"})->Unit(benchmark::kMicrosecond);
+
 void BM_raster_cpu_setup_only(benchmark::State& state) {
   const kernels::RasterScene scene = features::make_benchmark_scene(1);
   kernels::PreparedRaster prepared;
@@ -165,6 +189,53 @@ void BM_raster_opencv(benchmark::State& state) {
   state.counters["scenes/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_raster_opencv)->Arg(1)->Arg(2)->ArgName("samples")->Unit(benchmark::kMicrosecond);
+
+// The peer making what hoplan's 2x2 mode makes (4 samples a pixel, each inside or not):
+// the scene drawn with LINE_8 at twice the resolution (polylines 2 px thick there), then
+// each plane averaged down 2x2 by cv::resize(INTER_AREA).
+void BM_raster_opencv_supersampled(benchmark::State& state) {
+  const kernels::RasterScene scene = features::make_benchmark_scene(1);
+  const kernels::GridSpec g = kernels::kRasterGrid;
+  constexpr int kScale = 2;
+  std::vector<cv::Mat> planes(kChannels), small(kChannels);
+  std::vector<cv::Point> pts;
+  auto to_cv = [&](kernels::Vec2 p) {
+    const kernels::Vec2 uv = g.to_pixel(p);
+    return cv::Point(static_cast<int>(std::lround(uv.x * kScale - 0.5)), static_cast<int>(std::lround(uv.y * kScale - 0.5)));
+  };
+  for (auto _ : state) {
+    for (auto& m : planes) m = cv::Mat::zeros(224 * kScale, 224 * kScale, CV_32F);
+    for (const auto& poly : scene.polygons) {
+      pts.clear();
+      for (const auto& p : poly.points) pts.push_back(to_cv(p));
+      const cv::Point* ptr = pts.data();
+      const int n = static_cast<int>(pts.size());
+      cv::fillPoly(planes[poly.channel], &ptr, &n, 1, cv::Scalar(poly.value), cv::LINE_8);
+    }
+    for (const auto& line : scene.polylines) {
+      pts.clear();
+      for (const auto& p : line.points) pts.push_back(to_cv(p));
+      const cv::Point* ptr = pts.data();
+      const int n = static_cast<int>(pts.size());
+      cv::polylines(planes[line.channel], &ptr, &n, 1, false, cv::Scalar(line.value), kScale, cv::LINE_8);
+    }
+    for (const auto& b : scene.boxes) {
+      const double c = std::cos(b.heading), s = std::sin(b.heading);
+      cv::Point corners[4];
+      const double d[4][2] = {{1, 1}, {-1, 1}, {-1, -1}, {1, -1}};
+      for (int k = 0; k < 4; ++k) {
+        const double lx = 0.5 * b.length * d[k][0], ly = 0.5 * b.width * d[k][1];
+        corners[k] = to_cv({b.center.x + c * lx - s * ly, b.center.y + s * lx + c * ly});
+      }
+      cv::fillConvexPoly(planes[b.channel], corners, 4, cv::Scalar(b.value), cv::LINE_8);
+    }
+    for (int c = 0; c < kChannels; ++c) cv::resize(planes[c], small[c], cv::Size(224, 224), 0, 0, cv::INTER_AREA);
+    benchmark::DoNotOptimize(small[0].data);
+    benchmark::ClobberMemory();
+  }
+  state.counters["scenes/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_raster_opencv_supersampled)->Arg(2)->ArgName("samples")->Unit(benchmark::kMicrosecond);
 #endif
 
 }  // namespace

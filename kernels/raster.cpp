@@ -74,7 +74,8 @@ using ScanlineScratch = RasterScanBuffers;
 
 // dst[i] = max(dst[i], value) for i in [0, n): the hard-mode span write. Most spans are a
 // few pixels (a polyline's width): those take a plain loop, since a vector loop's entry and
-// remainder code would cost more than the span.
+// remainder code would cost more than the span. (Overlapping 8- and 4-wide vectors with no
+// remainder loop were tried: no faster.)
 inline void fill_max(float* __restrict dst, std::int64_t n, float value) {
   if (n <= 8) {
 #pragma GCC unroll 1
@@ -315,6 +316,50 @@ __attribute__((always_inline)) inline void scan_primitive(const PreparedRaster& 
   }
 }
 
+// Hard mode, a primitive flagged as convex pieces (PreparedRaster::edge_flags): each piece
+// alone, max-combined. A convex piece has, in each sample row it spans, exactly one edge
+// going down and one going up (its boundary is two v-monotone chains), so it needs neither
+// the crossing counts nor a sort: its rows' two columns are written straight, and the row
+// covers the columns between them.
+__attribute__((always_inline)) inline void scan_pieces_hard(const PreparedRaster& pr, const RasterPrimitive& p, TensorViewF out,
+                                                            ScanlineScratch& s) {
+  constexpr int kStepShift = kSubpixelBits;
+  const std::int64_t total = pr.grid.cols;
+  const RasterEdge* edges = pr.edges.data() + p.first_edge;
+  const std::uint8_t* flags = pr.edge_flags.data() + p.first_edge;
+  const float value = p.value;
+  const int n_rows = p.row1 - p.row0 + 1;
+  const std::int64_t base = std::int64_t{p.row0} * kSubpixelOne + kSubpixelOne / 2;
+  if (s.rows.size() < 2 * static_cast<std::size_t>(n_rows)) s.rows.resize(2 * static_cast<std::size_t>(n_rows));
+  std::int32_t* __restrict down_col = s.rows.data();
+  std::int32_t* __restrict up_col = down_col + n_rows;
+  int first = 0;
+  for (int k = 0; k < p.edge_count; ++k) {
+    if (!(flags[k] & PreparedRaster::kPieceEnd)) continue;
+    std::int32_t lo = n_rows, hi = 0;  // the piece's sample rows
+    for (int j = first; j <= k; ++j) {
+      const RasterEdge& e = edges[j];
+      const auto ib = static_cast<std::int32_t>(std::clamp<std::int64_t>(ceil_shift(std::min(e.v0, e.v1) - base, kStepShift), 0, n_rows));
+      const auto ie = static_cast<std::int32_t>(std::clamp<std::int64_t>(ceil_shift(std::max(e.v0, e.v1) - base, kStepShift), 0, n_rows));
+      if (ib >= ie) continue;
+      lo = std::min(lo, ib);
+      hi = std::max(hi, ie);
+      std::int32_t* col = e.v0 < e.v1 ? down_col : up_col;
+      edge_columns<kStepShift>(e, base, ib, ie, total, [col](std::int64_t i, std::int32_t c) { col[i] = c; });
+    }
+    for (int i = lo; i < hi; ++i) {
+      const std::int32_t a = std::min(down_col[i], up_col[i]), b = std::max(down_col[i], up_col[i]);
+      if (a < b) fill_max(out.row(0, p.channel, p.row0 + i) + a, b - a, value);
+    }
+    first = k + 1;
+  }
+}
+
+bool is_pieces(const PreparedRaster& pr, const RasterPrimitive& p) {
+  return pr.edge_flags.size() == pr.edges.size() && p.edge_count > 0 &&
+         (pr.edge_flags[static_cast<std::size_t>(p.first_edge)] & PreparedRaster::kPieces);
+}
+
 }  // namespace
 
 HOPLAN_SIMD_CLONES void rasterize_cpu(const PreparedRaster& prepared, TensorViewF out, RasterScratch* scratch) {
@@ -323,7 +368,13 @@ HOPLAN_SIMD_CLONES void rasterize_cpu(const PreparedRaster& prepared, TensorView
   ScanlineScratch& s = buffers_of(scratch, local);
   for (const RasterPrimitive& p : prepared.primitives) {
     switch (prepared.samples_per_axis) {
-      case 1: scan_primitive<1>(prepared, p, out, s); break;
+      case 1:
+        if (is_pieces(prepared, p)) {
+          scan_pieces_hard(prepared, p, out, s);
+        } else {
+          scan_primitive<1>(prepared, p, out, s);
+        }
+        break;
       case 2: scan_primitive<2>(prepared, p, out, s); break;
       default: scan_primitive<4>(prepared, p, out, s); break;
     }

@@ -126,6 +126,13 @@ struct PreparedRaster {
   std::vector<RasterEdge> edges;
   std::vector<RasterPrimitive> primitives;
   std::vector<std::int32_t> channel_begin;  // channels + 1 offsets into primitives
+  // CPU only (never uploaded), one per edge, or empty: kPieces on a primitive's first edge
+  // when the primitive is a union of convex pieces wound one way (a polyline's quads),
+  // kPieceEnd on each piece's last edge. In hard mode the CPU scan covers such a primitive
+  // piece by piece, which is exact there: a sample is inside the union if and only if it
+  // is inside one of its pieces.
+  std::vector<std::uint8_t> edge_flags;
+  static constexpr std::uint8_t kPieceEnd = 1, kPieces = 2;
 };
 
 // Thrown for NaN/Inf coordinates, bad channels, negative sizes or out-of-range

@@ -2,6 +2,7 @@
 // clip, offset polylines and boxes into polygons, snap the edges to the fixed-point grid.
 #include "kernels/raster.h"
 #include "kernels/detail/scratch_impl.h"
+#include "kernels/detail/simd.h"
 
 #include <algorithm>
 #include <cmath>
@@ -59,7 +60,7 @@ inline PixelPoint to_pixel_checked(const GridSpec& grid, double inv_res, Vec2 p,
 
 // A primitive's points in pixel space, written field by field (a struct built on the stack
 // and copied in costs a store-forwarding stall per point), then checked in one pass.
-void to_pixels_checked(const GridSpec& grid, double inv_res, const std::vector<Vec2>& points, const char* kind,
+__attribute__((always_inline)) inline void to_pixels_checked(const GridSpec& grid, double inv_res, const std::vector<Vec2>& points, const char* kind,
                        std::size_t index, Contour& out) {
   const std::size_t n = points.size();
   out.resize(n);
@@ -89,17 +90,20 @@ void clip_half_plane(const Contour& in, Contour& out, bool axis_u, double bound,
     const double t = (bound - coord(a)) / (coord(b) - coord(a));
     return axis_u ? PixelPoint{bound, a.v + t * (b.v - a.v)} : PixelPoint{a.u + t * (b.u - a.u), bound};
   };
+  if (n == 0) return;
+  out.reserve(n + n / 2 + 2);  // (a pass adds at most one point per edge that leaves the half-plane)
+  bool prev_in = inside(in[n - 1]);
   for (std::size_t i = 0; i < n; ++i) {
     const PixelPoint& cur = in[i];
-    const PixelPoint& prev = in[(i + n - 1) % n];
+    const PixelPoint& prev = in[i == 0 ? n - 1 : i - 1];
     const bool cur_in = inside(cur);
-    const bool prev_in = inside(prev);
     if (cur_in) {
       if (!prev_in) out.push_back(intersect(prev, cur));
       out.push_back(cur);
     } else if (prev_in) {
       out.push_back(intersect(prev, cur));
     }
+    prev_in = cur_in;
   }
 }
 
@@ -114,22 +118,29 @@ struct BuilderScratch {
   Contour a, b;
   std::vector<std::int32_t> snapped;    // a contour's points on the fixed-point grid, u and v interleaved
   std::vector<std::int32_t> next_slot;  // the channel sort's cursors
+  std::vector<std::int32_t> piece_ends; // a primitive's pieces: one past each one's last edge
 };
 
 // Builds primitives and edges, in the caller's scratch so repeated calls reuse it.
 class Builder {
  public:
   Builder(const GridSpec& grid, PreparedRaster& out, BuilderScratch& scratch)
-      : grid_(grid), out_(out), a_(scratch.a), b_(scratch.b), snapped_(scratch.snapped) {}
+      : grid_(grid), out_(out), a_(scratch.a), b_(scratch.b), snapped_(scratch.snapped),
+        piece_ends_(scratch.piece_ends) {}
 
-  void begin(int channel, float value) {
+  // pieces: the primitive is added as quads (add_quads) that stay convex and wound one
+  // way once snapped, so end() flags it as pieces (PreparedRaster::edge_flags) unless a
+  // quad had to be clipped.
+  void begin(int channel, float value, bool pieces = false) {
     current_ = RasterPrimitive{channel, static_cast<std::int32_t>(out_.edges.size()), 0, value,
                                INT32_MAX, INT32_MAX, INT32_MIN, INT32_MIN};
+    pieces_ = pieces;
+    piece_ends_.clear();
   }
 
   // Clip to the guard band, snap to fixed point, append the non-horizontal edges.
   void add_contour(const Contour& contour) { add_contour(contour.data(), contour.size()); }
-  void add_contour(const PixelPoint* pts, std::size_t count) {
+  __attribute__((always_inline)) void add_contour(const PixelPoint* pts, std::size_t count) {
     if (count < 3) return;
     const double g = kGuardBandPx;
     const double lo_u = -g, hi_u = grid_.cols + g, lo_v = -g, hi_v = grid_.rows + g;
@@ -192,6 +203,32 @@ class Builder {
     current_.edge_count += static_cast<std::int32_t>(kept);
   }
 
+  // Quads (4 points each, in order) as add_contour would add them one by one, with the
+  // same edges in the same order: a polyline's pieces. Quads inside the guard band (all
+  // but a few) are snapped and written in one pass with one resize; the others take
+  // add_contour (clipped, or dropped when wholly outside).
+  __attribute__((always_inline)) void add_quads(const PixelPoint* pts, std::size_t quads) {
+    const double g = kGuardBandPx;
+    const double lo_u = -g, hi_u = grid_.cols + g, lo_v = -g, hi_v = grid_.rows + g;
+    std::size_t q = 0;
+    while (q < quads) {
+      // The run of quads from q that need no clipping.
+      std::size_t end = q;
+      for (; end < quads; ++end) {
+        const PixelPoint* c = pts + 4 * end;
+        bool inside = true;
+        for (int k = 0; k < 4; ++k) inside &= c[k].u >= lo_u && c[k].u <= hi_u && c[k].v >= lo_v && c[k].v <= hi_v;
+        if (!inside) break;
+      }
+      if (end > q) add_unclipped_quads(pts + 4 * q, end - q);
+      if (end < quads) {
+        pieces_ = false;  // a clipped (or dropped) quad: the primitive is scanned whole
+        add_contour(pts + 4 * end, 4);
+      }
+      q = end + 1;
+    }
+  }
+
   // Round half away from zero to the fixed-point grid (|x| is bounded by the clip).
   static std::int32_t snap(double x) {
     const double t = x * kSubpixelOne;
@@ -202,8 +239,9 @@ class Builder {
 
   // Turns the fixed-point extent into clamped pixel bounds; drops empty primitives.
   void end() {
+    out_.edge_flags.resize(out_.edges.size(), 0);
     if (current_.edge_count == 0) {
-      out_.edges.resize(static_cast<std::size_t>(current_.first_edge));
+      drop();
       return;
     }
     RasterPrimitive p = current_;
@@ -212,26 +250,76 @@ class Builder {
     p.col1 = static_cast<std::int32_t>(std::min<std::int64_t>(grid_.cols - 1, floor_div(p.col1, kSubpixelOne)));
     p.row1 = static_cast<std::int32_t>(std::min<std::int64_t>(grid_.rows - 1, floor_div(p.row1, kSubpixelOne)));
     if (p.col0 > p.col1 || p.row0 > p.row1) {
-      out_.edges.resize(static_cast<std::size_t>(p.first_edge));
+      drop();
       return;
+    }
+    if (pieces_) {
+      std::uint8_t* flags = out_.edge_flags.data();
+      flags[p.first_edge] |= PreparedRaster::kPieces;
+      for (const std::int32_t e : piece_ends_) {
+        if (e > p.first_edge) flags[e - 1] |= PreparedRaster::kPieceEnd;  // (a quad of horizontal edges only adds none)
+      }
     }
     out_.primitives.push_back(p);
   }
 
  private:
+  void drop() {
+    out_.edges.resize(static_cast<std::size_t>(current_.first_edge));
+    out_.edge_flags.resize(out_.edges.size());
+  }
+
+  __attribute__((always_inline)) void add_unclipped_quads(const PixelPoint* pts, std::size_t quads) {
+    const std::size_t points = 4 * quads;
+    snapped_.resize(2 * points);
+    std::int32_t* sp = snapped_.data();
+    for (std::size_t i = 0; i < points; ++i) {
+      sp[2 * i] = snap(pts[i].u);
+      sp[2 * i + 1] = snap(pts[i].v);
+    }
+    std::int32_t col0 = current_.col0, col1 = current_.col1, row0 = current_.row0, row1 = current_.row1;
+    for (std::size_t i = 0; i < points; ++i) {
+      col0 = std::min(col0, sp[2 * i]);
+      col1 = std::max(col1, sp[2 * i]);
+      row0 = std::min(row0, sp[2 * i + 1]);
+      row1 = std::max(row1, sp[2 * i + 1]);
+    }
+    const std::size_t first = out_.edges.size();
+    out_.edges.resize(first + points);
+    RasterEdge* e = out_.edges.data() + first;
+    std::size_t kept = 0;
+    for (std::size_t q = 0; q < quads; ++q) {
+      const std::int32_t* c = sp + 8 * q;
+      for (int k = 0; k < 4; ++k) {
+        const int n = (k + 1) & 3;  // the closing edge ends where the quad began
+        e[kept] = {c[2 * k], c[2 * k + 1], c[2 * n], c[2 * n + 1]};
+        kept += c[2 * k + 1] != c[2 * n + 1];  // horizontal: never changes a winding number
+      }
+      if (pieces_) piece_ends_.push_back(static_cast<std::int32_t>(first + kept));
+    }
+    out_.edges.resize(first + kept);
+    current_.col0 = col0;
+    current_.col1 = col1;
+    current_.row0 = row0;
+    current_.row1 = row1;
+    current_.edge_count += static_cast<std::int32_t>(kept);
+  }
+
   const GridSpec& grid_;
   PreparedRaster& out_;
   RasterPrimitive current_{};
   Contour& a_;
   Contour& b_;
   std::vector<std::int32_t>& snapped_;
+  std::vector<std::int32_t>& piece_ends_;
+  bool pieces_ = false;
 };
 
 // One rectangle per segment, all of one orientation so their nonzero union is exact.
 // At interior joins each segment is extended by half the width along itself: the
 // overlap of the two extended rectangles covers the outer corner at any angle (it
 // contains the bevel triangle), with no extra primitives; the two ends stay butt.
-void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder, Contour& along) {
+__attribute__((always_inline)) inline void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder, Contour& along, Contour& pieces) {
   if (!(half_width > 0.0) || pts.size() < 2) return;
   // Each segment's direction scaled to half the width, in one pass the compiler vectorises
   // (the square roots and divides then overlap instead of queueing one segment at a time).
@@ -252,6 +340,8 @@ void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder
       last = i;
     }
   }
+  pieces.resize(4 * segments);
+  std::size_t quads = 0;
   for (std::size_t i = first; i < segments && i <= last; ++i) {
     const double du = pts[i + 1].u - pts[i].u;
     const double dv = pts[i + 1].v - pts[i].v;
@@ -263,9 +353,38 @@ void add_polyline_pieces(const Contour& pts, double half_width, Builder& builder
     const PixelPoint b{pts[i + 1].u + ahead * tu, pts[i + 1].v + ahead * tv};
     // a - n, b - n, b + n, a + n: every piece wound the same way (the sense of the turn
     // from t to n), so the pieces' nonzero union is exact.
-    const PixelPoint piece[4] = {{a.u - nu, a.v - nv}, {b.u - nu, b.v - nv}, {b.u + nu, b.v + nv}, {a.u + nu, a.v + nv}};
-    builder.add_contour(piece, 4);
+    PixelPoint* piece = pieces.data() + 4 * quads++;
+    piece[0].u = a.u - nu;
+    piece[0].v = a.v - nv;
+    piece[1].u = b.u - nu;
+    piece[1].v = b.v - nv;
+    piece[2].u = b.u + nu;
+    piece[2].v = b.v + nv;
+    piece[3].u = a.u + nu;
+    piece[3].v = a.v + nv;
   }
+  builder.add_quads(pieces.data(), quads);
+}
+
+// Snapping moves each point of a quad by at most half a fixed-point unit on each axis. A
+// rectangle with sides L and W (in those units) turns by L*W at each corner, and the moves
+// change that by at most sqrt(2)*(L + W) + 2, which is less than L*W once L, W >= 4: every
+// corner of the snapped quad then still turns the same way, so it stays convex and wound
+// as the others. (Scanning the pieces one by one and taking the max is exact only then:
+// a flipped sliver would cancel its neighbour's winding number where the max would not.)
+// One unit of margin covers the rounding of the corners in double.
+constexpr double kMinPieceSide = 5.0 / kSubpixelOne;  // pixels
+
+// Whether every quad of the polyline has both sides of at least kMinPieceSide. A quad is
+// its segment, extended at interior joins, by the width: the segment bounds its length.
+bool pieces_survive_snapping(const Contour& pts, double width_px) {
+  if (!(width_px >= kMinPieceSide)) return false;
+  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+    const double du = pts[i + 1].u - pts[i].u, dv = pts[i + 1].v - pts[i].v;
+    const double len2 = du * du + dv * dv;
+    if (len2 > 0.0 && len2 < kMinPieceSide * kMinPieceSide) return false;  // (zero-length segments add no quad)
+  }
+  return true;
 }
 
 }  // namespace
@@ -274,12 +393,13 @@ struct RasterPrepareBuffers {
   BuilderScratch builder;
   Contour contour;
   Contour along;                           // polyline segments' scaled directions
+  Contour pieces;                          // a polyline's quads, 4 points each
   std::vector<RasterPrimitive> by_channel;  // the counting sort's output
 };
 template class KernelScratch<RasterPrepareBuffers>;
 
-void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels, Coverage coverage,
-                    PreparedRaster& out, RasterPrepareScratch* scratch_in) {
+HOPLAN_SIMD_CLONES void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels, Coverage coverage,
+                                       PreparedRaster& out, RasterPrepareScratch* scratch_in) {
   if (grid.rows < 1 || grid.cols < 1 || grid.rows > kMaxGridSide || grid.cols > kMaxGridSide) {
     fail("grid must be between 1 and " + std::to_string(kMaxGridSide) + " pixels a side, got " +
          std::to_string(grid.rows) + " x " + std::to_string(grid.cols));
@@ -296,10 +416,11 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
   out.channels = channels;
   out.samples_per_axis = s;
   out.edges.clear();
+  out.edge_flags.clear();
   out.primitives.clear();
 
   std::optional<RasterPrepareScratch> local;
-  auto& [scratch, contour, along, by_channel] = buffers_of(scratch_in, local);
+  auto& [scratch, contour, along, pieces, by_channel] = buffers_of(scratch_in, local);
   Builder builder(grid, out, scratch);
   const double inv_res = 1.0 / grid.resolution;
   for (std::size_t i = 0; i < scene.polygons.size(); ++i) {
@@ -315,8 +436,10 @@ void prepare_raster(const RasterScene& scene, const GridSpec& grid, int channels
     check_primitive("polyline", i, line.channel, channels, line.value);
     check_length("polyline", i, "width", line.width);
     to_pixels_checked(grid, inv_res, line.points, "polyline", i, contour);
-    builder.begin(line.channel, line.value);
-    add_polyline_pieces(contour, 0.5 * line.width / grid.resolution, builder, along);
+    // Hard mode scans a polyline's quads as pieces (PreparedRaster::edge_flags) when
+    // snapping cannot flip one: see kMinPieceSide.
+    builder.begin(line.channel, line.value, coverage == Coverage::Hard && pieces_survive_snapping(contour, line.width / grid.resolution));
+    add_polyline_pieces(contour, 0.5 * line.width / grid.resolution, builder, along, pieces);
     builder.end();
   }
   for (std::size_t i = 0; i < scene.boxes.size(); ++i) {

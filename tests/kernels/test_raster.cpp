@@ -2,6 +2,7 @@
 // and the scanline kernel against the per-sample predicate it implements.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -342,6 +343,69 @@ TEST(Raster, ScanlineMatchesPerSamplePredicateExactly) {
       ASSERT_TRUE(testing::equivalent(fast, again, testing::Tolerance::exact())) << "reused scratch";
     }
   });
+}
+
+bool flagged_as_pieces(const kernels::PreparedRaster& p, std::size_t primitive) {
+  const auto& prim = p.primitives.at(primitive);
+  return p.edge_flags.size() == p.edges.size() &&
+         (p.edge_flags[static_cast<std::size_t>(prim.first_edge)] & kernels::PreparedRaster::kPieces);
+}
+
+TEST(Raster, PolylinesScannedAsPiecesMatchThePredicateExactly) {
+  // Hard mode scans a polyline's quads one by one (PreparedRaster::edge_flags) when none
+  // is clipped and snapping cannot flip one: sharp zigzags, self-crossings, short
+  // segments and widths down to the threshold must still give the brute force's bits.
+  testing::sweep(4321, 200, [](testing::Random& r, int) {
+    const GridSpec g{r.integer(8, 64), r.integer(8, 64), r.chance(0.5) ? 0.5 : r.uniform(0.1, 1.0), 0.0, 0.0};
+    RasterScene s;
+    const int lines = r.integer(1, 4);
+    for (int i = 0; i < lines; ++i) {
+      // Inside the grid, away from the guard band; widths from 6/256 px to 4 px.
+      const double width_px = r.chance(0.3) ? r.uniform(6.0 / 256, 0.2) : r.uniform(0.2, 4.0);
+      RasterPolyline l{{}, width_px * g.resolution, 0, r.chance(0.5) ? 1.0f : 0.5f};
+      const double hx = 0.5 * g.rows * g.resolution - 2.5 * width_px * g.resolution - 0.5;
+      const double hy = 0.5 * g.cols * g.resolution - 2.5 * width_px * g.resolution - 0.5;
+      if (hx <= 0 || hy <= 0) continue;
+      Vec2 at{r.uniform(-hx, hx), r.uniform(-hy, hy)};
+      const int k = r.integer(2, 14);
+      for (int j = 0; j < k; ++j) {
+        l.points.push_back(at);
+        const double step = (r.chance(0.3) ? r.uniform(0.05, 0.5) : r.uniform(0.5, 6.0)) * g.resolution;
+        const double a = r.uniform(-std::numbers::pi, std::numbers::pi);
+        at = {std::clamp(at.x + step * std::cos(a), -hx, hx), std::clamp(at.y + step * std::sin(a), -hy, hy)};
+      }
+      s.polylines.push_back(l);
+    }
+    const kernels::PreparedRaster p = kernels::prepare_raster(s, g, 1, Coverage::Hard);
+    Tensor fast({1, 1, g.rows, g.cols}), slow({1, 1, g.rows, g.cols});
+    for (std::size_t i = 0; i < fast.size(); ++i) fast.data()[i] = slow.data()[i] = 0.25f * static_cast<float>(i % 3);
+    kernels::rasterize_cpu(p, fast.view());
+    kernels::rasterize_cpu_bruteforce(p, slow.view());
+    ASSERT_TRUE(testing::equivalent(slow, fast, testing::Tolerance::exact()));
+  });
+}
+
+TEST(Raster, OnlyUnclippedPolylinesInHardModeAreFlaggedAsPieces) {
+  const GridSpec g{40, 40, 0.5, 0.0, 0.0};
+  RasterScene s;
+  s.polylines.push_back({{{-5, -5}, {0, 3}, {4, -2}}, 0.5, 0, 1.0f});                // inside: pieces
+  s.polylines.push_back({{{-5, 5}, {0, -3}, {4, 2}}, 0.001, 0, 1.0f});               // 1/500 px wide: snapping could flip a quad
+  s.polylines.push_back({{{-5, 8}, {-4.9999, 8.0001}, {4, 8}}, 0.5, 0, 1.0f});       // a segment of 1/3500 px
+  s.polylines.push_back({{{0, 0}, {9.9, 0}, {30, 0}}, 0.5, 0, 1.0f});                // its second quad is clipped
+  const kernels::PreparedRaster hard = kernels::prepare_raster(s, g, 1, Coverage::Hard);
+  ASSERT_EQ(hard.primitives.size(), 4u);
+  EXPECT_TRUE(flagged_as_pieces(hard, 0));
+  EXPECT_FALSE(flagged_as_pieces(hard, 1));
+  EXPECT_FALSE(flagged_as_pieces(hard, 2));
+  EXPECT_FALSE(flagged_as_pieces(hard, 3));
+  const kernels::PreparedRaster aa = kernels::prepare_raster(s, g, 1, Coverage::AntiAlias2);
+  for (std::size_t i = 0; i < aa.primitives.size(); ++i) EXPECT_FALSE(flagged_as_pieces(aa, i)) << i;
+  for (const auto* p : {&hard, &aa}) {
+    Tensor fast({1, 1, g.rows, g.cols}), slow({1, 1, g.rows, g.cols});
+    kernels::rasterize_cpu(*p, fast.view());
+    kernels::rasterize_cpu_bruteforce(*p, slow.view());
+    EXPECT_TRUE(testing::equivalent(slow, fast, testing::Tolerance::exact()));
+  }
 }
 
 }  // namespace
