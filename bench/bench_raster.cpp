@@ -87,8 +87,13 @@ void BM_raster_cpu_by_kind(benchmark::State& state) {
 }
 BENCHMARK(BM_raster_cpu_by_kind)->ArgsProduct({{1, 2}, {0, 1, 2}})->ArgNames({"samples", "kind"})->Unit(benchmark::kMicrosecond);
 
+// Setup alone; range(1) as BM_raster_cpu_by_kind, or 3 for the whole scene.
 void BM_raster_cpu_setup_only(benchmark::State& state) {
-  const kernels::RasterScene scene = features::make_benchmark_scene(1);
+  kernels::RasterScene scene = features::make_benchmark_scene(1);
+  const int kind = static_cast<int>(state.range(1));
+  if (kind != 3 && kind != 0) scene.polygons.clear();
+  if (kind != 3 && kind != 1) scene.polylines.clear();
+  if (kind != 3 && kind != 2) scene.boxes.clear();
   kernels::PreparedRaster prepared;
   kernels::RasterPrepareScratch scratch;
   for (auto _ : state) {
@@ -97,7 +102,7 @@ void BM_raster_cpu_setup_only(benchmark::State& state) {
   }
   label(state, prepared);
 }
-BENCHMARK(BM_raster_cpu_setup_only)->Arg(1)->ArgName("samples")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_raster_cpu_setup_only)->ArgsProduct({{1}, {3, 0, 1, 2}})->ArgNames({"samples", "kind"})->Unit(benchmark::kMicrosecond);
 
 // GPU time of the coverage dispatch alone (inputs resident), from timestamp queries.
 void BM_raster_gl_kernel(benchmark::State& state) {

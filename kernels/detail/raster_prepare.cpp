@@ -216,9 +216,12 @@ class Builder {
       std::size_t end = q;
       for (; end < quads; ++end) {
         const PixelPoint* c = pts + 4 * end;
-        bool inside = true;
-        for (int k = 0; k < 4; ++k) inside &= c[k].u >= lo_u && c[k].u <= hi_u && c[k].v >= lo_v && c[k].v <= hi_v;
-        if (!inside) break;
+        const double min_u = std::min(std::min(c[0].u, c[1].u), std::min(c[2].u, c[3].u));
+        const double max_u = std::max(std::max(c[0].u, c[1].u), std::max(c[2].u, c[3].u));
+        const double min_v = std::min(std::min(c[0].v, c[1].v), std::min(c[2].v, c[3].v));
+        const double max_v = std::max(std::max(c[0].v, c[1].v), std::max(c[2].v, c[3].v));
+        // One branch a quad, not one a comparison.
+        if (!((min_u >= lo_u) & (max_u <= hi_u) & (min_v >= lo_v) & (max_v <= hi_v))) break;
       }
       if (end > q) add_unclipped_quads(pts + 4 * q, end - q);
       if (end < quads) {
