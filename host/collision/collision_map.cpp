@@ -14,13 +14,22 @@ CollisionMapConfig::CollisionMapConfig() {
 
 namespace {
 
-// The plane's primitives all on channel 0, in a scene kept between calls.
+// The plane's primitives all on channel 0, in a scene kept between calls whose point
+// lists are recycled (nothing allocated once it has held the largest scene).
 const kernels::RasterScene& on_one_channel(const kernels::RasterScene& scene) {
   thread_local kernels::RasterScene one;
-  one = scene;
-  for (auto& p : one.polygons) p.channel = 0;
-  for (auto& l : one.polylines) l.channel = 0;
-  for (auto& b : one.boxes) b.channel = 0;
+  one.recycle();
+  for (const auto& p : scene.polygons) {
+    std::vector<kernels::Vec2> points = one.take_points();
+    points.assign(p.points.begin(), p.points.end());
+    one.polygons.push_back({std::move(points), 0, p.value});
+  }
+  for (const auto& l : scene.polylines) {
+    std::vector<kernels::Vec2> points = one.take_points();
+    points.assign(l.points.begin(), l.points.end());
+    one.polylines.push_back({std::move(points), l.width, 0, l.value});
+  }
+  for (const auto& b : scene.boxes) one.boxes.push_back({b.center, b.heading, b.length, b.width, 0, b.value});
   return one;
 }
 

@@ -49,8 +49,10 @@ MapId locate(const scene::Map& map, const scene::Pose& pose, std::span<const Map
   auto in_route = [&](MapId id) { return std::find(route.begin(), route.end(), id) != route.end(); };
   MapId best = 0;
   double best_cost = INFINITY;
-  for (scene::Layer layer : {scene::Layer::Lane, scene::Layer::LaneConnector})
-    for (const auto& ref : map.objects_near(pose.point(), 10.0, layer)) {
+  thread_local std::vector<scene::MapObjectRef> near;  // kept: locate runs every planner step
+  for (scene::Layer layer : {scene::Layer::Lane, scene::Layer::LaneConnector}) {
+    map.objects_near(pose.point(), 10.0, layer, near);
+    for (const auto& ref : near) {
       const MapId id = map.id_of(ref);
       const scene::Polyline& b = *map.baseline(id);
       const auto pr = scene::project(b, pose.point());
@@ -60,6 +62,7 @@ MapId locate(const scene::Map& map, const scene::Pose& pose, std::span<const Map
       const double cost = (inside ? 0.0 : 3.0 + pr.distance) + dh + (in_route(roadblock_of(map, id)) ? 0.0 : 5.0);
       if (cost < best_cost) best_cost = cost, best = id;
     }
+  }
   return best;
 }
 

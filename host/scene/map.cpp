@@ -154,16 +154,22 @@ MapId Map::id_of(MapObjectRef r) const {
 }
 
 std::vector<MapObjectRef> Map::objects_near(Point p, double radius, Layer layer) const {
-  // Candidates by bounding box, each once and by index; then the exact distance.
   std::vector<MapObjectRef> out;
-  for (const MapObjectRef& ref : objects_in_box({p.x - radius, p.y - radius, p.x + radius, p.y + radius}, layer)) {
+  objects_near(p, radius, layer, out);
+  return out;
+}
+
+void Map::objects_near(Point p, double radius, Layer layer, std::vector<MapObjectRef>& out) const {
+  // Candidates by bounding box, each once and by index; then the exact distance keeps
+  // those within reach, in the same order.
+  objects_in_box({p.x - radius, p.y - radius, p.x + radius, p.y + radius}, layer, out);
+  std::erase_if(out, [&](const MapObjectRef& ref) {
     const auto i = static_cast<size_t>(ref.index);
     double d = distance_to_polygon(polygon_of(ref), p);
     if (layer == Layer::Lane) d = std::min(d, distance_to_polyline(data_.lanes[i].baseline, p));
     if (layer == Layer::LaneConnector) d = std::min(d, distance_to_polyline(data_.lane_connectors[i].baseline, p));
-    if (d <= radius) out.push_back(ref);
-  }
-  return out;
+    return !(d <= radius);
+  });
 }
 
 std::vector<MapObjectRef> Map::objects_in_box(const Aabb& box, Layer layer) const {

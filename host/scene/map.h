@@ -130,6 +130,8 @@ class Map {
 
   // Objects of `layer` whose polygon (or line) lies within `radius` of p.
   std::vector<MapObjectRef> objects_near(Point p, double radius, Layer layer) const;
+  // The same into `out` (cleared first; its storage kept, for a query made every step).
+  void objects_near(Point p, double radius, Layer layer, std::vector<MapObjectRef>& out) const;
   // Objects of `layer` whose bounding box meets `box` (no exact test: the cheap query
   // feature building uses before clipping to its grid).
   std::vector<MapObjectRef> objects_in_box(const Aabb& box, Layer layer) const;

@@ -5,7 +5,7 @@
 // nothing, and the global-frame stage only the plan it returns (as many allocations as a
 // copy of that plan makes). What the others still
 // allocate is printed and bounded (docs/planner.md lists it: a few point lists that grow,
-// the map queries that locate the ego, Ipopt's own work).
+// Ipopt's own work).
 #include <gtest/gtest.h>
 
 #include <iostream>
@@ -70,12 +70,13 @@ TEST(PlannerAllocations, KernelStagesAllocateNothingAfterWarmUp) {
     ASSERT_EQ(per_stage.size(), 6u);
     EXPECT_EQ(per_stage.at("network"), 0) << "iteration " << k;
     EXPECT_EQ(per_stage.at("collision_map"), 0) << "iteration " << k;
-    // The scenes reuse their point lists (RasterScene::recycle) and the history frames
-    // their object lists: what is left is a few lists that grow when the view holds more
-    // than the step before, and the map queries of locating the ego (non_drivable). Before
-    // the reuse: features 85-313, non_drivable 63-64.
+    // The scenes reuse their point lists (RasterScene::recycle), the history frames their
+    // object lists, and the ego's map query its candidate list: the non-drivable stage
+    // allocates nothing, and features only the few lists that grow when the view holds
+    // more than the step before. Before the reuse: features 85-313, non_drivable 63-64;
+    // 2026-12-24: features 3-10, non_drivable 9-10.
     EXPECT_LE(per_stage.at("features"), 20) << "iteration " << k;
-    EXPECT_LE(per_stage.at("non_drivable"), 30) << "iteration " << k;
+    EXPECT_EQ(per_stage.at("non_drivable"), 0) << "iteration " << k;
     // The global-frame stage allocates the returned plan and nothing else.
     EXPECT_GT(plan_storage, 0);
     EXPECT_EQ(per_stage.at("trajectory"), plan_storage) << "iteration " << k;
