@@ -172,6 +172,19 @@ Leader leader_on_path(const scene::Path& path, double s, double front, double ha
   return best;
 }
 
+double curve_speed_limit(const scene::Path& path, double s0, double lat_max, double decel, double horizon) {
+  const double end = std::min(path.length(), s0 + horizon);
+  double v = INFINITY;
+  for (double s = std::max(0.0, s0); s <= end; s += 1.0) {
+    const double a = std::clamp(s - 0.75, 0.0, path.length()), b = std::clamp(s + 0.75, 0.0, path.length());
+    if (!(b > a)) continue;
+    const double k = std::abs(scene::wrap_angle(path.heading(b) - path.heading(a))) / (b - a);
+    if (k < 1e-4) continue;
+    v = std::min(v, std::sqrt(lat_max / k + 2.0 * decel * (s - s0)));
+  }
+  return v;
+}
+
 IdmProfile idm_profile(const scene::Path& path, double s0, double v0, const std::vector<scene::TrackedObject>& objects,
                        const std::vector<double>& stop_arcs, const IdmParameters& p, double dt, int n) {
   IdmProfile out;

@@ -76,6 +76,13 @@ struct Leader {
 Leader leader_on_path(const scene::Path& path, double s, double front, double half_width, const std::vector<scene::TrackedObject>& objects,
                       const std::vector<double>& stop_arcs, double horizon = 80.0);
 
+// The highest speed at arc s0 from which braking at `decel` still takes every curve within
+// `horizon` metres ahead at no more than `lat_max` of lateral acceleration: the minimum over
+// arcs s of sqrt(v_curve(s)^2 + 2 decel (s - s0)), v_curve = sqrt(lat_max / k). k is the
+// path's turn over 1.5 m about s (a tight turn's peak, where the path's own curvature is
+// smoothed over 4 m), sampled every metre. INFINITY on a straight path.
+double curve_speed_limit(const scene::Path& path, double s0, double lat_max, double decel, double horizon);
+
 // The IDM driven along a path from arc s0 at speed v0, as nuPlan's IDM planner drives:
 // every dt the leader on the path (the objects moved on at their constant velocity to that
 // time, the stop arcs), the acceleration, then forward Euler. Arcs (from s0, capped at the

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <filesystem>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <stdexcept>
 #include <utility>
 
@@ -668,16 +670,23 @@ std::string HoplanPlanner::keep_lane_for_traffic(const sim::PlannerInput& in, do
 std::string HoplanPlanner::drive_at_idm_speed(const sim::PlannerInput& in, double speed_bound, double lane_arc) {
   const scene::EgoState& ego = in.ego();
   drive::IdmParameters idm = config_.idm;
-  idm.target_velocity = speed_bound;
   const scene::Path& lane = route_.path();
+  const double curve = config_.curve_speed ? drive::curve_speed_limit(lane, lane_arc, config_.curve_lat_accel, config_.curve_decel, 80.0) : INFINITY;
+  idm.target_velocity = std::min(speed_bound, curve);
   const auto& knots = step_.result.trajectory.states;
   const drive::IdmProfile prof = drive::idm_profile(lane, lane_arc, std::max(0.0, ego.vx), drive::objects_within(others_, ego.rear_axle.point(), 40.0),
                                       drive::red_stop_arcs(lane, in.traffic_lights), idm, kKnotDt, static_cast<int>(knots.size()) - 1);
   const double length = KnotPath(knots).length();
-  if (prof.arc.back() <= length + config_.idm_speed_margin) return {};
+  // Faster than the curves ahead allow: the ego is above the speed from which it can
+  // still brake for them, and the plan runs further than the IDM that slows for them.
+  const bool too_fast = curve < ego.vx && prof.arc.back() < length - config_.idm_speed_margin;
+  if (prof.arc.back() <= length + config_.idm_speed_margin && !too_fast) return {};
   step_.result.trajectory = retime_along(step_.result.trajectory, lane, ego.rear_axle, prof, kKnotDt);
-  return "slower than the IDM (" + std::to_string(static_cast<int>(std::lround(length))) + " m vs " +
-         std::to_string(static_cast<int>(std::lround(prof.arc.back()))) + " m in 8 s): its path at the IDM's speed";
+  char text[160];
+  std::snprintf(text, sizeof text, "%s (%.0f m vs %.0f m in 8 s): its path at the IDM's speed", too_fast ? "faster than the curve ahead allows" : "slower than the IDM",
+                length, prof.arc.back());
+  if (too_fast) std::snprintf(text + std::strlen(text), sizeof text - std::strlen(text), " (%.1f m/s here)", curve);
+  return text;
 }
 
 void HoplanPlanner::follow_the_lead(const sim::PlannerInput& in, double speed_bound) {
@@ -1008,6 +1017,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check},
                                                      {"tracked_check", &c.tracked_check},
+                                                     {"curve_speed", &c.curve_speed},
                                                      {"straddle_stop", &c.straddle_stop},
                                                      {"ttc_guard", &c.ttc_guard},
                                                      {"speed_choice", &c.speed_choice},
@@ -1036,6 +1046,11 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   if (key == "ttc_horizon" || key == "ttc_bound") {
     if (value > 3.0) throw std::invalid_argument("planner option '" + key + "': seconds in [0, 3], got '" + text + "'");
     (key == "ttc_horizon" ? c.ttc_horizon : c.ttc_bound) = value;
+    return;
+  }
+  if (key == "curve_lat_accel" || key == "curve_decel") {
+    if (!(value > 0.0) || value > 20.0) throw std::invalid_argument("planner option '" + key + "': m/s^2 in (0, 20], got '" + text + "'");
+    (key == "curve_lat_accel" ? c.curve_lat_accel : c.curve_decel) = value;
     return;
   }
   if (key == "idm_speed_margin") {
@@ -1071,7 +1086,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, straddle_stop, ttc_guard, ttc_horizon, ttc_bound, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
-                              "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
+                              "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, curve_speed, curve_lat_accel, curve_decel, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

@@ -193,6 +193,13 @@ struct HoplanPlannerConfig {
   // shipped network drives slower than the expert. Off: the paper's (the network's speed).
   bool idm_speed = true;
   double idm_speed_margin = 1.0;  // m
+  // The IDM's target speed is also capped by the curves of the route's lane ahead
+  // (drive::curve_speed_limit: curve_lat_accel m/s^2 in each curve, braking at curve_decel
+  // m/s^2 to it, over 80 m), and a plan faster than the ego may go for them is driven at
+  // that IDM's speed (retime_along). The synthetic world's expert takes curves the same way
+  // at 2.3 m/s^2; 2.6 was chosen on tune-turns (docs/planner.md). Off: the speed limit only.
+  bool curve_speed = true;
+  double curve_lat_accel = 2.6, curve_decel = 1.0;
   // The stop check against the map reads the agents' occupancy too (the paper's O_nd, all
   // of it); off: only the route and the static objects, the agents left to the object check.
   bool map_check_agents = false;

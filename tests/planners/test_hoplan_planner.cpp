@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <numbers>
 
 #include "host/planners/registry.h"
 #include "host/features/raster_features.h"
@@ -440,6 +441,14 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   planners::apply_planner_option(c, "drop_overlapping=1");
   EXPECT_TRUE(c.lateral_choice);
   EXPECT_TRUE(c.drop_overlapping);
+  EXPECT_TRUE(c.curve_speed);
+  planners::apply_planner_option(c, "curve_speed=0");
+  planners::apply_planner_option(c, "curve_lat_accel=3");
+  planners::apply_planner_option(c, "curve_decel=0.5");
+  EXPECT_FALSE(c.curve_speed);
+  EXPECT_EQ(c.curve_lat_accel, 3.0);
+  EXPECT_EQ(c.curve_decel, 0.5);
+  EXPECT_THROW(planners::apply_planner_option(c, "curve_decel=0"), std::invalid_argument);
   EXPECT_TRUE(c.lane_change_gap);
   planners::apply_planner_option(c, "lane_change_gap=0");
   planners::apply_planner_option(c, "lane_gap_time=8");
@@ -835,6 +844,30 @@ TEST(HoplanPlanner, IdmProfileHoldsItsSpeedAndStopsAtAStopLine) {
   const auto red = drive::idm_profile(lane, 20.0, 10.0, {}, {60.0}, p, 0.5, 16);
   EXPECT_LT(red.speed.back(), 0.5);
   EXPECT_LE(red.arc.back() + scene::kPacifica.front_length, 40.0 + 0.5);
+}
+
+// curve_speed_limit, closed forms: a lane straight for 50 m, then a quarter circle of
+// radius 20 m to the left. In the curve the cap is sqrt(lat_max R); before it, what
+// braking at `decel` to that takes, sqrt(lat_max R + 2 decel d), d to the first metre
+// whose 1.5 m window lies wholly in the curve; none on a straight lane or beyond the horizon.
+TEST(HoplanPlanner, CurveSpeedLimitIsTheCurvesLateralAccelerationBrakedTo) {
+  constexpr double kR = 20.0, kLat = 2.3, kDecel = 1.0;
+  scene::MapData m;
+  scene::Lane l;
+  l.id = 3;
+  l.roadblock_id = 4;
+  for (double x = 0.0; x < 50.0; x += 0.25) l.baseline.push_back({x, 0.0});
+  for (double a = 0.0; a <= std::numbers::pi / 2 + 1e-9; a += 0.25 / kR) l.baseline.push_back({50.0 + kR * std::sin(a), kR - kR * std::cos(a)});
+  l.polygon = {{0, -2}, {72, -2}, {72, 40}, {0, 40}};
+  m.lanes.push_back(l);
+  const scene::Map map(std::move(m));
+  const scene::Path lane(map, {3});
+  EXPECT_NEAR(drive::curve_speed_limit(lane, 60.0, kLat, kDecel, 80.0), std::sqrt(kLat * kR), 0.05);
+  EXPECT_NEAR(drive::curve_speed_limit(lane, 0.0, kLat, kDecel, 80.0), std::sqrt(kLat * kR + 2.0 * kDecel * 51.0), 0.15);
+  EXPECT_NEAR(drive::curve_speed_limit(lane, 30.0, kLat, kDecel, 80.0), std::sqrt(kLat * kR + 2.0 * kDecel * 21.0), 0.15);
+  EXPECT_EQ(drive::curve_speed_limit(lane, 0.0, kLat, kDecel, 30.0), INFINITY);
+  const scene::Map straight = offset_lane_map();
+  EXPECT_EQ(drive::curve_speed_limit(scene::Path(straight, {8}), 20.0, kLat, kDecel, 80.0), INFINITY);
 }
 
 // retime_along: a 10 m straight plan in the ego frame (ego at (1000, 2000), heading 0)
