@@ -30,8 +30,7 @@ void label(benchmark::State& state, const kernels::PreparedRaster& p) {
 
 // Everything a planning step pays: setup (validate, transform, clip, snap), clearing
 // the output and the coverage kernel.
-void BM_raster_cpu(benchmark::State& state) {
-  const kernels::RasterScene scene = features::make_benchmark_scene(1);
+void run_raster_cpu(benchmark::State& state, const kernels::RasterScene& scene) {
   kernels::PreparedRaster prepared;
   kernels::RasterPrepareScratch prepare_scratch;  // kept between steps, as ops::RasterOp keeps them
   kernels::RasterScratch scan_scratch;
@@ -45,6 +44,8 @@ void BM_raster_cpu(benchmark::State& state) {
   }
   label(state, prepared);
 }
+
+void BM_raster_cpu(benchmark::State& state) { run_raster_cpu(state, features::make_benchmark_scene(1)); }
 BENCHMARK(BM_raster_cpu)->Arg(1)->Arg(2)->Arg(4)->ArgName("samples")->Unit(benchmark::kMicrosecond);
 
 // The coverage kernel alone, on a prepared scene (output cleared each time).
@@ -65,35 +66,25 @@ BENCHMARK(BM_raster_cpu_kernel_only)->Arg(1)->Arg(2)->Arg(4)->ArgName("samples")
 
 // Where the time goes: the same scene's lane polygons, polylines or boxes alone (setup,
 // clear and kernel, as BM_raster_cpu). range(1): 0 polygons, 1 polylines, 2 boxes.
-void BM_raster_cpu_by_kind(benchmark::State& state) {
+// The benchmark scene with only its polygons (0), polylines (1) or boxes (2); 3: whole.
+kernels::RasterScene scene_of_kind(int kind) {
   kernels::RasterScene scene = features::make_benchmark_scene(1);
+  if (kind != 3 && kind != 0) scene.polygons.clear();
+  if (kind != 3 && kind != 1) scene.polylines.clear();
+  if (kind != 3 && kind != 2) scene.boxes.clear();
+  return scene;
+}
+
+void BM_raster_cpu_by_kind(benchmark::State& state) {
   const int kind = static_cast<int>(state.range(1));
-  if (kind != 0) scene.polygons.clear();
-  if (kind != 1) scene.polylines.clear();
-  if (kind != 2) scene.boxes.clear();
-  kernels::PreparedRaster prepared;
-  kernels::RasterPrepareScratch prepare_scratch;
-  kernels::RasterScratch scan_scratch;
-  Tensor out({1, kChannels, 224, 224});
-  for (auto _ : state) {
-    kernels::prepare_raster(scene, kernels::kRasterGrid, kChannels, coverage_arg(state), prepared, &prepare_scratch);
-    out.fill(0.0f);
-    kernels::rasterize_cpu(prepared, out.view(), &scan_scratch);
-    benchmark::DoNotOptimize(out.data());
-    benchmark::ClobberMemory();
-  }
-  label(state, prepared);
+  run_raster_cpu(state, scene_of_kind(kind));
   state.SetLabel(kind == 0 ? "polygons" : kind == 1 ? "polylines" : "boxes");
 }
 BENCHMARK(BM_raster_cpu_by_kind)->ArgsProduct({{1, 2}, {0, 1, 2}})->ArgNames({"samples", "kind"})->Unit(benchmark::kMicrosecond);
 
 // Setup alone; range(1) as BM_raster_cpu_by_kind, or 3 for the whole scene.
 void BM_raster_cpu_setup_only(benchmark::State& state) {
-  kernels::RasterScene scene = features::make_benchmark_scene(1);
-  const int kind = static_cast<int>(state.range(1));
-  if (kind != 3 && kind != 0) scene.polygons.clear();
-  if (kind != 3 && kind != 1) scene.polylines.clear();
-  if (kind != 3 && kind != 2) scene.boxes.clear();
+  const kernels::RasterScene scene = scene_of_kind(static_cast<int>(state.range(1)));
   kernels::PreparedRaster prepared;
   kernels::RasterPrepareScratch scratch;
   for (auto _ : state) {

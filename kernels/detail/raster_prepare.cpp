@@ -172,21 +172,9 @@ class Builder {
     // Snap every point first (a loop without branches the compiler vectorises), then
     // write edge i from point i to point i + 1; a horizontal edge is dropped by not
     // advancing the write position.
-    snapped_.resize(2 * count + 2);
-    std::int32_t* sp = snapped_.data();
-    for (std::size_t i = 0; i < count; ++i) {
-      sp[2 * i] = snap(pts[i].u);
-      sp[2 * i + 1] = snap(pts[i].v);
-    }
+    std::int32_t* sp = snap_and_bound(pts, count, 2);
     sp[2 * count] = sp[0];  // the closing edge ends where the contour began
     sp[2 * count + 1] = sp[1];
-    std::int32_t col0 = current_.col0, col1 = current_.col1, row0 = current_.row0, row1 = current_.row1;
-    for (std::size_t i = 0; i < count; ++i) {
-      col0 = std::min(col0, sp[2 * i]);
-      col1 = std::max(col1, sp[2 * i]);
-      row0 = std::min(row0, sp[2 * i + 1]);
-      row1 = std::max(row1, sp[2 * i + 1]);
-    }
     const std::size_t first = out_.edges.size();
     out_.edges.resize(first + count);
     RasterEdge* e = out_.edges.data() + first;
@@ -196,10 +184,6 @@ class Builder {
       kept += sp[2 * i + 1] != sp[2 * i + 3];  // horizontal: never changes a winding number
     }
     out_.edges.resize(first + kept);
-    current_.col0 = col0;
-    current_.col1 = col1;
-    current_.row0 = row0;
-    current_.row1 = row1;
     current_.edge_count += static_cast<std::int32_t>(kept);
   }
 
@@ -267,6 +251,30 @@ class Builder {
   }
 
  private:
+  // Every point snapped to the fixed-point grid (u and v interleaved in snapped_, with
+  // `spare` more slots), and the primitive's extent grown by them: a loop without branches
+  // the compiler vectorises.
+  __attribute__((always_inline)) std::int32_t* snap_and_bound(const PixelPoint* pts, std::size_t count, std::size_t spare) {
+    snapped_.resize(2 * count + spare);
+    std::int32_t* sp = snapped_.data();
+    for (std::size_t i = 0; i < count; ++i) {
+      sp[2 * i] = snap(pts[i].u);
+      sp[2 * i + 1] = snap(pts[i].v);
+    }
+    std::int32_t col0 = current_.col0, col1 = current_.col1, row0 = current_.row0, row1 = current_.row1;
+    for (std::size_t i = 0; i < count; ++i) {
+      col0 = std::min(col0, sp[2 * i]);
+      col1 = std::max(col1, sp[2 * i]);
+      row0 = std::min(row0, sp[2 * i + 1]);
+      row1 = std::max(row1, sp[2 * i + 1]);
+    }
+    current_.col0 = col0;
+    current_.col1 = col1;
+    current_.row0 = row0;
+    current_.row1 = row1;
+    return sp;
+  }
+
   void drop() {
     out_.edges.resize(static_cast<std::size_t>(current_.first_edge));
     out_.edge_flags.resize(out_.edges.size());
@@ -274,19 +282,7 @@ class Builder {
 
   __attribute__((always_inline)) void add_unclipped_quads(const PixelPoint* pts, std::size_t quads) {
     const std::size_t points = 4 * quads;
-    snapped_.resize(2 * points);
-    std::int32_t* sp = snapped_.data();
-    for (std::size_t i = 0; i < points; ++i) {
-      sp[2 * i] = snap(pts[i].u);
-      sp[2 * i + 1] = snap(pts[i].v);
-    }
-    std::int32_t col0 = current_.col0, col1 = current_.col1, row0 = current_.row0, row1 = current_.row1;
-    for (std::size_t i = 0; i < points; ++i) {
-      col0 = std::min(col0, sp[2 * i]);
-      col1 = std::max(col1, sp[2 * i]);
-      row0 = std::min(row0, sp[2 * i + 1]);
-      row1 = std::max(row1, sp[2 * i + 1]);
-    }
+    const std::int32_t* sp = snap_and_bound(pts, points, 0);
     const std::size_t first = out_.edges.size();
     out_.edges.resize(first + points);
     RasterEdge* e = out_.edges.data() + first;
@@ -301,10 +297,6 @@ class Builder {
       if (pieces_) piece_ends_.push_back(static_cast<std::int32_t>(first + kept));
     }
     out_.edges.resize(first + kept);
-    current_.col0 = col0;
-    current_.col1 = col1;
-    current_.row0 = row0;
-    current_.row1 = row1;
     current_.edge_count += static_cast<std::int32_t>(kept);
   }
 
