@@ -65,6 +65,7 @@ add_library(hoplan_kernels STATIC
   kernels/select_points.cpp
   kernels/conv2d.cpp kernels/detail/conv2d_small_groups.cpp kernels/detail/conv2d_pointwise.cpp
   kernels/detail/conv2d_phase_grid.cpp kernels/detail/conv2d_direct.cpp
+  kernels/detail/conv2d_winograd.cpp
   kernels/detail/parallel.cpp
   kernels/detail/packed_gemm.cpp
   kernels/detail/gemm.cpp

@@ -9,6 +9,7 @@
 #include "host/gl/timer.h"
 #include "host/ops/conv2d_op.h"
 #include "kernels/conv2d.h"
+#include "kernels/detail/conv2d_algorithms.h"
 #include "tests/equivalence/harness.h"
 
 #ifdef HOPLAN_HAVE_TORCH
@@ -74,6 +75,13 @@ void BM_conv2d_cpu(benchmark::State& state, Layer l, int threads) {
   gflops(state, c.macs);
 }
 
+// The same without the Winograd kernel (3x3 stride-1 layers): what it gains.
+void BM_conv2d_cpu_no_winograd(benchmark::State& state, Layer l, int threads) {
+  kernels::detail::allow_winograd(false);
+  BM_conv2d_cpu(state, l, threads);
+  kernels::detail::allow_winograd(true);
+}
+
 #ifdef HOPLAN_HAVE_TORCH
 void BM_conv2d_libtorch(benchmark::State& state, Layer l, int threads) {
   Case c = make(l);
@@ -125,6 +133,11 @@ const bool registered = [] {
     for (int threads : {1, 2}) {
       benchmark::RegisterBenchmark((std::string("BM_conv2d_cpu/") + l.name + "/threads:" + std::to_string(threads)).c_str(),
                                    BM_conv2d_cpu, l, threads)->UseRealTime()->Unit(benchmark::kMillisecond);
+      if (l.k == 3 && l.stride == 1) {
+        benchmark::RegisterBenchmark(
+            (std::string("BM_conv2d_cpu_no_winograd/") + l.name + "/threads:" + std::to_string(threads)).c_str(),
+            BM_conv2d_cpu_no_winograd, l, threads)->UseRealTime()->Unit(benchmark::kMillisecond);
+      }
 #ifdef HOPLAN_HAVE_TORCH
       benchmark::RegisterBenchmark((std::string("BM_conv2d_libtorch/") + l.name + "/threads:" + std::to_string(threads)).c_str(),
                                    BM_conv2d_libtorch, l, threads)->UseRealTime()->Unit(benchmark::kMillisecond);

@@ -5,6 +5,7 @@
 
 #include "bench/gl_bench.h"
 #include "host/nn/network.h"
+#include "kernels/detail/parallel.h"
 #include "tests/equivalence/harness.h"
 #include "tests/support/torch_network.h"
 
@@ -18,13 +19,15 @@ Tensor input_for(const nn::NetworkConfig& c, int size) {
   return t;
 }
 
-// hoplan's CPU kernels use every core: 2 on the benchmark machine, as libtorch's row.
-void BM_network_hoplan_cpu(benchmark::State& state, std::string preset) {
+// hoplan's CPU kernels on `threads` cores (kernels::set_default_threads), as libtorch's row.
+void BM_network_hoplan_cpu(benchmark::State& state, std::string preset, int threads) {
+  kernels::set_default_threads(threads);
   const nn::NetworkConfig c = nn::network_preset(preset);
   nn::Network net(c, nn::random_weights(c, 1), ops::ComputeDevice());
   const Tensor in = input_for(c, 224);
   net.forward(in);
   for (auto _ : state) benchmark::DoNotOptimize(net.forward(in).heatmap.data());
+  kernels::set_default_threads(0);
   state.counters["GFLOP/s"] = benchmark::Counter(net.last_forward_flops() * 1e-9 * static_cast<double>(state.iterations()),
                                                  benchmark::Counter::kIsRate);
 }
@@ -63,13 +66,16 @@ void BM_network_hoplan_gl(benchmark::State& state, std::string preset) {
 const bool registered = [] {
   for (const char* preset : {"hoplan-r50", "hoplan-r18-small"}) {
     const std::string p = preset;
-    benchmark::RegisterBenchmark(("BM_network_hoplan_cpu/" + p).c_str(), BM_network_hoplan_cpu, p)
-        ->UseRealTime()->Unit(benchmark::kMillisecond);
-    for (const auto& [cl, folded] : {std::pair{true, false}, std::pair{false, false}, std::pair{true, true}}) {
-      const std::string variant = std::string(cl ? "/channels_last" : "/nchw") + (folded ? "/bn_folded" : "/bn");
-      benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + variant + "/threads:2").c_str(),
-                                   BM_network_libtorch_cpu, p, 2, cl, folded)
+    for (int threads : {2, 1}) {
+      const std::string t = "/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(("BM_network_hoplan_cpu/" + p + t).c_str(), BM_network_hoplan_cpu, p, threads)
           ->UseRealTime()->Unit(benchmark::kMillisecond);
+      for (const auto& [cl, folded] : {std::pair{true, false}, std::pair{false, false}, std::pair{true, true}}) {
+        const std::string variant = std::string(cl ? "/channels_last" : "/nchw") + (folded ? "/bn_folded" : "/bn");
+        benchmark::RegisterBenchmark(("BM_network_libtorch_cpu/" + p + variant + t).c_str(), BM_network_libtorch_cpu, p,
+                                     threads, cl, folded)
+            ->UseRealTime()->Unit(benchmark::kMillisecond);
+      }
     }
   }
   for (const char* preset : {"hoplan-r18-small", "hoplan-r50"}) {

@@ -2,12 +2,14 @@
 // The CPU conv2d's algorithms (kernels/conv2d.h says which layer takes which), one file
 // each beside this header: conv2d_small_groups.cpp (im2col + small-tile GEMM),
 // conv2d_pointwise.cpp (1x1: the packed GEMM), conv2d_phase_grid.cpp (every other shape),
-// conv2d_direct.cpp (the neck's and heads' 8 x 48 tiles, with the fused 1x1 tail).
+// conv2d_direct.cpp (the neck's and heads' 8 x 48 tiles, with the fused 1x1 tail),
+// conv2d_winograd.cpp (3x3 stride 1: F(2x2, 3x3) on either register tile).
 // kernels/conv2d.cpp holds the reference, the checks, the packing and the dispatch.
 #include <algorithm>
 #include <array>
 #include <cstddef>
 #include <span>
+#include <vector>
 
 #include "kernels/activation.h"
 #include "kernels/conv2d.h"
@@ -21,6 +23,24 @@ constexpr int kMaxDirectRows = 32;     // beyond, a packed block serves enough t
 // by a neighbour (or a costlier edge) does not hold the others back.
 constexpr int kChunksPerThread = 4;
 constexpr int kBlockPanels = 8;  // B panels packed per block: 8 x 32 pixels x kc (256 KiB, L2)
+
+// Winograd F(2x2, 3x3): 3x3 kernels, stride and dilation 1, one group, >= 8 output and
+// >= 64 input channels (each of its 16 GEMMs is C deep: shallower, storing the register
+// tiles costs more than the multiplies saved; the neck's 32-channel layers measured 1.4-2x
+// slower); taken where the layer has enough 2x2 tiles to fill its register tiles.
+constexpr int kMinWinogradTiles = 48;
+constexpr int kMinWinogradDepth = 64;
+bool has_winograd_form(const std::array<int, 4>& weight, const Conv2dParams& p);
+// Tiles per GEMM block: the direct kernel's 48 pixels for <= 32 output channels, else 32.
+int winograd_block(int out_channels);
+bool winograd_pays(int ho, int wo, int out_channels);
+// U_xi = (G g G^T)[xi] for the 16 patch positions, packed for winograd_block(k)'s kernel
+// (into `packed` for 14 x 32 tiles, `direct` for 8 x 48; the other is emptied).
+void pack_winograd_weights(const float* w, int k, int c, std::vector<PackedA>& packed, std::vector<DirectA>& direct);
+// Whether conv2d_cpu may take the Winograd kernel (on unless env HOPLAN_CONV_WINOGRAD=0;
+// tests turn it off to run the other algorithms on 3x3 layers).
+void allow_winograd(bool on);
+bool winograd_allowed();
 
 inline bool has_direct_form(const std::array<int, 4>& weight, const Conv2dParams& p) {
   const int cg_out = weight[0] / p.groups;
@@ -91,5 +111,8 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
 void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
                    const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
                    int threads, const DirectTail* tail = nullptr);
+void conv2d_winograd(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
+                     const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
+                     int threads);
 
 }  // namespace hoplan::kernels::detail

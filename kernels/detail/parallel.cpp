@@ -17,7 +17,7 @@ thread_local bool in_pool_task = false;
 class Pool {
  public:
   Pool() {
-    const int workers = default_threads() - 1;
+    const int workers = hardware_threads() - 1;
     for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
   }
   ~Pool() {

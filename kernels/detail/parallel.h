@@ -6,11 +6,25 @@
 // call cost ~50 us each, a few ms per network forward); a call made from inside a pool
 // task, or while another thread holds the pool, runs its chunks inline.
 #include <algorithm>
+#include <atomic>
 #include <thread>
 
 namespace hoplan::kernels {
 
-inline int default_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
+inline int hardware_threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+namespace detail {
+inline std::atomic<int>& threads_override() {
+  static std::atomic<int> n{0};
+  return n;
+}
+}  // namespace detail
+// What `threads = 0` means to every kernel: all cores, unless set_default_threads(n > 0)
+// (benchmarks at one thread; a user sharing the machine).
+inline int default_threads() {
+  const int n = detail::threads_override().load(std::memory_order_relaxed);
+  return n > 0 ? n : hardware_threads();
+}
+inline void set_default_threads(int n) { detail::threads_override().store(std::max(0, n)); }
 
 namespace detail {
 // Runs chunk(k) for k in [0, chunks) on the pool (chunk 0 on the caller); returns when

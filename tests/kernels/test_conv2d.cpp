@@ -5,6 +5,7 @@
 
 #include "host/tensor/tensor.h"
 #include "kernels/conv2d.h"
+#include "kernels/detail/conv2d_algorithms.h"
 #include "kernels/detail/packed_gemm.h"
 #include "tests/equivalence/harness.h"
 
@@ -116,6 +117,7 @@ void packed_sweep(std::uint32_t seed, int cases, bool wide) {
     kernels::conv2d_reference_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, ref.view());
     const auto packed = kernels::conv2d_pack_weights(wt.view(), p);
     const int threads = r.integer(1, 3);
+    kernels::detail::allow_winograd(false);  // 3x3 layers here test the other algorithms (Winograd: below)
     for (const auto isa : {kernels::detail::Isa::Avx512, kernels::detail::Isa::Avx2, kernels::detail::Isa::Sse2}) {
       try {
         kernels::detail::force_gemm_isa(isa);
@@ -132,11 +134,70 @@ void packed_sweep(std::uint32_t seed, int cases, bool wide) {
       ASSERT_EQ(fast.storage(), prepacked.storage()) << "pre-packed weights change the result";
     }
     kernels::detail::force_gemm_isa(kernels::detail::gemm_isa_best());
+    kernels::detail::allow_winograd(true);
   });
 }
 
 TEST(Conv2d, PackedGemmMatchesDirectSpecAcrossBlocking) { packed_sweep(47, 60, false); }
 TEST(Conv2d, DirectKernelMatchesDirectSpecOnWideRows) { packed_sweep(53, 60, true); }
+
+// 3x3 stride-1 layers on the Winograd kernel (>= 64 input channels): output channels on both register tiles
+// (<= 32: 8 x 48, else 14 x 32) and across their panels, depth across the 256-deep blocks,
+// odd sizes (partial tiles at the right and bottom), padding 0..2, blocks across tile
+// rows and a partial last block; every ISA path, pre-packed weights or not.
+TEST(Conv2d, WinogradMatchesDirectSpec) {
+  testing::sweep(61, 60, [](testing::Random& r, int i) {
+    Conv2dParams p;
+    p.pad_h = r.integer(0, 2);
+    p.pad_w = r.chance(0.8) ? p.pad_h : r.integer(0, 2);
+    p.relu = r.chance(0.5);
+    p.sigmoid = !p.relu && r.chance(0.3);
+    const int cin = i == 0 ? 300 : r.integer(64, 100), cout = r.chance(0.5) ? r.integer(8, 32) : r.integer(33, 60);
+    int h = 0, w = 0, tiles_ok = 0;
+    do {  // a shape the kernel takes
+      h = r.integer(3, 30);
+      w = r.integer(3, 40);
+      const auto o = kernels::conv2d_output_shape({1, cin, h, w}, {cout, cin, 3, 3}, p);
+      tiles_ok = kernels::detail::winograd_pays(o[2], o[3], cout);
+    } while (!tiles_ok);
+    const Shape in_shape{r.integer(1, 2), cin, h, w}, w_shape{cout, cin, 3, 3};
+    ASSERT_TRUE(kernels::detail::has_winograd_form(w_shape, p));
+    const auto out_shape = kernels::conv2d_output_shape(in_shape, w_shape, p);
+    const Tensor in = random_tensor(r, in_shape), wt = random_tensor(r, w_shape, -0.3, 0.3);
+    std::vector<float> bias;
+    if (r.chance(0.7)) bias = random_tensor(r, {1, 1, 1, cout}).storage();
+    const Tensor res = random_tensor(r, out_shape);
+    const kernels::ConstTensorViewF rv = res.view();
+    const bool with_res = r.chance(0.5);
+    Tensor ref(out_shape);
+    kernels::conv2d_reference_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, ref.view());
+    const auto packed = kernels::conv2d_pack_weights(wt.view(), p);
+    const int threads = r.integer(1, 3);
+    for (const auto isa : {kernels::detail::Isa::Avx512, kernels::detail::Isa::Avx2, kernels::detail::Isa::Sse2}) {
+      try {
+        kernels::detail::force_gemm_isa(isa);
+      } catch (const std::invalid_argument&) {
+        continue;
+      }
+      Tensor fast(out_shape, 7.0f), prepacked(out_shape, -7.0f);
+      kernels::Conv2dScratch scratch;
+      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, fast.view(), scratch, threads);
+      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, prepacked.view(), scratch, threads,
+                          &packed);
+      // Up to 300 * 9 products of magnitude <= 0.3 in float against double; the
+      // transforms add a few roundings of sums up to 4x the inputs' magnitude.
+      ASSERT_TRUE(testing::equivalent(ref, fast, {5e-5, 5e-5})) << kernels::detail::isa_name(isa);
+      ASSERT_EQ(fast.storage(), prepacked.storage()) << "pre-packed weights change the result";
+    }
+    kernels::detail::force_gemm_isa(kernels::detail::gemm_isa_best());
+  });
+  // A layer with too few tiles takes another algorithm: 4x4 output = 4 tiles.
+  EXPECT_FALSE(kernels::detail::winograd_pays(4, 4, 64));
+  EXPECT_TRUE(kernels::detail::winograd_pays(56, 56, 64));
+  // Nor does a shallow one (the neck's 32 input channels).
+  EXPECT_FALSE(kernels::detail::has_winograd_form({32, 32, 3, 3}, Conv2dParams{1, 1, 1, 1}));
+  EXPECT_TRUE(kernels::detail::has_winograd_form({32, 64, 3, 3}, Conv2dParams{1, 1, 1, 1}));
+}
 
 TEST(Conv2d, PackedWeightsOfAnotherShapeAreRefused) {
   const Tensor in({1, 8, 6, 6}, 1.0f), w({8, 8, 3, 3}, 1.0f), other({8, 8, 1, 1}, 1.0f);
