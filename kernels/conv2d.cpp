@@ -97,11 +97,7 @@ void pack_weights_into(ConstTensorViewF weight, const Conv2dParams& p, Conv2dPac
     detail::pack_a(wg, cg_out, k, k, out.per_group[static_cast<std::size_t>(g)]);
     if (!out.direct_per_group.empty()) detail::pack_direct_a(wg, cg_out, k, k, out.direct_per_group[static_cast<std::size_t>(g)]);
   }
-  out.winograd.clear();
-  out.winograd_direct.clear();
-  if (detail::has_winograd_form(weight.shape, p)) {
-    detail::pack_winograd_weights(weight.data, weight.n(), weight.c(), out.winograd, out.winograd_direct);
-  }
+  out.winograd = detail::has_winograd_form(weight.shape, p) ? std::make_shared<detail::WinogradForms>() : nullptr;
 }
 
 // The caller's packed weights, checked against the weight and parameters, or the
@@ -114,7 +110,7 @@ const Conv2dPackedWeights& given_or_packed(const Conv2dPackedWeights* given, Con
   }
   if (given->shape != weight.shape || given->groups != p.groups ||
       given->direct_per_group.empty() == has_direct_form(weight.shape, p) ||
-      (given->winograd.empty() && given->winograd_direct.empty()) == detail::has_winograd_form(weight.shape, p)) {
+      !given->winograd == detail::has_winograd_form(weight.shape, p)) {
     throw std::invalid_argument("conv2d: packed weights are " + dims(given->shape) + " in " +
                                 std::to_string(given->groups) + " groups for other parameters, the weight is " +
                                 dims(weight.shape) + " in " + std::to_string(p.groups));
@@ -147,9 +143,8 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
   packed = &given_or_packed(packed, weight, p, scratch.packed);
   const bool pointwise = weight.h() == 1 && weight.w() == 1 && p.stride_h == 1 && p.stride_w == 1 && p.pad_h == 0 &&
                          p.pad_w == 0;
-  const bool winograd = detail::winograd_allowed() && detail::has_winograd_form(weight.shape, p) &&
-                        detail::winograd_pays(out.h(), out.w(), out.c());
-  if (winograd) detail::conv2d_winograd(in, *packed, bias, residual, p, out, scratch, threads);
+  const int winograd = detail::winograd_allowed() && packed->winograd ? detail::winograd_tile(out.h(), out.w(), out.c()) : 0;
+  if (winograd) detail::conv2d_winograd(in, weight, *packed, bias, residual, p, out, scratch, threads, winograd);
   else if (direct) detail::conv2d_direct(in, *packed, bias, residual, p, out, scratch, threads);
   else if (pointwise) detail::conv2d_pointwise(in, *packed, bias, residual, p, out, scratch, threads);
   else detail::conv2d_phase_grid(in, *packed, bias, residual, p, out, scratch, threads);

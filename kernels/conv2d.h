@@ -9,6 +9,7 @@
 // residual [N, Cout, Ho, Wo] or null, out [N, Cout, Ho, Wo] with
 //   Ho = (H + 2 ph - dh (KH - 1) - 1) / sh + 1 (and the same for W).
 #include <array>
+#include <memory>
 #include <span>
 #include <stdexcept>
 #include <vector>
@@ -38,16 +39,19 @@ void conv2d_reference_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
 
 // Weights packed for the CPU kernel, one matrix per group: pack once at load and pass to
 // conv2d_cpu (packing a 3x3 512 -> 512 layer is a 9 MB copy). Layers the direct kernel
-// may take (stride 1 along rows, 8..32 output channels per group) also get its layout,
-// and 3x3 stride-1 layers the Winograd kernel's 16 transformed matrices (16/9 of the
-// weights again; one of the two lists, by output channels).
+// may take (stride 1 along rows, 8..32 output channels per group) also get its layout.
+// 3x3 stride-1 layers get a place for the Winograd kernel's transformed weights, packed
+// on the first call at each tile size the layer's output takes (16/9 or 4x the weights;
+// copies of these packed weights share it).
+namespace detail {
+struct WinogradForms;
+}
 struct Conv2dPackedWeights {
   std::array<int, 4> shape{0, 0, 0, 0};
   int groups = 0;
   std::vector<detail::PackedA> per_group;
   std::vector<detail::DirectA> direct_per_group;
-  std::vector<detail::PackedA> winograd;
-  std::vector<detail::DirectA> winograd_direct;
+  std::shared_ptr<detail::WinogradForms> winograd;
 };
 Conv2dPackedWeights conv2d_pack_weights(ConstTensorViewF weight, const Conv2dParams& p);
 
@@ -62,8 +66,9 @@ Conv2dPackedWeights conv2d_pack_weights(ConstTensorViewF weight, const Conv2dPar
 //  - rows of >= 48 output pixels in layers with 8..32 output channels per group and
 //    stride 1 along rows (the neck and heads): the direct kernel, 8 x 48 tiles reading
 //    the image itself, its next rows prefetched;
-//  - 3x3, stride 1, one group, with enough 2x2 output tiles to fill the register tiles:
-//    Winograd's F(2x2, 3x3), 16 multiplies per tile and channel pair instead of 36
+//  - 3x3, stride 1, one group, >= 64 input channels, with enough output tiles to fill the
+//    register tiles: Winograd's F(4x4, 3x3) or F(2x2, 3x3), 36 multiplies per 4x4 tile and
+//    channel pair instead of 144, or 16 per 2x2 instead of 36
 //    (kernels/detail/conv2d_winograd.cpp);
 //  - groups with fewer than 8 output channels (depthwise and the like): im2col and a
 //    small-tile GEMM, threads over groups.

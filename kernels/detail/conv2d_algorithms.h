@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <array>
 #include <cstddef>
+#include <atomic>
+#include <mutex>
 #include <span>
 #include <vector>
 
@@ -24,19 +26,29 @@ constexpr int kMaxDirectRows = 32;     // beyond, a packed block serves enough t
 constexpr int kChunksPerThread = 4;
 constexpr int kBlockPanels = 8;  // B panels packed per block: 8 x 32 pixels x kc (256 KiB, L2)
 
-// Winograd F(2x2, 3x3): 3x3 kernels, stride and dilation 1, one group, >= 8 output and
-// >= 64 input channels (each of its 16 GEMMs is C deep: shallower, storing the register
-// tiles costs more than the multiplies saved; the neck's 32-channel layers measured 1.4-2x
-// slower); taken where the layer has enough 2x2 tiles to fill its register tiles.
-constexpr int kMinWinogradTiles = 48;
+// Winograd F(m x m, 3x3), m = 2 or 4: 3x3 kernels, stride and dilation 1, one group, >= 8
+// output and >= 64 input channels (each of its GEMMs is C deep: shallower, storing the
+// register tiles costs more than the multiplies saved; the neck's 32-channel layers
+// measured 1.4-2x slower at F(2x2)).
 constexpr int kMinWinogradDepth = 64;
+constexpr double kMaxWinogradCost = 5.4;  // of the direct sum's 9 (conv2d_winograd.cpp)
 bool has_winograd_form(const std::array<int, 4>& weight, const Conv2dParams& p);
-// Tiles per GEMM block: the direct kernel's 48 pixels for <= 32 output channels, else 32.
-int winograd_block(int out_channels);
-bool winograd_pays(int ho, int wo, int out_channels);
-// U_xi = (G g G^T)[xi] for the 16 patch positions, packed for winograd_block(k)'s kernel
-// (into `packed` for 14 x 32 tiles, `direct` for 8 x 48; the other is emptied).
-void pack_winograd_weights(const float* w, int k, int c, std::vector<PackedA>& packed, std::vector<DirectA>& direct);
+// The tile size m for a layer of this output (2 or 4), or 0 where Winograd would not pay:
+// the fewer multiplies per output pixel, counting the register tiles' slots that the
+// layer's tiles leave empty and the tiles' pixels outside the output.
+int winograd_tile(int ho, int wo, int out_channels);
+// The transformed weights U_xi = (G g G^T)[xi] of one tile size, for the 14 x 32 register
+// tiles (`packed`) or, for <= 32 output channels, the 8 x 48 ones (`direct`).
+struct WinogradForm {
+  std::vector<PackedA> packed;
+  std::vector<DirectA> direct;
+  std::atomic<bool> ready{false};
+};
+struct WinogradForms {  // F(2x2) and F(4x4), each packed on first use (a layer runs at one size)
+  std::mutex mutex;
+  std::array<WinogradForm, 2> form;
+};
+const WinogradForm& winograd_form(const Conv2dPackedWeights& packed, ConstTensorViewF weight, int m);
 // Whether conv2d_cpu may take the Winograd kernel (on unless env HOPLAN_CONV_WINOGRAD=0;
 // tests turn it off to run the other algorithms on 3x3 layers).
 void allow_winograd(bool on);
@@ -111,8 +123,8 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
 void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
                    const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
                    int threads, const DirectTail* tail = nullptr);
-void conv2d_winograd(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
-                     const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
-                     int threads);
+void conv2d_winograd(ConstTensorViewF in, ConstTensorViewF weight, const Conv2dPackedWeights& packed,
+                     std::span<const float> bias, const ConstTensorViewF* residual, const Conv2dParams& p,
+                     TensorViewF out, Conv2dScratch& scratch, int threads, int m);
 
 }  // namespace hoplan::kernels::detail

@@ -1,18 +1,22 @@
-// conv2d by Winograd's minimal filtering F(2x2, 3x3) (conv2d_algorithms.h).
+// conv2d by Winograd's minimal filtering F(m x m, 3x3), m = 2 or 4 (conv2d_algorithms.h).
 //
-// Each 2x2 block of output pixels (a tile) of a 3x3 stride-1 convolution is
+// Each m x m block of output pixels (a tile) of a 3x3 stride-1 convolution is
 //   Y = A^T [ sum_c (G g_kc G^T) .* (B^T d_c B) ] A
-// with d_c the tile's 4x4 input patch in channel c and g_kc the 3x3 kernel: per tile and
-// channel pair 16 multiplies instead of 36. The sum over channels at each of the 16 patch
-// positions xi is a GEMM, U_xi [K x C] (the transformed weights, packed at load) times
-// V_xi [C x tiles] (the transformed input), on the same register tiles as the other
-// algorithms. The transforms are additions only (B, A hold 0 and +-1; G's halves are in U),
-// so the result differs from the direct sum by a few roundings, not by a method error.
+// with d_c the tile's a x a input patch in channel c (a = m + 2) and g_kc the 3x3 kernel
+// (Lavin & Gray, "Fast Algorithms for Convolutional Neural Networks", 2016; interpolation
+// points 0, +-1 for m = 2 and 0, +-1, +-2 for m = 4). Per tile and channel pair that is
+// a^2 multiplies instead of 9 m^2: 16 / 36 for F(2x2) (2.25x fewer), 36 / 144 for F(4x4)
+// (4x). The sum over channels at each of the a^2 patch positions xi is a GEMM, U_xi
+// [K x C] (the transformed weights) times V_xi [C x tiles] (the transformed input), on the
+// same register tiles as the other algorithms. F(2x2)'s transforms are exact additions;
+// F(4x4)'s have small integer and 1/24..1/4 coefficients, worth ~1e-5 of relative error in
+// float at 256 channels (the direct sum: a few 1e-7).
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
 #include <string_view>
 
 #include "kernels/detail/conv2d_algorithms.h"
@@ -24,131 +28,226 @@ namespace hoplan::kernels::detail {
 
 namespace {
 
-constexpr int kXi = 16;  // positions of a 4x4 patch
+// The 1-D transforms of F(m, 3), applied to columns then rows. V is float, double or v16.
+template <int M>
+struct Transforms;
 
-// Tiles [0, n) of one tile row, one channel: tile t's patch is padded rows r = 0..3 at
-// columns 2t..2t+3, that is e[r][t], o[r][t], e[r][t + 1], o[r][t + 1] (the even and odd
-// columns of each row stored apart, so every read is contiguous in t). B^T d B goes to
-// v[xi * xi_stride + t]. V is float (one tile) or v16 (16 tiles), read by `load` and
-// written by `store`.
-template <typename V, typename L, typename S>
-__attribute__((always_inline)) inline void input_tile(const float* const* e, const float* const* o, int t, float* v,
-                                                      std::size_t xi_stride, L load, S store) {
-  V d[4][4];
-  for (int r = 0; r < 4; ++r) {
-    d[r][0] = load(e[r] + t);
-    d[r][1] = load(o[r] + t);
-    d[r][2] = load(e[r] + t + 1);
-    d[r][3] = load(o[r] + t + 1);
+template <>
+struct Transforms<2> {
+  static constexpr int kA = 4;
+  template <typename V>
+  static void input(const V* d, V* r) {  // B^T d
+    r[0] = d[0] - d[2];
+    r[1] = d[1] + d[2];
+    r[2] = d[2] - d[1];
+    r[3] = d[1] - d[3];
   }
-  V q[4][4];  // B^T d
-  for (int j = 0; j < 4; ++j) {
-    q[0][j] = d[0][j] - d[2][j];
-    q[1][j] = d[1][j] + d[2][j];
-    q[2][j] = d[2][j] - d[1][j];
-    q[3][j] = d[1][j] - d[3][j];
+  template <typename V>
+  static void output(const V* m, V* y) {  // A^T m
+    y[0] = m[0] + m[1] + m[2];
+    y[1] = m[1] - m[2] - m[3];
   }
-  for (int i = 0; i < 4; ++i) {  // (B^T d) B
-    store(v + (4 * i + 0) * xi_stride + t, q[i][0] - q[i][2]);
-    store(v + (4 * i + 1) * xi_stride + t, q[i][1] + q[i][2]);
-    store(v + (4 * i + 2) * xi_stride + t, q[i][2] - q[i][1]);
-    store(v + (4 * i + 3) * xi_stride + t, q[i][1] - q[i][3]);
+  static void weight(const double* g, double* u) {  // G g
+    u[0] = g[0];
+    u[1] = 0.5 * (g[0] + g[1] + g[2]);
+    u[2] = 0.5 * (g[0] - g[1] + g[2]);
+    u[3] = g[2];
+  }
+};
+
+template <>
+struct Transforms<4> {
+  static constexpr int kA = 6;
+  template <typename V>
+  static void input(const V* d, V* r) {
+    const V k4 = V{} + 4.0f, k5 = V{} + 5.0f, k2 = V{} + 2.0f;
+    r[0] = k4 * d[0] - k5 * d[2] + d[4];
+    r[1] = d[3] + d[4] - k4 * (d[1] + d[2]);
+    r[2] = d[4] - d[3] + k4 * (d[1] - d[2]);
+    r[3] = d[4] - d[2] + k2 * (d[3] - d[1]);
+    r[4] = d[4] - d[2] + k2 * (d[1] - d[3]);
+    r[5] = k4 * d[1] - k5 * d[3] + d[5];
+  }
+  template <typename V>
+  static void output(const V* m, V* y) {
+    const V k2 = V{} + 2.0f, k4 = V{} + 4.0f, k8 = V{} + 8.0f;
+    const V p12 = m[1] + m[2], d12 = m[1] - m[2], p34 = m[3] + m[4], d34 = m[3] - m[4];
+    y[0] = m[0] + p12 + p34;
+    y[1] = d12 + k2 * d34;
+    y[2] = p12 + k4 * p34;
+    y[3] = d12 + k8 * d34 + m[5];
+  }
+  static void weight(const double* g, double* u) {
+    u[0] = g[0] / 4;
+    u[1] = -(g[0] + g[1] + g[2]) / 6;
+    u[2] = -(g[0] - g[1] + g[2]) / 6;
+    u[3] = g[0] / 24 + g[1] / 12 + g[2] / 6;
+    u[4] = g[0] / 24 - g[1] / 12 + g[2] / 6;
+    u[5] = g[2];
+  }
+};
+
+// 16 tiles of one tile row, one channel, from the padded input split by column phase:
+// column M t + j of padded row r is ph[r][j % M][t + j / M], so every read is contiguous
+// in t. B^T d B goes to v[xi * xi_stride + t], xi = i a + j.
+template <int M>
+__attribute__((always_inline)) inline void input_tile(const float* const* rows, std::size_t phase, int t, float* v,
+                                                      std::size_t xi_stride) {
+  using T = Transforms<M>;
+  constexpr int A = T::kA;
+  v16 d[A][A];
+  for (int r = 0; r < A; ++r)
+    for (int j = 0; j < A; ++j) d[r][j] = load16(rows[r] + (j % M) * phase + t + j / M);
+  v16 q[A][A];  // B^T d, column by column
+  for (int j = 0; j < A; ++j) {
+    v16 col[A], out[A];
+    for (int r = 0; r < A; ++r) col[r] = d[r][j];
+    T::input(col, out);
+    for (int i = 0; i < A; ++i) q[i][j] = out[i];
+  }
+  for (int i = 0; i < A; ++i) {  // (B^T d) B, row by row
+    v16 out[A];
+    T::input(q[i], out);
+    for (int j = 0; j < A; ++j) store16(v + (i * A + j) * xi_stride + t, out[j]);
   }
 }
 
-// 16 tiles at a time, the last group whole: it reads up to 16 floats past each row's
-// last tile and writes up to 15 slots past the n-th, which the caller's buffers allow.
-HOPLAN_SIMD_CLONES
-void input_tiles(const float* const* e, const float* const* o, int n, float* v, std::size_t xi_stride) {
-  for (int t = 0; t < n; t += kLanes) input_tile<v16>(e, o, t, v, xi_stride, load16, store16);
+// Tiles [0, n) of one tile row, 16 at a time, the last group whole: it reads up to 16
+// floats past each phase row's last tile and writes up to 15 slots past the n-th, which
+// the caller's buffers allow.
+template <int M>
+__attribute__((always_inline)) inline void input_tiles(const float* const* rows, std::size_t phase, int n, float* v,
+                                                       std::size_t xi_stride) {
+  for (int t = 0; t < n; t += kLanes) input_tile<M>(rows, phase, t, v, xi_stride);
 }
 
-// A^T m A for tile t of one output channel, m[xi * xi_stride + t]: the tile's 2x2 pixels
-// (top left, top right, bottom left, bottom right) in y.
-template <typename V, typename L>
-__attribute__((always_inline)) inline void output_tile(const float* m, std::size_t xi_stride, int t, L load, V y[4]) {
-  V s[2][4];  // A^T m
-  for (int j = 0; j < 4; ++j) {
-    const V m0 = load(m + j * xi_stride + t), m1 = load(m + (4 + j) * xi_stride + t);
-    const V m2 = load(m + (8 + j) * xi_stride + t), m3 = load(m + (12 + j) * xi_stride + t);
-    s[0][j] = m0 + m1 + m2;
-    s[1][j] = m1 - m2 - m3;
-  }
-  y[0] = s[0][0] + s[0][1] + s[0][2];
-  y[1] = s[0][1] - s[0][2] - s[0][3];
-  y[2] = s[1][0] + s[1][1] + s[1][2];
-  y[3] = s[1][1] - s[1][2] - s[1][3];
+// m values per tile for the output columns M t + b, b < M, of M vectors of 16 tiles,
+// interleaved into 16 M consecutive floats.
+template <int M>
+__attribute__((always_inline)) inline void interleave(const v16* y, float* out);
+template <>
+__attribute__((always_inline)) inline void interleave<2>(const v16* y, float* out) {
+  store16(out, __builtin_shuffle(y[0], y[1], i16{0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23}));
+  store16(out + kLanes, __builtin_shuffle(y[0], y[1], i16{8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31}));
+}
+template <>
+__attribute__((always_inline)) inline void interleave<4>(const v16* y, float* out) {
+  const i16 lo{0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23};
+  const i16 hi{8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
+  // (y0, y2) and (y1, y3) pairwise, then the two: y0 y1 y2 y3 per tile.
+  const v16 a0 = __builtin_shuffle(y[0], y[2], lo), a1 = __builtin_shuffle(y[0], y[2], hi);
+  const v16 b0 = __builtin_shuffle(y[1], y[3], lo), b1 = __builtin_shuffle(y[1], y[3], hi);
+  store16(out, __builtin_shuffle(a0, b0, lo));
+  store16(out + kLanes, __builtin_shuffle(a0, b0, hi));
+  store16(out + 2 * kLanes, __builtin_shuffle(a1, b1, lo));
+  store16(out + 3 * kLanes, __builtin_shuffle(a1, b1, hi));
 }
 
-// Tiles [0, n) of one tile row and output channel into its two output rows (columns 2t,
-// 2t + 1): + bias, + the residual rows, ReLU. `cols` columns are stored (2n, or 2n - 1 at
-// the right edge of an odd width); row1 is null at the bottom of an odd height.
-HOPLAN_SIMD_CLONES
-void output_tiles(const float* m, std::size_t xi_stride, int n, int cols, float bias, const float* res0,
-                  const float* res1, bool relu, float* row0, float* row1) {
-  float* rows[2] = {row0, row1};
-  const float* res[2] = {res0, res1};
-  int t = 0;
+// Tiles [0, n) of one tile row and output channel into its M output rows (columns M t ..
+// M t + M - 1): A^T m A + bias, + the residual rows, ReLU. `cols` columns are stored (the
+// right edge may cut the last tile); rows[r] null below the output's last row.
+template <int M>
+__attribute__((always_inline)) inline void output_tiles(const float* m, std::size_t xi_stride, int n, int cols,
+                                                        float bias, const float* const* res, bool relu,
+                                                        float* const* rows) {
+  using T = Transforms<M>;
+  constexpr int A = T::kA;
   const v16 b = v16{} + bias;
-  // 16 tiles -> 32 columns per row, the even and odd columns interleaved.
-  for (; t + kLanes <= n && 2 * (t + kLanes) <= cols; t += kLanes) {
-    v16 y[4];
-    output_tile<v16>(m, xi_stride, t, load16, y);
-    for (int r = 0; r < 2 && rows[r]; ++r) {
-      const v16 ev = y[2 * r] + b, od = y[2 * r + 1] + b;
-      v16 lo = __builtin_shuffle(ev, od, i16{0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23});
-      v16 hi = __builtin_shuffle(ev, od, i16{8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31});
-      if (res[r]) {
-        lo += load16(res[r] + 2 * t);
-        hi += load16(res[r] + 2 * t + kLanes);
-      }
-      if (relu) {
-        lo = lo > v16{} ? lo : v16{};
-        hi = hi > v16{} ? hi : v16{};
-      }
-      store16(rows[r] + 2 * t, lo);
-      store16(rows[r] + 2 * t + kLanes, hi);
+  for (int t = 0; t < n; t += kLanes) {
+    v16 s[M][A];  // A^T m, column by column
+    for (int j = 0; j < A; ++j) {
+      v16 col[A], out[M];
+      for (int i = 0; i < A; ++i) col[i] = load16(m + (i * A + j) * xi_stride + t);
+      T::output(col, out);
+      for (int r = 0; r < M; ++r) s[r][j] = out[r];
     }
-  }
-  if (t < n) {  // the rest, from 16 tiles (m has room) through a buffer
-    v16 y[4];
-    output_tile<v16>(m, xi_stride, t, load16, y);
-    for (int r = 0; r < 2 && rows[r]; ++r) {
-      float ev[kLanes], od[kLanes];
-      store16(ev, y[2 * r] + b);
-      store16(od, y[2 * r + 1] + b);
-      for (int x = 2 * t; x < cols; ++x) {
-        float z = (x & 1) ? od[(x >> 1) - t] : ev[(x >> 1) - t];
-        if (res[r]) z += res[r][x];
-        rows[r][x] = relu ? std::max(z, 0.0f) : z;
+    const bool whole = t + kLanes <= n && M * (t + kLanes) <= cols;
+    for (int r = 0; r < M && rows[r]; ++r) {
+      v16 y[M];
+      T::output(s[r], y);
+      for (int c = 0; c < M; ++c) y[c] += b;
+      float line[M * kLanes];
+      interleave<M>(y, line);
+      float* dst = rows[r] + M * t;
+      const float* add = res[r] ? res[r] + M * t : nullptr;
+      if (whole) {
+        for (int q = 0; q < M; ++q) {
+          v16 x = load16(line + q * kLanes);
+          if (add) x += load16(add + q * kLanes);
+          if (relu) x = x > v16{} ? x : v16{};
+          store16(dst + q * kLanes, x);
+        }
+      } else {  // the row's last, partial group
+        for (int x = 0; x < cols - M * t; ++x) {
+          float z = line[x] + (add ? add[x] : 0.0f);
+          dst[x] = relu ? std::max(z, 0.0f) : z;
+        }
       }
     }
   }
 }
 
-// One padded row's even and odd columns: even[u] = row[2u - pad], odd[u] = row[2u + 1 -
-// pad] for u in [0, half), zero outside [0, w) (row null: a padding row, all zeros).
-HOPLAN_SIMD_CLONES
-void split_row(const float* row, int w, int pad, int half, float* even, float* odd) {
+// One padded row split by column phase: ph[k][u] = row[M u + k - pad] for u in [0, half),
+// zero outside [0, w) (row null: a padding row, all zeros).
+template <int M>
+__attribute__((always_inline)) inline void split_row(const float* row, int w, int pad, int half, float* ph,
+                                                     std::size_t phase) {
   int u = 0;
-  if (row) {
-    auto scalar = [&](int uu) {
-      const int x0 = 2 * uu - pad, x1 = x0 + 1;
-      even[uu] = x0 >= 0 && x0 < w ? row[x0] : 0.0f;
-      odd[uu] = x1 >= 0 && x1 < w ? row[x1] : 0.0f;
-    };
-    for (; u < half && 2 * u - pad < 0; ++u) scalar(u);
-    // 16 columns of each parity from 32 in a row.
-    for (; u + kLanes <= half && 2 * (u + kLanes) - pad <= w; u += kLanes) {
-      const v16 lo = load16(row + 2 * u - pad), hi = load16(row + 2 * u - pad + kLanes);
-      store16(even + u, __builtin_shuffle(lo, hi, i16{0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30}));
-      store16(odd + u, __builtin_shuffle(lo, hi, i16{1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31}));
+  auto scalar = [&](int uu) {
+    for (int k = 0; k < M; ++k) {
+      const int x = M * uu + k - pad;
+      ph[k * phase + uu] = row && x >= 0 && x < w ? row[x] : 0.0f;
     }
+  };
+  if (!row) {
     for (; u < half; ++u) scalar(u);
     return;
   }
-  for (; u < half; ++u) even[u] = odd[u] = 0.0f;
+  for (; u < half && M * u - pad < 0; ++u) scalar(u);
+  const i16 even{0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30};
+  const i16 odd{1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31};
+  for (; u + kLanes <= half && M * (u + kLanes) - pad <= w; u += kLanes) {
+    const float* s = row + M * u - pad;
+    if constexpr (M == 2) {
+      const v16 a = load16(s), c = load16(s + kLanes);
+      store16(ph + u, __builtin_shuffle(a, c, even));
+      store16(ph + phase + u, __builtin_shuffle(a, c, odd));
+    } else {  // even / odd columns of each half, then of those
+      const v16 a0 = load16(s), a1 = load16(s + kLanes), a2 = load16(s + 2 * kLanes), a3 = load16(s + 3 * kLanes);
+      const v16 e0 = __builtin_shuffle(a0, a1, even), o0 = __builtin_shuffle(a0, a1, odd);
+      const v16 e1 = __builtin_shuffle(a2, a3, even), o1 = __builtin_shuffle(a2, a3, odd);
+      store16(ph + u, __builtin_shuffle(e0, e1, even));              // columns 0 mod 4
+      store16(ph + 2 * phase + u, __builtin_shuffle(e0, e1, odd));   // 2 mod 4
+      store16(ph + phase + u, __builtin_shuffle(o0, o1, even));      // 1 mod 4
+      store16(ph + 3 * phase + u, __builtin_shuffle(o0, o1, odd));   // 3 mod 4
+    }
+  }
+  for (; u < half; ++u) scalar(u);
 }
+
+// The transforms per ISA (target_clones needs plain functions, not templates).
+#define HOPLAN_WINOGRAD_STAGES(M)                                                                                    \
+  HOPLAN_SIMD_CLONES void input_tiles_##M(const float* const* rows, std::size_t phase, int n, float* v,           \
+                                          std::size_t xi_stride) {                                                \
+    input_tiles<M>(rows, phase, n, v, xi_stride);                                                                   \
+  }                                                                                                                 \
+  HOPLAN_SIMD_CLONES void output_tiles_##M(const float* m, std::size_t xi_stride, int n, int cols, float bias,    \
+                                           const float* const* res, bool relu, float* const* rows) {              \
+    output_tiles<M>(m, xi_stride, n, cols, bias, res, relu, rows);                                                  \
+  }                                                                                                                 \
+  HOPLAN_SIMD_CLONES void split_row_##M(const float* row, int w, int pad, int half, float* ph, std::size_t phase) { \
+    split_row<M>(row, w, pad, half, ph, phase);                                                                     \
+  }
+HOPLAN_WINOGRAD_STAGES(2)
+HOPLAN_WINOGRAD_STAGES(4)
+#undef HOPLAN_WINOGRAD_STAGES
+
+template <int M>
+struct Stages {
+  static constexpr auto input = M == 2 ? input_tiles_2 : input_tiles_4;
+  static constexpr auto output = M == 2 ? output_tiles_2 : output_tiles_4;
+  static constexpr auto split = M == 2 ? split_row_2 : split_row_4;
+};
 
 std::atomic<bool>& winograd_switch() {
   static std::atomic<bool> on{[] {
@@ -158,81 +257,75 @@ std::atomic<bool>& winograd_switch() {
   return on;
 }
 
-}  // namespace
+int block_for(int out_channels) { return out_channels <= kMaxDirectRows ? kDirectNr : kNr; }
 
-void allow_winograd(bool on) { winograd_switch().store(on); }
-bool winograd_allowed() { return winograd_switch().load(std::memory_order_relaxed); }
-
-bool has_winograd_form(const std::array<int, 4>& weight, const Conv2dParams& p) {
-  return p.groups == 1 && weight[2] == 3 && weight[3] == 3 && p.stride_h == 1 && p.stride_w == 1 &&
-         p.dilation_h == 1 && p.dilation_w == 1 && weight[0] >= kMinPackedRows && weight[1] >= kMinWinogradDepth;
+// Multiplies per output pixel and channel pair in the register tiles' slots, padding
+// included: (a / m)^2 over the share of slots that hold a tile, times the share of the
+// tiles' pixels inside the output.
+double slot_cost(int m, int ho, int wo, int out_channels) {
+  const int th = (ho + m - 1) / m, tw = (wo + m - 1) / m, tiles = th * tw;
+  const int nb = block_for(out_channels), jobs = (tiles + nb - 1) / nb;
+  const double fill = static_cast<double>(tiles) / (static_cast<double>(jobs) * nb);
+  const double inside = static_cast<double>(ho) * wo / (static_cast<double>(tiles) * m * m);
+  return (m + 2.0) * (m + 2.0) / (m * m) / (fill * inside);
 }
 
-bool winograd_pays(int ho, int wo, int out_channels) {
-  const int tiles = ((ho + 1) / 2) * ((wo + 1) / 2);
-  const int nb = winograd_block(out_channels);
-  const int jobs = (tiles + nb - 1) / nb;
-  // The register tiles' columns a layer fills: below ~3/4 the saved multiplies go to
-  // padding, and each block streams all 16 transformed weight matrices.
-  return tiles >= kMinWinogradTiles && 4L * tiles >= 3L * jobs * nb;
-}
-
-int winograd_block(int out_channels) { return out_channels <= kMaxDirectRows ? kDirectNr : kNr; }
-
-void pack_winograd_weights(const float* w, int k, int c, std::vector<PackedA>& packed, std::vector<DirectA>& direct) {
-  // U_xi = (G g G^T)[xi], G = [1 0 0; 1/2 1/2 1/2; 1/2 -1/2 1/2; 0 0 1], in double.
-  std::vector<float> u(static_cast<std::size_t>(kXi) * k * c);
+template <int M>
+void pack_form(ConstTensorViewF weight, WinogradForm& form) {
+  using T = Transforms<M>;
+  constexpr int A = T::kA;
+  const int k = weight.n(), c = weight.c();
+  std::vector<float> u(static_cast<std::size_t>(A * A) * k * c);  // U_xi [K x C] for each xi
   const std::size_t xi_stride = static_cast<std::size_t>(k) * c;
   for (int o = 0; o < k; ++o) {
     for (int i = 0; i < c; ++i) {
-      const float* g = w + (static_cast<std::size_t>(o) * c + i) * 9;
-      double gg[4][3];  // G g
+      const float* g = weight.data + (static_cast<std::size_t>(o) * c + i) * 9;
+      double gg[A][3];  // G g, column by column
       for (int j = 0; j < 3; ++j) {
-        const double a = g[j], b = g[3 + j], d = g[6 + j];
-        gg[0][j] = a;
-        gg[1][j] = 0.5 * (a + b + d);
-        gg[2][j] = 0.5 * (a - b + d);
-        gg[3][j] = d;
+        const double col[3] = {g[j], g[3 + j], g[6 + j]};
+        double out[A];
+        T::weight(col, out);
+        for (int r = 0; r < A; ++r) gg[r][j] = out[r];
       }
-      for (int r = 0; r < 4; ++r) {  // (G g) G^T
-        const double a = gg[r][0], b = gg[r][1], d = gg[r][2];
-        const double row[4] = {a, 0.5 * (a + b + d), 0.5 * (a - b + d), d};
-        for (int s = 0; s < 4; ++s) {
-          u[static_cast<std::size_t>(4 * r + s) * xi_stride + static_cast<std::size_t>(o) * c + i] =
-              static_cast<float>(row[s]);
+      for (int r = 0; r < A; ++r) {  // (G g) G^T
+        double out[A];
+        T::weight(gg[r], out);
+        for (int s = 0; s < A; ++s) {
+          u[static_cast<std::size_t>(r * A + s) * xi_stride + static_cast<std::size_t>(o) * c + i] = static_cast<float>(out[s]);
         }
       }
     }
   }
-  const bool use_direct = winograd_block(k) == kDirectNr;
-  packed.assign(use_direct ? 0 : kXi, PackedA{});
-  direct.assign(use_direct ? kXi : 0, DirectA{});
-  for (int xi = 0; xi < kXi; ++xi) {
+  const bool direct = block_for(k) == kDirectNr;
+  form.packed.assign(direct ? 0 : A * A, PackedA{});
+  form.direct.assign(direct ? A * A : 0, DirectA{});
+  for (int xi = 0; xi < A * A; ++xi) {
     const float* uxi = u.data() + static_cast<std::size_t>(xi) * xi_stride;
-    if (use_direct) pack_direct_a(uxi, k, c, c, direct[static_cast<std::size_t>(xi)]);
-    else pack_a(uxi, k, c, c, packed[static_cast<std::size_t>(xi)]);
+    if (direct) pack_direct_a(uxi, k, c, c, form.direct[static_cast<std::size_t>(xi)]);
+    else pack_a(uxi, k, c, c, form.packed[static_cast<std::size_t>(xi)]);
   }
 }
 
 // The layer in blocks of nb tiles (raster order over the tile grid, across tile rows),
 // handed to threads as they free up; per block: the input transform of every channel
-// into the thread's V [16][C][nb], 16 GEMMs into its M [16][K][nb], the output
-// transform into `out`. The input is first copied zero-padded, each row's even and odd
-// columns apart: padded rows 2 ty .. 2 ty + 3 and columns 2 tx .. 2 tx + 3 are tile
-// (ty, tx)'s patch, so the transform has no bounds to check.
-void conv2d_winograd(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
-                     const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
-                     int threads) {
+// into the thread's V [a^2][C][nb], a^2 GEMMs into its M [a^2][K][nb], the output
+// transform into `out`. The input is first copied zero-padded, each row split into its M
+// column phases: padded rows M ty .. M ty + a - 1 and columns M tx .. M tx + a - 1 are
+// tile (ty, tx)'s patch, so the transform has no bounds to check.
+template <int M>
+void run(ConstTensorViewF in, const WinogradForm& form, std::span<const float> bias, const ConstTensorViewF* residual,
+         const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch, int threads) {
+  constexpr int A = Transforms<M>::kA, kXi = A * A;
   const int cin = in.c(), cout = out.c(), h = in.h(), w = in.w(), ho = out.h(), wo = out.w();
-  const int th = (ho + 1) / 2, tw = (wo + 1) / 2, tiles = th * tw;
-  const int nb = winograd_block(cout);
+  const int th = (ho + M - 1) / M, tw = (wo + M - 1) / M, tiles = th * tw;
+  const int nb = block_for(cout);
   const bool direct = nb == kDirectNr;
   const int jobs = (tiles + nb - 1) / nb;
   const int workers = std::max(1, std::min(threads, jobs));
-  const int half = tw + 1;  // padded columns of one parity per row
-  const std::size_t prow = 2 * static_cast<std::size_t>(half), plane = static_cast<std::size_t>(2 * th + 2) * prow;
+  const int half = tw + 1;  // padded columns of one phase per row
+  const std::size_t prow = static_cast<std::size_t>(M) * half, plane = static_cast<std::size_t>(M * th + 2) * prow;
   // Slack: input_tiles and output_tiles read (and the first writes) up to 16 floats past
-  // a row; V's 16 matrices are 16 floats apart for the same reason.
+  // a row; V's matrices are 16 floats apart for the same reason.
   scratch.phases.resize(static_cast<std::size_t>(cin) * plane + 2 * kLanes);
   const std::size_t v_stride = static_cast<std::size_t>(cin) * nb + kLanes;
   const std::size_t v_floats = kXi * v_stride, m_floats = static_cast<std::size_t>(kXi) * cout * nb + kLanes;
@@ -247,11 +340,10 @@ void conv2d_winograd(ConstTensorViewF in, const Conv2dPackedWeights& packed, std
     float* padded = scratch.phases.data();
     parallel_for(cin, threads, [&](int c) {
       const float* image = src + static_cast<std::size_t>(c) * h * w;
-      for (int r = 0; r < 2 * th + 2; ++r) {
-        float* even = padded + c * plane + r * prow;
+      for (int r = 0; r < M * th + 2; ++r) {
         const int yy = r - p.pad_h;
-        split_row(yy >= 0 && yy < h ? image + static_cast<std::size_t>(yy) * w : nullptr, w, p.pad_w, half, even,
-                  even + half);
+        Stages<M>::split(yy >= 0 && yy < h ? image + static_cast<std::size_t>(yy) * w : nullptr, w, p.pad_w, half,
+                     padded + c * plane + r * prow, static_cast<std::size_t>(half));
       }
     });
     std::atomic<int> next{0};
@@ -264,13 +356,10 @@ void conv2d_winograd(ConstTensorViewF in, const Conv2dPackedWeights& packed, std
         for (int c = 0; c < cin; ++c) {
           for (int t = t0; t < t0 + count;) {
             const int ty = t / tw, tx = t % tw, len = std::min(tw - tx, t0 + count - t);
-            const float* e[4];
-            const float* o[4];
-            for (int r = 0; r < 4; ++r) {
-              e[r] = padded + c * plane + static_cast<std::size_t>(2 * ty + r) * prow + tx;
-              o[r] = e[r] + half;
-            }
-            input_tiles(e, o, len, v + static_cast<std::size_t>(c) * nb + (t - t0), v_stride);
+            const float* rows[A];
+            for (int r = 0; r < A; ++r) rows[r] = padded + c * plane + static_cast<std::size_t>(M * ty + r) * prow + tx;
+            Stages<M>::input(rows, static_cast<std::size_t>(half), len, v + static_cast<std::size_t>(c) * nb + (t - t0),
+                           v_stride);
             t += len;
           }
         }
@@ -281,12 +370,12 @@ void conv2d_winograd(ConstTensorViewF in, const Conv2dPackedWeights& packed, std
           for (int mp = 0; mp < m_panels; ++mp) {
             if (direct) {
               const int row0 = mp * kDirectMr;
-              direct_tile(cin, packed.winograd_direct[static_cast<std::size_t>(xi)].panel(mp), vxi,
-                          scratch.offsets.data(), mxi + static_cast<std::size_t>(row0) * nb, nb,
-                          std::min(kDirectMr, cout - row0), count, Epilogue{}, row0);
+              direct_tile(cin, form.direct[static_cast<std::size_t>(xi)].panel(mp), vxi, scratch.offsets.data(),
+                          mxi + static_cast<std::size_t>(row0) * nb, nb, std::min(kDirectMr, cout - row0), count,
+                          Epilogue{}, row0);
               continue;
             }
-            const PackedA& a = packed.winograd[static_cast<std::size_t>(xi)];
+            const PackedA& a = form.packed[static_cast<std::size_t>(xi)];
             const int row0 = mp * kMr;
             for (int blk = 0; blk < a.blocks(); ++blk) {
               const int k0 = a.k_begin[static_cast<std::size_t>(blk)];
@@ -301,20 +390,71 @@ void conv2d_winograd(ConstTensorViewF in, const Conv2dPackedWeights& packed, std
           const float b = slice.bias ? slice.bias[k] : 0.0f;
           for (int t = t0; t < t0 + count;) {
             const int ty = t / tw, tx = t % tw, len = std::min(tw - tx, t0 + count - t);
-            const int cols = std::min(2 * len, wo - 2 * tx);
-            const std::size_t at = static_cast<std::size_t>(k) * out_plane + static_cast<std::size_t>(2 * ty) * wo + 2 * tx;
-            const bool second = 2 * ty + 1 < ho;
-            const float* res = slice.residual ? slice.residual + at : nullptr;
-            float* dst = slice.out + at;
-            output_tiles(m + static_cast<std::size_t>(k) * nb + (t - t0), static_cast<std::size_t>(cout) * nb, len, cols,
-                         b, res, res && second ? res + wo : nullptr, p.relu, dst, second ? dst + wo : nullptr);
-            if (p.sigmoid) sigmoid_rows(dst, static_cast<std::size_t>(wo), second ? 2 : 1, cols);
+            const int cols = std::min(M * len, wo - M * tx);
+            float* rows[M];
+            const float* res[M];
+            int nrows = 0;
+            for (int r = 0; r < M; ++r) {
+              const bool inside = M * ty + r < ho;
+              const std::size_t at = static_cast<std::size_t>(k) * out_plane + static_cast<std::size_t>(M * ty + r) * wo + M * tx;
+              rows[r] = inside ? slice.out + at : nullptr;
+              res[r] = inside && slice.residual ? slice.residual + at : nullptr;
+              nrows += inside;
+            }
+            Stages<M>::output(m + static_cast<std::size_t>(k) * nb + (t - t0), static_cast<std::size_t>(cout) * nb, len,
+                            cols, b, res, p.relu, rows);
+            if (p.sigmoid) {
+              for (int r = 0; r < nrows; ++r) sigmoid_rows(rows[r], 0, 1, cols);
+            }
             t += len;
           }
         }
       }
     });
   }
+}
+
+}  // namespace
+
+void allow_winograd(bool on) { winograd_switch().store(on); }
+bool winograd_allowed() { return winograd_switch().load(std::memory_order_relaxed); }
+
+bool has_winograd_form(const std::array<int, 4>& weight, const Conv2dParams& p) {
+  return p.groups == 1 && weight[2] == 3 && weight[3] == 3 && p.stride_h == 1 && p.stride_w == 1 &&
+         p.dilation_h == 1 && p.dilation_w == 1 && weight[0] >= kMinPackedRows && weight[1] >= kMinWinogradDepth;
+}
+
+int winograd_tile(int ho, int wo, int out_channels) {
+  // The direct sum costs 9 per pixel and channel pair; Winograd's transforms are paid for
+  // only when its slots cost at most 0.6 of that (measured: 14 x 14 at F(2x2), cost 5.2,
+  // is 1.2x faster than the direct kernel; 7 x 7, cost 10.4, would be slower).
+  const double c2 = slot_cost(2, ho, wo, out_channels), c4 = slot_cost(4, ho, wo, out_channels);
+  const double best = std::min(c2, c4);
+  if (best > kMaxWinogradCost) return 0;
+  return c4 <= c2 ? 4 : 2;
+}
+
+const WinogradForm& winograd_form(const Conv2dPackedWeights& packed, ConstTensorViewF weight, int m) {
+  WinogradForms& forms = *packed.winograd;
+  const int which = m == 4 ? 1 : 0;
+  WinogradForm& form = forms.form[which];
+  if (!form.ready.load(std::memory_order_acquire)) {
+    const std::lock_guard lock(forms.mutex);
+    if (!form.ready.load(std::memory_order_relaxed)) {
+      if (m == 4) pack_form<4>(weight, form);
+      else pack_form<2>(weight, form);
+      form.ready.store(true, std::memory_order_release);
+    }
+  }
+  return form;
+}
+
+void conv2d_winograd(ConstTensorViewF in, ConstTensorViewF weight, const Conv2dPackedWeights& packed,
+                     std::span<const float> bias, const ConstTensorViewF* residual, const Conv2dParams& p,
+                     TensorViewF out, Conv2dScratch& scratch, int threads, int m) {
+  const WinogradForm& form = winograd_form(packed, weight, m);
+  if (m == 4) run<4>(in, form, bias, residual, p, out, scratch, threads);
+  else run<2>(in, form, bias, residual, p, out, scratch, threads);
 }
 
 }  // namespace hoplan::kernels::detail

@@ -141,25 +141,27 @@ void packed_sweep(std::uint32_t seed, int cases, bool wide) {
 TEST(Conv2d, PackedGemmMatchesDirectSpecAcrossBlocking) { packed_sweep(47, 60, false); }
 TEST(Conv2d, DirectKernelMatchesDirectSpecOnWideRows) { packed_sweep(53, 60, true); }
 
-// 3x3 stride-1 layers on the Winograd kernel (>= 64 input channels): output channels on both register tiles
-// (<= 32: 8 x 48, else 14 x 32) and across their panels, depth across the 256-deep blocks,
-// odd sizes (partial tiles at the right and bottom), padding 0..2, blocks across tile
-// rows and a partial last block; every ISA path, pre-packed weights or not.
+// 3x3 stride-1 layers on the Winograd kernel (>= 64 input channels), F(2x2) and F(4x4) in
+// turn: output channels on both register tiles (<= 32: 8 x 48, else 14 x 32) and across
+// their panels, depth across the 256-deep blocks, sizes that cut the last tiles at the
+// right and bottom, padding 0..2, blocks across tile rows and a partial last block; every
+// ISA path, pre-packed weights or not.
 TEST(Conv2d, WinogradMatchesDirectSpec) {
   testing::sweep(61, 60, [](testing::Random& r, int i) {
+    const int m = i % 2 == 0 ? 2 : 4;
     Conv2dParams p;
     p.pad_h = r.integer(0, 2);
     p.pad_w = r.chance(0.8) ? p.pad_h : r.integer(0, 2);
     p.relu = r.chance(0.5);
     p.sigmoid = !p.relu && r.chance(0.3);
-    const int cin = i == 0 ? 300 : r.integer(64, 100), cout = r.chance(0.5) ? r.integer(8, 32) : r.integer(33, 60);
-    int h = 0, w = 0, tiles_ok = 0;
-    do {  // a shape the kernel takes
-      h = r.integer(3, 30);
-      w = r.integer(3, 40);
+    const int cin = i < 2 ? 300 : r.integer(64, 100), cout = r.chance(0.5) ? r.integer(8, 32) : r.integer(33, 60);
+    int h = 0, w = 0;
+    for (bool taken = false; !taken;) {  // a shape the kernel takes at this tile size
+      h = r.integer(3, 40);
+      w = r.integer(3, 48);
       const auto o = kernels::conv2d_output_shape({1, cin, h, w}, {cout, cin, 3, 3}, p);
-      tiles_ok = kernels::detail::winograd_pays(o[2], o[3], cout);
-    } while (!tiles_ok);
+      taken = kernels::detail::winograd_tile(o[2], o[3], cout) == m;
+    }
     const Shape in_shape{r.integer(1, 2), cin, h, w}, w_shape{cout, cin, 3, 3};
     ASSERT_TRUE(kernels::detail::has_winograd_form(w_shape, p));
     const auto out_shape = kernels::conv2d_output_shape(in_shape, w_shape, p);
@@ -184,17 +186,23 @@ TEST(Conv2d, WinogradMatchesDirectSpec) {
       kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, fast.view(), scratch, threads);
       kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, prepacked.view(), scratch, threads,
                           &packed);
-      // Up to 300 * 9 products of magnitude <= 0.3 in float against double; the
-      // transforms add a few roundings of sums up to 4x the inputs' magnitude.
-      ASSERT_TRUE(testing::equivalent(ref, fast, {5e-5, 5e-5})) << kernels::detail::isa_name(isa);
+      // Up to 300 * 9 products of magnitude <= 0.3 in float against double, outputs up to
+      // ~10. F(2x2)'s transforms add a few roundings of sums up to 4x the inputs; F(4x4)'s
+      // coefficients (up to 8 and 1/24) ~1e-5 of the output's scale (numpy: 1.6e-5 at 256
+      // channels).
+      const double tol = m == 2 ? 5e-5 : 2e-4;
+      ASSERT_TRUE(testing::equivalent(ref, fast, {tol, tol})) << kernels::detail::isa_name(isa) << " F(" << m << "x" << m << ")";
       ASSERT_EQ(fast.storage(), prepacked.storage()) << "pre-packed weights change the result";
     }
     kernels::detail::force_gemm_isa(kernels::detail::gemm_isa_best());
   });
-  // A layer with too few tiles takes another algorithm: 4x4 output = 4 tiles.
-  EXPECT_FALSE(kernels::detail::winograd_pays(4, 4, 64));
-  EXPECT_TRUE(kernels::detail::winograd_pays(56, 56, 64));
-  // Nor does a shallow one (the neck's 32 input channels).
+  // Which tile size a layer takes: ResNet's 56 and 28 px layers F(4x4), 14 px F(2x2) (its
+  // 4x4 tiles would fill half a register tile), 7 px none; nor a shallow layer.
+  EXPECT_EQ(kernels::detail::winograd_tile(56, 56, 64), 4);
+  EXPECT_EQ(kernels::detail::winograd_tile(28, 28, 128), 4);
+  EXPECT_EQ(kernels::detail::winograd_tile(14, 14, 256), 2);
+  EXPECT_EQ(kernels::detail::winograd_tile(7, 7, 512), 0);
+  EXPECT_EQ(kernels::detail::winograd_tile(4, 4, 64), 0);
   EXPECT_FALSE(kernels::detail::has_winograd_form({32, 32, 3, 3}, Conv2dParams{1, 1, 1, 1}));
   EXPECT_TRUE(kernels::detail::has_winograd_form({32, 64, 3, 3}, Conv2dParams{1, 1, 1, 1}));
 }
