@@ -156,9 +156,13 @@ void static_object_scene(std::span<const scene::TrackedObject> objects, const sc
   }
 }
 
-bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o) {
-  return scene::to_local(ego, o.center.point()).x < -scene::kPacifica.rear_length;
+bool wholly_behind(const scene::Pose& ego, const std::array<scene::Point, 4>& corners) {
+  for (const scene::Point& c : corners)
+    if (scene::to_local(ego, c).x >= -scene::kPacifica.rear_length) return false;
+  return true;
 }
+
+bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o) { return wholly_behind(ego, o.corners()); }
 
 void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid, int steps,
                          double dt, kernels::RasterScene& out) {
@@ -451,11 +455,19 @@ namespace {
 // The object checks' contact test: the ego at `pose`, its footprint grown by the check's
 // margins, against each object moved at constant velocity for t seconds and ahead of it.
 bool meets_object_ahead(const scene::Pose& pose, double t, std::span<const scene::TrackedObject* const> ahead, const ObjectCheck& check) {
+  constexpr double kSweptStep = 0.5;  // s: a pedestrian walks ~0.7 m, less than its box and the ego's width
   const auto ego_box = scene::grown_footprint(pose, check.front, check.side);
+  auto meets_at = [&](const scene::TrackedObject& o, double time) {
+    const scene::Pose moved{o.center.x + o.vx * time, o.center.y + o.vy * time, o.center.heading};
+    const auto box = scene::box_corners(moved, o.length, o.width);
+    return !wholly_behind(pose, box) && scene::boxes_overlap(ego_box, box);
+  };
   for (const scene::TrackedObject* o : ahead) {
-    const scene::Pose moved{o->center.x + o->vx * t, o->center.y + o->vy * t, o->center.heading};
-    if (scene::to_local(pose, moved.point()).x <= 0.0) continue;  // not ahead of the ego there
-    if (scene::boxes_overlap(ego_box, scene::box_corners(moved, o->length, o->width))) return true;
+    if (meets_at(*o, t)) return true;
+    const bool vru = o->type == scene::ObjectType::Pedestrian || o->type == scene::ObjectType::Bicycle;
+    if (!check.vru_swept || !vru) continue;
+    for (double time = 0.0; time < t - 1e-9; time += kSweptStep)
+      if (meets_at(*o, time)) return true;
   }
   return false;
 }
@@ -474,6 +486,23 @@ std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const st
     if (meets_object_ahead({at.x, at.y, ego.heading + knots[k].heading}, dt * static_cast<double>(k), ahead, check)) return k;
   }
   return std::nullopt;
+}
+
+double first_contact_arc(const scene::Pose& ego, const std::vector<solver::State>& knots, std::size_t hit,
+                         std::span<const scene::TrackedObject> objects, double dt, const ObjectCheck& check) {
+  constexpr double kStep = 0.1;  // m
+  const KnotPath path(knots);
+  if (hit == 0 || hit >= knots.size()) return hit < knots.size() ? path.arc(hit) : path.length();
+  std::vector<const scene::TrackedObject*> ahead;
+  for (const auto& o : objects)
+    if (!behind_ego(ego, o)) ahead.push_back(&o);
+  const double t = dt * static_cast<double>(hit), end = path.arc(hit);
+  for (double s = path.arc(hit - 1); s < end; s += kStep) {
+    const solver::State st = path.at(s);
+    const scene::Point at = scene::to_global(ego, scene::Point{st.x, st.y});
+    if (meets_object_ahead({at.x, at.y, ego.heading + st.heading}, t, ahead, check)) return s;
+  }
+  return end;
 }
 
 std::optional<TrackedContact> tracked_contact(const scene::EgoState& ego, const sim::Trajectory& plan,
@@ -726,13 +755,15 @@ std::string HoplanPlanner::stop_short_of_collision(const sim::PlannerInput& in) 
   const auto& knots = step_.result.trajectory.states;
   std::size_t hit = map_hit();
   const char* what = "solution in collision";
+  double contact = hit > 0 ? KnotPath(knots).arc(hit) : 0.0;
   if (config_.object_check)
     if (const auto o = first_object_contact(ego.rear_axle, knots, others_, kKnotDt, config_.object_check_config); o && (hit == 0 || *o < hit)) {
       hit = *o;
       what = "tracked object ahead";
+      contact = first_contact_arc(ego.rear_axle, knots, hit, others_, kKnotDt, config_.object_check_config);
     }
   if (hit == 0) return {};
-  const double stop = std::max(0.0, KnotPath(knots).arc(hit) - kStopMargin);
+  const double stop = std::max(0.0, contact - kStopMargin);
   step_.result.trajectory = stop_along(step_.result.trajectory, stop, step_.problem.bounds.acceleration, kKnotDt, ego.ax, config_.stop_jerk);
   return std::string(what) + " at " + seconds_text(kKnotDt * static_cast<double>(hit)) + ": braking to stop " +
          std::to_string(static_cast<int>(std::lround(stop))) + " m along it";
@@ -1017,6 +1048,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check},
                                                      {"tracked_check", &c.tracked_check},
+                                                     {"vru_swept", &c.object_check_config.vru_swept},
                                                      {"curve_speed", &c.curve_speed},
                                                      {"straddle_stop", &c.straddle_stop},
                                                      {"ttc_guard", &c.ttc_guard},

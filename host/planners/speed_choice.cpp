@@ -78,8 +78,9 @@ void score_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const 
     for (const scene::TrackedObject* o : counted) {
       const scene::Point at{o->center.x + o->vx * t, o->center.y + o->vy * t};
       if (far_apart(e.pose, at, *o)) continue;
-      if (scene::to_local(e.pose, at).x <= 0.0) continue;  // not ahead of the ego there
-      if (scene::boxes_overlap(box, moved_box(*o, t))) {
+      const auto moved = moved_box(*o, t);
+      if (wholly_behind(e.pose, moved)) continue;  // behind the ego there
+      if (scene::boxes_overlap(box, moved)) {
         c.contact = true;
         break;
       }
