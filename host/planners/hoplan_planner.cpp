@@ -156,13 +156,16 @@ void static_object_scene(std::span<const scene::TrackedObject> objects, const sc
   }
 }
 
-bool wholly_behind(const scene::Pose& ego, const std::array<scene::Point, 4>& corners) {
-  for (const scene::Point& c : corners)
-    if (scene::to_local(ego, c).x >= -scene::kPacifica.rear_length) return false;
+bool behind(const scene::Pose& ego, const std::array<scene::Point, 4>& corners, scene::Point center) {
+  const double rear = -scene::kPacifica.rear_length;
+  const scene::Point c = scene::to_local(ego, center);
+  if (c.x < rear && std::abs(c.y) < 0.5 * scene::kPacifica.width) return true;  // in line, closing from behind
+  for (const scene::Point& p : corners)
+    if (scene::to_local(ego, p).x >= rear) return false;
   return true;
 }
 
-bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o) { return wholly_behind(ego, o.corners()); }
+bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o) { return behind(ego, o.corners(), o.center.point()); }
 
 void tracked_agent_scene(std::span<const scene::TrackedObject> objects, const scene::Pose& ego, const kernels::GridSpec& grid, int steps,
                          double dt, kernels::RasterScene& out) {
@@ -460,12 +463,11 @@ bool meets_object_ahead(const scene::Pose& pose, double t, std::span<const scene
   auto meets_at = [&](const scene::TrackedObject& o, double time) {
     const scene::Pose moved{o.center.x + o.vx * time, o.center.y + o.vy * time, o.center.heading};
     const auto box = scene::box_corners(moved, o.length, o.width);
-    return !wholly_behind(pose, box) && scene::boxes_overlap(ego_box, box);
+    return !behind(pose, box, moved.point()) && scene::boxes_overlap(ego_box, box);
   };
   for (const scene::TrackedObject* o : ahead) {
     if (meets_at(*o, t)) return true;
-    const bool vru = o->type == scene::ObjectType::Pedestrian || o->type == scene::ObjectType::Bicycle;
-    if (!check.vru_swept || !vru) continue;
+    if (!check.pedestrian_swept || o->type != scene::ObjectType::Pedestrian) continue;
     for (double time = 0.0; time < t - 1e-9; time += kSweptStep)
       if (meets_at(*o, time)) return true;
   }
@@ -495,7 +497,7 @@ double first_contact_arc(const scene::Pose& ego, const std::vector<solver::State
   if (hit == 0 || hit >= knots.size()) return hit < knots.size() ? path.arc(hit) : path.length();
   std::vector<const scene::TrackedObject*> ahead;
   for (const auto& o : objects)
-    if (!behind_ego(ego, o)) ahead.push_back(&o);
+    if (o.type == scene::ObjectType::Pedestrian && !behind_ego(ego, o)) ahead.push_back(&o);
   const double t = dt * static_cast<double>(hit), end = path.arc(hit);
   for (double s = path.arc(hit - 1); s < end; s += kStep) {
     const solver::State st = path.at(s);
@@ -1048,7 +1050,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                                                      {"tracked_occupancy", &c.tracked_occupancy},
                                                      {"object_check", &c.object_check},
                                                      {"tracked_check", &c.tracked_check},
-                                                     {"vru_swept", &c.object_check_config.vru_swept},
+                                                     {"pedestrian_swept", &c.object_check_config.pedestrian_swept},
                                                      {"curve_speed", &c.curve_speed},
                                                      {"straddle_stop", &c.straddle_stop},
                                                      {"ttc_guard", &c.ttc_guard},

@@ -49,13 +49,15 @@ inline constexpr kernels::GridSpec kCollisionGrid{280, 224, 0.5, 50.0, 0.0};
 // object that reaches past the ego's rear bumper, at the knot and now (a car closing from
 // behind is not met by braking). Knots are in the ego frame of `ego` (rear axle), dt apart
 // from knots[0] = now.
-// Whether a box (corners) lies wholly behind the rear bumper of an ego whose rear axle is
-// at `ego`: braking does not avoid such an object, so neither the tracked occupancy, the
-// object check nor the speed choice considers it. By the box, not its centre: a long
-// vehicle whose centre is behind the ego but whose front is alongside is met by steering
-// back in front of it (fresh2 9a0cad50: the ego passed a stopped 11.5 m vehicle and turned
-// back into its front corner, which no check saw).
-bool wholly_behind(const scene::Pose& ego, const std::array<scene::Point, 4>& corners);
+// Whether an object (its box's corners and centre) is behind an ego whose rear axle is at
+// `ego`: wholly behind its rear bumper, or its centre behind the rear bumper and in line
+// with the ego (within its half-width: a car closing from behind, or driving through an ego
+// that fell behind the log's expert). Braking does not avoid such an object, so neither the
+// tracked occupancy, the object check nor the speed choice considers it. Not by the centre
+// alone: a long vehicle beside the ego, its centre behind but its front alongside, is met
+// by steering back in front of it (fresh2 9a0cad50: the ego passed a stopped 11.5 m vehicle
+// and turned back into its front corner, which no check saw).
+bool behind(const scene::Pose& ego, const std::array<scene::Point, 4>& corners, scene::Point center);
 bool behind_ego(const scene::Pose& ego, const scene::TrackedObject& o);
 
 // The tracked objects less the agents whose box overlaps the ego's footprint now (into
@@ -67,20 +69,26 @@ void agents_clear_of_ego(const scene::Pose& ego, std::span<const scene::TrackedO
 struct ObjectCheck {
   double front = 0.5, side = 0.2;  // metres
   int horizon = 8;                 // knots (4 s at 0.5 s): constant velocity is a guess beyond
-  // Pedestrians and bicycles are met along their whole way to the knot's time (where they
-  // are now, every 0.5 s, and at t), not only where constant velocity puts them at t: a
-  // pedestrian crossing ahead is waited for until it has crossed, instead of stopping
-  // short of where it is guessed to be later (past where it stands now). fresh2 8d261c2f:
-  // the ego braked "to stop 7 m along" with the pedestrian 5.4 m ahead, and reached it.
-  bool vru_swept = true;
+  // Pedestrians are met along their whole way to the knot's time (where they are now, every
+  // 0.5 s, and at t), not only where constant velocity puts them at t: a pedestrian
+  // crossing ahead is waited for until it has crossed, instead of stopping short of where
+  // it is guessed to be later (past where it stands now). fresh2 8d261c2f: the ego braked
+  // "to stop 7 m along" with the pedestrian 5.4 m ahead, and reached it. Not bicycles: one
+  // riding ahead along the ego's path left a trail the ego stopped behind for good (tune3
+  // 54ce4313, progress 1.0 -> 0.37); they are followed as leads.
+  bool pedestrian_swept = true;
 };
 std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const std::vector<solver::State>& knots,
                                                 std::span<const scene::TrackedObject> objects, double dt,
                                                 const ObjectCheck& check = {});
 // Where along the knots' path, between knots hit - 1 and hit (a contact of
-// first_object_contact), the check's footprint first meets an object as it is at knot
-// hit's time: searched in 0.1 m steps. The stop goes short of there, not of the knot, which
-// lies up to a knot's spacing (v x 0.5 s) into the object.
+// first_object_contact), the check's footprint first meets a pedestrian (along its way, as
+// the check sweeps it) as it is at knot hit's time: searched in 0.1 m steps;
+// the knot's own arc when none does (the contact is a vehicle's or an object's). For a
+// pedestrian the stop goes short of there, not of the knot, which lies up to a knot's
+// spacing (v x 0.5 s) into it. For vehicles the stop stays short of the knot: placed as
+// precisely, it held the ego for good beside a parked car its turning path pointed at
+// (tune3 54ce4313, progress 1.0 -> 0.36).
 double first_contact_arc(const scene::Pose& ego, const std::vector<solver::State>& knots, std::size_t hit,
                          std::span<const scene::TrackedObject> objects, double dt, const ObjectCheck& check = {});
 

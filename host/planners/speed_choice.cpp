@@ -79,7 +79,7 @@ void score_candidate(SpeedCandidate& c, const scene::Pose& ego, std::span<const 
       const scene::Point at{o->center.x + o->vx * t, o->center.y + o->vy * t};
       if (far_apart(e.pose, at, *o)) continue;
       const auto moved = moved_box(*o, t);
-      if (wholly_behind(e.pose, moved)) continue;  // behind the ego there
+      if (behind(e.pose, moved, at)) continue;  // behind the ego there
       if (scene::boxes_overlap(box, moved)) {
         c.contact = true;
         break;

@@ -579,7 +579,7 @@ TEST(HoplanPlanner, ObjectCheckFindsTheFirstContactAhead) {
   EXPECT_EQ(planners::first_object_contact(north, knots, up, 0.5), std::optional<std::size_t>(6));
 }
 
-// By the box, not the centre (fresh2 9a0cad50): a stopped 11.5 m vehicle alongside, 2.4 m
+// Not by the centre alone (fresh2 9a0cad50): a stopped 11.5 m vehicle alongside, 2.4 m
 // to the left, its centre 1.5 m behind the rear axle (behind the rear bumper, 1.127 m back)
 // and its front 4.25 m ahead, overlaps the grown footprint (1.1485 + 0.2 + 1.275 > 2.4) at
 // the first knot; moved back until its front is behind the rear bumper, it is behind.
@@ -593,13 +593,18 @@ TEST(HoplanPlanner, ObjectChecksSeeALongVehicleAlongsideByItsBox) {
   truck.center.x = -1.127 - 5.75 - 0.1;
   EXPECT_TRUE(planners::behind_ego(ego, truck));
   EXPECT_FALSE(planners::first_object_contact(ego, straight_knots(2.0), std::vector{truck}, 0.5));
+  // A car in line behind, its centre behind the rear bumper and its front past it (closing
+  // from behind, or driving through the ego): behind, as braking does not avoid it.
+  const scene::TrackedObject follower = car_at(-3.0, 0.3, 4.0);
+  EXPECT_TRUE(planners::behind_ego(ego, follower));
+  EXPECT_FALSE(planners::first_object_contact(ego, straight_knots(2.0), std::vector{follower}, 0.5));
 }
 
 // A pedestrian crossing 9 m ahead (its box from 8.65 m), 1 m right of the path, at 2 m/s
 // to the left: where constant velocity puts it at each knot's time it is out of the path
 // (|y| >= 1.3485 + 0.35) whenever the 3 m/s ego's grown front reaches it (knot 3, 4.5 +
 // 4.549 m), so only the swept check meets it there: at 0 and 0.5 s it is in the path. A car
-// doing the same is not swept.
+// or a bicycle doing the same is not swept.
 TEST(HoplanPlanner, ObjectCheckWaitsForACrossingPedestrian) {
   const scene::Pose ego{0.0, 0.0, 0.0};
   scene::TrackedObject ped = car_at(9.0, -1.0, 0.0, 2.0);
@@ -608,21 +613,29 @@ TEST(HoplanPlanner, ObjectCheckWaitsForACrossingPedestrian) {
   const auto knots = straight_knots(3.0);
   EXPECT_EQ(planners::first_object_contact(ego, knots, std::vector{ped}, 0.5), std::optional<std::size_t>(3));
   planners::ObjectCheck unswept;
-  unswept.vru_swept = false;
+  unswept.pedestrian_swept = false;
   EXPECT_FALSE(planners::first_object_contact(ego, knots, std::vector{ped}, 0.5, unswept));
   ped.type = scene::ObjectType::Vehicle;
   EXPECT_FALSE(planners::first_object_contact(ego, knots, std::vector{ped}, 0.5));
+  ped.type = scene::ObjectType::Bicycle;
+  EXPECT_FALSE(planners::first_object_contact(ego, knots, std::vector{ped}, 0.5));
 }
 
-// The stop goes short of where the grown footprint first touches, not of the touching
-// knot: the stopped car whose rear is at 17.75 m is met at knot 6 (15 m) of a 5 m/s plan,
-// first touched once s + 4.049 + 0.5 >= 17.75, at s = 13.3 in 0.1 m steps from knot 5.
-TEST(HoplanPlanner, ObjectContactArcIsWhereTheFootprintFirstTouches) {
+// For a pedestrian the stop goes short of where the grown footprint first touches, not of
+// the touching knot: one standing with its box from 17.75 m is met at knot 6 (15 m) of a
+// 5 m/s plan, first touched once s + 4.049 + 0.5 >= 17.75, at s = 13.3 in 0.1 m steps
+// from knot 5. A stopped car there keeps the knot's arc.
+TEST(HoplanPlanner, ObjectContactArcIsWhereTheFootprintFirstTouchesAPedestrian) {
   const scene::Pose ego{0.0, 0.0, 0.0};
-  const std::vector<scene::TrackedObject> stopped{car_at(20.0, 0.0, 0.0)};
+  scene::TrackedObject ped = car_at(18.1, 0.0, 0.0);
+  ped.length = ped.width = 0.7;
+  ped.type = scene::ObjectType::Pedestrian;
   const auto knots = straight_knots(5.0);
+  ASSERT_EQ(planners::first_object_contact(ego, knots, std::vector{ped}, 0.5), std::optional<std::size_t>(6));
+  EXPECT_NEAR(planners::first_contact_arc(ego, knots, 6, std::vector{ped}, 0.5), 13.3, 1e-6);
+  const std::vector<scene::TrackedObject> stopped{car_at(20.0, 0.0, 0.0)};
   ASSERT_EQ(planners::first_object_contact(ego, knots, stopped, 0.5), std::optional<std::size_t>(6));
-  EXPECT_NEAR(planners::first_contact_arc(ego, knots, 6, stopped, 0.5), 13.3, 1e-6);
+  EXPECT_DOUBLE_EQ(planners::first_contact_arc(ego, knots, 6, stopped, 0.5), 15.0);
 }
 
 // An agent whose box overlaps the ego's footprint now is dropped (the ego's front bumper is
