@@ -86,6 +86,29 @@ TEST(Conv2d, GemmKernelMatchesDirectSpec) {
   });
 }
 
+// conv2d_cpu through every ISA path this CPU has, with the weights packed per call and
+// once: within `tol` (absolute and relative) of the spec's `ref`, and the two the same to
+// the bit.
+void expect_every_isa_matches(const Tensor& in, const Tensor& wt, const std::vector<float>& bias,
+                              const kernels::ConstTensorViewF* res, const Conv2dParams& p, int threads, const Tensor& ref,
+                              double tol, const char* label) {
+  const auto packed = kernels::conv2d_pack_weights(wt.view(), p);
+  for (const auto isa : {kernels::detail::Isa::Avx512, kernels::detail::Isa::Avx2, kernels::detail::Isa::Sse2}) {
+    try {
+      kernels::detail::force_gemm_isa(isa);
+    } catch (const std::invalid_argument&) {
+      continue;  // this CPU lacks it
+    }
+    Tensor fast(ref.shape(), 7.0f), prepacked(ref.shape(), -7.0f);
+    kernels::Conv2dScratch scratch;
+    kernels::conv2d_cpu(in.view(), wt.view(), bias, res, p, fast.view(), scratch, threads);
+    kernels::conv2d_cpu(in.view(), wt.view(), bias, res, p, prepacked.view(), scratch, threads, &packed);
+    EXPECT_TRUE(testing::equivalent(ref, fast, {tol, tol})) << kernels::detail::isa_name(isa) << label;
+    EXPECT_EQ(fast.storage(), prepacked.storage()) << "pre-packed weights change the result";
+  }
+  kernels::detail::force_gemm_isa(kernels::detail::gemm_isa_best());
+}
+
 // Shapes around the packed GEMM's blocking: output channels across the 14-row tile,
 // pixels across the 32-pixel panel and the 8-panel block, depth across 256-deep blocks,
 // strided and dilated patches; every ISA path this CPU has, pre-packed weights or not.
@@ -115,25 +138,9 @@ void packed_sweep(std::uint32_t seed, int cases, bool wide) {
     const bool with_res = r.chance(0.5);
     Tensor ref(out_shape);
     kernels::conv2d_reference_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, ref.view());
-    const auto packed = kernels::conv2d_pack_weights(wt.view(), p);
-    const int threads = r.integer(1, 3);
     kernels::detail::allow_winograd(false);  // 3x3 layers here test the other algorithms (Winograd: below)
-    for (const auto isa : {kernels::detail::Isa::Avx512, kernels::detail::Isa::Avx2, kernels::detail::Isa::Sse2}) {
-      try {
-        kernels::detail::force_gemm_isa(isa);
-      } catch (const std::invalid_argument&) {
-        continue;  // this CPU lacks it
-      }
-      Tensor fast(out_shape, 7.0f), prepacked(out_shape, -7.0f);
-      kernels::Conv2dScratch scratch;
-      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, fast.view(), scratch, threads);
-      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, prepacked.view(), scratch, threads,
-                          &packed);
-      // Float accumulation of up to 40 * 16 products of magnitude <= 0.3 vs double.
-      ASSERT_TRUE(testing::equivalent(ref, fast, {2e-5, 2e-5})) << kernels::detail::isa_name(isa);
-      ASSERT_EQ(fast.storage(), prepacked.storage()) << "pre-packed weights change the result";
-    }
-    kernels::detail::force_gemm_isa(kernels::detail::gemm_isa_best());
+    // Float accumulation of up to 40 * 16 products of magnitude <= 0.3 vs double.
+    expect_every_isa_matches(in, wt, bias, with_res ? &rv : nullptr, p, r.integer(1, 3), ref, 2e-5, "");
     kernels::detail::allow_winograd(true);
   });
 }
@@ -173,28 +180,12 @@ TEST(Conv2d, WinogradMatchesDirectSpec) {
     const bool with_res = r.chance(0.5);
     Tensor ref(out_shape);
     kernels::conv2d_reference_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, ref.view());
-    const auto packed = kernels::conv2d_pack_weights(wt.view(), p);
-    const int threads = r.integer(1, 3);
-    for (const auto isa : {kernels::detail::Isa::Avx512, kernels::detail::Isa::Avx2, kernels::detail::Isa::Sse2}) {
-      try {
-        kernels::detail::force_gemm_isa(isa);
-      } catch (const std::invalid_argument&) {
-        continue;
-      }
-      Tensor fast(out_shape, 7.0f), prepacked(out_shape, -7.0f);
-      kernels::Conv2dScratch scratch;
-      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, fast.view(), scratch, threads);
-      kernels::conv2d_cpu(in.view(), wt.view(), bias, with_res ? &rv : nullptr, p, prepacked.view(), scratch, threads,
-                          &packed);
-      // Up to 300 * 9 products of magnitude <= 0.3 in float against double, outputs up to
-      // ~10. F(2x2)'s transforms add a few roundings of sums up to 4x the inputs; F(4x4)'s
-      // coefficients (up to 8 and 1/24) ~1e-5 of the output's scale (numpy: 1.6e-5 at 256
-      // channels).
-      const double tol = m == 2 ? 5e-5 : 2e-4;
-      ASSERT_TRUE(testing::equivalent(ref, fast, {tol, tol})) << kernels::detail::isa_name(isa) << " F(" << m << "x" << m << ")";
-      ASSERT_EQ(fast.storage(), prepacked.storage()) << "pre-packed weights change the result";
-    }
-    kernels::detail::force_gemm_isa(kernels::detail::gemm_isa_best());
+    // Up to 300 * 9 products of magnitude <= 0.3 in float against double, outputs up to
+    // ~10. F(2x2)'s transforms add a few roundings of sums up to 4x the inputs; F(4x4)'s
+    // coefficients (up to 8 and 1/24) ~1e-5 of the output's scale (numpy: 1.6e-5 at 256
+    // channels).
+    expect_every_isa_matches(in, wt, bias, with_res ? &rv : nullptr, p, r.integer(1, 3), ref, m == 2 ? 5e-5 : 2e-4,
+                             m == 2 ? " F(2x2)" : " F(4x4)");
   });
   // Which tile size a layer takes: ResNet's 56 and 28 px layers F(4x4), 14 px F(2x2) (its
   // 4x4 tiles would fill half a register tile), 7 px none; nor a shallow layer.
