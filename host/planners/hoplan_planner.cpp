@@ -1119,7 +1119,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
-                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, straddle_stop, ttc_guard, ttc_horizon, ttc_bound, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
+                              "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, pedestrian_swept, straddle_stop, ttc_guard, ttc_horizon, ttc_bound, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, curve_speed, curve_lat_accel, curve_decel, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 

@@ -145,10 +145,12 @@ struct HoplanPlannerConfig {
   ObjectCheck object_check_config;
   // The final plan also rolled out through nuPlan's controller (tracked_contact): where the
   // rollout meets a tracked object while still moving, the stop is moved back by what the
-  // rollout runs past the plan's stop. Off (the default): the plan's own knots only; on
-  // tune5 it fixed three TTC failures and caused a collision and a TTC failure
-  // (docs/planner.md, third round).
-  bool tracked_check = false;
+  // rollout runs past the plan's stop. On since 2026-12-25 (docs/planner.md, fourth round):
+  // with the object checks' new "behind" and the pedestrian sweep it took the creep into a
+  // stopped long vehicle (fresh2 9a0cad50) and scored +0.5 / +0.3 in CLS-NR / CLS-R on
+  // tune3; on tune5, with the rules of 2026-12-24, it had fixed three TTC failures and
+  // caused a collision and a TTC failure (third round).
+  bool tracked_check = true;
   // nuPlan's time-to-collision test on the plan's own next states (ttc_guard): where the
   // ego, at the state the plan gives it within ttc_horizon, would see a TTC at or under
   // ttc_bound (metrics::frame_time_to_collision, the metric's own, with the objects moved
@@ -413,7 +415,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems, tracked_check, straddle_stop, ttc_guard and map_check_agents (0 or 1), ttc_horizon and ttc_bound (s), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems, tracked_check, pedestrian_swept, straddle_stop, ttc_guard and map_check_agents (0 or 1), ttc_horizon and ttc_bound (s), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited),
 // lane_gap_time, lane_gap_hold, straddle_time (s), lane_gap_near and lane_gap_crossing (m), straddle_speed and
 // straddle_closing (m/s; LaneChangeGapRule), random_weights (a seed:
