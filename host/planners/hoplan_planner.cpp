@@ -456,7 +456,8 @@ solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& l
 namespace {
 
 // The object checks' contact test: the ego at `pose`, its footprint grown by the check's
-// margins, against each object moved at constant velocity for t seconds and ahead of it.
+// margins, against each object moved at constant velocity for t seconds and not behind it
+// there (`behind`); pedestrians also where they are on the way (ObjectCheck::pedestrian_swept).
 bool meets_object_ahead(const scene::Pose& pose, double t, std::span<const scene::TrackedObject* const> ahead, const ObjectCheck& check) {
   constexpr double kSweptStep = 0.5;  // s: a pedestrian walks ~0.7 m, less than its box and the ego's width
   const auto ego_box = scene::grown_footprint(pose, check.front, check.side);
