@@ -7,6 +7,12 @@ function(hoplan_set_warnings target)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     target_compile_options(${target} PRIVATE -Wno-restrict)
   endif()
+  # GCC notes that passing 64-byte vectors by value changed ABI in GCC 4.6; the kernels'
+  # vector helpers are internal and inlined, and the source pragmas do not reach every
+  # target_clones copy.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -Wno-psabi)
+  endif()
   # GCC's -Wmaybe-uninitialized gives false positives inside libstdc++ (std::regex,
   # std::function) under -fsanitize; sanitizer builds find real uninitialised reads anyway.
   if(HOPLAN_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -121,26 +121,38 @@ __attribute__((always_inline)) inline void input_tiles(const float* const* rows,
   for (int t = 0; t < n; t += kLanes) input_tile<M>(rows, phase, t, v, xi_stride);
 }
 
+// Lane shuffles of two 16-float vectors (`__builtin_shufflevector`: GCC 12 and clang).
+__attribute__((always_inline)) inline v16 interleave_lo(const v16& a, const v16& b) {  // a0 b0 a1 b1 .. a7 b7
+  return __builtin_shufflevector(a, b, 0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+}
+__attribute__((always_inline)) inline v16 interleave_hi(const v16& a, const v16& b) {  // a8 b8 .. a15 b15
+  return __builtin_shufflevector(a, b, 8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31);
+}
+__attribute__((always_inline)) inline v16 evens(const v16& a, const v16& b) {  // a0 a2 .. a14 b0 b2 .. b14
+  return __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+}
+__attribute__((always_inline)) inline v16 odds(const v16& a, const v16& b) {  // a1 a3 .. a15 b1 b3 .. b15
+  return __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+}
+
 // m values per tile for the output columns M t + b, b < M, of M vectors of 16 tiles,
 // interleaved into 16 M consecutive floats.
 template <int M>
 __attribute__((always_inline)) inline void interleave(const v16* y, float* out);
 template <>
 __attribute__((always_inline)) inline void interleave<2>(const v16* y, float* out) {
-  store16(out, __builtin_shuffle(y[0], y[1], i16{0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23}));
-  store16(out + kLanes, __builtin_shuffle(y[0], y[1], i16{8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31}));
+  store16(out, interleave_lo(y[0], y[1]));
+  store16(out + kLanes, interleave_hi(y[0], y[1]));
 }
 template <>
 __attribute__((always_inline)) inline void interleave<4>(const v16* y, float* out) {
-  const i16 lo{0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23};
-  const i16 hi{8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
   // (y0, y2) and (y1, y3) pairwise, then the two: y0 y1 y2 y3 per tile.
-  const v16 a0 = __builtin_shuffle(y[0], y[2], lo), a1 = __builtin_shuffle(y[0], y[2], hi);
-  const v16 b0 = __builtin_shuffle(y[1], y[3], lo), b1 = __builtin_shuffle(y[1], y[3], hi);
-  store16(out, __builtin_shuffle(a0, b0, lo));
-  store16(out + kLanes, __builtin_shuffle(a0, b0, hi));
-  store16(out + 2 * kLanes, __builtin_shuffle(a1, b1, lo));
-  store16(out + 3 * kLanes, __builtin_shuffle(a1, b1, hi));
+  const v16 a0 = interleave_lo(y[0], y[2]), a1 = interleave_hi(y[0], y[2]);
+  const v16 b0 = interleave_lo(y[1], y[3]), b1 = interleave_hi(y[1], y[3]);
+  store16(out, interleave_lo(a0, b0));
+  store16(out + kLanes, interleave_hi(a0, b0));
+  store16(out + 2 * kLanes, interleave_lo(a1, b1));
+  store16(out + 3 * kLanes, interleave_hi(a1, b1));
 }
 
 // Tiles [0, n) of one tile row and output channel into its M output rows (columns M t ..
@@ -204,22 +216,19 @@ __attribute__((always_inline)) inline void split_row(const float* row, int w, in
     return;
   }
   for (; u < half && M * u - pad < 0; ++u) scalar(u);
-  const i16 even{0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30};
-  const i16 odd{1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31};
   for (; u + kLanes <= half && M * (u + kLanes) - pad <= w; u += kLanes) {
     const float* s = row + M * u - pad;
     if constexpr (M == 2) {
       const v16 a = load16(s), c = load16(s + kLanes);
-      store16(ph + u, __builtin_shuffle(a, c, even));
-      store16(ph + phase + u, __builtin_shuffle(a, c, odd));
+      store16(ph + u, evens(a, c));
+      store16(ph + phase + u, odds(a, c));
     } else {  // even / odd columns of each half, then of those
       const v16 a0 = load16(s), a1 = load16(s + kLanes), a2 = load16(s + 2 * kLanes), a3 = load16(s + 3 * kLanes);
-      const v16 e0 = __builtin_shuffle(a0, a1, even), o0 = __builtin_shuffle(a0, a1, odd);
-      const v16 e1 = __builtin_shuffle(a2, a3, even), o1 = __builtin_shuffle(a2, a3, odd);
-      store16(ph + u, __builtin_shuffle(e0, e1, even));              // columns 0 mod 4
-      store16(ph + 2 * phase + u, __builtin_shuffle(e0, e1, odd));   // 2 mod 4
-      store16(ph + phase + u, __builtin_shuffle(o0, o1, even));      // 1 mod 4
-      store16(ph + 3 * phase + u, __builtin_shuffle(o0, o1, odd));   // 3 mod 4
+      const v16 e0 = evens(a0, a1), o0 = odds(a0, a1), e1 = evens(a2, a3), o1 = odds(a2, a3);
+      store16(ph + u, evens(e0, e1));              // columns 0 mod 4
+      store16(ph + 2 * phase + u, odds(e0, e1));   // 2 mod 4
+      store16(ph + phase + u, evens(o0, o1));      // 1 mod 4
+      store16(ph + 3 * phase + u, odds(o0, o1));   // 3 mod 4
     }
   }
   for (; u < half; ++u) scalar(u);
