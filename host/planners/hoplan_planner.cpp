@@ -455,6 +455,16 @@ solver::Trajectory follow_lead(const solver::Trajectory& plan, const PathLead& l
 
 namespace {
 
+// The objects an object check considers: those not behind the ego now (once, not at every
+// knot); only the pedestrians among them with `pedestrians_only`.
+std::vector<const scene::TrackedObject*> not_behind(const scene::Pose& ego, std::span<const scene::TrackedObject> objects,
+                                                    bool pedestrians_only = false) {
+  std::vector<const scene::TrackedObject*> out;
+  for (const auto& o : objects)
+    if ((!pedestrians_only || o.type == scene::ObjectType::Pedestrian) && !behind_ego(ego, o)) out.push_back(&o);
+  return out;
+}
+
 // The object checks' contact test: the ego at `pose`, its footprint grown by the check's
 // margins, against each object moved at constant velocity for t seconds and not behind it
 // there (`behind`); pedestrians also where they are on the way (ObjectCheck::pedestrian_swept).
@@ -480,10 +490,7 @@ bool meets_object_ahead(const scene::Pose& pose, double t, std::span<const scene
 std::optional<std::size_t> first_object_contact(const scene::Pose& ego, const std::vector<solver::State>& knots,
                                                 std::span<const scene::TrackedObject> objects, double dt, const ObjectCheck& check) {
   const std::size_t last = std::min(knots.size(), static_cast<std::size_t>(check.horizon) + 1);
-  // Objects behind the ego now are left out once, not at every knot.
-  std::vector<const scene::TrackedObject*> ahead;
-  for (const auto& o : objects)
-    if (!behind_ego(ego, o)) ahead.push_back(&o);
+  const auto ahead = not_behind(ego, objects);
   for (std::size_t k = 1; k < last; ++k) {
     const scene::Point at = scene::to_global(ego, scene::Point{knots[k].x, knots[k].y});
     if (meets_object_ahead({at.x, at.y, ego.heading + knots[k].heading}, dt * static_cast<double>(k), ahead, check)) return k;
@@ -495,10 +502,9 @@ double first_contact_arc(const scene::Pose& ego, const std::vector<solver::State
                          std::span<const scene::TrackedObject> objects, double dt, const ObjectCheck& check) {
   constexpr double kStep = 0.1;  // m
   const KnotPath path(knots);
-  if (hit == 0 || hit >= knots.size()) return hit < knots.size() ? path.arc(hit) : path.length();
-  std::vector<const scene::TrackedObject*> ahead;
-  for (const auto& o : objects)
-    if (o.type == scene::ObjectType::Pedestrian && !behind_ego(ego, o)) ahead.push_back(&o);
+  if (hit >= knots.size()) return path.length();
+  if (hit == 0) return 0.0;
+  const auto ahead = not_behind(ego, objects, true);
   const double t = dt * static_cast<double>(hit), end = path.arc(hit);
   for (double s = path.arc(hit - 1); s < end; s += kStep) {
     const solver::State st = path.at(s);
@@ -514,9 +520,7 @@ std::optional<TrackedContact> tracked_contact(const scene::EgoState& ego, const 
   const sim::LqrParameters lqr;
   const int steps = static_cast<int>(std::lround(knot_dt * check.horizon / lqr.discretization_time));
   const std::vector<scene::EgoState> states = sim::roll_out(ego, plan, steps, lqr);
-  std::vector<const scene::TrackedObject*> ahead;
-  for (const auto& o : objects)
-    if (!behind_ego(ego.rear_axle, o)) ahead.push_back(&o);
+  const auto ahead = not_behind(ego.rear_axle, objects);
   std::optional<TrackedContact> contact;
   double arc = 0.0;
   scene::Point last = ego.rear_axle.point();

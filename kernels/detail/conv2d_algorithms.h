@@ -3,12 +3,12 @@
 // each beside this header: conv2d_small_groups.cpp (im2col + small-tile GEMM),
 // conv2d_pointwise.cpp (1x1: the packed GEMM), conv2d_phase_grid.cpp (every other shape),
 // conv2d_direct.cpp (the neck's and heads' 8 x 48 tiles, with the fused 1x1 tail),
-// conv2d_winograd.cpp (3x3 stride 1: F(2x2, 3x3) on either register tile).
+// conv2d_winograd.cpp (3x3 stride 1: F(4x4, 3x3) or F(2x2, 3x3) on either register tile).
 // kernels/conv2d.cpp holds the reference, the checks, the packing and the dispatch.
 #include <algorithm>
 #include <array>
-#include <cstddef>
 #include <atomic>
+#include <cstddef>
 #include <mutex>
 #include <span>
 #include <vector>

@@ -13,9 +13,7 @@
 // float at 256 channels (the direct sum: a few 1e-7).
 #include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <cstdlib>
-#include <cstring>
 #include <mutex>
 #include <string_view>
 
