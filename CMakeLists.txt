@@ -107,7 +107,7 @@ hoplan_library(hoplan_scene SOURCES host/scene/geometry.cpp host/scene/map.cpp h
 hoplan_library(hoplan_drive SOURCES host/drive/route_path.cpp DEPS hoplan_scene)
 hoplan_library(hoplan_nuplan SOURCES host/nuplan/sqlite.cpp host/nuplan/projection.cpp host/nuplan/gpkg_geometry.cpp host/nuplan/map_read.cpp host/nuplan/map_write.cpp host/nuplan/log_io.cpp host/nuplan/scenarios.cpp
   DEPS hoplan_scene hoplan_io SQLite::SQLite3 PkgConfig::PROJ nlohmann_json::nlohmann_json)
-hoplan_library(hoplan_solver SOURCES host/solver/post_solver.cpp host/solver/problem_json.cpp
+hoplan_library(hoplan_solver SOURCES host/solver/post_solver.cpp host/solver/problem_json.cpp host/solver/envelope_ldl.cpp host/solver/ma27_shim.cpp
   DEPS hoplan_io PkgConfig::IPOPT Eigen3::Eigen nlohmann_json::nlohmann_json)
 hoplan_library(hoplan_features SOURCES host/features/demo_scene.cpp host/features/raster_features.cpp host/features/training_sample.cpp
   DEPS hoplan_ops hoplan_scene hoplan_solver hoplan_tensor)

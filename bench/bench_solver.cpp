@@ -1,7 +1,7 @@
 // Post-solver solve-time distribution over synthetic problems built through the real
 // collision-map pipeline (host/solver/synthetic_problems.h): T = 16, S_o = S_h = 40.
 //
-//   bench_solver [--problem-dir DIR [--repeats R]] [--allocator keep|default] [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE]
+//   bench_solver [--problem-dir DIR [--repeats R]] [--allocator keep|default] [--linear-solver envelope|mumps] [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE]
 //                [--first-seed K] [--collision L] [--sigma-o M] [--points-o S] [--heatmap L] [--sigma-h M] [--points-h S]
 //
 // --problem-dir solves problem files instead (hoplan solve's format; closed-loop ones come
@@ -69,7 +69,7 @@ void print_solves(const std::map<std::string, int>& statuses, const std::vector<
 // Problem files under `dir` (hoplan solve's format, e.g. a run's pictures/ folder written
 // with step_problems=1), each solved
 // `repeats` times with the file's own options; the solve-time and iteration distribution.
-int solve_files(const std::string& dir, int repeats, const std::string& csv) {
+int solve_files(const std::string& dir, int repeats, const std::string& csv, solver::LinearSolver linear_solver) {
   std::vector<std::filesystem::path> paths;
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
     if (e.path().extension() == ".json") paths.push_back(e.path());
@@ -79,7 +79,10 @@ int solve_files(const std::string& dir, int repeats, const std::string& csv) {
     return 2;
   }
   std::vector<solver::ProblemFile> files;
-  for (const auto& p : paths) files.push_back(solver::read_problem(p.string()));
+  for (const auto& p : paths) {
+    files.push_back(solver::read_problem(p.string()));
+    files.back().options.linear_solver = linear_solver;
+  }
   std::vector<double> solve_ms, iterations;
   std::map<std::string, int> statuses;
   double objective_sum = 0.0;
@@ -100,7 +103,8 @@ int solve_files(const std::string& dir, int repeats, const std::string& csv) {
         table << paths[i].filename().string() << "," << r << "," << solver::to_string(res.status) << "," << res.iterations << ","
               << res.solve_seconds * 1e3 << "," << res.objective << "\n";
     }
-  std::printf("post-solver over %zu problem files from %s, %d round(s)\n", files.size(), dir.c_str(), repeats);
+  std::printf("post-solver over %zu problem files from %s, %d round(s), linear solver %s\n", files.size(), dir.c_str(), repeats,
+              solver::to_string(linear_solver));
   print_solves(statuses, solve_ms);
   std::printf("Ipopt iterations: median %.0f  p90 %.0f  p99 %.0f  max %.0f\n", percentile(iterations, 0.5), percentile(iterations, 0.9),
               percentile(iterations, 0.99), percentile(iterations, 1.0));
@@ -118,6 +122,7 @@ int main(int argc, char** argv) {
   std::string problem_dir;
   int repeats = 1;
   bool keep_freed = true;  // as `hoplan` runs (solver::keep_freed_memory); --allocator default for glibc's own
+  solver::LinearSolver linear_solver = solver::SolverOptions{}.linear_solver;
   int first_seed = 0;  // problems are seeds first_seed .. first_seed + N - 1 (tune on some, judge on others)
   collision::CollisionMapConfig config;
   config.grid = planners::kCollisionGrid;  // the planner's: 120 m ahead
@@ -144,6 +149,14 @@ int main(int argc, char** argv) {
       }
       keep_freed = v == "keep";
     }
+    else if (a == "--linear-solver") {
+      const std::string v = next();
+      if (v != "envelope" && v != "mumps") {
+        std::fprintf(stderr, "bench_solver: --linear-solver: envelope or mumps, not %s\n", v.c_str());
+        return 2;
+      }
+      linear_solver = v == "envelope" ? solver::LinearSolver::Envelope : solver::LinearSolver::Mumps;
+    }
     else if (a == "--first-seed") first_seed = std::stoi(next());
     else if (a == "--collision") weights.collision = std::stod(next());
     else if (a == "--sigma-o") weights.sigma_collision = std::stod(next());
@@ -154,17 +167,25 @@ int main(int argc, char** argv) {
     else if (a == "--points-h") config.heatmap_points = std::stoi(next());
     else {
       std::fprintf(stderr,
-                   "usage: bench_solver [--problem-dir DIR [--repeats R]] [--allocator keep|default] [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE] [--first-seed K] [--collision L] [--sigma-o M]"
+                   "usage: bench_solver [--problem-dir DIR [--repeats R]] [--allocator keep|default] [--linear-solver envelope|mumps] [--problems N] [--time-limit S] [--write-examples DIR] [--csv FILE] [--first-seed K] [--collision L] [--sigma-o M]"
                    " [--points-o S] [--heatmap L] [--sigma-h M] [--points-h S] [--imitation L]\n");
       return 2;
     }
   }
   if (keep_freed && !solver::keep_freed_memory()) std::fprintf(stderr, "bench_solver: glibc refused an allocator setting\n");
-  if (!problem_dir.empty()) return solve_files(problem_dir, repeats, csv);
+  if (!problem_dir.empty()) {
+    try {
+      return solve_files(problem_dir, repeats, csv, linear_solver);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "bench_solver: %s\n", e.what());
+      return 2;
+    }
+  }
   ops::RasterOp raster{ops::ComputeDevice()};
   ops::CollisionOps cops{ops::ComputeDevice()};
   solver::SolverOptions options;
   options.time_limit = time_limit;
+  options.linear_solver = linear_solver;
   std::vector<double> solve_ms, map_ms, iterations, clearance_gain, density_gain, clearance_before, clearance_after;
   int in_collision = 0, came_clear = 0, made_collide = 0;
   std::map<std::string, int> statuses;
@@ -218,8 +239,8 @@ int main(int argc, char** argv) {
     }
     if ((i + 1) % 50 == 0) std::fprintf(stderr, "  %d / %d problems\n", i + 1, problems);
   }
-  std::printf("post-solver over %d synthetic problems (T = 16, S_o = %d, S_h = %d, time cap %.0f ms)\n", problems,
-              config.collision_points, config.heatmap_points, time_limit * 1e3);
+  std::printf("post-solver over %d synthetic problems (T = 16, S_o = %d, S_h = %d, time cap %.0f ms, linear solver %s)\n", problems,
+              config.collision_points, config.heatmap_points, time_limit * 1e3, solver::to_string(linear_solver));
   std::printf("weights: imitation %.3g, collision %.3g (sigma %.2f m), heatmap %.3g (sigma %.2f m)\n", weights.imitation, weights.collision,
               weights.sigma_collision, weights.heatmap, weights.sigma_heatmap);
   print_solves(statuses, solve_ms);

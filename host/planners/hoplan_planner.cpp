@@ -1011,6 +1011,12 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   const auto eq = option.find('=');
   if (eq == std::string::npos || eq == 0) throw std::invalid_argument("planner option '" + option + "': expected KEY=VALUE");
   const std::string key = option.substr(0, eq), text = option.substr(eq + 1);
+  if (key == "linear_solver") {  // the one option that takes a word
+    if (text != "envelope" && text != "mumps")
+      throw std::invalid_argument("planner option 'linear_solver': envelope or mumps, got '" + text + "'");
+    c.solver.linear_solver = text == "envelope" ? solver::LinearSolver::Envelope : solver::LinearSolver::Mumps;
+    return;
+  }
   double value = 0.0;
   std::size_t used = 0;
   try {
@@ -1123,7 +1129,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   }
   throw std::invalid_argument("unknown planner option '" + key +
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
-                              "sigma_collision, sigma_heatmap, time_limit, collision_points, heatmap_points, collision_threshold, "
+                              "sigma_collision, sigma_heatmap, time_limit, linear_solver, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, pedestrian_swept, straddle_stop, ttc_guard, ttc_horizon, ttc_bound, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
                               "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, curve_speed, curve_lat_accel, curve_decel, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }

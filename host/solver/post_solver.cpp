@@ -1,5 +1,7 @@
 #include "host/solver/post_solver.h"
 
+#include "host/solver/ma27_shim.h"
+
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
@@ -25,6 +27,8 @@ const char* to_string(Status s) {
   }
   return "?";
 }
+
+const char* to_string(LinearSolver s) { return s == LinearSolver::Envelope ? "envelope" : "mumps"; }
 
 namespace {
 
@@ -571,6 +575,7 @@ struct CachedApplication {
   bool ready = false;
   Ipopt::SmartPtr<PostSolverNlp> nlp;  // the TNLP `app` solved last
   bool reusable = false;               // ... and it ended so that ReOptimizeTNLP may follow
+  bool built_mumps = false;            // `app`'s algorithm objects hold a MUMPS instance
   CachedApplication() = default;
   CachedApplication(const CachedApplication&) = delete;
   CachedApplication& operator=(const CachedApplication&) = delete;
@@ -617,7 +622,12 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   bool initialised = !dedicated && cached.ready;
   if (!dedicated && Ipopt::IsNull(cached.app)) app = cached.app = IpoptApplicationFactory();
   Ipopt::SmartPtr<PostSolverNlp> nlp = dedicated || Ipopt::IsNull(cached.nlp) ? new PostSolverNlp() : cached.nlp;
-  const bool reoptimize = nlp->load(p, result.initial_guess) && !dedicated && cached.reusable;
+  const bool envelope = options.linear_solver == LinearSolver::Envelope;
+  // Another linear solver than the kept objects' means building them again.
+  const bool same_solver = dedicated || cached.built_mumps == !envelope;
+  const bool reoptimize = nlp->load(p, result.initial_guess) && !dedicated && cached.reusable && same_solver;
+  // MUMPS is touched when it solves, and when its instance is torn down by a rebuild.
+  const bool touches_mumps = !envelope || (!dedicated && cached.built_mumps);
   app->Options()->SetIntegerValue("print_level", 0);
   app->Options()->SetStringValue("sb", "yes");  // no banner
   if (!options.ipopt_output_file.empty()) {
@@ -636,6 +646,20 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   // Monotone barrier updates: ~20% faster here than the adaptive quality-function
   // oracle, whose extra linear solves cost more than the iterations they save.
   app->Options()->SetStringValue("mu_strategy", "monotone");
+  if (envelope) {
+    install_envelope_ldl_as_ma27();
+    app->Options()->SetStringValue("linear_solver", "ma27");
+    app->Options()->SetStringValue("linear_system_scaling", "none");  // MC19 is HSL's, not shipped
+    // MUMPS' thresholds under Ipopt (mumps_pivtol, mumps_pivtolmax), so that the pivots
+    // are as careful as the solver's were; the work arrays at the size asked for.
+    app->Options()->SetNumericValue("ma27_pivtol", 1e-6);
+    app->Options()->SetNumericValue("ma27_pivtolmax", 0.1);
+    app->Options()->SetNumericValue("ma27_la_init_factor", 1.0);
+    app->Options()->SetNumericValue("ma27_liw_init_factor", 1.0);
+  } else {
+    app->Options()->SetStringValue("linear_solver", "mumps");
+    app->Options()->SetStringValue("linear_system_scaling", "none");
+  }
   if (options.derivative_check) {
     app->Options()->SetStringValue("derivative_test", "second-order");
     app->Options()->SetNumericValue("derivative_test_perturbation", 1e-7);
@@ -656,11 +680,13 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   } else {
     Ipopt::ApplicationReturnStatus st;
     {
-      std::lock_guard lock(mumps_mutex());
+      std::unique_lock lock(mumps_mutex(), std::defer_lock);
+      if (touches_mumps) lock.lock();
       nlp->cpu_deadline_ = PostSolverNlp::thread_cpu_seconds() + options.time_limit;
       st = reoptimize ? app->ReOptimizeTNLP(nlp) : app->OptimizeTNLP(nlp);
     }
     if (!dedicated) {
+      cached.built_mumps = !envelope;
       // Kept for the next solve after an ordinary end; after an error in Ipopt or in the
       // linear solver, the next solve builds everything again.
       cached.nlp = nlp;

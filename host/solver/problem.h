@@ -61,12 +61,18 @@ struct Weights {
   double sigma_heatmap = 0.5;    // m
 };
 
+// The linear solver under Ipopt's Newton steps: hoplan's envelope LDL^T (envelope_ldl.h,
+// through Ipopt's MA27 slot) or Debian's MUMPS (serialised process-wide: it keeps global state).
+enum class LinearSolver { Envelope, Mumps };
+const char* to_string(LinearSolver s);
+
 struct SolverOptions {
   double time_limit = 0.05;  // seconds of the solving thread's CPU time (checked every Ipopt iteration)
   int max_iterations = 100;
   double tolerance = 1e-6;
   bool derivative_check = false;  // Ipopt's second-order derivative test (slow; for tests)
   std::string ipopt_output_file;  // Ipopt's journal (with print level 5) when set
+  LinearSolver linear_solver = LinearSolver::Envelope;
 };
 
 struct Problem {

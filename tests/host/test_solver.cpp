@@ -207,6 +207,41 @@ TEST(PostSolver, EverySolutionIsFeasibleAndDeterministic) {
   }
 }
 
+// The envelope LDL^T (the default) and MUMPS under the same Ipopt: the same statuses and
+// plans on random problems with collision and heatmap points (the factors round
+// differently, so the iterates may part in the last digits, not more).
+TEST(PostSolver, EnvelopeLdlAndMumpsGiveTheSamePlans) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(0, 1);
+  int same_iterations = 0;
+  const int trials = 30;
+  for (int trial = 0; trial < trials; ++trial) {
+    Problem p = arc_problem(1 + 20 * u(rng), 0.08 * (u(rng) - 0.5));
+    if (trial % 5 == 0) p.initial.speed = 0.0;  // from rest: the speed bounds active
+    for (int k = 0; k < 16; ++k) {
+      const auto& ref = p.reference[static_cast<std::size_t>(k)];
+      for (int i = 0; i < 30; ++i)
+        p.collision[static_cast<std::size_t>(k)].push_back({ref.x + 4 * (u(rng) - 0.5), ref.y + 4 * (u(rng) - 0.5), u(rng)});
+      for (int i = 0; i < 5; ++i)
+        p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x + (u(rng) - 0.5), ref.y + (u(rng) - 0.5), u(rng)});
+    }
+    SolverOptions envelope = roomy(), mumps = roomy();
+    envelope.linear_solver = LinearSolver::Envelope;
+    mumps.linear_solver = LinearSolver::Mumps;
+    const Result a = solve(p, envelope), b = solve(p, mumps);
+    expect_feasible(p, a);
+    ASSERT_EQ(a.status, b.status) << "trial " << trial << ": " << a.message << " / " << b.message;
+    same_iterations += a.iterations == b.iterations;
+    EXPECT_NEAR(a.objective, b.objective, 1e-7 * std::max(1.0, std::abs(b.objective))) << "trial " << trial;
+    for (std::size_t k = 0; k < a.trajectory.states.size(); ++k) {
+      EXPECT_NEAR(a.trajectory.states[k].x, b.trajectory.states[k].x, 1e-5) << "trial " << trial << " knot " << k;
+      EXPECT_NEAR(a.trajectory.states[k].y, b.trajectory.states[k].y, 1e-5) << "trial " << trial << " knot " << k;
+      EXPECT_NEAR(a.trajectory.states[k].speed, b.trajectory.states[k].speed, 1e-5) << "trial " << trial << " knot " << k;
+    }
+  }
+  EXPECT_GE(same_iterations, trials * 9 / 10);
+}
+
 // A problem started 2 m off its reference, solved under a cap it cannot meet: the result
 // is still feasible, is Ipopt's last iterate or the fallback, and names the cap.
 void expect_capped(const SolverOptions& o, const std::string& reason) {
@@ -438,7 +473,8 @@ namespace {
 
 TEST(PostSolver, ConcurrentSolvesAgreeWithSequentialOnes) {
   // Workers of one process solve at once (hoplan simulate --workers N): the results
-  // equal one-at-a-time solves, and nothing crashes (MUMPS keeps global state).
+  // equal one-at-a-time solves, and nothing crashes (MUMPS keeps global state; the
+  // envelope LDL^T keeps all of its in Ipopt's per-instance arrays and takes no lock).
   std::vector<Problem> problems;
   for (int i = 0; i < 4; ++i) {
     Problem p;
@@ -449,8 +485,11 @@ TEST(PostSolver, ConcurrentSolvesAgreeWithSequentialOnes) {
     for (int k = 0; k < 16; ++k) p.collision[static_cast<std::size_t>(k)].push_back({4.0 * (k + 1), 0.4, 0.25});
     problems.push_back(p);
   }
+  for (const LinearSolver linear_solver : {LinearSolver::Envelope, LinearSolver::Mumps}) {
+  SCOPED_TRACE(to_string(linear_solver));
   SolverOptions o;
   o.time_limit = 30.0;  // so that a loaded machine cannot change a result
+  o.linear_solver = linear_solver;
   std::vector<Result> sequential, concurrent(problems.size());
   for (const auto& p : problems) sequential.push_back(solve(p, o));
   for (int round = 0; round < 5; ++round) {
@@ -463,6 +502,7 @@ TEST(PostSolver, ConcurrentSolvesAgreeWithSequentialOnes) {
         EXPECT_NEAR(concurrent[i].trajectory.states[k].y, sequential[i].trajectory.states[k].y, 1e-9);
     }
   }
+  }
 }
 
 TEST(PostSolver, ThreadsEndingTogetherLeaveMumpsIntact) {
@@ -471,7 +511,10 @@ TEST(PostSolver, ThreadsEndingTogetherLeaveMumpsIntact) {
   // still solve, some with a dedicated application (a journal file), must neither
   // crash (a double free in MUMPS under ASan, as CI once saw) nor change a result.
   const Problem p = arc_problem(6.0, 0.03, 8);
+  for (const LinearSolver linear_solver : {LinearSolver::Mumps, LinearSolver::Envelope}) {
+  SCOPED_TRACE(to_string(linear_solver));
   SolverOptions o = roomy();
+  o.linear_solver = linear_solver;
   const Result sequential = solve(p, o);
   ASSERT_TRUE(sequential.status == Status::Solved || sequential.status == Status::Acceptable) << sequential.message;
   const auto dir = std::filesystem::temp_directory_path() / ("hoplan-mumps-" + std::to_string(::getpid()));
@@ -494,6 +537,7 @@ TEST(PostSolver, ThreadsEndingTogetherLeaveMumpsIntact) {
     }
   }
   std::filesystem::remove_all(dir);
+  }
 }
 
 }  // namespace

@@ -426,6 +426,10 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   EXPECT_EQ(c.collision.collision_points, 64);
   EXPECT_FLOAT_EQ(c.collision.collision_threshold, 0.2f);
   EXPECT_EQ(c.solver.time_limit, 0.1);
+  EXPECT_EQ(c.solver.linear_solver, solver::LinearSolver::Envelope);
+  planners::apply_planner_option(c, "linear_solver=mumps");
+  EXPECT_EQ(c.solver.linear_solver, solver::LinearSolver::Mumps);
+  EXPECT_THROW(planners::apply_planner_option(c, "linear_solver=ma57"), std::invalid_argument);
   planners::apply_planner_option(c, "follow_leads=0");
   planners::apply_planner_option(c, "route_reference=0");
   planners::apply_planner_option(c, "idm_headway=2");
