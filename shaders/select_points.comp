@@ -58,7 +58,11 @@ void main() {
   int lid = int(gl_LocalInvocationID.x);
   int plane = u_size.x * u_size.y;
   int base = t * plane;
+#if MODE == 0
   ivec2 anchor = anchors[t];
+#else
+  ivec2 anchor = ivec2(0);  // "top" has no anchor: the buffer is bound but never read
+#endif
   if (lid == 0) {
     prefix = uvec2(0u);
     mask = uvec2(0u);

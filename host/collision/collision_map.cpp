@@ -49,9 +49,8 @@ void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, c
   raster.run(on_one_channel(scene), grid, 1, coverage, out);
 }
 
-void rasterize_plane_on_device(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid, gl::Buffer& out,
-                               kernels::Coverage coverage) {
-  raster.run_on_device(on_one_channel(scene), grid, 1, coverage, out);
+std::size_t stage_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid, kernels::Coverage coverage) {
+  return raster.stage(on_one_channel(scene), grid, 1, coverage);
 }
 
 void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, const Tensor& agent,
@@ -71,10 +70,11 @@ void build_collision_map(ops::CollisionOps& ops, const CollisionMapConfig& c, co
 void build_collision_map_resident(ops::CollisionOps& ops, const CollisionMapConfig& c, const Shape& agent_shape, const gl::Buffer& heatmap,
                                   const Shape& heatmap_shape, const std::vector<solver::State>& tau, CollisionMap& out, bool read_maps) {
   fill_tau_inputs(tau, out);
+  // The heatmap's top points come back with the collision points, in one read-back.
+  const ops::CollisionOps::TopRequest top{&heatmap, heatmap_shape, c.heatmap_grid, c.heatmap_points, &out.heatmap};
   ops.collision_chain_resident(agent_shape, out.headings, c.footprint, c.grid, out.anchors, c.collision_threshold, c.collision_points,
-                               read_maps, {out.non_drivable, out.footprints, out.overlap}, out.collision);
+                               read_maps, {out.non_drivable, out.footprints, out.overlap}, out.collision, &top);
   out.maps_on_host = read_maps;
-  ops.select_top(heatmap, heatmap_shape, c.heatmap_grid, c.heatmap_points, out.heatmap);
 }
 
 std::vector<std::vector<solver::WeightedPoint>> to_solver_points(const kernels::PointSelection& s, const kernels::GridSpec& grid) {

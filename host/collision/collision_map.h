@@ -62,9 +62,10 @@ void build_collision_map_resident(ops::CollisionOps& ops, const CollisionMapConf
 // Anti-aliased by default; Hard (pixel centres) leaves no seam between polygons that share an edge.
 void rasterize_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
                      Tensor& out, kernels::Coverage coverage = kernels::Coverage::AntiAlias2);
-// GL only: the same plane drawn into a device buffer, left there (ops.resident()'s planes).
-void rasterize_plane_on_device(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
-                               gl::Buffer& out, kernels::Coverage coverage = kernels::Coverage::AntiAlias2);
+// GL only: the same plane staged in `raster`'s batch (RasterOp::stage), to be sent with the
+// batch's other rasters and drawn into a device buffer (ops.resident()'s planes); its index.
+std::size_t stage_plane(ops::RasterOp& raster, const kernels::RasterScene& scene, const kernels::GridSpec& grid,
+                        kernels::Coverage coverage = kernels::Coverage::AntiAlias2);
 
 // The selections as the solver's per-step point lists: weight = the map's value x the
 // pixel's area (m^2) of `grid`, so the solver's sum of normalised Gaussians is the map

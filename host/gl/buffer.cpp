@@ -1,7 +1,9 @@
 #include "host/gl/buffer.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -97,6 +99,35 @@ void Buffer::bind(GLuint binding, std::int64_t max_ssbo_size) const {
                              std::to_string(max_ssbo_size));
   }
   api().BindBufferBase(GL_SHADER_STORAGE_BUFFER, binding, id_);
+}
+
+void Buffer::bind_range(GLuint binding, std::size_t offset, std::size_t bytes, std::int64_t max_ssbo_size) const {
+  if (bytes == 0 || offset + bytes > bytes_) throw std::out_of_range("Buffer::bind_range outside the buffer");
+  if (static_cast<std::int64_t>(bytes) > max_ssbo_size) {
+    throw std::runtime_error("buffer range of " + std::to_string(bytes) + " bytes exceeds this GL's GL_MAX_SHADER_STORAGE_BLOCK_SIZE of " +
+                             std::to_string(max_ssbo_size));
+  }
+  api().BindBufferRange(GL_SHADER_STORAGE_BUFFER, binding, id_, static_cast<GLintptr>(offset), static_cast<GLsizeiptr>(bytes));
+  check_error("glBindBufferRange");
+}
+
+std::size_t aligned_offset(std::size_t at, std::size_t alignment) { return (at + alignment - 1) / alignment * alignment; }
+
+void PackedUpload::clear(std::size_t alignment) {
+  host_.clear();
+  alignment_ = std::max<std::size_t>(alignment, 4);
+}
+
+std::size_t PackedUpload::add(const void* data, std::size_t bytes) {
+  const std::size_t offset = aligned_offset(host_.size(), alignment_);
+  host_.resize(offset + std::max<std::size_t>(bytes, 4));
+  if (bytes > 0) std::memcpy(host_.data() + offset, data, bytes);
+  return offset;
+}
+
+void PackedUpload::send(Buffer& to) const {
+  to.reserve(host_.size());
+  to.upload(host_.data(), host_.size());
 }
 
 void GpuTensor::allocate(std::array<int, 4> s, DType t) {

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "host/gl/gl_api.h"
 
@@ -44,11 +45,45 @@ class Buffer {
   void fill_float(float value, std::size_t offset, std::size_t bytes);
   // Binds to an SSBO binding point; throws if larger than GL_MAX_SHADER_STORAGE_BLOCK_SIZE.
   void bind(GLuint binding, std::int64_t max_ssbo_size) const;
+  // Binds bytes [offset, offset + bytes) only (offset a multiple of
+  // GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT, bytes > 0).
+  void bind_range(GLuint binding, std::size_t offset, std::size_t bytes, std::int64_t max_ssbo_size) const;
 
  private:
   GLuint id_ = 0;
   std::size_t bytes_ = 0;
 };
+
+// A part of a buffer bound as one SSBO (bytes == 0: the whole buffer).
+struct BufferRange {
+  const Buffer* buffer = nullptr;
+  std::size_t offset = 0, bytes = 0;
+};
+inline BufferRange whole(const Buffer& b) { return {&b, 0, 0}; }
+
+// Several arrays in one buffer, so that they cross the bus in one upload: packed on the host
+// at offsets that SSBO range bindings accept, sent together, then bound part by part.
+class PackedUpload {
+ public:
+  // `alignment`: GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT (Limits::ssbo_offset_alignment).
+  void clear(std::size_t alignment);
+  // Appends `bytes` (at least 4 are reserved: empty arrays stay bindable); returns the offset.
+  std::size_t add(const void* data, std::size_t bytes);
+  template <typename T>
+  std::size_t add(std::span<const T> data) {
+    return add(data.data(), data.size_bytes());
+  }
+  std::size_t size() const { return host_.size(); }
+  // One upload of everything added, into `to` (grown to fit).
+  void send(Buffer& to) const;
+
+ private:
+  std::vector<std::byte> host_;  // kept between steps: no allocation once it has grown
+  std::size_t alignment_ = 4;
+};
+
+// `at` rounded up to a multiple of `alignment`.
+std::size_t aligned_offset(std::size_t at, std::size_t alignment);
 
 // Every upload to and download from a Buffer on this thread (each thread drives its own GL
 // context), counted so that tests and `HOPLAN_DEBUG_TRANSFERS=1` (each one printed to stderr)

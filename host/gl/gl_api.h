@@ -42,6 +42,7 @@ namespace hoplan::gl {
   X(PFNGLDELETEBUFFERSPROC, DeleteBuffers)                        \
   X(PFNGLBINDBUFFERPROC, BindBuffer)                              \
   X(PFNGLBINDBUFFERBASEPROC, BindBufferBase)                      \
+  X(PFNGLBINDBUFFERRANGEPROC, BindBufferRange)                    \
   X(PFNGLBUFFERDATAPROC, BufferData)                              \
   X(PFNGLBUFFERSUBDATAPROC, BufferSubData)                        \
   X(PFNGLGETBUFFERSUBDATAPROC, GetBufferSubData)                  \

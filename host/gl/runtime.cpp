@@ -27,6 +27,15 @@ void Runtime::use(const Program& program, std::initializer_list<const Buffer*> b
   api().UseProgram(program.id);
 }
 
+void Runtime::use(const Program& program, std::initializer_list<BufferRange> ranges) const {
+  GLuint binding = 0;
+  for (const BufferRange& r : ranges) {
+    if (r.bytes == 0) bind(*r.buffer, binding++);
+    else r.buffer->bind_range(binding++, r.offset, r.bytes, limits().max_ssbo_size);
+  }
+  api().UseProgram(program.id);
+}
+
 void Runtime::dispatch(const Program& program, std::array<int, 3> global) {
   const Limits& l = limits();
   GLuint groups[3];

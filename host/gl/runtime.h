@@ -1,6 +1,7 @@
 #pragma once
 // The GL compute runtime: a context, its program cache and dispatch. Ops take a
 // Runtime& (no global GL state beyond the current-context table).
+#include <algorithm>
 #include <array>
 #include <initializer_list>
 #include <memory>
@@ -35,6 +36,9 @@ class Runtime {
   void bind(const Buffer& buffer, GLuint binding) const { buffer.bind(binding, limits().max_ssbo_size); }
   // Binds buffers[i] to SSBO binding i and makes `program` current (set uniforms next).
   void use(const Program& program, std::initializer_list<const Buffer*> buffers) const;
+  // The same with parts of buffers (BufferRange; `whole(b)` for all of one).
+  void use(const Program& program, std::initializer_list<BufferRange> ranges) const;
+  std::size_t ssbo_alignment() const { return static_cast<std::size_t>(std::max(4, limits().ssbo_offset_alignment)); }
   void finish() const { api().Finish(); }
 
  private:

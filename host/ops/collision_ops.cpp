@@ -1,5 +1,8 @@
 #include "host/ops/collision_ops.h"
 
+#include <cstring>
+#include <span>
+
 #include <cmath>
 #include <stdexcept>
 
@@ -84,7 +87,8 @@ void CollisionOps::merge(const Tensor& agent, const Tensor& st, const Tensor& dr
   d_.download(out.data(), out.size() * 4);
 }
 
-void CollisionOps::gl_footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, gl::Buffer& out, Shape& shape) {
+void CollisionOps::gl_footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, gl::Buffer& out, Shape& shape,
+                                 std::span<const std::array<std::int32_t, 2>> anchors, gl::BufferRange* anchors_range) {
   kernels::prepare_footprints(headings, spec, footprint_boxes_, footprint_raster_, &prepare_scratch_);
   const kernels::PreparedRaster& p = footprint_raster_;
   const int k = p.grid.rows, steps = p.channels;
@@ -92,13 +96,19 @@ void CollisionOps::gl_footprints(std::span<const double> headings, const kernels
   gl::Runtime& rt = device_.runtime();
   const int local = std::min(256, rt.limits().max_workgroup_invocations);
   if (k * k > 8 * local) throw std::invalid_argument("footprint: kernel of " + std::to_string(k) + " px is too large for the GPU path");
-  a_.assign(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
-  b_.assign(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
-  c_.assign(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
+  packed_.clear(rt.ssbo_alignment());
+  auto part = [&](std::span<const std::byte> bytes) {
+    return gl::BufferRange{&footprint_primitives_, packed_.add(bytes.data(), bytes.size()), std::max<std::size_t>(bytes.size(), 4)};
+  };
+  const gl::BufferRange edges = part(std::as_bytes(std::span(p.edges)));
+  const gl::BufferRange prims = part(std::as_bytes(std::span(p.primitives)));
+  const gl::BufferRange channel_begin = part(std::as_bytes(std::span(p.channel_begin)));
+  if (anchors_range) *anchors_range = part(std::as_bytes(anchors));
+  packed_.send(footprint_primitives_);
   out.reserve(shape_count(shape) * 4);
   const gl::Program& prog =
       rt.programs().get("footprint", {local, 1, 1}, {{"SAMPLES", std::to_string(p.samples_per_axis)}});
-  rt.use(prog, {&a_, &b_, &c_, &out});
+  rt.use(prog, {edges, prims, channel_begin, gl::whole(out)});
   gl::api().Uniform1i(prog.uniform("u_size"), k);
   gl::api().Uniform1i(prog.uniform("u_steps"), steps);
   rt.dispatch(prog, {steps * local, 1, 1});
@@ -151,39 +161,71 @@ void CollisionOps::group_conv(const Tensor& in, const Tensor& kern, Tensor& out,
   c_.download(out.data(), out.size() * 4);
 }
 
-void CollisionOps::gl_select(const gl::Buffer& map, const kernels::GridSpec& grid,
-                             const std::vector<std::array<std::int32_t, 2>>& anchors, int mode, float threshold,
-                             int count, kernels::PointSelection& out) {
+CollisionOps::SelectSlot CollisionOps::select_slot(std::size_t base, int steps, int count, const kernels::GridSpec& grid) const {
+  const std::size_t align = device_.runtime().ssbo_alignment();
+  const std::size_t list = static_cast<std::size_t>(std::max(steps, 1)) * static_cast<std::size_t>(std::max(count, 1)) * 4;
+  SelectSlot s;
+  s.steps = steps;
+  s.count = count;
+  s.grid = grid;
+  s.index = {&select_out_, gl::aligned_offset(base, align), list};
+  s.value = {&select_out_, gl::aligned_offset(s.index.offset + list, align), list};
+  s.counts = {&select_out_, gl::aligned_offset(s.value.offset + list, align), static_cast<std::size_t>(std::max(steps, 1)) * 4};
+  return s;
+}
+
+void CollisionOps::gl_select_dispatch(const gl::Buffer& map, const gl::BufferRange& anchors, int mode, float threshold, const SelectSlot& slot) {
   gl::Runtime& rt = device_.runtime();
-  const int steps = static_cast<int>(anchors.size());
-  b_.assign(anchors.data(), anchors.size() * sizeof(anchors[0]));
-  c_.reserve(static_cast<std::size_t>(steps) * std::max(count, 1) * 4);
-  d_.reserve(static_cast<std::size_t>(steps) * std::max(count, 1) * 4);
-  e_.reserve(static_cast<std::size_t>(steps) * 4);
+  if (select_out_.bytes() < slot.end()) throw std::logic_error("select: the output buffer was not reserved for this slot");
   const int local = std::min(256, rt.limits().max_workgroup_invocations);
   const gl::Program& prog = rt.programs().get("select_points", {local, 1, 1}, {{"MODE", std::to_string(mode)}});
-  rt.use(prog, {&map, &b_, &c_, &d_, &e_});
-  gl::api().Uniform2i(prog.uniform("u_size"), grid.cols, grid.rows);
-  gl::api().Uniform1i(prog.uniform("u_count"), count);
+  rt.use(prog, {gl::whole(map), anchors, slot.index, slot.value, slot.counts});
+  gl::api().Uniform2i(prog.uniform("u_size"), slot.grid.cols, slot.grid.rows);
+  gl::api().Uniform1i(prog.uniform("u_count"), slot.count);
   if (mode == 0) gl::api().Uniform1f(prog.uniform("u_threshold"), threshold);
-  rt.dispatch(prog, {steps * local, 1, 1});
-  select_index_.resize(static_cast<std::size_t>(steps) * count);
-  select_value_.resize(select_index_.size());
-  select_counts_.resize(static_cast<std::size_t>(steps));
-  c_.download(select_index_.data(), select_index_.size() * 4);
-  d_.download(select_value_.data(), select_value_.size() * 4);
-  e_.download(select_counts_.data(), select_counts_.size() * 4);
-  out.steps = steps;
-  out.per_step = count;
-  out.counts = select_counts_;
-  out.points.assign(select_index_.size(), kernels::SelectedPoint{});
-  for (int t = 0; t < steps; ++t) {
-    for (int i = 0; i < select_counts_[static_cast<std::size_t>(t)]; ++i) {
-      const std::size_t at = static_cast<std::size_t>(t) * count + i;
-      const int pixel = select_index_[at];
-      out.points[at] = {grid.pixel_center(pixel / grid.cols, pixel % grid.cols), select_value_[at], pixel};
+  rt.dispatch(prog, {slot.steps * local, 1, 1});
+}
+
+void CollisionOps::gl_select_fetch(std::initializer_list<std::pair<const SelectSlot*, kernels::PointSelection*>> slots) {
+  std::size_t end = 0;
+  for (const auto& [slot, out] : slots) end = std::max(end, slot->end());
+  select_host_.resize(end);
+  select_out_.download(select_host_.data(), end);  // one read-back for every slot
+  for (const auto& [slot, out] : slots) {
+    const std::size_t n = static_cast<std::size_t>(slot->steps) * static_cast<std::size_t>(slot->count);
+    select_index_.resize(n);
+    select_value_.resize(n);
+    select_counts_.resize(static_cast<std::size_t>(slot->steps));
+    std::memcpy(select_index_.data(), select_host_.data() + slot->index.offset, n * 4);
+    std::memcpy(select_value_.data(), select_host_.data() + slot->value.offset, n * 4);
+    std::memcpy(select_counts_.data(), select_host_.data() + slot->counts.offset, select_counts_.size() * 4);
+    const kernels::GridSpec& grid = slot->grid;
+    out->steps = slot->steps;
+    out->per_step = slot->count;
+    out->counts = select_counts_;
+    out->points.assign(n, kernels::SelectedPoint{});
+    for (int t = 0; t < slot->steps; ++t) {
+      for (int i = 0; i < select_counts_[static_cast<std::size_t>(t)]; ++i) {
+        const std::size_t at = static_cast<std::size_t>(t) * slot->count + i;
+        const int pixel = select_index_[at];
+        out->points[at] = {grid.pixel_center(pixel / grid.cols, pixel % grid.cols), select_value_[at], pixel};
+      }
     }
   }
+}
+
+void CollisionOps::gl_select(const gl::Buffer& map, const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors, int steps,
+                             int mode, float threshold, int count, kernels::PointSelection& out) {
+  const SelectSlot slot = select_slot(0, steps, count, grid);
+  select_out_.reserve(slot.end());
+  if (mode == 0) {
+    const auto& q = quantized(grid, anchors);
+    b_.assign(q.data(), q.size() * sizeof(q[0]));
+  } else {
+    b_.reserve(4);  // bound, never read ("top" has no anchors)
+  }
+  gl_select_dispatch(map, gl::whole(b_), mode, threshold, slot);
+  gl_select_fetch({{&slot, &out}});
 }
 
 void CollisionOps::check_nearest(const Shape& map, const kernels::GridSpec& grid, std::size_t anchors, float threshold, int count) {
@@ -213,7 +255,7 @@ void CollisionOps::select_nearest(const Tensor& map, const kernels::GridSpec& gr
   check_nearest(map.shape(), grid, anchors.size(), threshold, count);
   kernels::check_finite_map(map.view(), "collision map");
   a_.assign(map.data(), map.size() * 4);
-  gl_select(a_, grid, quantized(grid, anchors), 0, threshold, count, out);
+  gl_select(a_, grid, anchors, static_cast<int>(anchors.size()), 0, threshold, count, out);
 }
 
 void CollisionOps::select_top(const Tensor& map, const kernels::GridSpec& grid, int count,
@@ -235,6 +277,11 @@ void CollisionOps::select_top(const Tensor& map, const kernels::GridSpec& grid, 
 void CollisionOps::select_top(const gl::Buffer& map, const Shape& shape, const kernels::GridSpec& grid, int count,
                               kernels::PointSelection& out) {
   if (!device_.uses_gl()) throw std::logic_error("select_top: a device map on a CPU device");
+  check_top(map, shape, grid, count);
+  gl_select(map, grid, {}, shape[1], 1, 0.0f, count, out);
+}
+
+void CollisionOps::check_top(const gl::Buffer& map, const Shape& shape, const kernels::GridSpec& grid, int count) {
   if (shape[0] != 1 || shape[2] != grid.rows || shape[3] != grid.cols || count < 0 || count > kernels::kSelectMaxCount ||
       map.bytes() < shape_count(shape) * 4) {
     const Tensor probe(shape);
@@ -242,8 +289,6 @@ void CollisionOps::select_top(const gl::Buffer& map, const Shape& shape, const k
     kernels::select_top_cpu(probe.view(), grid, count, none);  // throws the message
     throw std::invalid_argument("select_top: the device map holds " + std::to_string(map.bytes()) + " bytes for " + shape_string(shape));
   }
-  quantized_.assign(static_cast<std::size_t>(shape[1]), {0, 0});
-  gl_select(map, grid, quantized_, 1, 0.0f, count, out);
 }
 
 void CollisionOps::collision_chain(const Tensor& agent, const Tensor& st, const Tensor& drivable, std::span<const double> headings,
@@ -271,12 +316,12 @@ void CollisionOps::collision_chain(const Tensor& agent, const Tensor& st, const 
   a_.assign(agent.data(), agent.size() * 4);
   b_.assign(st.data(), st.size() * 4);
   c_.assign(drivable.data(), drivable.size() * 4);
-  gl_chain(a_, b_, c_, agent.shape(), headings, spec, grid, anchors, threshold, count, read_maps, maps, out);
+  gl_chain(a_, b_, c_, agent.shape(), headings, spec, grid, anchors, threshold, count, read_maps, maps, out, nullptr);
 }
 
 void CollisionOps::collision_chain_resident(const Shape& agent_shape, std::span<const double> headings, const kernels::FootprintSpec& spec,
                                             const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors, float threshold,
-                                            int count, bool read_maps, ChainMaps maps, kernels::PointSelection& out) {
+                                            int count, bool read_maps, ChainMaps maps, kernels::PointSelection& out, const TopRequest* top) {
   if (!device_.uses_gl()) throw std::logic_error("collision_chain_resident on a CPU device");
   const Shape plane{1, 1, agent_shape[2], agent_shape[3]};
   if (agent_shape[0] != 1 || resident_.agent.bytes() < shape_count(agent_shape) * 4 ||
@@ -289,8 +334,9 @@ void CollisionOps::collision_chain_resident(const Shape& agent_shape, std::span<
   check_nearest(agent_shape, grid, anchors.size(), threshold, count);
   // What lies there came from the raster op (validated primitives) and the network's
   // sigmoid; it is not read back to be checked for NaN.
+  if (top) check_top(*top->map, top->shape, top->grid, top->count);
   gl_chain(resident_.agent, resident_.static_occupancy, resident_.drivable, agent_shape, headings, spec, grid, anchors, threshold, count,
-           read_maps, maps, out);
+           read_maps, maps, out, top);
 }
 
 void CollisionOps::resident_static_map(const Shape& plane, Tensor& out) {
@@ -310,12 +356,24 @@ void CollisionOps::resident_static_map(const Shape& plane, Tensor& out) {
 void CollisionOps::gl_chain(const gl::Buffer& agent, const gl::Buffer& st, const gl::Buffer& drivable, const Shape& agent_shape,
                             std::span<const double> headings, const kernels::FootprintSpec& spec, const kernels::GridSpec& grid,
                             std::span<const kernels::Vec2> anchors, float threshold, int count, bool read_maps, ChainMaps maps,
-                            kernels::PointSelection& out) {
+                            kernels::PointSelection& out, const TopRequest* top) {
   gl_merge(agent, st, drivable, agent_shape, nd_);
   Shape fp_shape{};
-  gl_footprints(headings, spec, fp_, fp_shape);
+  gl::BufferRange anchor_range;
+  gl_footprints(headings, spec, fp_, fp_shape, quantized(grid, anchors), &anchor_range);  // one upload: footprints and anchors
   gl_group_conv(nd_, fp_, agent_shape, fp_shape[2], ov_);
-  gl_select(ov_, grid, quantized(grid, anchors), 0, threshold, count, out);
+  // The nearest points, and the heatmap's top points when asked, read back together.
+  const SelectSlot nearest = select_slot(0, agent_shape[1], count, grid);
+  const SelectSlot heat = top ? select_slot(nearest.end(), top->shape[1], top->count, top->grid) : SelectSlot{};
+  select_out_.reserve(top ? heat.end() : nearest.end());
+  gl_select_dispatch(ov_, anchor_range, 0, threshold, nearest);
+  if (top) {
+    b_.reserve(4);  // bound, never read ("top" has no anchors)
+    gl_select_dispatch(*top->map, gl::whole(b_), 1, 0.0f, heat);
+    gl_select_fetch({{&nearest, &out}, {&heat, top->out}});
+  } else {
+    gl_select_fetch({{&nearest, &out}});
+  }
   maps.non_drivable.resize(agent_shape);
   maps.footprints.resize(fp_shape);
   maps.overlap.resize(agent_shape);

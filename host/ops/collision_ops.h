@@ -1,7 +1,9 @@
 #pragma once
 // The collision-map ops (kernels/merge_occupancy, footprint, group_conv, select_points)
 // behind one device switch. Buffers are allocated on first use and reused.
+#include <initializer_list>
 #include <span>
+#include <utility>
 
 #include "host/gl/buffer.h"
 #include "host/ops/device.h"
@@ -60,11 +62,20 @@ class CollisionOps {
   // with `with_tracked`, resident().tracked [1, T, H, W], into resident().agent.
   void place_resident(const gl::Buffer& occupancy, const Shape& occupancy_shape, kernels::GridOffset offset, float cut, bool with_tracked,
                       const Shape& agent_shape);
+  // The heatmap's top points, asked of the chain so that they come back with its points.
+  struct TopRequest {
+    const gl::Buffer* map = nullptr;  // [shape] on the device (the network's heatmap)
+    Shape shape{};
+    kernels::GridSpec grid;
+    int count = 0;
+    kernels::PointSelection* out = nullptr;
+  };
   // GL only: collision_chain on resident(): agent [agent_shape], static and drivable
-  // [1, 1, H, W]. Nothing goes up but the footprints' primitives and the anchors.
+  // [1, 1, H, W]. One upload (the footprints' primitives and the anchors) and one download
+  // (the points, with `top`'s as well when given).
   void collision_chain_resident(const Shape& agent_shape, std::span<const double> headings, const kernels::FootprintSpec& spec,
                                 const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors, float threshold, int count,
-                                bool read_maps, ChainMaps maps, kernels::PointSelection& out);
+                                bool read_maps, ChainMaps maps, kernels::PointSelection& out, const TopRequest* top = nullptr);
   // GL only: max(static, 1 - drivable) of resident() (the merge with no agent term), read
   // back into out [1, 1, H, W]: the stop check's map.
   void resident_static_map(const Shape& plane_shape, Tensor& out);
@@ -85,11 +96,27 @@ class CollisionOps {
   void gl_chain(const gl::Buffer& agent, const gl::Buffer& static_occupancy, const gl::Buffer& drivable, const Shape& agent_shape,
                 std::span<const double> headings, const kernels::FootprintSpec& spec, const kernels::GridSpec& grid,
                 std::span<const kernels::Vec2> anchors, float threshold, int count, bool read_maps, ChainMaps maps,
-                kernels::PointSelection& out);
-  void gl_footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, gl::Buffer& out, Shape& shape);
+                kernels::PointSelection& out, const TopRequest* top);
+  // With `anchors_range`, `anchors` go up in the same upload as the footprints' primitives.
+  void gl_footprints(std::span<const double> headings, const kernels::FootprintSpec& spec, gl::Buffer& out, Shape& shape,
+                     std::span<const std::array<std::int32_t, 2>> anchors = {}, gl::BufferRange* anchors_range = nullptr);
   void gl_group_conv(const gl::Buffer& in, const gl::Buffer& kernels, std::array<int, 4> in_shape, int ksize, gl::Buffer& out);
-  void gl_select(const gl::Buffer& map, const kernels::GridSpec& grid, const std::vector<std::array<std::int32_t, 2>>& anchors,
-                 int mode, float threshold, int count, kernels::PointSelection& out);
+  // A selection's outputs (indices, values, counts) as ranges of select_out_ from `base`.
+  struct SelectSlot {
+    gl::BufferRange index, value, counts;
+    int steps = 0, count = 0;
+    kernels::GridSpec grid;
+    std::size_t end() const { return counts.offset + counts.bytes; }
+  };
+  SelectSlot select_slot(std::size_t base, int steps, int count, const kernels::GridSpec& grid) const;
+  // Dispatches a selection into its slot (select_out_ already reserved past it); nothing read.
+  void gl_select_dispatch(const gl::Buffer& map, const gl::BufferRange& anchors, int mode, float threshold, const SelectSlot& slot);
+  // One download of select_out_ up to the last slot, decoded into each slot's selection.
+  void gl_select_fetch(std::initializer_list<std::pair<const SelectSlot*, kernels::PointSelection*>> slots);
+  // One selection, dispatched and read back (mode 0 uploads the anchors, quantized).
+  void gl_select(const gl::Buffer& map, const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors, int steps, int mode,
+                 float threshold, int count, kernels::PointSelection& out);
+  static void check_top(const gl::Buffer& map, const Shape& shape, const kernels::GridSpec& grid, int count);
   // The shape rules of each op, checked by its CPU kernel (which throws the message).
   static void check_merge(const Tensor& agent, const Tensor& static_occupancy, const Tensor& drivable);
   static void check_nearest(const Shape& map, const kernels::GridSpec& grid, std::size_t anchors, float threshold, int count);
@@ -100,6 +127,11 @@ class CollisionOps {
   gl::Buffer nd_, fp_, ov_;
   Resident resident_;
   gl::Buffer no_agent_;  // a zero plane: the agent term of resident_static_map
+  // The footprints' edges, primitives and channel ranges in one buffer (one upload), and the
+  // selection's indices, values and counts in one (one download).
+  gl::PackedUpload packed_;
+  gl::Buffer footprint_primitives_, select_out_;
+  std::vector<std::byte> select_host_;
   std::vector<std::array<std::int32_t, 2>> quantized_;
   std::vector<int> select_index_, select_counts_;
   std::vector<float> select_value_;

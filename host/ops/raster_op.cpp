@@ -1,6 +1,9 @@
 #include "host/ops/raster_op.h"
 
+#include <algorithm>
+#include <span>
 #include <stdexcept>
+#include <string>
 
 namespace hoplan::ops {
 
@@ -44,10 +47,44 @@ void RasterOp::run_prepared(const kernels::PreparedRaster& prepared, Tensor& out
   gl_download(out);
 }
 
+RasterOp::Parts RasterOp::pack(const kernels::PreparedRaster& p, const gl::Buffer& into) {
+  auto part = [&](std::span<const std::byte> bytes) {
+    return gl::BufferRange{&into, packed_.add(bytes.data(), bytes.size()), std::max<std::size_t>(bytes.size(), 4)};
+  };
+  Parts parts;
+  parts.edges = part(std::as_bytes(std::span(p.edges)));
+  parts.primitives = part(std::as_bytes(std::span(p.primitives)));
+  parts.channel_begin = part(std::as_bytes(std::span(p.channel_begin)));
+  return parts;
+}
+
 void RasterOp::upload_primitives(const kernels::PreparedRaster& p) {
-  edges_.assign(p.edges.data(), p.edges.size() * sizeof(kernels::RasterEdge));
-  prims_.assign(p.primitives.data(), p.primitives.size() * sizeof(kernels::RasterPrimitive));
-  channel_begin_.assign(p.channel_begin.data(), p.channel_begin.size() * sizeof(std::int32_t));
+  packed_.clear(device_.runtime().ssbo_alignment());
+  parts_ = pack(p, primitives_);
+  packed_.send(primitives_);
+}
+
+std::size_t RasterOp::stage(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels, kernels::Coverage coverage) {
+  if (!device_.uses_gl()) throw std::logic_error("RasterOp::stage on a CPU device");
+  if (staged_count_ == staged_.size()) staged_.emplace_back();
+  kernels::prepare_raster(scene, grid, channels, coverage, staged_[staged_count_], &prepare_scratch_);
+  return staged_count_++;
+}
+
+void RasterOp::send_staged() {
+  packed_.clear(device_.runtime().ssbo_alignment());
+  staged_parts_.resize(staged_count_);
+  for (std::size_t i = 0; i < staged_count_; ++i) staged_parts_[i] = pack(staged_[i], staged_primitives_);
+  packed_.send(staged_primitives_);
+}
+
+void RasterOp::draw_staged(std::size_t i, gl::Buffer& out) {
+  if (i >= staged_count_ || i >= staged_parts_.size()) throw std::logic_error("RasterOp::draw_staged: raster " + std::to_string(i) + " not staged and sent");
+  const kernels::PreparedRaster& p = staged_[i];
+  const std::size_t bytes = static_cast<std::size_t>(p.channels) * p.grid.rows * p.grid.cols * sizeof(float);
+  out.reserve(bytes);
+  out.fill_zero(0, bytes);
+  dispatch(p, staged_parts_[i], out);
 }
 
 void RasterOp::gl_upload(const kernels::PreparedRaster& p, bool clear_output) {
@@ -58,11 +95,13 @@ void RasterOp::gl_upload(const kernels::PreparedRaster& p, bool clear_output) {
 
 void RasterOp::gl_dispatch(const kernels::PreparedRaster& p) { gl_dispatch(p, raster_); }
 
-void RasterOp::gl_dispatch(const kernels::PreparedRaster& p, gl::Buffer& out) {
+void RasterOp::gl_dispatch(const kernels::PreparedRaster& p, gl::Buffer& out) { dispatch(p, parts_, out); }
+
+void RasterOp::dispatch(const kernels::PreparedRaster& p, const Parts& parts, gl::Buffer& out) {
   gl::Runtime& rt = device_.runtime();
   const gl::Program& prog =
       rt.programs().get("raster", rt.local_size_2d(16), {{"SAMPLES", std::to_string(p.samples_per_axis)}});
-  rt.use(prog, {&edges_, &prims_, &channel_begin_, &out});
+  rt.use(prog, {parts.edges, parts.primitives, parts.channel_begin, gl::whole(out)});
   gl::Api& gl = gl::api();
   gl.Uniform2i(prog.uniform("u_size"), p.grid.cols, p.grid.rows);
   gl.Uniform1i(prog.uniform("u_channels"), p.channels);

@@ -1,4 +1,5 @@
 #pragma once
+#include <vector>
 // The raster op: primitives in metres -> [1, C, rows, cols] float raster, max-combined.
 // Setup (validation, transform, clipping, fixed-point snapping) runs once on the host;
 // coverage runs on the CPU kernel or the GLSL shader, which agree bit for bit.
@@ -20,6 +21,14 @@ class RasterOp {
   // for the op that reads it next: only the primitives go up.
   void run_on_device(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels, kernels::Coverage coverage,
                      gl::Buffer& out);
+  // GL only: several rasters sent up in one upload. stage() prepares one more and returns
+  // its index; send_staged() uploads every staged raster's primitives at once;
+  // draw_staged(i, out) then draws the i-th into `out` (grown to fit, cleared there).
+  // clear_staged() starts the next batch (the storage is kept).
+  void clear_staged() { staged_count_ = 0; }
+  std::size_t stage(const kernels::RasterScene& scene, const kernels::GridSpec& grid, int channels, kernels::Coverage coverage);
+  void send_staged();
+  void draw_staged(std::size_t i, gl::Buffer& out);
   // Same, from an already prepared scene, max-combined into out's current contents.
   void run_prepared(const kernels::PreparedRaster& prepared, Tensor& out);
 
@@ -34,12 +43,24 @@ class RasterOp {
   const kernels::PreparedRaster& last_prepared() const { return prepared_; }
 
  private:
-  void upload_primitives(const kernels::PreparedRaster& prepared);  // edges, primitives, channel ranges
+  // Edges, primitives and channel ranges packed into one buffer: one upload.
+  void upload_primitives(const kernels::PreparedRaster& prepared);
+  struct Parts {
+    gl::BufferRange edges, primitives, channel_begin;
+  };
+  // Appends a prepared raster's three arrays to packed_, as ranges of `into`.
+  Parts pack(const kernels::PreparedRaster& prepared, const gl::Buffer& into);
+  void dispatch(const kernels::PreparedRaster& prepared, const Parts& parts, gl::Buffer& out);
   ComputeDevice device_;
   kernels::PreparedRaster prepared_;  // storage reused between calls
   kernels::RasterScratch scan_scratch_;
   kernels::RasterPrepareScratch prepare_scratch_;
-  gl::Buffer edges_, prims_, channel_begin_, raster_;
+  gl::PackedUpload packed_;
+  gl::Buffer primitives_, raster_, staged_primitives_;
+  Parts parts_;
+  std::vector<kernels::PreparedRaster> staged_;  // [0, staged_count_) in the current batch
+  std::vector<Parts> staged_parts_;
+  std::size_t staged_count_ = 0;
 };
 
 }  // namespace hoplan::ops

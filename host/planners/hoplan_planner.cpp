@@ -914,32 +914,40 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   const Shape plane{1, 1, grid.rows, grid.cols};
   const kernels::GridOffset offset = kernels::grid_offset(kernels::kRasterGrid, grid);
   // Each raster drawn where the next op reads it: on GL into collision_ops' resident inputs
-  // (nothing comes back), on the CPU into the step's tensors. Planes take every primitive
-  // on channel 0.
+  // (nothing comes back; the three rasters' primitives go up in one upload), on the CPU into
+  // the step's tensors. Planes take every primitive on channel 0.
   ops::CollisionOps::Resident& resident = collision_ops_.resident();
-  auto draw = [&](int channels, kernels::Coverage coverage, Tensor& host, gl::Buffer& device) {
-    if (channels == 1 && on_gl) collision::rasterize_plane_on_device(raster_, scene_, grid, device, coverage);
-    else if (channels == 1) collision::rasterize_plane(raster_, scene_, grid, host, coverage);
-    else if (on_gl) raster_.run_on_device(scene_, grid, channels, coverage, device);
-    else raster_.run(scene_, grid, channels, coverage, host);
-  };
-  if (config_.tracked_occupancy) {
-    tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
-    draw(steps, kernels::Coverage::AntiAlias2, step_.tracked, resident.tracked);
-  }
   const float cut = std::max(0.0f, config_.occupancy_cut);
   if (on_gl) {
+    raster_.clear_staged();
+    std::size_t tracked = 0;
+    if (config_.tracked_occupancy) {
+      tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
+      tracked = raster_.stage(scene_, grid, steps, kernels::Coverage::AntiAlias2);
+    }
+    drivable_scene(map, fin, grid, scene_);
+    // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
+    const std::size_t drivable = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::Hard);
+    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
+    const std::size_t statics = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::AntiAlias2);
+    raster_.send_staged();
+    if (config_.tracked_occupancy) raster_.draw_staged(tracked, resident.tracked);
     collision_ops_.place_resident(network_.gpu_occupancy().buffer, network_.gpu_occupancy().shape, offset, cut, config_.tracked_occupancy,
                                   agent_shape_);
+    raster_.draw_staged(drivable, resident.drivable);
+    raster_.draw_staged(statics, resident.static_occupancy);
   } else {
+    if (config_.tracked_occupancy) {
+      tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
+      raster_.run(scene_, grid, steps, kernels::Coverage::AntiAlias2, step_.tracked);
+    }
     step_.agent.resize(agent_shape_);
     collision_ops_.place_occupancy(outputs_->occupancy, offset, cut, config_.tracked_occupancy ? &step_.tracked : nullptr, step_.agent);
+    drivable_scene(map, fin, grid, scene_);
+    collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
+    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
+    collision::rasterize_plane(raster_, scene_, grid, step_.statics, kernels::Coverage::AntiAlias2);
   }
-  drivable_scene(map, fin, grid, scene_);
-  // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
-  draw(1, kernels::Coverage::Hard, step_.drivable, resident.drivable);
-  static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
-  draw(1, kernels::Coverage::AntiAlias2, step_.statics, resident.static_occupancy);
   // The map's static part (not drivable, static objects), for the stop check without the
   // agents: eq. 1's merge with no agent term (on GL merged there, one plane read back).
   if (!config_.map_check_agents) {

@@ -304,8 +304,9 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
   // in order (occupancy within 1e-4), and so the maps within 1e-4 (O^, a sum over the
   // footprint) and the plan within 5 cm. The solver's CPU-time limit is lifted: under load it
   // would cut one solve and not the other. On the GPU the step stays on the device from the
-  // raster to the point selection: only primitives go up, and only tau^, the points and the
-  // map's static part (the stop check's) come back. A GL planner that keeps its maps on
+  // raster to the point selection: only primitives go up (in two uploads, and one per map
+  // built), and only tau^, the map's static part (the stop check's) and the points (one
+  // read-back per map built) come back. A GL planner that keeps its maps on
   // the host reads the raster, the heads and the maps back as well, and must pick the same
   // points from them.
   HoplanPlannerConfig base;
@@ -384,27 +385,37 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
                 static_cast<unsigned long long>(t2.uploads - t1.uploads), static_cast<unsigned long long>(t2.upload_bytes - t1.upload_bytes),
                 static_cast<unsigned long long>(kept_downloads), static_cast<unsigned long long>(kept_bytes));
     // Down: tau^ (T x 3 floats), the static map (one plane of the collision grid), and per
-    // map built (the lane's solve may build a second) the nearest points and the heatmap's
-    // top points, each an index list, a value list and the counts.
-    const std::uint64_t builds = (downloads - 2) / 6;
+    // map built (the lane's solve may build a second) one read-back of the nearest points
+    // and the heatmap's top points together: each an index list, a value list and the
+    // counts, at offsets a range binding accepts.
+    const std::uint64_t builds = downloads - 2;
     ASSERT_GE(builds, 1u);
-    EXPECT_EQ(downloads, 2 + 6 * builds);
+    ASSERT_LE(builds, 2u);
     const std::uint64_t steps = static_cast<std::uint64_t>(c.map.non_drivable.shape()[1]);
     const std::uint64_t plane = static_cast<std::uint64_t>(c.map.non_drivable.shape()[2] * c.map.non_drivable.shape()[3]);
-    const std::uint64_t points = 4 * steps * static_cast<std::uint64_t>(base.collision.collision_points + base.collision.heatmap_points);
-    EXPECT_EQ(bytes, 4 * 3 * steps + 4 * plane + builds * (2 * points + 2 * 4 * steps));
-    // Up: primitives, footprint boxes, anchors and parameters only: no map, raster or zeros
+    const std::uint64_t align = gl_planner->device().runtime().ssbo_alignment();
+    auto aligned = [&](std::uint64_t x) { return (x + align - 1) / align * align; };
+    auto slot_end = [&](std::uint64_t from, std::uint64_t count) {
+      const std::uint64_t list = 4 * steps * count;
+      return aligned(aligned(aligned(from) + list) + list) + 4 * steps;
+    };
+    const std::uint64_t pair = slot_end(slot_end(0, static_cast<std::uint64_t>(base.collision.collision_points)),
+                                        static_cast<std::uint64_t>(base.collision.heatmap_points));
+    EXPECT_EQ(bytes, 4 * 3 * steps + 4 * plane + builds * pair);
+    // Up: the features' primitives; the tracked agents', drivable area's and static objects'
+    // together; per map built the footprints' boxes with the anchors. No map, raster or zeros
     // (a map plane alone is 250,880 bytes).
+    EXPECT_EQ(ups, 2 + builds);
     EXPECT_LT(up_bytes, 64u * 1024u);
     // The planner that keeps its maps also reads back the raster, the heatmap and the
     // occupancy once, and O_nd, W and O^ at every map it builds (from the same GL maps it
     // builds as many).
     const std::uint64_t heads = cpu.last_outputs().heatmap.size() + cpu.last_outputs().occupancy.size();
     const std::uint64_t per_build = c.map.non_drivable.size() + c.map.footprints.size() + c.map.overlap.size();
-    const std::uint64_t kept_builds = (kept_downloads - 5) / 9;
+    const std::uint64_t kept_builds = (kept_downloads - 5) / 4;
     EXPECT_EQ(kept_builds, builds);
-    EXPECT_EQ(kept_downloads, 5 + 9 * kept_builds);
-    EXPECT_EQ(kept_bytes, 4 * 3 * steps + 4 * plane + 4 * (c.raster.size() + heads) + kept_builds * (4 * per_build + 2 * points + 2 * 4 * steps));
+    EXPECT_EQ(kept_downloads, 5 + 4 * kept_builds);
+    EXPECT_EQ(kept_bytes, 4 * 3 * steps + 4 * plane + 4 * (c.raster.size() + heads) + kept_builds * (4 * per_build + pair));
   }
 }
 
