@@ -180,4 +180,16 @@ void FeatureBuilder::build_on_device(const scene::Map& map, const FeatureInput& 
   out.buffer.fill_float(speed_value(in), kChannelSpeed * plane, plane);
 }
 
+std::size_t FeatureBuilder::stage(const scene::Map& map, const FeatureInput& in, ops::RasterOp& batch) {
+  build_raster_scene(map, in, grid_, scene_, &scratch_);
+  return batch.stage(scene_, grid_, kRasterChannels, coverage_);
+}
+
+void FeatureBuilder::draw_staged(ops::RasterOp& batch, std::size_t index, const FeatureInput& in, gl::GpuTensor& out) const {
+  out.allocate({1, kRasterChannels, grid_.rows, grid_.cols}, gl::DType::F32);
+  batch.draw_staged(index, out.buffer);
+  const std::size_t plane = static_cast<std::size_t>(grid_.rows) * static_cast<std::size_t>(grid_.cols) * sizeof(float);
+  out.buffer.fill_float(speed_value(in), kChannelSpeed * plane, plane);
+}
+
 }  // namespace hoplan::features

@@ -98,6 +98,11 @@ class FeatureBuilder {
   // GL only: the same raster into out, on the device (out is allocated [1, 6, rows, cols]):
   // only the primitives go up, and the speed plane is set there.
   void build_on_device(const scene::Map& map, const FeatureInput& in, gl::GpuTensor& out);
+  // GL only, in two halves, so that the raster's primitives go up with other rasters': the
+  // scene staged in `batch` (RasterOp::stage; its index returned), and, once the batch is
+  // sent, drawn into out with the speed plane set there.
+  std::size_t stage(const scene::Map& map, const FeatureInput& in, ops::RasterOp& batch);
+  void draw_staged(ops::RasterOp& batch, std::size_t index, const FeatureInput& in, gl::GpuTensor& out) const;
   const kernels::RasterScene& last_scene() const { return scene_; }
 
  private:

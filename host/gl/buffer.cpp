@@ -101,6 +101,18 @@ void Buffer::bind(GLuint binding, std::int64_t max_ssbo_size) const {
   api().BindBufferBase(GL_SHADER_STORAGE_BUFFER, binding, id_);
 }
 
+void Buffer::copy_to(Buffer& dst, std::size_t src_offset, std::size_t dst_offset, std::size_t bytes) const {
+  if (bytes == 0) return;
+  if (src_offset + bytes > bytes_ || dst_offset + bytes > dst.bytes_) throw std::out_of_range("Buffer::copy_to outside a buffer");
+  Api& gl = api();
+  gl.MemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  gl.BindBuffer(GL_COPY_READ_BUFFER, id_);
+  gl.BindBuffer(GL_COPY_WRITE_BUFFER, dst.id_);
+  gl.CopyBufferSubData(GL_COPY_READ_BUFFER, GL_COPY_WRITE_BUFFER, static_cast<GLintptr>(src_offset), static_cast<GLintptr>(dst_offset),
+                       static_cast<GLsizeiptr>(bytes));
+  check_error("glCopyBufferSubData");
+}
+
 void Buffer::bind_range(GLuint binding, std::size_t offset, std::size_t bytes, std::int64_t max_ssbo_size) const {
   if (bytes == 0 || offset + bytes > bytes_) throw std::out_of_range("Buffer::bind_range outside the buffer");
   if (static_cast<std::int64_t>(bytes) > max_ssbo_size) {

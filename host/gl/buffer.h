@@ -43,6 +43,9 @@ class Buffer {
   // repeated. Ordered after earlier shader writes; nothing crosses the bus.
   void fill_zero(std::size_t offset, std::size_t bytes);
   void fill_float(float value, std::size_t offset, std::size_t bytes);
+  // Copies bytes on the device (glCopyBufferSubData, after earlier shader writes): nothing
+  // crosses the bus.
+  void copy_to(Buffer& dst, std::size_t src_offset, std::size_t dst_offset, std::size_t bytes) const;
   // Binds to an SSBO binding point; throws if larger than GL_MAX_SHADER_STORAGE_BLOCK_SIZE.
   void bind(GLuint binding, std::int64_t max_ssbo_size) const;
   // Binds bytes [offset, offset + bytes) only (offset a multiple of

@@ -339,7 +339,7 @@ void CollisionOps::collision_chain_resident(const Shape& agent_shape, std::span<
            read_maps, maps, out, top);
 }
 
-void CollisionOps::resident_static_map(const Shape& plane, Tensor& out) {
+void CollisionOps::resident_static_map(const Shape& plane, Tensor& out, bool with_next_points) {
   if (!device_.uses_gl()) throw std::logic_error("resident_static_map on a CPU device");
   if (plane[0] != 1 || plane[1] != 1 || resident_.static_occupancy.bytes() < shape_count(plane) * 4 ||
       resident_.drivable.bytes() < shape_count(plane) * 4)
@@ -350,6 +350,11 @@ void CollisionOps::resident_static_map(const Shape& plane, Tensor& out) {
   }
   gl_merge(no_agent_, resident_.static_occupancy, resident_.drivable, plane, e_);
   out.resize(plane);
+  if (with_next_points) {
+    pending_static_ = {&out, plane};
+    return;
+  }
+  pending_static_ = {};
   e_.download(out.data(), out.size() * 4);
 }
 
@@ -362,10 +367,15 @@ void CollisionOps::gl_chain(const gl::Buffer& agent, const gl::Buffer& st, const
   gl::BufferRange anchor_range;
   gl_footprints(headings, spec, fp_, fp_shape, quantized(grid, anchors), &anchor_range);  // one upload: footprints and anchors
   gl_group_conv(nd_, fp_, agent_shape, fp_shape[2], ov_);
-  // The nearest points, and the heatmap's top points when asked, read back together.
-  const SelectSlot nearest = select_slot(0, agent_shape[1], count, grid);
+  // The nearest points, the heatmap's top points when asked, and a static map left pending
+  // by resident_static_map, read back together: the static plane copied on the device to
+  // the front of the selections' buffer.
+  const PendingStatic pending = std::exchange(pending_static_, {});
+  const std::size_t static_bytes = pending.out ? shape_count(pending.plane) * 4 : 0;
+  const SelectSlot nearest = select_slot(static_bytes, agent_shape[1], count, grid);
   const SelectSlot heat = top ? select_slot(nearest.end(), top->shape[1], top->count, top->grid) : SelectSlot{};
   select_out_.reserve(top ? heat.end() : nearest.end());
+  if (pending.out) e_.copy_to(select_out_, 0, 0, static_bytes);
   gl_select_dispatch(ov_, anchor_range, 0, threshold, nearest);
   if (top) {
     b_.reserve(4);  // bound, never read ("top" has no anchors)
@@ -373,6 +383,10 @@ void CollisionOps::gl_chain(const gl::Buffer& agent, const gl::Buffer& st, const
     gl_select_fetch({{&nearest, &out}, {&heat, top->out}});
   } else {
     gl_select_fetch({{&nearest, &out}});
+  }
+  if (pending.out) {
+    pending.out->resize(pending.plane);
+    std::memcpy(pending.out->data(), select_host_.data(), static_bytes);
   }
   maps.non_drivable.resize(agent_shape);
   maps.footprints.resize(fp_shape);

@@ -77,8 +77,9 @@ class CollisionOps {
                                 const kernels::GridSpec& grid, std::span<const kernels::Vec2> anchors, float threshold, int count,
                                 bool read_maps, ChainMaps maps, kernels::PointSelection& out, const TopRequest* top = nullptr);
   // GL only: max(static, 1 - drivable) of resident() (the merge with no agent term), read
-  // back into out [1, 1, H, W]: the stop check's map.
-  void resident_static_map(const Shape& plane_shape, Tensor& out);
+  // back into out [1, 1, H, W]: the stop check's map. With `with_next_points` it comes back
+  // with the next collision_chain_resident's points, in their read-back (out filled then).
+  void resident_static_map(const Shape& plane_shape, Tensor& out, bool with_next_points = false);
 
   const ComputeDevice& device() const { return device_; }
   // For benchmarks: dispatch the group conv on inputs already resident on the GPU.
@@ -127,6 +128,10 @@ class CollisionOps {
   gl::Buffer nd_, fp_, ov_;
   Resident resident_;
   gl::Buffer no_agent_;  // a zero plane: the agent term of resident_static_map
+  struct PendingStatic {
+    Tensor* out = nullptr;  // resident_static_map's, to fill at the chain's read-back
+    Shape plane{};
+  } pending_static_;
   // The footprints' edges, primitives and channel ranges in one buffer (one upload), and the
   // selection's indices, values and counts in one (one download).
   gl::PackedUpload packed_;

@@ -879,9 +879,29 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   history_feature_input(in, init_.route_roadblock_ids, frames_, fin_);
   const features::FeatureInput& fin = fin_;
   const bool on_gl = device_.uses_gl();
+  const kernels::GridSpec& grid = config_.collision.grid;
+  if (config_.drop_overlapping) agents_clear_of_ego(ego.rear_axle, in.objects(), others_);
+  else others_.assign(in.objects().begin(), in.objects().end());
   if (on_gl) {
+    // Every raster of the step that depends on the scene only goes up in one upload: the
+    // features', and the non-drivable map's (drawn after the network, in step 3).
+    raster_.clear_staged();
+    const std::size_t features_index = features_.stage(map, fin, raster_);
+    if (config_.post_solver) {
+      const int steps = network_.config().steps;
+      if (config_.tracked_occupancy) {
+        tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
+        staged_.tracked = raster_.stage(scene_, grid, steps, kernels::Coverage::AntiAlias2);
+      }
+      drivable_scene(map, fin, grid, scene_);
+      // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
+      staged_.drivable = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::Hard);
+      static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
+      staged_.statics = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::AntiAlias2);
+    }
+    raster_.send_staged();
     gl::GpuTensor& input = network_.device_input({1, features::kRasterChannels, kernels::kRasterGrid.rows, kernels::kRasterGrid.cols});
-    features_.build_on_device(map, fin, input);
+    features_.draw_staged(raster_, features_index, fin, input);
     step_.raster.resize(input.shape);
     if (read_maps()) input.download_f32(step_.raster.data());
   } else {
@@ -905,37 +925,26 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     stage("trajectory");
     return out;
   }
-  // 3. the non-drivable map's terms on the collision grid; the agents the rules see
-  const kernels::GridSpec& grid = config_.collision.grid;
-  if (config_.drop_overlapping) agents_clear_of_ego(ego.rear_axle, in.objects(), others_);
-  else others_.assign(in.objects().begin(), in.objects().end());
+  // 3. the non-drivable map's terms on the collision grid (others_, the agents the rules
+  // see, were taken before the features)
   const int steps = outputs_->occupancy.shape()[1];
   agent_shape_ = {1, steps, grid.rows, grid.cols};
   const Shape plane{1, 1, grid.rows, grid.cols};
   const kernels::GridOffset offset = kernels::grid_offset(kernels::kRasterGrid, grid);
   // Each raster drawn where the next op reads it: on GL into collision_ops' resident inputs
-  // (nothing comes back; the three rasters' primitives go up in one upload), on the CPU into
-  // the step's tensors. Planes take every primitive on channel 0.
+  // (nothing comes back; their primitives went up with the features'), on the CPU into the
+  // step's tensors. Planes take every primitive on channel 0.
   ops::CollisionOps::Resident& resident = collision_ops_.resident();
   const float cut = std::max(0.0f, config_.occupancy_cut);
   if (on_gl) {
-    raster_.clear_staged();
-    std::size_t tracked = 0;
-    if (config_.tracked_occupancy) {
-      tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
-      tracked = raster_.stage(scene_, grid, steps, kernels::Coverage::AntiAlias2);
-    }
-    drivable_scene(map, fin, grid, scene_);
-    // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
-    const std::size_t drivable = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::Hard);
-    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
-    const std::size_t statics = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::AntiAlias2);
-    raster_.send_staged();
-    if (config_.tracked_occupancy) raster_.draw_staged(tracked, resident.tracked);
+    if (steps != network_.config().steps)
+      throw std::logic_error("hoplan planner: the occupancy head has " + std::to_string(steps) + " steps, the network's config " +
+                             std::to_string(network_.config().steps));
+    if (config_.tracked_occupancy) raster_.draw_staged(staged_.tracked, resident.tracked);
     collision_ops_.place_resident(network_.gpu_occupancy().buffer, network_.gpu_occupancy().shape, offset, cut, config_.tracked_occupancy,
                                   agent_shape_);
-    raster_.draw_staged(drivable, resident.drivable);
-    raster_.draw_staged(statics, resident.static_occupancy);
+    raster_.draw_staged(staged_.drivable, resident.drivable);
+    raster_.draw_staged(staged_.statics, resident.static_occupancy);
   } else {
     if (config_.tracked_occupancy) {
       tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
@@ -952,7 +961,7 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   // agents: eq. 1's merge with no agent term (on GL merged there, one plane read back).
   if (!config_.map_check_agents) {
     if (on_gl) {
-      collision_ops_.resident_static_map(plane, static_nd_);
+      collision_ops_.resident_static_map(plane, static_nd_, true);  // read back with the collision points (step 4-5)
     } else {
       if (static_nd_.shape() != plane) no_agents_ = static_nd_ = Tensor(plane, 0.0f);
       const Tensor& none = no_agents_;

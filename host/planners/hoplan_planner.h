@@ -324,6 +324,9 @@ class HoplanPlanner : public sim::Planner {
     solver::Result result;
   };
   const StepState& last_step() const { return step_; }
+  // The map's static part, max(static objects, 1 - drivable), that the stop check read
+  // (without map_check_agents; on GL it came back with the points).
+  const Tensor& static_map() const { return static_nd_; }
   // On a GL device the collision maps (O_nd, W, O^) stay on the GPU and only the points come
   // back, except at picture steps and where the stop check reads O_nd (map_check_agents).
   // A caller that reads last_step().map itself keeps them on the host every step.
@@ -387,6 +390,11 @@ class HoplanPlanner : public sim::Planner {
   std::vector<scene::Frame> frames_;
   features::FeatureInput fin_;
   kernels::RasterScene scene_;
+  // GL: the non-drivable map's rasters, staged in raster_ with the features' (one upload
+  // before the network) and drawn after it: their indices in the batch.
+  struct StagedPlanes {
+    std::size_t tracked = 0, drivable = 0, statics = 0;
+  } staged_;
   const nn::NetworkOutputs* outputs_ = nullptr;
   StepState step_;
   collision::CollisionMap spare_map_;  // the first solve's map while the lane's is tried

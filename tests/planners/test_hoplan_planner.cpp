@@ -304,9 +304,9 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
   // in order (occupancy within 1e-4), and so the maps within 1e-4 (O^, a sum over the
   // footprint) and the plan within 5 cm. The solver's CPU-time limit is lifted: under load it
   // would cut one solve and not the other. On the GPU the step stays on the device from the
-  // raster to the point selection: only primitives go up (in two uploads, and one per map
-  // built), and only tau^, the map's static part (the stop check's) and the points (one
-  // read-back per map built) come back. A GL planner that keeps its maps on
+  // raster to the point selection: only primitives go up (one upload before the network,
+  // and one per map built), and only tau^ and, in one read-back per map built, the points
+  // (with the map's static part, the stop check's, in the first) come back. A GL planner that keeps its maps on
   // the host reads the raster, the heads and the maps back as well, and must pick the same
   // points from them.
   HoplanPlannerConfig base;
@@ -356,6 +356,10 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
     EXPECT_LE(max_diff(kept.footprints, c.map.footprints), 1e-5f);
     EXPECT_LE(max_diff(kept.overlap, c.map.overlap), 1e-4f);
     EXPECT_EQ(g.map.non_drivable.shape(), c.map.non_drivable.shape());  // shaped, though not read back
+    // The stop check's static map, read back with the points: the same bits as the CPU's
+    // (a max of bit-exact rasters).
+    ASSERT_EQ(gl_planner->static_map().shape(), cpu.static_map().shape());
+    EXPECT_EQ(gl_planner->static_map().storage(), cpu.static_map().storage());
     // Read back or left on the device, the same GL maps give the same points, to the bit.
     auto same_points = [](const kernels::PointSelection& a, const kernels::PointSelection& b) {
       if (a.counts != b.counts || a.points.size() != b.points.size()) return false;
@@ -384,11 +388,11 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
                 static_cast<unsigned long long>(downloads), static_cast<unsigned long long>(bytes),
                 static_cast<unsigned long long>(t2.uploads - t1.uploads), static_cast<unsigned long long>(t2.upload_bytes - t1.upload_bytes),
                 static_cast<unsigned long long>(kept_downloads), static_cast<unsigned long long>(kept_bytes));
-    // Down: tau^ (T x 3 floats), the static map (one plane of the collision grid), and per
-    // map built (the lane's solve may build a second) one read-back of the nearest points
-    // and the heatmap's top points together: each an index list, a value list and the
-    // counts, at offsets a range binding accepts.
-    const std::uint64_t builds = downloads - 2;
+    // Down: tau^ (T x 3 floats), and per map built (the lane's solve may build a second) one
+    // read-back of the nearest points and the heatmap's top points together (each an index
+    // list, a value list and the counts, at offsets a range binding accepts), the first also
+    // carrying the map's static part (one plane of the collision grid) in front of them.
+    const std::uint64_t builds = downloads - 1;
     ASSERT_GE(builds, 1u);
     ASSERT_LE(builds, 2u);
     const std::uint64_t steps = static_cast<std::uint64_t>(c.map.non_drivable.shape()[1]);
@@ -399,23 +403,26 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
       const std::uint64_t list = 4 * steps * count;
       return aligned(aligned(aligned(from) + list) + list) + 4 * steps;
     };
-    const std::uint64_t pair = slot_end(slot_end(0, static_cast<std::uint64_t>(base.collision.collision_points)),
-                                        static_cast<std::uint64_t>(base.collision.heatmap_points));
-    EXPECT_EQ(bytes, 4 * 3 * steps + 4 * plane + builds * pair);
-    // Up: the features' primitives; the tracked agents', drivable area's and static objects'
-    // together; per map built the footprints' boxes with the anchors. No map, raster or zeros
-    // (a map plane alone is 250,880 bytes).
-    EXPECT_EQ(ups, 2 + builds);
+    auto points_end = [&](std::uint64_t from) {
+      return slot_end(slot_end(from, static_cast<std::uint64_t>(base.collision.collision_points)),
+                      static_cast<std::uint64_t>(base.collision.heatmap_points));
+    };
+    const std::uint64_t points = points_end(4 * plane) + (builds - 1) * points_end(0);
+    EXPECT_EQ(bytes, 4 * 3 * steps + points);
+    // Up: before the network, every scene raster's primitives (the features', the tracked
+    // agents', the drivable area's and the static objects'); per map built the footprints'
+    // boxes with the anchors. No map, raster or zeros (a map plane alone is 250,880 bytes).
+    EXPECT_EQ(ups, 1 + builds);
     EXPECT_LT(up_bytes, 64u * 1024u);
     // The planner that keeps its maps also reads back the raster, the heatmap and the
     // occupancy once, and O_nd, W and O^ at every map it builds (from the same GL maps it
     // builds as many).
     const std::uint64_t heads = cpu.last_outputs().heatmap.size() + cpu.last_outputs().occupancy.size();
     const std::uint64_t per_build = c.map.non_drivable.size() + c.map.footprints.size() + c.map.overlap.size();
-    const std::uint64_t kept_builds = (kept_downloads - 5) / 4;
+    const std::uint64_t kept_builds = (kept_downloads - 4) / 4;
     EXPECT_EQ(kept_builds, builds);
-    EXPECT_EQ(kept_downloads, 5 + 4 * kept_builds);
-    EXPECT_EQ(kept_bytes, 4 * 3 * steps + 4 * plane + 4 * (c.raster.size() + heads) + kept_builds * (4 * per_build + pair));
+    EXPECT_EQ(kept_downloads, 4 + 4 * kept_builds);
+    EXPECT_EQ(kept_bytes, 4 * 3 * steps + 4 * (c.raster.size() + heads) + kept_builds * 4 * per_build + points);
   }
 }
 
