@@ -197,6 +197,10 @@ add_test(NAME cli_bad_seed COMMAND hoplan synth --seed -1 --out x)
 set_tests_properties(cli_bad_seed PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--seed: a seed is a whole number")
 add_test(NAME cli_bad_workers COMMAND hoplan simulate --planner idm --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x --workers 0)
 set_tests_properties(cli_bad_workers PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--workers: Value 0 not in range 1 to 1024")
+add_test(NAME cli_bad_device COMMAND hoplan simulate --planner hoplan --device tpu --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
+set_tests_properties(cli_bad_device PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--device: tpu not in \\{cpu,gpu\\}")
+add_test(NAME cli_device_and_backend COMMAND hoplan simulate --planner hoplan --device gpu --backend cpu --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
+set_tests_properties(cli_device_and_backend PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--backend excludes --device")
 # A dataset with one log that is not SQLite: the others are scored, the bad one named, exit 2.
 set(HOPLAN_CLI_BADLOG ${CMAKE_CURRENT_BINARY_DIR}/cli_badlog)
 add_test(NAME cli_simulate_bad_log COMMAND sh -c

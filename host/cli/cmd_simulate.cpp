@@ -86,7 +86,13 @@ void add_simulate(CLI::App& app) {
                   "nn_copy (the nearest training frame's expert; --planner-option cache=TRAIN.cache)");
   cmd->add_option("--model", a->settings.model, "hoplan: network preset (hoplan-r18-small | hoplan-r50)")->capture_default_str();
   cmd->add_option("--weights", a->settings.weights, "hoplan: weights .safetensors (default: the model that ships, models/<preset>.safetensors)");
-  cmd->add_option("--backend", a->settings.backend, "hoplan: cpu | gl (the GLSL kernels in the GL context)")->capture_default_str();
+  auto* backend = cmd->add_option("--backend", a->settings.backend, "hoplan: cpu | gl (the GLSL kernels in the GL context)")->capture_default_str();
+  // The spelling of the same choice: cpu, or gpu for the GLSL kernels.
+  cmd->add_option_function<std::string>(
+         "--device", [a](const std::string& d) { a->settings.backend = d == "gpu" ? "gl" : d; },
+         "hoplan: cpu | gpu (the same as --backend cpu | gl)")
+      ->check(CLI::IsMember({"cpu", "gpu"}))
+      ->excludes(backend);
   cmd->add_option("--planner-option", a->settings.options,
                   "hoplan: KEY=VALUE overrides of the post-solver and collision map (e.g. heatmap=6 sigma_heatmap=1); "
                   "nn_copy: cache=PATH, stride=K; repeatable");

@@ -17,6 +17,8 @@
 #include <cerrno>
 #include <cstring>
 #include <sstream>
+#include <exception>
+#include <latch>
 #include <thread>
 
 #include "host/io/atomic_file.h"
@@ -183,12 +185,11 @@ RunSummary run_benchmark(const RunOptions& o) {
   };
   std::atomic<size_t> next{0};
   std::atomic<int> done{0};
-  // One planner per worker, all made before any work so that a planner that cannot be
-  // built (a missing model, no GL context) fails the run cleanly.
+  // One planner per worker, made, used and destroyed on the worker's own thread (a GL
+  // planner's context can be current on one thread only), all made before any work so that
+  // a planner that cannot be built (a missing model, no GL context) fails the run cleanly.
   const int workers = std::max(1, std::min(o.workers, static_cast<int>(jobs.size())));
-  std::vector<std::unique_ptr<Planner>> planners;
-  for (int w = 0; w < workers; ++w) planners.push_back(planners::make_planner(o.planner, o.planner_settings));
-  auto worker = [&](Planner* planner) {
+  auto run_jobs = [&](Planner* planner) {
     for (size_t k; (k = next++) < jobs.size();) {
       const Job& job = jobs[k];
       const auto& ref = refs[job.ref];
@@ -248,7 +249,31 @@ RunSummary run_benchmark(const RunOptions& o) {
       }
     }
   };
-  {
+  std::vector<std::exception_ptr> build_errors(static_cast<std::size_t>(workers));
+  std::latch built(workers), go(1);
+  bool abandon = false;  // set before `go` opens
+  auto worker = [&](int w) {
+    std::unique_ptr<Planner> planner;
+    try {
+      planner = planners::make_planner(o.planner, o.planner_settings);
+    } catch (...) {
+      build_errors[static_cast<std::size_t>(w)] = std::current_exception();
+    }
+    built.count_down();
+    go.wait();
+    if (!abandon && planner) run_jobs(planner.get());
+  };
+  std::vector<std::thread> pool;
+  for (int w = 0; w < workers; ++w) pool.emplace_back(worker, w);
+  built.wait();
+  for (const auto& e : build_errors)
+    if (e) {
+      abandon = true;
+      go.count_down();
+      for (auto& t : pool) t.join();
+      std::rethrow_exception(e);
+    }
+  try {
     nlohmann::json run;
     run["scenarios_dir"] = fs::absolute(o.scenarios_dir).string();
     run["planner"] = o.planner;
@@ -261,9 +286,13 @@ RunSummary run_benchmark(const RunOptions& o) {
     }
     run["shard"] = std::to_string(o.shard) + "/" + std::to_string(o.shards);
     write_atomic(fs::path(o.out_dir) / "run.json", run.dump(1));
+  } catch (...) {  // the workers wait on `go`: release them before the error leaves
+    abandon = true;
+    go.count_down();
+    for (auto& t : pool) t.join();
+    throw;
   }
-  std::vector<std::thread> pool;
-  for (int w = 0; w < workers; ++w) pool.emplace_back(worker, planners[static_cast<std::size_t>(w)].get());
+  go.count_down();
   for (auto& t : pool) t.join();
   sum.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;

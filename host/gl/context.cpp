@@ -57,8 +57,9 @@ ContextOptions ContextOptions::from_environment() {
 }
 
 namespace {
+// The context current on this thread (a GL context is current per thread).
 Context*& current_slot() {
-  static Context* current = nullptr;
+  thread_local Context* current = nullptr;
   return current;
 }
 }  // namespace
@@ -254,7 +255,12 @@ class EglContext final : public Context {
     // The display is not terminated: EGL displays are per-process singletons and other
     // contexts may share it.
   }
-  void bind_platform() override { lib_->MakeCurrent(display_, surface_, surface_, context_); }
+  void bind_platform() override {
+    if (!lib_->MakeCurrent(display_, surface_, surface_, context_))
+      throw std::runtime_error("eglMakeCurrent failed (" + egl_error_name(lib_->GetError()) +
+                               "): a GL context is current on one thread at a time; use a GL planner or op on the thread that "
+                               "made it");
+  }
   void reload_api() override {
     std::string missing;
     load_api(api(), egl_proc, lib_, missing);
@@ -441,7 +447,9 @@ class OsmesaContext final : public Context {
   OsmesaContext(OsmesaLib* lib, OSMesaContextHandle ctx) : lib_(lib), ctx_(ctx) {}
   ~OsmesaContext() override { lib_->DestroyContext(ctx_); }
   bool bind() { return lib_->MakeCurrent(ctx_, pixel_, GL_UNSIGNED_BYTE, 1, 1); }
-  void bind_platform() override { bind(); }
+  void bind_platform() override {
+    if (!bind()) throw std::runtime_error("OSMesaMakeCurrent failed: could not make the OSMesa context current on this thread");
+  }
   void reload_api() override {
     std::string missing;
     load_api(api(), osmesa_proc, lib_, missing);

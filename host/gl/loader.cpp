@@ -19,7 +19,8 @@ bool load_api(Api& out, ProcLoader loader, void* user, std::string& missing) {
 }
 
 Api& api() {
-  static Api table;
+  // Per thread, as the context it was loaded for is current per thread (Context::make_current).
+  thread_local Api table;
   return table;
 }
 

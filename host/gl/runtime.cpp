@@ -8,9 +8,13 @@ namespace hoplan::gl {
 Runtime::Runtime(const ContextOptions& options) : context_(Context::open(options, &attempts_)) {}
 
 Runtime::~Runtime() {
-  if (Context::current() != context_.get()) context_->make_current();
+  make_current();
   programs_.clear();  // programs die while their context is current
   context_.reset();
+}
+
+void Runtime::make_current() const {
+  if (Context::current() != context_.get()) context_->make_current();
 }
 
 std::array<int, 3> Runtime::local_size_2d(int want) const {

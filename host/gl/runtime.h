@@ -27,6 +27,11 @@ class Runtime {
   const std::vector<std::string>& attempts() const { return attempts_; }
   ProgramCache& programs() { return programs_; }
 
+  // Makes this runtime's context current on the calling thread (a no-op when it is). An
+  // owner of several runtimes, or one used from another thread than the one that made it,
+  // calls this before its GL work: GL calls go to the thread's current context.
+  void make_current() const;
+
   // A 2D local size of at most `want` x `want`, clamped to this GL's limits.
   std::array<int, 3> local_size_2d(int want = 16) const;
 

@@ -553,6 +553,10 @@ HoplanPlanner::HoplanPlanner(HoplanPlannerConfig config)
   network_.set_download_features(false);  // the planner reads the three heads only
 }
 
+HoplanPlanner::~HoplanPlanner() {
+  if (device_.uses_gl()) device_.runtime().make_current();
+}
+
 void HoplanPlanner::build_map(const std::vector<solver::State>& reference) {
   if (device_.uses_gl())
     collision::build_collision_map_resident(collision_ops_, config_.collision, agent_shape_, network_.gpu_heatmap().buffer,
@@ -863,6 +867,8 @@ std::string HoplanPlanner::keep_time_to_collision(const sim::PlannerInput& in) {
 
 sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (!init_.map) throw std::logic_error("hoplan planner: compute_trajectory before initialize");
+  // Its own context on this thread: another GL planner's may be current here, or none.
+  if (device_.uses_gl()) device_.runtime().make_current();
   const scene::Map& map = *init_.map;
   const scene::EgoState& ego = in.ego();
   report_.clear();

@@ -300,6 +300,8 @@ std::vector<solver::State> snap_to_path(const scene::Path& path, double s0, cons
 class HoplanPlanner : public sim::Planner {
  public:
   explicit HoplanPlanner(HoplanPlannerConfig config);
+  // On GL its context is made current first, so that its buffers die in it.
+  ~HoplanPlanner() override;
   std::string name() const override { return "hoplan"; }
   void initialize(const sim::PlannerInitialization& init) override;
   sim::Trajectory compute_trajectory(const sim::PlannerInput& input) override;

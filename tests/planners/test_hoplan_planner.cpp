@@ -3,6 +3,8 @@
 // it drives a real-format scenario in closed loop.
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -295,6 +297,62 @@ TEST(HoplanPlanner, DrivesClosedLoopWithTheShippedModel) {
   ASSERT_FALSE(h.failed) << h.failure;
   EXPECT_EQ(h.samples.size(), s.frames.size() - 1);
   EXPECT_EQ(h.step_reports.size(), h.samples.size());
+}
+
+TEST(HoplanPlanner, GlPlannersKeepToTheirOwnContextAndThread) {
+  // A GL planner's context is current on one thread at a time. Two GL planners made on one
+  // thread, with different weights, each drive in their own context (the second's being
+  // current when the first steps); a planner made on a worker thread drives there (as
+  // hoplan simulate's workers make theirs); one used from another thread while its context
+  // is current on its own fails with that said, instead of sending its GL calls elsewhere.
+  HoplanPlannerConfig a, b;
+  a.settings.backend = b.settings.backend = "gl";
+  a.solver.time_limit = b.solver.time_limit = 1e9;
+  b.random_seed = 5;  // other weights: another tau^
+  std::unique_ptr<HoplanPlanner> first, second;
+  try {
+    first = std::make_unique<HoplanPlanner>(a);
+    second = std::make_unique<HoplanPlanner>(b);
+  } catch (const gl::Unavailable& e) {
+    FAIL() << "no GL context opened (GL tests fail rather than skip; CI=" << (std::getenv("CI") ? std::getenv("CI") : "unset")
+           << "): " << e.what();
+  }
+  HoplanPlannerConfig cpu_a = a, cpu_b = b;
+  cpu_a.settings.backend = cpu_b.settings.backend = "cpu";
+  HoplanPlanner on_cpu_a(cpu_a), on_cpu_b(cpu_b);
+  const auto& s = mini().scenarios.front();
+  const sim::PlannerInitialization init{s.route_roadblock_ids, s.mission_goal, &mini().map};
+  for (HoplanPlanner* p : {first.get(), second.get(), &on_cpu_a, &on_cpu_b}) p->initialize(init);
+  const LogHistory h(s, 20);
+  auto tau_gap = [](const HoplanPlanner& g, const HoplanPlanner& c) {
+    double worst = 0.0;
+    for (std::size_t k = 0; k < c.last_step().tau.size(); ++k)
+      worst = std::max(worst, std::hypot(g.last_step().tau[k].x - c.last_step().tau[k].x, g.last_step().tau[k].y - c.last_step().tau[k].y));
+    return worst;
+  };
+  first->compute_trajectory(h.input);  // `second`'s context was the current one
+  second->compute_trajectory(h.input);
+  on_cpu_a.compute_trajectory(h.input);
+  on_cpu_b.compute_trajectory(h.input);
+  EXPECT_LE(tau_gap(*first, on_cpu_a), 1e-3);
+  EXPECT_LE(tau_gap(*second, on_cpu_b), 1e-3);
+  EXPECT_GT(tau_gap(*first, on_cpu_b), 0.1);  // the two models differ: the check can tell them apart
+  first->compute_trajectory(h.input);  // `first`'s context current on this thread again
+  std::string error;
+  double worker_gap = 1e9;
+  std::thread([&] {
+    try {
+      first->compute_trajectory(h.input);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    HoplanPlanner own(a);  // made here, used here
+    own.initialize(init);
+    own.compute_trajectory(h.input);
+    worker_gap = tau_gap(own, on_cpu_a);
+  }).join();
+  EXPECT_NE(error.find("current on one thread at a time"), std::string::npos) << error;
+  EXPECT_LE(worker_gap, 1e-3);
 }
 
 TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
