@@ -361,54 +361,6 @@ solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, d
   return out;
 }
 
-solver::Trajectory ease_in(const solver::Trajectory& plan, double a0, double max_jerk, double dt) {
-  const auto& k = plan.states;
-  if (k.size() < 2 || !(max_jerk > 0.0) || !std::isfinite(max_jerk)) return plan;
-  // The plan's speed between knots, linear (its acceleration constant per interval).
-  auto planned = [&](double t) {
-    const std::size_t i = std::min(k.size() - 2, static_cast<std::size_t>(std::max(0.0, t / dt)));
-    const double u = std::clamp(t / dt - static_cast<double>(i), 0.0, 1.0);
-    return std::max(0.0, k[i].speed + u * (k[i + 1].speed - k[i].speed));
-  };
-  constexpr double h = 0.01;  // integration step, s
-  const int per = static_cast<int>(std::lround(dt / h));
-  std::vector<double> arc{0.0}, speed{std::max(0.0, k[0].speed)};
-  double s = 0.0, v = speed[0], a = a0, t = 0.0;
-  bool touched = false;
-  for (std::size_t i = 1; i < k.size(); ++i) {
-    for (int q = 0; q < per; ++q) {
-      const double target = planned(t + h);
-      const double want = (target - v) / h;  // what reaches the plan's speed in one step
-      // Rises at most this fast, and while below the plan's speed eases back towards the
-      // plan's acceleration as the gap closes (no step down when it is met); falls where
-      // the plan slows faster than that, as planned.
-      const std::size_t at = std::min(k.size() - 2, static_cast<std::size_t>(t / dt));
-      const double plan_a = (k[at + 1].speed - k[at].speed) / dt;
-      const double approach = plan_a + std::sqrt(2.0 * max_jerk * std::max(0.0, target - v));
-      const double v1 = std::max(0.0, v + std::min({want, a + max_jerk * h, approach}) * h);
-      if (v1 < target - 1e-9) touched = true;
-      a = (v1 - v) / h;  // as driven (at rest it is zero, whatever was asked)
-      s += 0.5 * (v + v1) * h;
-      v = v1;
-      t += h;
-    }
-    arc.push_back(s);
-    speed.push_back(v);
-  }
-  if (!touched) return plan;
-  const KnotPath path(k);
-  solver::Trajectory out;
-  for (std::size_t i = 0; i < k.size(); ++i) {
-    solver::State st = i == 0 ? k[0] : path.at(std::min(arc[i], path.length()));
-    if (i > 0 && arc[i] < 1e-9) st.heading = k[0].heading;
-    st.speed = speed[i];
-    out.states.push_back(st);
-    if (i + 1 < k.size()) out.controls.emplace_back(i < plan.controls.size() ? plan.controls[i].first : 0.0, 0.0);
-  }
-  for (std::size_t i = 0; i + 1 < out.states.size(); ++i) out.controls[i].second = (out.states[i + 1].speed - out.states[i].speed) / dt;
-  return out;
-}
-
 solver::Trajectory retime_along(const solver::Trajectory& plan, const scene::Path& lane, const scene::Pose& ego, const drive::IdmProfile& prof,
                                 double dt) {
   const auto& k = plan.states;
@@ -1044,11 +996,6 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   if (fallback.empty()) fallback = stop_short_of_collision(in);
   if (config_.object_check && config_.tracked_check) notes.push_back(stop_short_of_tracked_contact(in));
   if (config_.ttc_guard) notes.push_back(keep_time_to_collision(in));
-  if (config_.ease_in_jerk > 0.0) {
-    const solver::Trajectory eased = ease_in(step_.result.trajectory, ego.ax, config_.ease_in_jerk, kKnotDt);
-    if (eased.states[1].speed != step_.result.trajectory.states[1].speed) notes.push_back("acceleration eased in from the ego's");
-    step_.result.trajectory = eased;
-  }
   notes.push_back(fallback);
   for (const std::string& n : notes)
     if (!n.empty()) report_.fallback += (report_.fallback.empty() ? "" : "; ") + n;
@@ -1179,11 +1126,6 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
     c.idm_speed_margin = value;
     return;
   }
-  if (key == "ease_in_jerk") {
-    if (value > 100.0) throw std::invalid_argument("planner option 'ease_in_jerk': m/s^3 in [0, 100] (0 = off), got '" + text + "'");
-    c.ease_in_jerk = value;
-    return;
-  }
   if (key == "idm_headway" || key == "idm_min_gap" || key == "follow_jerk" || key == "stop_jerk") {
     if (value > 100.0) throw std::invalid_argument("planner option '" + key + "': in [0, 100], got '" + text + "'");
     const bool jerk = key == "follow_jerk" || key == "stop_jerk";
@@ -1212,7 +1154,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
                               "' (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel, collision, heatmap, "
                               "sigma_collision, sigma_heatmap, time_limit, linear_solver, collision_points, heatmap_points, collision_threshold, "
                               "occupancy_cut, post_solver, step_problems, random_weights, object_check, tracked_check, pedestrian_swept, straddle_stop, ttc_guard, ttc_horizon, ttc_bound, object_horizon, object_front, object_side, tracked_occupancy, follow_leads, route_reference, lane_change_gap, lane_gap_time, lane_gap_near, lane_gap_crossing, lane_gap_hold, straddle_speed, straddle_time, straddle_closing, "
-                              "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, curve_speed, curve_lat_accel, curve_decel, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk, ease_in_jerk)");
+                              "speed_choice, lateral_choice, drop_overlapping, idm_speed, idm_speed_margin, curve_speed, curve_lat_accel, curve_decel, map_check_agents, idm_headway, idm_min_gap, follow_jerk, stop_jerk)");
 }
 
 std::unique_ptr<sim::Planner> make_hoplan(const sim::PlannerSettings& settings) {

@@ -182,9 +182,6 @@ struct HoplanPlannerConfig {
   // The stop's jerk limit, m/s^3: below nuPlan's comfort bound (4.13), so the switch from a
   // plan to a stop does not by itself fail ego_is_comfortable (option stop_jerk, 0 = none).
   double stop_jerk = 3.0;
-  // The final plan's acceleration made to rise from the ego's own at most this fast, m/s^3
-  // (ease_in); falls are left as planned. 0 = off (option ease_in_jerk).
-  double ease_in_jerk = 0.0;
   // The plan's path driven at the best of a few speeds, scored against the tracked objects
   // at constant velocity with nuPlan's criteria (speed_choice.h): yields to what crosses
   // the path and keeps a TTC margin behind a lead, before the stop checks. Off: the paper's.
@@ -288,11 +285,6 @@ sim::Trajectory to_global_trajectory(const scene::Pose& ego, std::int64_t now_us
 // (infinite: a constant deceleration from the start, v0^2 / (2 stop_arc)).
 solver::Trajectory stop_along(const solver::Trajectory& plan, double stop_arc, double max_decel, double dt, double a0 = 0.0,
                               double max_jerk = INFINITY);
-
-// The plan's path re-timed so that its acceleration rises from a0 (the ego's) by at most
-// `max_jerk` and never above the plan's own speeds; where the plan slows it is followed as it
-// is. A plan the limit does not touch comes back unchanged.
-solver::Trajectory ease_in(const solver::Trajectory& plan, double a0, double max_jerk, double dt);
 
 // A plan's path at the IDM's arcs and speeds (prof, knots dt apart like the plan's): knot k
 // at arc prof.arc[k] on the plan's polyline, or, beyond its end, on along `lane` from where

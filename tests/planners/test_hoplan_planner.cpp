@@ -779,48 +779,6 @@ TEST(HoplanPlanner, StopAlongClosedFormAndJerkLimited) {
   EXPECT_GT(close.states.back().x, 2.0);
 }
 
-// ease_in against what it promises. A plan at 10 m/s the ego holds (a0 = 0) is returned
-// as it is, and so is one that brakes at 2.5 m/s^2 from a0 = 0 to rest (falls are planned;
-// a plan whose braking eases off, an acceleration that rises, is eased too). From
-// a0 = -2 m/s^2 at 10 m/s under a plan that holds 10 m/s, with 2.5 m/s^3: the speed dips
-// (the braking goes on while the acceleration rises), never exceeds the plan's, is back at
-// 10 m/s by the end, and the knots stay on the plan's path; the acceleration of no 0.5 s
-// step exceeds the one before by more than 2.5 x 0.5.
-TEST(HoplanPlanner, EaseInRaisesTheAccelerationAtTheJerkLimitOnly) {
-  solver::Trajectory hold;
-  for (int i = 0; i <= 16; ++i) hold.states.push_back({5.0 * i, 0.0, 0.0, 10.0});
-  for (int i = 0; i < 16; ++i) hold.controls.emplace_back(0.0, 0.0);
-  const auto same = planners::ease_in(hold, 0.0, 2.5, 0.5);
-  for (std::size_t i = 0; i < hold.states.size(); ++i) {
-    EXPECT_EQ(same.states[i].x, hold.states[i].x);
-    EXPECT_EQ(same.states[i].speed, hold.states[i].speed);
-  }
-  solver::Trajectory brake = hold;
-  for (int i = 0; i <= 16; ++i) {  // 2.5 m/s^2 to rest at a knot (4 s, 20 m)
-    const double t = std::min(0.5 * i, 4.0);
-    brake.states[static_cast<std::size_t>(i)] = {10.0 * t - 1.25 * t * t, 0.0, 0.0, 10.0 - 2.5 * t};
-  }
-  const auto braked = planners::ease_in(brake, 0.0, 2.5, 0.5);
-  for (std::size_t i = 0; i < brake.states.size(); ++i) {
-    EXPECT_EQ(braked.states[i].speed, brake.states[i].speed) << i;
-    EXPECT_EQ(braked.states[i].x, brake.states[i].x) << i;
-  }
-  const auto eased = planners::ease_in(hold, -2.0, 2.5, 0.5);
-  EXPECT_LT(eased.states[1].speed, 10.0 - 0.5);  // ~10 - 2 x 0.5 + 2.5 x 0.5^2 / 2
-  EXPECT_GT(eased.states[1].speed, 10.0 - 1.0);
-  for (std::size_t i = 0; i < eased.states.size(); ++i) {
-    EXPECT_LE(eased.states[i].speed, 10.0 + 1e-9) << i;
-    EXPECT_NEAR(eased.states[i].y, 0.0, 1e-9) << i;
-    EXPECT_LE(eased.states[i].x, hold.states[i].x + 1e-9) << i;
-  }
-  EXPECT_NEAR(eased.states.back().speed, 10.0, 1e-6);
-  double previous = -2.0;
-  for (const auto& [kappa, a] : eased.controls) {
-    EXPECT_LE(a - previous, 2.5 * 0.5 + 1e-6);
-    previous = a;
-  }
-}
-
 }  // namespace
 }  // namespace hoplan
 
