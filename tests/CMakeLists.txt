@@ -197,6 +197,16 @@ add_test(NAME cli_bad_seed COMMAND hoplan synth --seed -1 --out x)
 set_tests_properties(cli_bad_seed PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--seed: a seed is a whole number")
 add_test(NAME cli_bad_workers COMMAND hoplan simulate --planner idm --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x --workers 0)
 set_tests_properties(cli_bad_workers PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--workers: Value 0 not in range 1 to 1024")
+# A planner that cannot be built (here its weights file is missing) fails the run before any
+# work, named, with every worker's planner made on the worker's thread (no hang, no run.json).
+add_test(NAME cli_simulate_unbuildable_planner COMMAND sh -c
+         "rm -rf '${CMAKE_CURRENT_BINARY_DIR}/unbuildable'; \
+          out=$($<TARGET_FILE:hoplan> simulate --planner hoplan --weights /nonexistent/w.safetensors --workers 2 --challenge cls-nr \
+                --scenarios '${HOPLAN_FIXTURES_DIR}/nuplan-mini' --out '${CMAKE_CURRENT_BINARY_DIR}/unbuildable' 2>&1) && exit 1; \
+          echo \"$out\"; echo \"$out\" | grep -q 'w.safetensors: cannot open' && test ! -e '${CMAKE_CURRENT_BINARY_DIR}/unbuildable/run.json' \
+          && echo 'refused before any work, no run.json'")
+set_tests_properties(cli_simulate_unbuildable_planner PROPERTIES LABELS cli TIMEOUT 120
+                     PASS_REGULAR_EXPRESSION "refused before any work, no run.json")
 add_test(NAME cli_bad_device COMMAND hoplan simulate --planner hoplan --device tpu --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
 set_tests_properties(cli_bad_device PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--device: tpu not in \\{cpu,gpu\\}")
 add_test(NAME cli_device_and_backend COMMAND hoplan simulate --planner hoplan --device gpu --backend cpu --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
