@@ -12,7 +12,7 @@ namespace hoplan::cli {
 namespace {
 
 struct SolveArgs {
-  std::string problem, out, png;
+  std::string problem, out, png, linear_solver = "envelope";
 };
 
 double sum(const std::vector<double>& v) {
@@ -29,10 +29,13 @@ void run_solve(const SolveArgs& a) {
   for (const auto& l : p.heatmap) n_heat += l.size();
   std::cout << "problem: " << p.steps() << " steps of " << p.dt << " s, " << n_col << " collision points, " << n_heat
             << " heatmap points, start speed " << p.initial.speed << " m/s\n";
-  const solver::Result r = solver::solve(p, pf.options);
+  solver::SolverOptions options = pf.options;
+  options.linear_solver = a.linear_solver == "mumps" ? solver::LinearSolver::Mumps : solver::LinearSolver::Envelope;
+  const solver::Result r = solver::solve(p, options);
   std::cout << "status: " << solver::to_string(r.status) << " (" << r.message << ")\n";
   if (r.status == solver::Status::InvalidInput) throw std::runtime_error(a.problem + ": " + r.message);
-  std::cout << "iterations " << r.iterations << ", " << r.solve_seconds * 1e3 << " ms, objective " << r.objective
+  std::cout << "iterations " << r.iterations << ", " << r.solve_seconds * 1e3 << " ms (linear solver " << solver::to_string(options.linear_solver)
+            << "), objective " << r.objective
             << " (initial guess " << solver::objective(p, r.initial_guess) << ")\n"
             << "feasibility: max dynamics residual " << r.max_dynamics_residual << ", max bound violation "
             << r.max_bound_violation << "\n";
@@ -64,6 +67,10 @@ void add_solve(CLI::App& app) {
   cmd->add_option("--problem", args->problem, "Problem JSON (see host/solver/problem_json.h)")->required();
   cmd->add_option("--out", args->out, "Solution JSON to write");
   cmd->add_option("--png", args->png, "Picture to write");
+  cmd->add_option("--linear-solver", args->linear_solver,
+                  "Ipopt's linear solver: envelope (hoplan's LDL^T, the default) | mumps (Debian's, for comparison)")
+      ->check(CLI::IsMember({"envelope", "mumps"}))
+      ->capture_default_str();
   cmd->callback([args] { run_solve(*args); });
 }
 
