@@ -1,5 +1,6 @@
 #pragma once
 // Shader storage buffers, and tensors living in them.
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -75,6 +76,10 @@ class PackedUpload {
   template <typename T>
   std::size_t add(std::span<const T> data) {
     return add(data.data(), data.size_bytes());
+  }
+  // The same, as the range of `into` (the buffer send() will fill) that a binding takes.
+  BufferRange add_range(const Buffer& into, std::span<const std::byte> bytes) {
+    return {&into, add(bytes.data(), bytes.size()), std::max<std::size_t>(bytes.size(), 4)};
   }
   std::size_t size() const { return host_.size(); }
   // One upload of everything added, into `to` (grown to fit).

@@ -1,9 +1,9 @@
 #include "host/ops/collision_ops.h"
-
-#include <cstring>
-#include <span>
+#include "host/ops/raster_op.h"
 
 #include <cmath>
+#include <cstring>
+#include <span>
 #include <stdexcept>
 
 #include "kernels/group_conv.h"
@@ -97,18 +97,13 @@ void CollisionOps::gl_footprints(std::span<const double> headings, const kernels
   const int local = std::min(256, rt.limits().max_workgroup_invocations);
   if (k * k > 8 * local) throw std::invalid_argument("footprint: kernel of " + std::to_string(k) + " px is too large for the GPU path");
   packed_.clear(rt.ssbo_alignment());
-  auto part = [&](std::span<const std::byte> bytes) {
-    return gl::BufferRange{&footprint_primitives_, packed_.add(bytes.data(), bytes.size()), std::max<std::size_t>(bytes.size(), 4)};
-  };
-  const gl::BufferRange edges = part(std::as_bytes(std::span(p.edges)));
-  const gl::BufferRange prims = part(std::as_bytes(std::span(p.primitives)));
-  const gl::BufferRange channel_begin = part(std::as_bytes(std::span(p.channel_begin)));
-  if (anchors_range) *anchors_range = part(std::as_bytes(anchors));
+  const RasterParts parts = pack_raster(p, packed_, footprint_primitives_);
+  if (anchors_range) *anchors_range = packed_.add_range(footprint_primitives_, std::as_bytes(anchors));
   packed_.send(footprint_primitives_);
   out.reserve(shape_count(shape) * 4);
   const gl::Program& prog =
       rt.programs().get("footprint", {local, 1, 1}, {{"SAMPLES", std::to_string(p.samples_per_axis)}});
-  rt.use(prog, {edges, prims, channel_begin, gl::whole(out)});
+  rt.use(prog, {parts.edges, parts.primitives, parts.channel_begin, gl::whole(out)});
   gl::api().Uniform1i(prog.uniform("u_size"), k);
   gl::api().Uniform1i(prog.uniform("u_steps"), steps);
   rt.dispatch(prog, {steps * local, 1, 1});

@@ -47,20 +47,14 @@ void RasterOp::run_prepared(const kernels::PreparedRaster& prepared, Tensor& out
   gl_download(out);
 }
 
-RasterOp::Parts RasterOp::pack(const kernels::PreparedRaster& p, const gl::Buffer& into) {
-  auto part = [&](std::span<const std::byte> bytes) {
-    return gl::BufferRange{&into, packed_.add(bytes.data(), bytes.size()), std::max<std::size_t>(bytes.size(), 4)};
-  };
-  Parts parts;
-  parts.edges = part(std::as_bytes(std::span(p.edges)));
-  parts.primitives = part(std::as_bytes(std::span(p.primitives)));
-  parts.channel_begin = part(std::as_bytes(std::span(p.channel_begin)));
-  return parts;
+RasterParts pack_raster(const kernels::PreparedRaster& p, gl::PackedUpload& upload, const gl::Buffer& into) {
+  return {upload.add_range(into, std::as_bytes(std::span(p.edges))), upload.add_range(into, std::as_bytes(std::span(p.primitives))),
+          upload.add_range(into, std::as_bytes(std::span(p.channel_begin)))};
 }
 
 void RasterOp::upload_primitives(const kernels::PreparedRaster& p) {
   packed_.clear(device_.runtime().ssbo_alignment());
-  parts_ = pack(p, primitives_);
+  parts_ = pack_raster(p, packed_, primitives_);
   packed_.send(primitives_);
 }
 
@@ -74,7 +68,7 @@ std::size_t RasterOp::stage(const kernels::RasterScene& scene, const kernels::Gr
 void RasterOp::send_staged() {
   packed_.clear(device_.runtime().ssbo_alignment());
   staged_parts_.resize(staged_count_);
-  for (std::size_t i = 0; i < staged_count_; ++i) staged_parts_[i] = pack(staged_[i], staged_primitives_);
+  for (std::size_t i = 0; i < staged_count_; ++i) staged_parts_[i] = pack_raster(staged_[i], packed_, staged_primitives_);
   packed_.send(staged_primitives_);
 }
 

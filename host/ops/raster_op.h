@@ -10,6 +10,14 @@
 
 namespace hoplan::ops {
 
+// A prepared raster's three arrays (edges, primitives, channel ranges) appended to `upload`,
+// as ranges of the buffer `into` that it will be sent to: the raster and footprint shaders'
+// first three bindings.
+struct RasterParts {
+  gl::BufferRange edges, primitives, channel_begin;
+};
+RasterParts pack_raster(const kernels::PreparedRaster& prepared, gl::PackedUpload& upload, const gl::Buffer& into);
+
 class RasterOp {
  public:
   explicit RasterOp(ComputeDevice device) : device_(std::move(device)) {}
@@ -45,11 +53,7 @@ class RasterOp {
  private:
   // Edges, primitives and channel ranges packed into one buffer: one upload.
   void upload_primitives(const kernels::PreparedRaster& prepared);
-  struct Parts {
-    gl::BufferRange edges, primitives, channel_begin;
-  };
-  // Appends a prepared raster's three arrays to packed_, as ranges of `into`.
-  Parts pack(const kernels::PreparedRaster& prepared, const gl::Buffer& into);
+  using Parts = RasterParts;
   void dispatch(const kernels::PreparedRaster& prepared, const Parts& parts, gl::Buffer& out);
   ComputeDevice device_;
   kernels::PreparedRaster prepared_;  // storage reused between calls

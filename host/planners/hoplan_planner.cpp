@@ -156,6 +156,26 @@ void static_object_scene(std::span<const scene::TrackedObject> objects, const sc
   }
 }
 
+// The non-drivable map's rasters (eq. 1's terms), one place for what each is: the tracked
+// agents' boxes at each step (when `tracked`), the drivable area (hard coverage: adjacent
+// drivable polygons then leave no partly covered seam) and the static objects. Each scene is
+// built into `scene` and handed to draw(which, channels, coverage); channels 1 is a plane
+// (every primitive on channel 0). The GL step stages them, the CPU step draws them.
+enum class NonDrivableRaster { Tracked, Drivable, Statics };
+template <typename Draw>
+void non_drivable_rasters(bool tracked, std::span<const scene::TrackedObject> others, std::span<const scene::TrackedObject> objects,
+                          const scene::Pose& ego, const scene::Map& map, const features::FeatureInput& fin, const kernels::GridSpec& grid,
+                          int steps, double dt, kernels::RasterScene& scene, Draw&& draw) {
+  if (tracked) {
+    tracked_agent_scene(others, ego, grid, steps, dt, scene);
+    draw(NonDrivableRaster::Tracked, steps, kernels::Coverage::AntiAlias2);
+  }
+  drivable_scene(map, fin, grid, scene);
+  draw(NonDrivableRaster::Drivable, 1, kernels::Coverage::Hard);
+  static_object_scene(objects, ego, grid, scene);
+  draw(NonDrivableRaster::Statics, 1, kernels::Coverage::AntiAlias2);
+}
+
 bool behind(const scene::Pose& ego, const std::array<scene::Point, 4>& corners, scene::Point center) {
   const double rear = -scene::kPacifica.rear_length;
   const scene::Point c = scene::to_local(ego, center);
@@ -894,16 +914,14 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     raster_.clear_staged();
     const std::size_t features_index = features_.stage(map, fin, raster_);
     if (config_.post_solver) {
-      const int steps = network_.config().steps;
-      if (config_.tracked_occupancy) {
-        tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
-        staged_.tracked = raster_.stage(scene_, grid, steps, kernels::Coverage::AntiAlias2);
-      }
-      drivable_scene(map, fin, grid, scene_);
-      // Hard coverage: adjacent drivable polygons then leave no partly covered seam.
-      staged_.drivable = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::Hard);
-      static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
-      staged_.statics = collision::stage_plane(raster_, scene_, grid, kernels::Coverage::AntiAlias2);
+      non_drivable_rasters(config_.tracked_occupancy, others_, in.objects(), ego.rear_axle, map, fin, grid, network_.config().steps, kKnotDt,
+                           scene_, [&](NonDrivableRaster which, int channels, kernels::Coverage coverage) {
+                             const std::size_t index = channels == 1 ? collision::stage_plane(raster_, scene_, grid, coverage)
+                                                                     : raster_.stage(scene_, grid, channels, coverage);
+                             (which == NonDrivableRaster::Tracked ? staged_.tracked
+                              : which == NonDrivableRaster::Drivable ? staged_.drivable
+                                                                     : staged_.statics) = index;
+                           });
     }
     raster_.send_staged();
     gl::GpuTensor& input = network_.device_input({1, features::kRasterChannels, kernels::kRasterGrid.rows, kernels::kRasterGrid.cols});
@@ -952,16 +970,16 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
     raster_.draw_staged(staged_.drivable, resident.drivable);
     raster_.draw_staged(staged_.statics, resident.static_occupancy);
   } else {
-    if (config_.tracked_occupancy) {
-      tracked_agent_scene(others_, ego.rear_axle, grid, steps, kKnotDt, scene_);
-      raster_.run(scene_, grid, steps, kernels::Coverage::AntiAlias2, step_.tracked);
-    }
+    non_drivable_rasters(config_.tracked_occupancy, others_, in.objects(), ego.rear_axle, map, fin, grid, steps, kKnotDt, scene_,
+                         [&](NonDrivableRaster which, int channels, kernels::Coverage coverage) {
+                           Tensor& out = which == NonDrivableRaster::Tracked ? step_.tracked
+                                         : which == NonDrivableRaster::Drivable ? step_.drivable
+                                                                                : step_.statics;
+                           if (channels == 1) collision::rasterize_plane(raster_, scene_, grid, out, coverage);
+                           else raster_.run(scene_, grid, channels, coverage, out);
+                         });
     step_.agent.resize(agent_shape_);
     collision_ops_.place_occupancy(outputs_->occupancy, offset, cut, config_.tracked_occupancy ? &step_.tracked : nullptr, step_.agent);
-    drivable_scene(map, fin, grid, scene_);
-    collision::rasterize_plane(raster_, scene_, grid, step_.drivable, kernels::Coverage::Hard);
-    static_object_scene(in.objects(), ego.rear_axle, grid, scene_);
-    collision::rasterize_plane(raster_, scene_, grid, step_.statics, kernels::Coverage::AntiAlias2);
   }
   // The map's static part (not drivable, static objects), for the stop check without the
   // agents: eq. 1's merge with no agent term (on GL merged there, one plane read back).

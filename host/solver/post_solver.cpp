@@ -646,10 +646,12 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
   // Monotone barrier updates: ~20% faster here than the adaptive quality-function
   // oracle, whose extra linear solves cost more than the iterations they save.
   app->Options()->SetStringValue("mu_strategy", "monotone");
+  // No scaling of the linear systems: MC19, Ipopt's default with MA27, is HSL's and not
+  // shipped; MUMPS runs without it by default too.
+  app->Options()->SetStringValue("linear_system_scaling", "none");
   if (envelope) {
     install_envelope_ldl_as_ma27();
     app->Options()->SetStringValue("linear_solver", "ma27");
-    app->Options()->SetStringValue("linear_system_scaling", "none");  // MC19 is HSL's, not shipped
     // MUMPS' thresholds under Ipopt (mumps_pivtol, mumps_pivtolmax), so that the pivots
     // are as careful as the solver's were; the work arrays at the size asked for.
     app->Options()->SetNumericValue("ma27_pivtol", 1e-6);
@@ -658,7 +660,6 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
     app->Options()->SetNumericValue("ma27_liw_init_factor", 1.0);
   } else {
     app->Options()->SetStringValue("linear_solver", "mumps");
-    app->Options()->SetStringValue("linear_system_scaling", "none");
   }
   if (options.derivative_check) {
     app->Options()->SetStringValue("derivative_test", "second-order");

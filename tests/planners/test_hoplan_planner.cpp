@@ -299,6 +299,18 @@ TEST(HoplanPlanner, DrivesClosedLoopWithTheShippedModel) {
   EXPECT_EQ(h.step_reports.size(), h.samples.size());
 }
 
+// A GL planner, or an empty pointer and a test failure naming why no context opened (GL
+// tests fail rather than skip).
+std::unique_ptr<HoplanPlanner> gl_planner_or_fail(const HoplanPlannerConfig& config) {
+  try {
+    return std::make_unique<HoplanPlanner>(config);
+  } catch (const gl::Unavailable& e) {
+    ADD_FAILURE() << "no GL context opened (GL tests fail rather than skip; CI=" << (std::getenv("CI") ? std::getenv("CI") : "unset")
+                  << "): " << e.what();
+    return nullptr;
+  }
+}
+
 TEST(HoplanPlanner, GlPlannersKeepToTheirOwnContextAndThread) {
   // A GL planner's context is current on one thread at a time. Two GL planners made on one
   // thread, with different weights, each drive in their own context (the second's being
@@ -309,14 +321,8 @@ TEST(HoplanPlanner, GlPlannersKeepToTheirOwnContextAndThread) {
   a.settings.backend = b.settings.backend = "gl";
   a.solver.time_limit = b.solver.time_limit = 1e9;
   b.random_seed = 5;  // other weights: another tau^
-  std::unique_ptr<HoplanPlanner> first, second;
-  try {
-    first = std::make_unique<HoplanPlanner>(a);
-    second = std::make_unique<HoplanPlanner>(b);
-  } catch (const gl::Unavailable& e) {
-    FAIL() << "no GL context opened (GL tests fail rather than skip; CI=" << (std::getenv("CI") ? std::getenv("CI") : "unset")
-           << "): " << e.what();
-  }
+  const std::unique_ptr<HoplanPlanner> first = gl_planner_or_fail(a), second = gl_planner_or_fail(b);
+  ASSERT_TRUE(first && second);
   HoplanPlannerConfig cpu_a = a, cpu_b = b;
   cpu_a.settings.backend = cpu_b.settings.backend = "cpu";
   HoplanPlanner on_cpu_a(cpu_a), on_cpu_b(cpu_b);
@@ -371,14 +377,8 @@ TEST(HoplanPlanner, OnGlAStepIsTheCpuStepAndItsMapsStayOnTheDevice) {
   base.solver.time_limit = 1e9;
   HoplanPlannerConfig on_gl = base;
   on_gl.settings.backend = "gl";
-  std::unique_ptr<HoplanPlanner> gl_planner, gl_host_maps;
-  try {
-    gl_planner = std::make_unique<HoplanPlanner>(on_gl);
-    gl_host_maps = std::make_unique<HoplanPlanner>(on_gl);
-  } catch (const gl::Unavailable& e) {
-    FAIL() << "no GL context opened (GL tests fail rather than skip; CI=" << (std::getenv("CI") ? std::getenv("CI") : "unset")
-           << "): " << e.what();
-  }
+  const std::unique_ptr<HoplanPlanner> gl_planner = gl_planner_or_fail(on_gl), gl_host_maps = gl_planner_or_fail(on_gl);
+  ASSERT_TRUE(gl_planner && gl_host_maps);
   std::printf("[ GL       ] %s\n", gl_planner->device().describe().c_str());
   gl_host_maps->keep_maps_on_host(true);
   HoplanPlanner cpu(base);
