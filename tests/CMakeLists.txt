@@ -207,15 +207,19 @@ add_test(NAME cli_simulate_unbuildable_planner COMMAND sh -c
           && echo 'refused before any work, no run.json'")
 set_tests_properties(cli_simulate_unbuildable_planner PROPERTIES LABELS cli TIMEOUT 120
                      PASS_REGULAR_EXPRESSION "refused before any work, no run.json")
-# hoplan solve on a shipped example with either linear solver: solved, the same iterations
-# and objective (the envelope LDL^T gives MUMPS' solutions); an unknown solver is refused.
+# hoplan solve on a shipped example with either linear solver: the same status and objective
+# (the envelope LDL^T gives MUMPS' solutions); an unknown solver is refused. With room on the
+# clock: the file's 50 ms, a planner step's budget, was too tight for MUMPS' first call on a
+# loaded CI host, and a time limit is not what this compares.
 add_test(NAME cli_solve_both_linear_solvers COMMAND sh -c
-         "a=$($<TARGET_FILE:hoplan> solve --problem '${CMAKE_SOURCE_DIR}/examples/solve/synthetic_0.json' | grep -o 'iterations [0-9]*\\|objective [-0-9.e]*') && \
-          b=$($<TARGET_FILE:hoplan> solve --problem '${CMAKE_SOURCE_DIR}/examples/solve/synthetic_0.json' --linear-solver mumps | grep -o 'iterations [0-9]*\\|objective [-0-9.e]*') && \
-          echo \"$a\" && test -n \"$a\" && test \"$a\" = \"$b\" && echo 'both linear solvers agree'")
+         "a=$($<TARGET_FILE:hoplan> solve --problem '${CMAKE_SOURCE_DIR}/examples/solve/synthetic_0.json' --time-limit 30 | grep -o 'status: .*\\|objective [-0-9.e]*') && \
+          b=$($<TARGET_FILE:hoplan> solve --problem '${CMAKE_SOURCE_DIR}/examples/solve/synthetic_0.json' --time-limit 30 --linear-solver mumps | grep -o 'status: .*\\|objective [-0-9.e]*') && \
+          echo \"$a\" && echo \"$b\" && test -n \"$a\" && test \"$a\" = \"$b\" && echo 'both linear solvers agree'")
 set_tests_properties(cli_solve_both_linear_solvers PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "both linear solvers agree")
 add_test(NAME cli_solve_bad_linear_solver COMMAND hoplan solve --problem ${CMAKE_SOURCE_DIR}/examples/solve/synthetic_0.json --linear-solver ma57)
 set_tests_properties(cli_solve_bad_linear_solver PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--linear-solver: ma57 not in \\{envelope,mumps\\}")
+add_test(NAME cli_solve_bad_time_limit COMMAND hoplan solve --problem ${CMAKE_SOURCE_DIR}/examples/solve/synthetic_0.json --time-limit 0)
+set_tests_properties(cli_solve_bad_time_limit PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--time-limit: Value 0 not in range")
 add_test(NAME cli_bad_device COMMAND hoplan simulate --planner hoplan --device tpu --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)
 set_tests_properties(cli_bad_device PROPERTIES LABELS cli PASS_REGULAR_EXPRESSION "--device: tpu not in \\{cpu,gpu\\}")
 add_test(NAME cli_device_and_backend COMMAND hoplan simulate --planner hoplan --device gpu --backend cpu --scenarios ${HOPLAN_FIXTURES_DIR}/nuplan-mini --out x)

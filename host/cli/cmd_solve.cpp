@@ -13,6 +13,7 @@ namespace {
 
 struct SolveArgs {
   std::string problem, out, png, linear_solver = "envelope";
+  double time_limit = 0.0;  // 0: the file's
 };
 
 double sum(const std::vector<double>& v) {
@@ -30,6 +31,7 @@ void run_solve(const SolveArgs& a) {
   std::cout << "problem: " << p.steps() << " steps of " << p.dt << " s, " << n_col << " collision points, " << n_heat
             << " heatmap points, start speed " << p.initial.speed << " m/s\n";
   solver::SolverOptions options = pf.options;
+  if (a.time_limit > 0.0) options.time_limit = a.time_limit;
   options.linear_solver = a.linear_solver == "mumps" ? solver::LinearSolver::Mumps : solver::LinearSolver::Envelope;
   const solver::Result r = solver::solve(p, options);
   std::cout << "status: " << solver::to_string(r.status) << " (" << r.message << ")\n";
@@ -71,6 +73,9 @@ void add_solve(CLI::App& app) {
                   "Ipopt's linear solver: envelope (hoplan's LDL^T, the default) | mumps (Debian's, for comparison)")
       ->check(CLI::IsMember({"envelope", "mumps"}))
       ->capture_default_str();
+  cmd->add_option("--time-limit", args->time_limit,
+                  "CPU seconds for the solve, instead of the file's options.time_limit (a planner step's budget)")
+      ->check(CLI::Range(0.001, 3600.0));
   cmd->callback([args] { run_solve(*args); });
 }
 

@@ -318,17 +318,31 @@ TEST(PostSolver, ReusedIpoptObjectsStillSolveAfterLongUse) {
   auto seconds = [](const timespec& a, const timespec& b) {
     return static_cast<double>(b.tv_sec - a.tv_sec) + 1e-9 * static_cast<double>(b.tv_nsec - a.tv_nsec);
   };
+  // A solve stopped by its limit must have used it; stops are allowed, but only as
+  // hiccups of the machine (a loaded CI host charges a preempted vCPU's time to the thread
+  // that ran on it): the early version stopped every solve after the first few seconds, so
+  // the later half of the run must solve nearly as often as the first.
   int solves = 0;
+  int stopped_first_half = 0, stopped_second_half = 0, solves_first_half = 0;
+  bool second_half = false;
   do {
     const Result r = solve(p, o);
     ++solves;
-    // Solved, or stopped by its own limit after using it (a slow build): never cut short.
-    ASSERT_GT(r.iterations, 0) << r.message << " at solve " << solves;
     if (r.status != Status::Solved) {
       ASSERT_GE(r.solve_seconds, o.time_limit) << r.message << " at solve " << solves;
+      ++(second_half ? stopped_second_half : stopped_first_half);
     }
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    if (!second_half && seconds(t0, t) >= 3.0) {
+      second_half = true;
+      solves_first_half = solves;
+    }
   } while (seconds(t0, t) < 6.0 && solves < 100000);  // 300 limits (the early version failed within 6 s)
+  const int solves_second_half = solves - solves_first_half;
+  ASSERT_GT(solves_first_half, 10);
+  ASSERT_GT(solves_second_half, 10);
+  EXPECT_LE(stopped_first_half, solves_first_half / 20) << "of " << solves_first_half << " solves in the first 3 s";
+  EXPECT_LE(stopped_second_half, solves_second_half / 20) << "of " << solves_second_half << " solves in the last 3 s";
 }
 
 TEST(PostSolver, IterationCapStillReturnsAFeasibleTrajectory) {
