@@ -10,6 +10,7 @@
 #include "host/ops/conv2d_op.h"
 #include "kernels/conv2d.h"
 #include "kernels/detail/conv2d_algorithms.h"
+#include "kernels/upsample2x.h"
 #include "tests/equivalence/harness.h"
 
 #ifdef HOPLAN_HAVE_TORCH
@@ -82,6 +83,41 @@ void BM_conv2d_cpu_no_winograd(benchmark::State& state, Layer l, int threads) {
   kernels::detail::allow_winograd(true);
 }
 
+// The neck's last levels as hoplan-r50 runs them: the bilinear upsample2x of a [1, 32, S,
+// S] level, a 3x3 with ReLU and, for neck.heat, the heatmap head (1x1, 16 -> 16, sigmoid).
+// fused = kernels::conv2d_upsampled_cpu (the upsampled rows made as the 3x3 reads them);
+// two_pass = upsample2x_cpu into a buffer, then the convolution(s) (before 2026-12-26).
+void BM_upsampled_conv_cpu(benchmark::State& state, int size, int cout, bool head, bool fused, int threads) {
+  testing::Random r(2);
+  Tensor in({1, 32, size, size}), w({cout, 32, 3, 3}), w2({16, cout, 1, 1}), up({1, 32, 2 * size, 2 * size});
+  for (Tensor* t : {&in, &w, &w2}) {
+    for (float& v : t->storage()) v = static_cast<float>(r.uniform(-0.2, 0.2));
+  }
+  const std::vector<float> bias(static_cast<std::size_t>(cout), 0.1f), bias2(16, 0.0f);
+  kernels::Conv2dParams p, tp;
+  p.pad_h = p.pad_w = 1;
+  p.relu = true;
+  tp.sigmoid = true;
+  const auto packed = kernels::conv2d_pack_weights(w.view(), p);
+  const auto packed2 = kernels::conv2d_pack_weights(w2.view(), tp);
+  const kernels::Conv2dTail tail{w2.view(), bias2, tp, &packed2};
+  Tensor out({1, head ? 16 : cout, 2 * size, 2 * size});
+  kernels::Conv2dTailScratch scratch;
+  std::vector<float> rows;
+  for (auto _ : state) {
+    if (fused) {
+      kernels::conv2d_upsampled_cpu(in.view(), w.view(), bias, p, head ? &tail : nullptr, out.view(), scratch, threads, &packed);
+    } else {
+      kernels::upsample2x_cpu(in.view(), kernels::UpsampleMode::Bilinear, up.view(), threads, &rows);
+      if (head) kernels::conv2d_with_tail_cpu(up.view(), w.view(), bias, p, tail, out.view(), scratch, threads, &packed);
+      else kernels::conv2d_cpu(up.view(), w.view(), bias, nullptr, p, out.view(), scratch.first, threads, &packed);
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  const double px = 4.0 * size * size;
+  gflops(state, px * cout * 32 * 9 + (head ? px * 16 * cout : 0.0));
+}
+
 #ifdef HOPLAN_HAVE_TORCH
 void BM_conv2d_libtorch(benchmark::State& state, Layer l, int threads) {
   Case c = make(l);
@@ -142,6 +178,15 @@ const bool registered = [] {
       benchmark::RegisterBenchmark((std::string("BM_conv2d_libtorch/") + l.name + "/threads:" + std::to_string(threads)).c_str(),
                                    BM_conv2d_libtorch, l, threads)->UseRealTime()->Unit(benchmark::kMillisecond);
 #endif
+    }
+  }
+  for (int threads : {1, 2}) {
+    for (bool fused : {true, false}) {
+      const std::string t = std::string(fused ? "fused" : "two_pass") + "/threads:" + std::to_string(threads);
+      benchmark::RegisterBenchmark(("BM_upsampled_conv_cpu/neck_heat+head@224->448/" + t).c_str(), BM_upsampled_conv_cpu,
+                                   224, 16, true, fused, threads)->UseRealTime()->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("BM_upsampled_conv_cpu/neck_full@112->224/" + t).c_str(), BM_upsampled_conv_cpu, 112,
+                                   32, false, fused, threads)->UseRealTime()->Unit(benchmark::kMillisecond);
     }
   }
   for (const Layer& l : kLayers) {

@@ -6,6 +6,7 @@
 
 #include "kernels/detail/conv2d_algorithms.h"
 #include "kernels/detail/parallel.h"
+#include "kernels/upsample2x.h"
 
 namespace hoplan::kernels {
 namespace {
@@ -177,6 +178,42 @@ void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
   const Conv2dPackedWeights& tail_packed = given_or_packed(tail.packed, tail.weight, tp, scratch.second.packed);
   const detail::DirectTail dt{&tail_packed.direct_per_group[0], tail.bias, tp.relu, tp.sigmoid, want[1]};
   detail::conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, &dt);
+}
+
+void conv2d_upsampled_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
+                          const Conv2dParams& p, const Conv2dTail* tail, TensorViewF out, Conv2dTailScratch& scratch,
+                          int threads, const Conv2dPackedWeights* packed) {
+  const std::array<int, 4> up{in.n(), in.c(), 2 * in.h(), 2 * in.w()};
+  const std::array<int, 4> mid = conv2d_output_shape(up, weight.shape, p);
+  const Conv2dParams tp{1, 1, 0, 0, 1, 1, 1, tail ? tail->params.relu : false, tail ? tail->params.sigmoid : false};
+  if (threads <= 0) threads = default_threads();
+  const bool fused = p.groups == 1 && has_direct_form(weight.shape, p) && mid[3] >= detail::kDirectNr &&
+                     (weight.h() - 1) * p.dilation_h + 1 <= detail::kMaxWindowRing &&
+                     (!tail || has_direct_form(tail->weight.shape, tp));
+  if (!fused) {
+    scratch.upsampled.resize(static_cast<std::size_t>(up[0]) * up[1] * up[2] * up[3]);
+    const TensorViewF upsampled{scratch.upsampled.data(), up};
+    upsample2x_cpu(in, UpsampleMode::Bilinear, upsampled, threads, &scratch.intermediate);
+    if (tail) conv2d_with_tail_cpu(upsampled, weight, bias, p, *tail, out, scratch, threads, packed);
+    else conv2d_cpu(upsampled, weight, bias, nullptr, p, out, scratch.first, threads, packed);
+    return;
+  }
+  check_all(TensorViewF{nullptr, up}, weight, bias, nullptr, p, tail ? TensorViewF{nullptr, mid} : out);
+  packed = &given_or_packed(packed, weight, p, scratch.first.packed);
+  if (!tail) {
+    detail::conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, nullptr, true);
+    return;
+  }
+  const std::array<int, 4> want = conv2d_output_shape(mid, tail->weight.shape, tp);
+  if (tail->weight.h() != 1 || tail->weight.w() != 1 || out.shape != want) {
+    throw std::invalid_argument("conv2d_upsampled: the tail must be 1x1 over " + std::to_string(mid[1]) +
+                                " channels and out " + dims(want) + ", got weight " + dims(tail->weight.shape) +
+                                " and out " + dims(out.shape));
+  }
+  check_all(TensorViewF{nullptr, mid}, tail->weight, tail->bias, nullptr, tp, out);
+  const Conv2dPackedWeights& tail_packed = given_or_packed(tail->packed, tail->weight, tp, scratch.second.packed);
+  const detail::DirectTail dt{&tail_packed.direct_per_group[0], tail->bias, tp.relu, tp.sigmoid, want[1]};
+  detail::conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, &dt, true);
 }
 
 }  // namespace hoplan::kernels

@@ -102,9 +102,20 @@ struct Conv2dTail {
 struct Conv2dTailScratch {
   Conv2dScratch first, second;
   std::vector<float> intermediate;  // the unfused fallback's first output
+  std::vector<float> upsampled;     // conv2d_upsampled_cpu's unfused fallback: the upsampled input
 };
 void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
                           const Conv2dParams& p, const Conv2dTail& tail, TensorViewF out, Conv2dTailScratch& scratch,
+                          int threads = 0, const Conv2dPackedWeights* packed = nullptr);
+
+// conv2d (with a 1x1 tail when `tail` is given) of upsample2x(in, bilinear), the input
+// [N, C, 2H, 2W] never written: the direct kernel makes the upsampled rows its output rows
+// read as it goes (the neck's last levels: upsample to 224 and 448 px, then a 3x3). The
+// result is conv2d_cpu / conv2d_with_tail_cpu of upsample2x_cpu(in) to the bit. Fused for
+// the direct kernel's shapes (see conv2d_with_tail_cpu); elsewhere the upsampled input is
+// made in scratch first.
+void conv2d_upsampled_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
+                          const Conv2dParams& p, const Conv2dTail* tail, TensorViewF out, Conv2dTailScratch& scratch,
                           int threads = 0, const Conv2dPackedWeights* packed = nullptr);
 
 }  // namespace hoplan::kernels

@@ -44,7 +44,7 @@ void max_pool2d_cpu(ConstTensorViewF in, const Pool2dParams& p, TensorViewF out,
   std::vector<float> local;
   std::vector<float>& buffer = scratch ? *scratch : local;
   if (buffer.size() < per_chunk * static_cast<std::size_t>(chunks)) buffer.resize(per_chunk * static_cast<std::size_t>(chunks));
-  parallel_for(chunks, chunks, [&](int t) {
+  parallel_chunks(chunks, threads, [&](int t) {
     float* rows = buffer.data() + per_chunk * static_cast<std::size_t>(t);
     const int first = static_cast<int>(static_cast<long>(planes) * t / chunks);
     const int last = static_cast<int>(static_cast<long>(planes) * (t + 1) / chunks);

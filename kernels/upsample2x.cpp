@@ -46,6 +46,15 @@ void upsample2x_taps(int d, int size, int& i0, int& i1, float& f) {
   f = s - static_cast<float>(i0);
 }
 
+void upsample2x_bilinear_row(const float* plane, int h, int w, int yy, float* across, float* out) {
+  int y0, y1;
+  float fy;
+  upsample2x_taps(yy, h, y0, y1, fy);
+  upsample_row(plane + static_cast<std::size_t>(y0) * w, w, across);
+  upsample_row(plane + static_cast<std::size_t>(y1) * w, w, across + 2 * w);
+  blend_rows(across, across + 2 * w, fy, 2 * w, out);
+}
+
 void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads,
                     std::vector<float>* scratch) {
   if (out.shape != std::array<int, 4>{in.n(), in.c(), 2 * in.h(), 2 * in.w()}) {
@@ -60,7 +69,7 @@ void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int
   std::vector<float> local;
   std::vector<float>& buffer = scratch ? *scratch : local;
   if (buffer.size() < per_chunk * static_cast<std::size_t>(chunks)) buffer.resize(per_chunk * static_cast<std::size_t>(chunks));
-  parallel_for(chunks, chunks, [&](int t) {
+  parallel_chunks(chunks, threads, [&](int t) {
     float* across = buffer.data() + per_chunk * static_cast<std::size_t>(t);
     const int first = static_cast<int>(static_cast<long>(planes) * t / chunks);
     const int last = static_cast<int>(static_cast<long>(planes) * (t + 1) / chunks);

@@ -16,6 +16,11 @@ enum class UpsampleMode { Nearest = 0, Bilinear = 1 };
 // Output = a + f (b - a) per axis, rows first then columns.
 void upsample2x_taps(int d, int size, int& i0, int& i1, float& f);
 
+// Row yy of the bilinear upsample2x of one [h, w] plane into out[0, 2w): the arithmetic
+// of upsample2x_cpu to the bit, for kernels that take upsampled rows as they need them
+// (conv2d_upsampled_cpu). `across`: 4w floats of scratch.
+void upsample2x_bilinear_row(const float* plane, int h, int w, int yy, float* across, float* out);
+
 // out [N, C, 2H, 2W]. `scratch` (optional) is reused between calls: none allocated once warm.
 void upsample2x_cpu(ConstTensorViewF in, UpsampleMode mode, TensorViewF out, int threads = 0,
                     std::vector<float>* scratch = nullptr);

@@ -370,18 +370,31 @@ void Network::fc(int layer, const gl::GpuTensor& in, gl::GpuTensor& out) {
   else nn_.linear_gpu(in, g_fc2_w_, &g_fc2_b_, false, out);
 }
 
-void Network::heat_and_heatmap(const Tensor& up, Tensor&, Tensor& heatmap) {
-  // The heat tile goes through the head's 1x1 convolution and sigmoid while in cache
-  // (kernels::conv2d_with_tail_cpu).
+void Network::upsampled_conv(const Conv& c, const char* step_name, const Tensor& in, Tensor&, Tensor& out) {
+  const Shape& w = c.weight.shape();
+  step(step_name, out, static_cast<double>(w[1]) * w[2] * w[3], [&] {
+    conv_op_.run_upsampled(in, c.weight, c.bias, c.params, nullptr, {}, {}, out, c.packed.groups > 0 ? &c.packed : nullptr);
+  });
+}
+
+void Network::upsampled_conv(const Conv& c, const char*, const gl::GpuTensor& in, gl::GpuTensor& up, gl::GpuTensor& out) {
+  step("upsample", up, 0, [&] { upsample(in, up); });
+  conv(c, up, out);
+}
+
+void Network::heat_and_heatmap(const Tensor& in, Tensor&, Tensor&, Tensor& heatmap) {
+  // The heat tile goes through the head's 1x1 convolution and sigmoid while in cache, and
+  // the upsampled rows are made as the 3x3 reads them (kernels::conv2d_upsampled_cpu).
   const Shape& wh = heat_conv_.weight.shape();
   const Shape& wt = heatmap_head_.weight.shape();
-  step("neck.heat+head.heatmap", heatmap, static_cast<double>(wh[1]) * wh[2] * wh[3] * wh[0] / wt[0] + wt[1], [&] {
-    conv_op_.run_with_tail(up, heat_conv_.weight, heat_conv_.bias, heat_conv_.params, heatmap_head_.weight,
+  step("upsample+neck.heat+head.heatmap", heatmap, static_cast<double>(wh[1]) * wh[2] * wh[3] * wh[0] / wt[0] + wt[1], [&] {
+    conv_op_.run_upsampled(in, heat_conv_.weight, heat_conv_.bias, heat_conv_.params, &heatmap_head_.weight,
                            heatmap_head_.bias, heatmap_head_.params, heatmap, &heat_conv_.packed, &heatmap_head_.packed);
   });
 }
 
-void Network::heat_and_heatmap(const gl::GpuTensor& up, gl::GpuTensor& heat, gl::GpuTensor& heatmap) {
+void Network::heat_and_heatmap(const gl::GpuTensor& in, gl::GpuTensor& up, gl::GpuTensor& heat, gl::GpuTensor& heatmap) {
+  step("upsample", up, 0, [&] { upsample(in, up); });
   conv(heat_conv_, up, heat);
   conv(heatmap_head_, heat, heatmap);
 }
@@ -421,11 +434,9 @@ void Network::run_graph(const T& input, Activations<T>& x) {
     step("concat", x.cat[i], 0, [&] { concat(x.up[i], x.lat[i], x.cat[i]); });
     conv(fuse_conv_[i], x.cat[i], x.level[i]);
   }
-  step("upsample", x.up[4], 0, [&] { upsample(x.level[0], x.up[4]); });
-  conv(full_conv_, x.up[4], x.full);
-  step("upsample", x.up[5], 0, [&] { upsample(x.full, x.up[5]); });
+  upsampled_conv(full_conv_, "upsample+neck.full", x.level[0], x.up[4], x.full);
   // Heads (sigmoid fused into their convolutions).
-  heat_and_heatmap(x.up[5], x.heat, x.heatmap);
+  heat_and_heatmap(x.full, x.up[5], x.heat, x.heatmap);
   conv(occupancy_head_, x.full, x.occupancy);
   step("avgpool", x.gap, 0, [&] { avg_pool(x.features[4], x.gap); });
   step("head.trajectory.fc1", x.hidden, fc1_w_.shape()[1], [&] { fc(1, x.gap, x.hidden); });

@@ -142,8 +142,13 @@ class Network {
   void fc(int layer, const Tensor& in, Tensor& out);  // layer 1 (with ReLU) or 2
   void fc(int layer, const gl::GpuTensor& in, gl::GpuTensor& out);
   // neck.heat then the heatmap head: fused on the CPU (the heat map is never written).
-  void heat_and_heatmap(const Tensor& up, Tensor& heat, Tensor& heatmap);
-  void heat_and_heatmap(const gl::GpuTensor& up, gl::GpuTensor& heat, gl::GpuTensor& heatmap);
+  // The neck's last two levels: upsample2x, then a 3x3 (neck.full; neck.heat with the
+  // heatmap head). On the CPU one fused kernel each (the upsampled image is never
+  // written; `up` stays empty); on GL the upsample into `up`, then the convolutions.
+  void upsampled_conv(const Conv& c, const char* step_name, const Tensor& in, Tensor& up, Tensor& out);
+  void upsampled_conv(const Conv& c, const char* step_name, const gl::GpuTensor& in, gl::GpuTensor& up, gl::GpuTensor& out);
+  void heat_and_heatmap(const Tensor& in, Tensor& up, Tensor& heat, Tensor& heatmap);
+  void heat_and_heatmap(const gl::GpuTensor& in, gl::GpuTensor& up, gl::GpuTensor& heat, gl::GpuTensor& heatmap);
   // Runs one step; counts its FLOPs (2 x out.size() x macs_per_output) and, when
   // profiling, records its time.
   template <typename T, typename F>

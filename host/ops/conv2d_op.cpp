@@ -1,5 +1,7 @@
 #include "host/ops/conv2d_op.h"
 
+#include <stdexcept>
+
 namespace hoplan::ops {
 
 void Conv2dOp::run(const Tensor& in, const Tensor& weight, std::span<const float> bias, const Tensor* residual,
@@ -39,6 +41,23 @@ void Conv2dOp::run_with_tail(const Tensor& in, const Tensor& weight, std::span<c
   out.resize(kernels::conv2d_output_shape(mid, tail_weight.shape(), tail_p));
   kernels::conv2d_with_tail_cpu(in.view(), weight.view(), bias, p, {tail_weight.view(), tail_bias, tail_p, tail_packed},
                                 out.view(), tail_scratch_, 0, packed);
+}
+
+void Conv2dOp::run_upsampled(const Tensor& in, const Tensor& weight, std::span<const float> bias,
+                             const kernels::Conv2dParams& p, const Tensor* tail_weight, std::span<const float> tail_bias,
+                             const kernels::Conv2dParams& tail_p, Tensor& out, const kernels::Conv2dPackedWeights* packed,
+                             const kernels::Conv2dPackedWeights* tail_packed) {
+  if (device_.uses_gl()) throw std::logic_error("Conv2dOp::run_upsampled is the CPU's fused path; on GL upsample, then run_gpu");
+  const Shape& s = in.shape();
+  Shape o = kernels::conv2d_output_shape({s[0], s[1], 2 * s[2], 2 * s[3]}, weight.shape(), p);
+  if (tail_weight) o = kernels::conv2d_output_shape(o, tail_weight->shape(), tail_p);
+  out.resize(o);
+  if (!tail_weight) {
+    kernels::conv2d_upsampled_cpu(in.view(), weight.view(), bias, p, nullptr, out.view(), tail_scratch_, 0, packed);
+    return;
+  }
+  const kernels::Conv2dTail tail{tail_weight->view(), tail_bias, tail_p, tail_packed};
+  kernels::conv2d_upsampled_cpu(in.view(), weight.view(), bias, p, &tail, out.view(), tail_scratch_, 0, packed);
 }
 
 void Conv2dOp::run_gpu(const gl::GpuTensor& in, const gl::GpuTensor& weight, const gl::Buffer* bias,

@@ -25,6 +25,14 @@ class Conv2dOp {
                      Tensor& out, const kernels::Conv2dPackedWeights* packed = nullptr,
                      const kernels::Conv2dPackedWeights* tail_packed = nullptr);
 
+  // conv (-> 1x1 tail, when tail_weight is given) of the bilinear upsample2x of `in`,
+  // fused (kernels::conv2d_upsampled_cpu). CPU only: a GL network runs the upsample and the
+  // convolutions as their own dispatches on resident tensors.
+  void run_upsampled(const Tensor& in, const Tensor& weight, std::span<const float> bias, const kernels::Conv2dParams& p,
+                     const Tensor* tail_weight, std::span<const float> tail_bias, const kernels::Conv2dParams& tail_p,
+                     Tensor& out, const kernels::Conv2dPackedWeights* packed = nullptr,
+                     const kernels::Conv2dPackedWeights* tail_packed = nullptr);
+
   // GL only, everything resident on the device (no transfers): out is allocated to the
   // output shape. bias may be null, residual null.
   void run_gpu(const gl::GpuTensor& in, const gl::GpuTensor& weight, const gl::Buffer* bias,

@@ -102,6 +102,9 @@ inline GroupSlice group_slice(ConstTensorViewF in, TensorViewF out, const ConstT
           bias.empty() ? nullptr : bias.data() + static_cast<std::size_t>(g) * cg_out};
 }
 
+// The most window rows the direct kernel's upsampled input keeps ((kh - 1) dilation + 1).
+inline constexpr int kMaxWindowRing = 16;
+
 // The direct kernel's fused 1x1 tail (conv2d_with_tail_cpu).
 struct DirectTail {
   const DirectA* a;
@@ -122,7 +125,7 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
                        int threads);
 void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::span<const float> bias,
                    const ConstTensorViewF* residual, const Conv2dParams& p, TensorViewF out, Conv2dScratch& scratch,
-                   int threads, const DirectTail* tail = nullptr);
+                   int threads, const DirectTail* tail = nullptr, bool upsampled_input = false);
 void conv2d_winograd(ConstTensorViewF in, ConstTensorViewF weight, const Conv2dPackedWeights& packed,
                      std::span<const float> bias, const ConstTensorViewF* residual, const Conv2dParams& p,
                      TensorViewF out, Conv2dScratch& scratch, int threads, int m);

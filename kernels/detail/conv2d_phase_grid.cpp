@@ -107,7 +107,7 @@ void conv2d_phase_grid(ConstTensorViewF in, const Conv2dPackedWeights& packed, s
       });
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
       float* sums = scratch.grid.data();
-      parallel_for(chunks, chunks, [&](int t) {
+      parallel_chunks(chunks, threads, [&](int t) {
         const auto [tp0, tp1, mp0, mp1] = split.range(t);
         for (int tb0 = tp0; tb0 < tp1; tb0 += kBlockPanels) {
           const int tb1 = std::min(tp1, tb0 + kBlockPanels);

@@ -52,7 +52,7 @@ void conv2d_pointwise(ConstTensorViewF in, const Conv2dPackedWeights& packed, st
       const float* res = slice.residual;
       const float* b = slice.bias;
       const detail::PackedA& a = packed.per_group[static_cast<std::size_t>(g)];
-      parallel_for(chunks, chunks, [&](int t) {
+      parallel_chunks(chunks, threads, [&](int t) {
         float* panels = scratch.panels.data() + block_floats * static_cast<std::size_t>(t);
         const auto [np0, np1, mp0, mp1] = split.range(t);
         for (int nb0 = np0; nb0 < np1; nb0 += kBlockPanels) {

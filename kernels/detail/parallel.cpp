@@ -1,5 +1,6 @@
 #include "kernels/detail/parallel.h"
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -27,7 +28,7 @@ class Pool {
   }
 
   // False when another thread holds the pool (the caller then runs inline).
-  bool run(int chunks, void (*fn)(void*, int), void* ctx) {
+  bool run(int chunks, int threads, void (*fn)(void*, int), void* ctx) {
     std::unique_lock lock(busy_, std::try_to_lock);
     if (!lock.owns_lock() || threads_.empty() || chunks > 0xffff) return false;
     const std::uint64_t gen = (generation_.load() + 1) & 0xffffffffu;
@@ -35,9 +36,12 @@ class Pool {
     ctx_ = ctx;
     error_ = nullptr;
     remaining_.store(chunks);
+    // The caller holds the first seat; the workers take the rest, `threads` in all.
+    max_seats_ = static_cast<std::uint32_t>(std::max(1, threads));
+    seats_.store(gen << 32 | 1u);
     ticket_.store(gen << 32 | static_cast<std::uint64_t>(chunks) << 16);
     publish(gen);
-    take_chunks(gen);
+    take_chunks(gen, true);
     while (remaining_.load(std::memory_order_acquire) > 0) spin_pause();
     if (error_) std::rethrow_exception(error_);
     return true;
@@ -62,7 +66,8 @@ class Pool {
   // The ticket holds generation (bits 32..63), chunk count (16..31) and the next chunk
   // (0..15), so a worker still finishing an old region can never claim a chunk of a new
   // one, and fn_ / ctx_ cannot change while a claimed chunk is unfinished.
-  void take_chunks(std::uint64_t gen) {
+  void take_chunks(std::uint64_t gen, bool caller) {
+    if (!caller && !take_seat(gen)) return;
     in_pool_task = true;
     for (std::uint64_t t = ticket_.load();;) {
       if ((t >> 32) != gen || (t & 0xffff) >= ((t >> 16) & 0xffff)) break;
@@ -79,6 +84,15 @@ class Pool {
     in_pool_task = false;
   }
 
+  // A worker's seat in generation `gen`: the seat count carries its generation, so a
+  // worker late from an earlier region can never take a seat of this one.
+  bool take_seat(std::uint64_t gen) {
+    for (std::uint64_t s = seats_.load();;) {
+      if ((s >> 32) != gen || (s & 0xffffffffu) >= max_seats_) return false;
+      if (seats_.compare_exchange_weak(s, s + 1)) return true;
+    }
+  }
+
   void work() {
     std::uint64_t seen = 0;  // the constructor's generation: a late-starting worker must not skip one
     for (;;) {
@@ -90,7 +104,7 @@ class Pool {
       }
       seen = generation_.load(std::memory_order_acquire);
       if (stop_.load()) return;
-      take_chunks(seen);
+      take_chunks(seen, false);
     }
   }
 
@@ -100,6 +114,8 @@ class Pool {
   std::atomic<std::uint64_t> generation_{0};
   std::atomic<std::uint64_t> ticket_{0};
   std::atomic<int> remaining_{0};
+  std::atomic<std::uint64_t> seats_{0};
+  std::uint32_t max_seats_ = 1;  // written before the generation is published
   std::atomic<bool> stop_{false};
   void (*fn_)(void*, int) = nullptr;
   void* ctx_ = nullptr;
@@ -108,10 +124,10 @@ class Pool {
 
 }  // namespace
 
-void run_chunks(int chunks, void (*fn)(void*, int), void* ctx) {
-  if (!in_pool_task) {
+void run_chunks(int chunks, int threads, void (*fn)(void*, int), void* ctx) {
+  if (!in_pool_task && threads > 1) {
     static Pool pool;
-    if (pool.run(chunks, fn, ctx)) return;
+    if (pool.run(chunks, threads, fn, ctx)) return;
   }
   for (int k = 0; k < chunks; ++k) fn(ctx, k);
 }

@@ -27,9 +27,10 @@ inline int default_threads() {
 inline void set_default_threads(int n) { detail::threads_override().store(std::max(0, n)); }
 
 namespace detail {
-// Runs chunk(k) for k in [0, chunks) on the pool (chunk 0 on the caller); returns when
-// all are done. `fn(ctx, k)` is the type-erased chunk.
-void run_chunks(int chunks, void (*fn)(void*, int), void* ctx);
+// Runs chunk(k) for k in [0, chunks) on the caller and at most threads - 1 pool workers,
+// each taking the next chunk as it frees up; returns when all are done. `fn(ctx, k)` is
+// the type-erased chunk.
+void run_chunks(int chunks, int threads, void (*fn)(void*, int), void* ctx);
 }  // namespace detail
 
 template <typename Body>
@@ -45,7 +46,7 @@ void parallel_for(int n, int threads, Body body) {
     int n, threads;
   } ctx{&body, n, threads};
   detail::run_chunks(
-      threads,
+      threads, threads,
       [](void* p, int k) {
         const Ctx& c = *static_cast<Ctx*>(p);
         const int begin = static_cast<int>(static_cast<long>(c.n) * k / c.threads);
@@ -53,6 +54,21 @@ void parallel_for(int n, int threads, Body body) {
         for (int i = begin; i < end; ++i) (*c.body)(i);
       },
       &ctx);
+}
+
+// body(k) for each of `chunks` chunks, on at most `threads` threads (0 = default_threads()):
+// more chunks than threads balance uneven work, as each thread takes the next chunk when
+// it is done with one; a chunk's work is fixed by k alone, so results never depend on timing.
+template <typename Body>
+void parallel_chunks(int chunks, int threads, Body body) {
+  if (threads <= 0) threads = default_threads();
+  threads = std::min(threads, chunks);
+  if (threads <= 1) {
+    for (int k = 0; k < chunks; ++k) body(k);
+    return;
+  }
+  detail::run_chunks(
+      chunks, threads, [](void* p, int k) { (*static_cast<Body*>(p))(k); }, &body);
 }
 
 }  // namespace hoplan::kernels

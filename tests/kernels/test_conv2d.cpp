@@ -7,6 +7,7 @@
 #include "kernels/conv2d.h"
 #include "kernels/detail/conv2d_algorithms.h"
 #include "kernels/detail/packed_gemm.h"
+#include "kernels/upsample2x.h"
 #include "tests/equivalence/harness.h"
 
 namespace hoplan {
@@ -242,6 +243,66 @@ TEST(Conv2d, TailMatchesTwoReferenceConvolutions) {
   Conv2dParams p;
   p.pad_h = p.pad_w = 1;
   EXPECT_THROW(kernels::conv2d_with_tail_cpu(in.view(), w.view(), {}, p, {w2.view(), {}, {}, nullptr}, out.view(), scratch),
+               std::invalid_argument);  // the tail takes 16 channels, the convolution gives 8
+}
+
+// conv2d_upsampled_cpu makes the upsampled rows as the direct kernel reads them: its
+// output must be the upsample, then the convolution (with or without its 1x1 tail), to the
+// bit, on the fused shapes (8..32 output channels, rows of >= 48 pixels, any kernel size,
+// padding, dilation, vertical stride) and on the fallback's (more output channels, stride
+// 2 along rows, narrow rows).
+TEST(Conv2d, UpsampledInputIsTheUpsampleThenTheConvolutionToTheBit) {
+  int fused_cases = 0;
+  testing::sweep(61, 80, [&](testing::Random& r, int) {
+    Conv2dParams p;
+    const bool fused_shape = r.chance(0.75);
+    const int cin = r.integer(1, 40), cout = fused_shape ? r.integer(8, 32) : r.integer(33, 45);
+    const int kh = r.integer(1, 4), kw = r.chance(0.8) ? kh : r.integer(1, 4);
+    p.stride_h = r.integer(1, 2);
+    p.stride_w = fused_shape || r.chance(0.5) ? 1 : 2;
+    p.pad_h = r.integer(0, kh / 2 + 1);
+    p.pad_w = r.integer(0, kw / 2 + 1);
+    p.dilation_h = r.chance(0.8) ? 1 : 2;
+    p.dilation_w = r.chance(0.8) ? 1 : 2;
+    p.relu = r.chance(0.6);
+    const int h_in = r.integer((kh * p.dilation_h + 1) / 2, 9);
+    const int w_in = r.chance(0.85) ? r.integer(24 + kw * p.dilation_w, 60) : r.integer((kw * p.dilation_w + 1) / 2, 20);
+    const Shape in_shape{r.integer(1, 2), cin, h_in, w_in}, up_shape{in_shape[0], cin, 2 * h_in, 2 * w_in};
+    const Shape w_shape{cout, cin, kh, kw};
+    const auto mid_shape = kernels::conv2d_output_shape(up_shape, w_shape, p);
+    fused_cases += fused_shape && mid_shape[3] >= 48;
+    const Tensor in = random_tensor(r, in_shape), wt = random_tensor(r, w_shape, -0.3, 0.3);
+    const std::vector<float> bias = random_tensor(r, {1, 1, 1, cout}).storage();
+    const bool with_tail = r.chance(0.5);
+    const int c2 = r.integer(8, 20);
+    const Tensor w2 = random_tensor(r, {c2, cout, 1, 1}, -0.3, 0.3);
+    const std::vector<float> b2 = random_tensor(r, {1, 1, 1, c2}).storage();
+    Conv2dParams tp;
+    tp.sigmoid = r.chance(0.7);
+    const kernels::Conv2dTail tail{w2.view(), b2, tp, nullptr};
+    const Shape out_shape = with_tail ? Shape{mid_shape[0], c2, mid_shape[2], mid_shape[3]} : mid_shape;
+    const int threads = r.integer(1, 3);
+    Tensor upsampled(up_shape), want(out_shape);
+    kernels::upsample2x_cpu(in.view(), kernels::UpsampleMode::Bilinear, upsampled.view(), threads);
+    kernels::Conv2dTailScratch scratch_want;
+    if (with_tail) kernels::conv2d_with_tail_cpu(upsampled.view(), wt.view(), bias, p, tail, want.view(), scratch_want, threads);
+    else kernels::conv2d_cpu(upsampled.view(), wt.view(), bias, nullptr, p, want.view(), scratch_want.first, threads);
+    kernels::Conv2dTailScratch scratch;
+    const auto packed = kernels::conv2d_pack_weights(wt.view(), p);
+    for (int round = 0; round < 2; ++round) {  // scratch reused: a warm window must not leak rows
+      Tensor got(out_shape, 9.0f);
+      kernels::conv2d_upsampled_cpu(in.view(), wt.view(), bias, p, with_tail ? &tail : nullptr, got.view(), scratch,
+                                    threads, round ? &packed : nullptr);
+      ASSERT_EQ(got.storage(), want.storage()) << (with_tail ? "with tail, " : "") << "round " << round;
+    }
+  });
+  EXPECT_GE(fused_cases, 40);
+  Tensor in({1, 2, 2, 25}, 1.0f), w({8, 2, 3, 3}, 1.0f), w2({4, 16, 1, 1}, 1.0f), out({1, 4, 4, 50});
+  kernels::Conv2dTailScratch scratch;
+  Conv2dParams p;
+  p.pad_h = p.pad_w = 1;
+  const kernels::Conv2dTail tail{w2.view(), {}, {}, nullptr};
+  EXPECT_THROW(kernels::conv2d_upsampled_cpu(in.view(), w.view(), {}, p, &tail, out.view(), scratch),
                std::invalid_argument);  // the tail takes 16 channels, the convolution gives 8
 }
 
