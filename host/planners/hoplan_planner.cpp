@@ -697,6 +697,49 @@ std::string HoplanPlanner::solve_on_lane(const scene::EgoState& ego, double spee
   return {};
 }
 
+void HoplanPlanner::apply_speed_rules(const sim::PlannerInput& in, double speed_bound, const std::optional<double>& lane_arc,
+                                      std::vector<std::string>& notes) {
+  if (config_.idm_speed && lane_arc) notes.push_back(drive_at_idm_speed(in, speed_bound, *lane_arc));
+  if (config_.follow_leads) follow_the_lead(in, speed_bound);
+  if (config_.speed_choice) notes.push_back(choose_the_speed(in, speed_bound));
+}
+
+std::string HoplanPlanner::pass_along_the_lane(const sim::PlannerInput& in, double speed_bound, double lane_arc) {
+  const scene::EgoState& ego = in.ego();
+  const auto contact = [&] {
+    return first_object_contact(ego.rear_axle, step_.result.trajectory.states, others_, kKnotDt, config_.object_check_config);
+  };
+  const auto hit = contact();
+  if (!hit) return {};
+  // Where the stop check would stop this plan: the lane's plan must get at least as far.
+  const double first_stop = first_contact_arc(ego.rear_axle, step_.result.trajectory.states, *hit, others_, kKnotDt,
+                                              config_.object_check_config) - kStopMargin;
+  const std::size_t first_map_hit = map_hit();
+  const PreviousChoice choice_before = previous_choice_;
+  const std::int64_t contact_before = plan_contact_us_;
+  std::string failed;
+  FirstSolve first = solve_on_lane_aside(ego, speed_bound, lane_arc, true, failed);
+  if (failed.empty()) {
+    std::vector<std::string> lane_notes;
+    apply_speed_rules(in, speed_bound, lane_arc, lane_notes);
+    const auto lane_hit = contact();
+    const std::size_t lane_map_hit = map_hit();
+    const bool keeps_road = lane_map_hit == 0 || (first_map_hit != 0 && lane_map_hit >= first_map_hit);
+    const bool further = lane_hit ? *lane_hit > *hit : KnotPath(step_.result.trajectory.states).length() > first_stop + 0.5;
+    if (further && keeps_road) {
+      std::string note = "the plan meets a tracked object at " + seconds_text(kKnotDt * static_cast<double>(*hit)) +
+                         ": solved along the route's lane";
+      for (const std::string& n : lane_notes)
+        if (!n.empty()) note += "; " + n;
+      return note;
+    }
+  }
+  restore(std::move(first));
+  previous_choice_ = choice_before;
+  plan_contact_us_ = contact_before;
+  return {};
+}
+
 std::string HoplanPlanner::keep_lane_for_traffic(const sim::PlannerInput& in, double speed_bound, double lane_arc, std::string& fallback) {
   const scene::EgoState& ego = in.ego();
   const LaneChangeGapRule& rule = config_.lane_change_gap_rule;
@@ -1007,9 +1050,9 @@ sim::Trajectory HoplanPlanner::compute_trajectory(const sim::PlannerInput& in) {
   // tau^ (or stopped at a feasible iterate): that plan may leave the lane as well.
   const bool solver_plan = fallback.empty() || step_.result.status == solver::Status::Fallback || step_.result.status == solver::Status::BestIterate;
   if (solver_plan && config_.lane_change_gap && lane_arc) notes.push_back(keep_lane_for_traffic(in, speed_bound, *lane_arc, fallback));
-  if (fallback.empty() && config_.idm_speed && lane_arc) notes.push_back(drive_at_idm_speed(in, speed_bound, *lane_arc));
-  if (fallback.empty() && config_.follow_leads) follow_the_lead(in, speed_bound);
-  if (fallback.empty() && config_.speed_choice) notes.push_back(choose_the_speed(in, speed_bound));
+  if (fallback.empty()) apply_speed_rules(in, speed_bound, lane_arc, notes);
+  if (fallback.empty() && config_.route_reference && config_.lane_past_objects && config_.object_check && lane_arc)
+    notes.push_back(pass_along_the_lane(in, speed_bound, *lane_arc));
   if (fallback.empty() && config_.straddle_stop && lane_arc) notes.push_back(stop_while_straddling(in, *lane_arc));
   if (fallback.empty()) fallback = stop_short_of_collision(in);
   if (config_.object_check && config_.tracked_check) notes.push_back(stop_short_of_tracked_contact(in));
@@ -1096,6 +1139,7 @@ void apply_planner_option(HoplanPlannerConfig& c, const std::string& option) {
   const std::pair<const char*, bool*> switches[] = {{"post_solver", &c.post_solver},
                                                      {"follow_leads", &c.follow_leads},
                                                      {"route_reference", &c.route_reference},
+                                                     {"lane_past_objects", &c.lane_past_objects},
                                                      {"lane_change_gap", &c.lane_change_gap},
                                                      {"idm_speed", &c.idm_speed},
                                                      {"map_check_agents", &c.map_check_agents},

@@ -206,6 +206,13 @@ struct HoplanPlannerConfig {
   // (snap_to_path at tau^'s progress) and kept if it collides later or not at all: tau^
   // cuts or misses turns the heatmap takes. Off: the paper's (the stop check alone).
   bool route_reference = true;
+  // After the speed rules, a plan whose path meets a tracked object ahead (the object check)
+  // is solved again along the route's lane, the speed rules run on it, and it is kept if it
+  // meets none or later, and keeps the road as well: tau^ of a slow ego drifts towards the
+  // kerb (the training data's pickups and parked cars), into the cars parked there, and
+  // the stop check then held the ego for good beside one it would have passed in its lane
+  // (tune3 fe597ea1, traversing_pickup_dropoff, progress 0.13). Off: the stop check alone.
+  bool lane_past_objects = true;
   // A solution that leaves the ego's lane while a vehicle in the lane it enters is beside
   // the ego or closing from behind (lane_change_gap.h) is solved again along the ego's lane
   // (snap_to_path at tau^'s progress): the rules after it look only ahead. Off: the paper's.
@@ -360,6 +367,11 @@ class HoplanPlanner : public sim::Planner {
   // speed behind the lead on its path (follow_leads); stop_short_of_collision: the stop
   // checks (map, tracked objects).
   std::string solve_on_lane(const scene::EgoState& ego, double speed_bound, double lane_arc);
+  // lane_past_objects: the route's lane when it passes what the plan meets.
+  std::string pass_along_the_lane(const sim::PlannerInput& in, double speed_bound, double lane_arc);
+  // The longitudinal rules (IDM speed, the lead, the speed choice) on the plan: notes.
+  void apply_speed_rules(const sim::PlannerInput& in, double speed_bound, const std::optional<double>& lane_arc,
+                         std::vector<std::string>& notes);
   // keep_lane_for_traffic: a solution (or the failed solve's fallback, then cleared when the
   // lane's solve stands in for it) that leaves the ego's lane with a vehicle in the way
   // there, or within the hold of a refusal to that side, solved again along the lane.
@@ -425,7 +437,7 @@ class HoplanPlanner : public sim::Planner {
 // One KEY=VALUE override of the config (PlannerSettings::options): the solver weights
 // (imitation, heading, jerk, curvature, curvature_rate, acceleration, lateral_accel,
 // collision, heatmap, sigma_collision, sigma_heatmap), collision_points (S_o),
-// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems, tracked_check, pedestrian_swept, straddle_stop, ttc_guard and map_check_agents (0 or 1), ttc_horizon and ttc_bound (s), object_horizon (knots), object_front and
+// heatmap_points (S_h), collision_threshold, occupancy_cut, time_limit (s), object_check, tracked_occupancy, follow_leads, route_reference, lane_past_objects, lane_change_gap, idm_speed, speed_choice, lateral_choice, drop_overlapping, step_problems, tracked_check, pedestrian_swept, straddle_stop, ttc_guard and map_check_agents (0 or 1), ttc_horizon and ttc_bound (s), object_horizon (knots), object_front and
 // object_side (m), idm_headway (s), idm_min_gap and idm_speed_margin (m), follow_jerk and stop_jerk (m/s^3, 0 = unlimited),
 // lane_gap_time, lane_gap_hold, straddle_time (s), lane_gap_near and lane_gap_crossing (m), straddle_speed and
 // straddle_closing (m/s; LaneChangeGapRule), random_weights (a seed:
