@@ -208,10 +208,10 @@ struct HoplanPlannerConfig {
   bool route_reference = true;
   // After the speed rules, a plan whose path meets a tracked object ahead (the object check)
   // is solved again along the route's lane, the speed rules run on it, and it is kept if it
-  // meets none or later, and keeps the road as well: tau^ of a slow ego drifts towards the
-  // kerb (the training data's pickups and parked cars), into the cars parked there, and
-  // the stop check then held the ego for good beside one it would have passed in its lane
-  // (tune3 fe597ea1, traversing_pickup_dropoff, progress 0.13). Off: the stop check alone.
+  // meets nothing and gets further than the stop check would let the first, or meets the
+  // object later, and keeps the road as well: tau^ of a slow ego drifts towards the kerb
+  // (where the training world parks its cars) and the stop check then holds the ego beside
+  // a car its lane may pass (docs/planner.md, rule 6). Off: the stop check alone.
   bool lane_past_objects = true;
   // A solution that leaves the ego's lane while a vehicle in the lane it enters is beside
   // the ego or closing from behind (lane_change_gap.h) is solved again along the ego's lane
