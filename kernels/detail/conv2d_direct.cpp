@@ -1,9 +1,9 @@
 // conv2d, the direct kernel (conv2d_algorithms.h).
 #include <algorithm>
 #include <array>
-#include <limits>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "kernels/detail/conv2d_algorithms.h"
 #include "kernels/detail/gemm.h"
@@ -129,6 +129,8 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
           const int y = item / segments, x0 = (item % segments) * kDirectNr;
           const int nr = std::min(kDirectNr, wo - x0);
           const int yy0 = y * p.stride_h - p.pad_h, xx0 = x0 - p.pad_w;
+          const float* base;
+          const int* offsets;
           if (upsampled_input) {
             if (y != window_y) {
               load_window(src, in.h(), in.w(), cg_in, yy0, ring, p.pad_w, row_len, held.data(), edge);
@@ -140,53 +142,42 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
               }
               window_y = y;
             }
-            // Padded column x0 is input column xx0.
-            for (int mp = 0; mp < m_panels; ++mp) {
-              const int row0 = mp * kDirectMr, mr = std::min(kDirectMr, cg_out - row0);
-              const std::size_t at = static_cast<std::size_t>(row0) * cols + static_cast<std::size_t>(y) * wo + x0;
-              const detail::Epilogue e{b, res ? res + at : nullptr, p.relu};
-              float* dst = tail ? tile + static_cast<std::size_t>(row0) * kDirectNr : c + at;
-              const std::ptrdiff_t ld = tail ? kDirectNr : cols;
-              detail::direct_tile(k, a.panel(mp), edge + x0, window_offsets, dst, ld, mr, nr, e, row0);
-              if (p.sigmoid) sigmoid_rows(dst, static_cast<std::size_t>(ld), mr, nr);
-            }
-            if (tail) store_tail(*tail, tile, in_tile, cg_out, out, n, cols, y, wo, x0, nr);
-            continue;
-          }
-          const bool interior = yy0 >= 0 && yy0 + (kh - 1) * p.dilation_h < h && xx0 >= 0 && xx0 + span <= w;
-          // The one input row the next output row adds, from every plane: 32+ rows a
-          // plane apart are more streams than the hardware prefetcher follows.
-          const int ahead = yy0 + p.stride_h + (kh - 1) * p.dilation_h;
-          if (ahead >= 0 && ahead < h) {
-            const int x_lo = std::max(0, xx0), x_hi = std::min(w, xx0 + span);
-            for (int ci = 0; ci < cg_in; ++ci) {
-              const float* row = src + (static_cast<std::size_t>(ci) * h + ahead) * w;
-              for (int x = x_lo; x < x_hi; x += 16) __builtin_prefetch(row + x);
-            }
-          }
-          const float* base;
-          const int* offsets;
-          if (interior) {
-            base = src + static_cast<std::size_t>(yy0) * w + xx0;
-            offsets = in_image;
+            base = edge + x0;  // padded column x0 is input column xx0
+            offsets = window_offsets;
           } else {
-            for (int ci = 0; ci < cg_in; ++ci) {
-              for (int i = 0; i < kh; ++i) {
-                float* row = edge + (static_cast<std::size_t>(ci) * kh + i) * span;
-                const int yy = yy0 + i * p.dilation_h;
-                if (yy < 0 || yy >= h) {
-                  std::fill(row, row + span, 0.0f);
-                  continue;
-                }
-                const float* srow = src + (static_cast<std::size_t>(ci) * h + yy) * w;
-                const int lo = std::clamp(-xx0, 0, span), hi = std::clamp(w - xx0, lo, span);
-                std::fill(row, row + lo, 0.0f);
-                std::memcpy(row + lo, srow + xx0 + lo, sizeof(float) * static_cast<std::size_t>(hi - lo));
-                std::fill(row + hi, row + span, 0.0f);
+            const bool interior = yy0 >= 0 && yy0 + (kh - 1) * p.dilation_h < h && xx0 >= 0 && xx0 + span <= w;
+            // The one input row the next output row adds, from every plane: 32+ rows a
+            // plane apart are more streams than the hardware prefetcher follows.
+            const int ahead = yy0 + p.stride_h + (kh - 1) * p.dilation_h;
+            if (ahead >= 0 && ahead < h) {
+              const int x_lo = std::max(0, xx0), x_hi = std::min(w, xx0 + span);
+              for (int ci = 0; ci < cg_in; ++ci) {
+                const float* row = src + (static_cast<std::size_t>(ci) * h + ahead) * w;
+                for (int x = x_lo; x < x_hi; x += 16) __builtin_prefetch(row + x);
               }
             }
-            base = edge;
-            offsets = in_edge;
+            if (interior) {
+              base = src + static_cast<std::size_t>(yy0) * w + xx0;
+              offsets = in_image;
+            } else {
+              for (int ci = 0; ci < cg_in; ++ci) {
+                for (int i = 0; i < kh; ++i) {
+                  float* row = edge + (static_cast<std::size_t>(ci) * kh + i) * span;
+                  const int yy = yy0 + i * p.dilation_h;
+                  if (yy < 0 || yy >= h) {
+                    std::fill(row, row + span, 0.0f);
+                    continue;
+                  }
+                  const float* srow = src + (static_cast<std::size_t>(ci) * h + yy) * w;
+                  const int lo = std::clamp(-xx0, 0, span), hi = std::clamp(w - xx0, lo, span);
+                  std::fill(row, row + lo, 0.0f);
+                  std::memcpy(row + lo, srow + xx0 + lo, sizeof(float) * static_cast<std::size_t>(hi - lo));
+                  std::fill(row + hi, row + span, 0.0f);
+                }
+              }
+              base = edge;
+              offsets = in_edge;
+            }
           }
           for (int mp = 0; mp < m_panels; ++mp) {
             const int row0 = mp * kDirectMr, mr = std::min(kDirectMr, cg_out - row0);
