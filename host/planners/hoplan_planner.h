@@ -211,8 +211,11 @@ struct HoplanPlannerConfig {
   // meets nothing and gets further than the stop check would let the first, or meets the
   // object later, and keeps the road as well: tau^ of a slow ego drifts towards the kerb
   // (where the training world parks its cars) and the stop check then holds the ego beside
-  // a car its lane may pass (docs/planner.md, rule 6). Off: the stop check alone.
-  bool lane_past_objects = true;
+  // a car its lane may pass (docs/planner.md, rule 6). Off (the default): the stop check
+  // alone. Tuned on tune3 (+1.9 OLS, +0.07 CLS-NR and CLS-R), it did not carry to judge10:
+  // OLS +0.5, CLS-NR +0.01, CLS-R -0.4, with one new at-fault collision (a plan kept for
+  // meeting a car later brought the ego closer to it).
+  bool lane_past_objects = false;
   // A solution that leaves the ego's lane while a vehicle in the lane it enters is beside
   // the ego or closing from behind (lane_change_gap.h) is solved again along the ego's lane
   // (snap_to_path at tau^'s progress): the rules after it look only ahead. Off: the paper's.

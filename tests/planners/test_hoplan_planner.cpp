@@ -508,9 +508,9 @@ TEST(HoplanPlanner, PlannerOptionsSetTheirFieldsAndRefuseNonsense) {
   EXPECT_THROW(planners::apply_planner_option(c, "linear_solver=ma57"), std::invalid_argument);
   planners::apply_planner_option(c, "follow_leads=0");
   planners::apply_planner_option(c, "route_reference=0");
-  EXPECT_TRUE(c.lane_past_objects);
-  planners::apply_planner_option(c, "lane_past_objects=0");
   EXPECT_FALSE(c.lane_past_objects);
+  planners::apply_planner_option(c, "lane_past_objects=1");
+  EXPECT_TRUE(c.lane_past_objects);
   EXPECT_THROW(planners::apply_planner_option(c, "lane_past_objects=2"), std::invalid_argument);
   planners::apply_planner_option(c, "idm_headway=2");
   planners::apply_planner_option(c, "follow_jerk=0");
