@@ -3,6 +3,8 @@
 // result, determinism, time caps and bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <thread>
 #include <time.h>
 #include <unistd.h>
@@ -312,12 +314,17 @@ TEST(PostSolver, ReusedIpoptObjectsStillSolveAfterLongUse) {
   SolverOptions warm_up = o;
   warm_up.time_limit = 2.0;
   ASSERT_GT(solve(p, warm_up).iterations, 0);
-  o.time_limit = 0.02;  // 20 ms a solve: this problem takes ~1 ms, an ASan build ~25
   timespec t0{}, t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
   auto seconds = [](const timespec& a, const timespec& b) {
     return static_cast<double>(b.tv_sec - a.tv_sec) + 1e-9 * static_cast<double>(b.tv_nsec - a.tv_nsec);
   };
+  // The limit: 10 warm solves' time, at least 20 ms (this problem takes ~1 ms; a sanitizer
+  // build 5-25 ms, more on a loaded host), at most 0.5 s, so the 6 s below are 12+ limits.
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
+  ASSERT_EQ(solve(p, warm_up).status, Status::Solved);
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  o.time_limit = std::clamp(10.0 * seconds(t0, t), 0.02, 0.5);
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
   // A solve stopped by its limit must have used it; stops are allowed, but only as
   // hiccups of the machine (a loaded CI host charges a preempted vCPU's time to the thread
   // that ran on it): the early version stopped every solve after the first few seconds, so
@@ -337,7 +344,7 @@ TEST(PostSolver, ReusedIpoptObjectsStillSolveAfterLongUse) {
       second_half = true;
       solves_first_half = solves;
     }
-  } while (seconds(t0, t) < 6.0 && solves < 100000);  // 300 limits (the early version failed within 6 s)
+  } while (seconds(t0, t) < 6.0 && solves < 100000);  // 12-300 limits (the early version failed within 6 s)
   const int solves_second_half = solves - solves_first_half;
   ASSERT_GT(solves_first_half, 10);
   ASSERT_GT(solves_second_half, 10);
