@@ -151,18 +151,41 @@ void conv2d_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const fl
   else detail::conv2d_phase_grid(in, *packed, bias, residual, p, out, scratch, threads);
 }
 
+namespace {
+
+// The 1x1 tail's parameters as a convolution: only its activation is the caller's.
+Conv2dParams tail_params(const Conv2dTail* tail) {
+  return {1, 1, 0, 0, 1, 1, 1, tail ? tail->params.relu : false, tail ? tail->params.sigmoid : false};
+}
+
+// The tail must be 1x1 over the first convolution's `mid` channels and give `out`.
+void check_tail_shape(const char* op, const std::array<int, 4>& mid, const Conv2dTail& tail, ConstTensorViewF out) {
+  const std::array<int, 4> want = conv2d_output_shape(mid, tail.weight.shape, tail_params(&tail));
+  if (tail.weight.h() != 1 || tail.weight.w() != 1 || out.shape != want) {
+    throw std::invalid_argument(std::string(op) + ": the tail must be 1x1 over " + std::to_string(mid[1]) +
+                                " channels and out " + dims(want) + ", got weight " + dims(tail.weight.shape) +
+                                " and out " + dims(out.shape));
+  }
+}
+
+// The tail as the direct kernel runs it on each tile (its arguments checked, its weights
+// packed unless the caller's are given).
+detail::DirectTail direct_tail(const std::array<int, 4>& mid, const Conv2dTail& tail, TensorViewF out, Conv2dTailScratch& scratch) {
+  const Conv2dParams tp = tail_params(&tail);
+  check_all(TensorViewF{nullptr, mid}, tail.weight, tail.bias, nullptr, tp, out);
+  const Conv2dPackedWeights& packed = given_or_packed(tail.packed, tail.weight, tp, scratch.second.packed);
+  return {&packed.direct_per_group[0], tail.bias, tp.relu, tp.sigmoid, out.c()};
+}
+
+}  // namespace
+
 void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
                           const Conv2dParams& p, const Conv2dTail& tail, TensorViewF out, Conv2dTailScratch& scratch,
                           int threads, const Conv2dPackedWeights* packed) {
   const std::array<int, 4> mid = conv2d_output_shape(in.shape, weight.shape, p);
-  const Conv2dParams tp{1, 1, 0, 0, 1, 1, 1, tail.params.relu, tail.params.sigmoid};
-  const std::array<int, 4> want = conv2d_output_shape(mid, tail.weight.shape, tp);
-  if (tail.weight.h() != 1 || tail.weight.w() != 1 || out.shape != want) {
-    throw std::invalid_argument("conv2d_with_tail: the tail must be 1x1 over " + std::to_string(mid[1]) +
-                                " channels and out " + dims(want) + ", got weight " + dims(tail.weight.shape) +
-                                " and out " + dims(out.shape));
-  }
+  check_tail_shape("conv2d_with_tail", mid, tail, out);
   if (threads <= 0) threads = default_threads();
+  const Conv2dParams tp = tail_params(&tail);
   const bool fused = p.groups == 1 && has_direct_form(weight.shape, p) && has_direct_form(tail.weight.shape, tp) &&
                      mid[3] >= detail::kDirectNr;
   if (!fused) {
@@ -173,10 +196,8 @@ void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
     return;
   }
   check_all(in, weight, bias, nullptr, p, TensorViewF{nullptr, mid});
-  check_all(TensorViewF{nullptr, mid}, tail.weight, tail.bias, nullptr, tp, out);
+  const detail::DirectTail dt = direct_tail(mid, tail, out, scratch);
   packed = &given_or_packed(packed, weight, p, scratch.first.packed);
-  const Conv2dPackedWeights& tail_packed = given_or_packed(tail.packed, tail.weight, tp, scratch.second.packed);
-  const detail::DirectTail dt{&tail_packed.direct_per_group[0], tail.bias, tp.relu, tp.sigmoid, want[1]};
   detail::conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, &dt);
 }
 
@@ -185,35 +206,24 @@ void conv2d_upsampled_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::spa
                           int threads, const Conv2dPackedWeights* packed) {
   const std::array<int, 4> up{in.n(), in.c(), 2 * in.h(), 2 * in.w()};
   const std::array<int, 4> mid = conv2d_output_shape(up, weight.shape, p);
-  const Conv2dParams tp{1, 1, 0, 0, 1, 1, 1, tail ? tail->params.relu : false, tail ? tail->params.sigmoid : false};
   if (threads <= 0) threads = default_threads();
   const bool fused = p.groups == 1 && has_direct_form(weight.shape, p) && mid[3] >= detail::kDirectNr &&
                      (weight.h() - 1) * p.dilation_h + 1 <= detail::kMaxWindowRing &&
-                     (!tail || has_direct_form(tail->weight.shape, tp));
+                     (!tail || has_direct_form(tail->weight.shape, tail_params(tail)));
   if (!fused) {
     scratch.upsampled.resize(static_cast<std::size_t>(up[0]) * up[1] * up[2] * up[3]);
     const TensorViewF upsampled{scratch.upsampled.data(), up};
-    upsample2x_cpu(in, UpsampleMode::Bilinear, upsampled, threads, &scratch.intermediate);
+    upsample2x_cpu(in, UpsampleMode::Bilinear, upsampled, threads, &scratch.upsample_rows);
     if (tail) conv2d_with_tail_cpu(upsampled, weight, bias, p, *tail, out, scratch, threads, packed);
     else conv2d_cpu(upsampled, weight, bias, nullptr, p, out, scratch.first, threads, packed);
     return;
   }
+  if (tail) check_tail_shape("conv2d_upsampled", mid, *tail, out);
   check_all(TensorViewF{nullptr, up}, weight, bias, nullptr, p, tail ? TensorViewF{nullptr, mid} : out);
   packed = &given_or_packed(packed, weight, p, scratch.first.packed);
-  if (!tail) {
-    detail::conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, nullptr, true);
-    return;
-  }
-  const std::array<int, 4> want = conv2d_output_shape(mid, tail->weight.shape, tp);
-  if (tail->weight.h() != 1 || tail->weight.w() != 1 || out.shape != want) {
-    throw std::invalid_argument("conv2d_upsampled: the tail must be 1x1 over " + std::to_string(mid[1]) +
-                                " channels and out " + dims(want) + ", got weight " + dims(tail->weight.shape) +
-                                " and out " + dims(out.shape));
-  }
-  check_all(TensorViewF{nullptr, mid}, tail->weight, tail->bias, nullptr, tp, out);
-  const Conv2dPackedWeights& tail_packed = given_or_packed(tail->packed, tail->weight, tp, scratch.second.packed);
-  const detail::DirectTail dt{&tail_packed.direct_per_group[0], tail->bias, tp.relu, tp.sigmoid, want[1]};
-  detail::conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, &dt, true);
+  detail::DirectTail dt{};
+  if (tail) dt = direct_tail(mid, *tail, out, scratch);
+  detail::conv2d_direct(in, *packed, bias, nullptr, p, out, scratch.first, threads, tail ? &dt : nullptr, true);
 }
 
 }  // namespace hoplan::kernels

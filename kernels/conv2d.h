@@ -102,7 +102,8 @@ struct Conv2dTail {
 struct Conv2dTailScratch {
   Conv2dScratch first, second;
   std::vector<float> intermediate;  // the unfused fallback's first output
-  std::vector<float> upsampled;     // conv2d_upsampled_cpu's unfused fallback: the upsampled input
+  std::vector<float> upsampled;     // conv2d_upsampled_cpu's unfused fallback: the upsampled input,
+  std::vector<float> upsample_rows;  // and upsample2x_cpu's row buffers for it
 };
 void conv2d_with_tail_cpu(ConstTensorViewF in, ConstTensorViewF weight, std::span<const float> bias,
                           const Conv2dParams& p, const Conv2dTail& tail, TensorViewF out, Conv2dTailScratch& scratch,

@@ -33,29 +33,6 @@ namespace detail {
 void run_chunks(int chunks, int threads, void (*fn)(void*, int), void* ctx);
 }  // namespace detail
 
-template <typename Body>
-void parallel_for(int n, int threads, Body body) {
-  if (threads <= 0) threads = default_threads();
-  threads = std::min(threads, n);
-  if (threads <= 1) {
-    for (int i = 0; i < n; ++i) body(i);
-    return;
-  }
-  struct Ctx {
-    Body* body;
-    int n, threads;
-  } ctx{&body, n, threads};
-  detail::run_chunks(
-      threads, threads,
-      [](void* p, int k) {
-        const Ctx& c = *static_cast<Ctx*>(p);
-        const int begin = static_cast<int>(static_cast<long>(c.n) * k / c.threads);
-        const int end = static_cast<int>(static_cast<long>(c.n) * (k + 1) / c.threads);
-        for (int i = begin; i < end; ++i) (*c.body)(i);
-      },
-      &ctx);
-}
-
 // body(k) for each of `chunks` chunks, on at most `threads` threads (0 = default_threads()):
 // more chunks than threads balance uneven work, as each thread takes the next chunk when
 // it is done with one; a chunk's work is fixed by k alone, so results never depend on timing.
@@ -69,6 +46,18 @@ void parallel_chunks(int chunks, int threads, Body body) {
   }
   detail::run_chunks(
       chunks, threads, [](void* p, int k) { (*static_cast<Body*>(p))(k); }, &body);
+}
+
+// body(i) for i in [0, n): one contiguous range of [0, n) a thread.
+template <typename Body>
+void parallel_for(int n, int threads, Body body) {
+  if (threads <= 0) threads = default_threads();
+  const int parts = std::max(1, std::min(threads, n));
+  parallel_chunks(parts, parts, [&](int k) {
+    const int begin = static_cast<int>(static_cast<long>(n) * k / parts);
+    const int end = static_cast<int>(static_cast<long>(n) * (k + 1) / parts);
+    for (int i = begin; i < end; ++i) body(i);
+  });
 }
 
 }  // namespace hoplan::kernels
