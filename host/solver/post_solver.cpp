@@ -4,11 +4,13 @@
 
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
+#include <IpUtils.hpp>
 
 #include <malloc.h>
 #include <time.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <mutex>
@@ -742,3 +744,35 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
 }
 
 }  // namespace hoplan::solver
+
+// Ipopt 3.11 times each task of every iteration (Ipopt::TimedTask::Start / End): two
+// getrusage system calls per read, for CpuTime() and SysTime(), ~950 calls a solve. On
+// this project's VM that was ~30 % of a solve (bench/README.md, post-solver). Ipopt 3.14
+// can switch the timing off (`timing_statistics no`); 3.11 cannot, but libipopt calls
+// both functions through its procedure linkage table, so a program's own definitions of
+// them are the ones it reaches (the dynamic linker searches the program first).
+//
+// What changes: Ipopt's timing statistics (never read by hoplan, only printed into an
+// --ipopt-output-file) count wall time as CPU time and no system time, and Ipopt's own
+// max_cpu_time would count wall time; hoplan leaves that off (1e6 s) and keeps its own
+// limit on the solving thread's CPU time (PostSolverNlp::intermediate_callback above).
+namespace hoplan::solver {
+namespace {
+std::atomic<long> g_reads{0};
+}  // namespace
+
+long ipopt_clock_reads() { return g_reads.load(std::memory_order_relaxed); }
+
+}  // namespace hoplan::solver
+
+namespace Ipopt {
+
+// The steady clock is read in user space (vDSO): tens of nanoseconds, not a system call.
+Number CpuTime() {
+  hoplan::solver::g_reads.fetch_add(1, std::memory_order_relaxed);
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+Number SysTime() { return 0.0; }
+
+}  // namespace Ipopt

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -362,6 +363,18 @@ TEST(PostSolver, CpuTimeCapIsHonoured) {
   SolverOptions o;
   o.time_limit = 1e-9;  // no machine meets it: Ipopt stops after its first iteration
   expect_capped(o, "time limit");
+}
+
+// Ipopt 3.11 reads its task clock twice per timed task; hoplan's replacement (no system
+// call) must be the clock libipopt reaches in a program linking the solver. Without the
+// replacement the count stays 0.
+TEST(PostSolver, IpoptReadsHoplansTaskClockNotGetrusage) {
+  const long before = ipopt_clock_reads();
+  const Result r = solve(arc_problem(), roomy());
+  ASSERT_EQ(r.status, Status::Solved);
+  const long reads = ipopt_clock_reads() - before;
+  std::cout << reads << " clock reads over " << r.iterations << " iterations\n";
+  EXPECT_GE(reads, 10 * std::max(1, r.iterations));
 }
 
 TEST(PostSolver, WarmStartFromAPreviousSolution) {
