@@ -79,16 +79,28 @@ Trajectory unpack(const Layout& l, const double* z) {
   return t;
 }
 
+// The Gaussians' values phi (eq. 4-5) at one point z, one per (knot, side, point) in
+// cost()'s order. Ipopt asks for the objective, its gradient and the Hessian at the same z
+// (new_x false), and the exponentials are most of what the three cost: the first
+// evaluation at a z keeps them, the others read them (the same values, so the same sums).
+struct GaussianValues {
+  std::vector<double> phi;
+  bool valid = false;  // phi holds the values at the z of the last evaluation
+};
+
 // Objective value, gradient and Hessian (lower triangle through `hess(r, c, value)`),
-// one place for all three so they cannot drift apart.
+// one place for all three so they cannot drift apart. With `gauss`, the Gaussians' values
+// are read from it when valid, else computed and kept there.
 template <typename Hess>
-double cost(const Problem& p, const Layout& l, const double* z, double* grad, Hess&& hess) {
+double cost(const Problem& p, const Layout& l, const double* z, double* grad, GaussianValues* gauss, Hess&& hess) {
   const Weights& w = p.weights;
   const double dt = p.dt;
   double f = 0.0;
   auto g = [&](int i, double v) {
     if (grad) grad[i] += v;
   };
+  const bool read_phi = gauss && gauss->valid;
+  std::size_t at = 0;  // the next point's slot in gauss->phi
   for (int k = 1; k <= l.steps; ++k) {
     const State& r = p.reference[static_cast<std::size_t>(k - 1)];
     const double dx = z[l.x(k)] - r.x, dy = z[l.y(k)] - r.y;
@@ -110,7 +122,13 @@ double cost(const Problem& p, const Layout& l, const double* z, double* grad, He
       const double inv_s2 = 1.0 / (sigma * sigma);
       for (const WeightedPoint& q : pts) {
         const double ex = z[l.x(k)] - q.x, ey = z[l.y(k)] - q.y;
-        const double phi = lambda * q.weight * std::exp(-0.5 * (ex * ex + ey * ey) * inv_s2);
+        double phi;
+        if (read_phi) {
+          phi = gauss->phi[at++];
+        } else {
+          phi = lambda * q.weight * std::exp(-0.5 * (ex * ex + ey * ey) * inv_s2);
+          if (gauss) gauss->phi[at++] = phi;
+        }
         if (phi == 0.0) continue;
         f += phi;
         g(l.x(k), -phi * ex * inv_s2);
@@ -152,7 +170,16 @@ double cost(const Problem& p, const Layout& l, const double* z, double* grad, He
       hess(l.kappa(k + 1), l.kappa(k), -2 * cr);
     }
   }
+  if (gauss) gauss->valid = true;
   return f;
+}
+
+// The number of Gaussians cost() evaluates: every collision and heatmap point of every knot.
+std::size_t gaussian_count(const Problem& p) {
+  std::size_t n = 0;
+  for (const auto& pts : p.collision) n += pts.size();
+  for (const auto& pts : p.heatmap) n += pts.size();
+  return n;
 }
 
 class PostSolverNlp : public Ipopt::TNLP {
@@ -169,7 +196,9 @@ class PostSolverNlp : public Ipopt::TNLP {
     // Hessian pattern: the union of every entry cost() and the constraints can touch.
     std::map<std::pair<int, int>, int> slots;
     auto add = [&](int r, int c) { slots.try_emplace({std::max(r, c), std::min(r, c)}, 0); };
-    cost(p, l_, start_.data(), nullptr, [&](int r, int c, double) { add(r, c); });
+    cost(p, l_, start_.data(), nullptr, nullptr, [&](int r, int c, double) { add(r, c); });
+    gauss_.phi.resize(gaussian_count(p));
+    gauss_.valid = false;
     for (int k = 0; k <= l_.steps; ++k) {
       add(l_.x(k), l_.x(k));
       add(l_.y(k), l_.x(k));
@@ -245,18 +274,21 @@ class PostSolverNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_f(Index, const Number* x, bool, Number& f) override {
-    f = cost(*p_, l_, x, nullptr, [](int, int, double) {});
+  bool eval_f(Index, const Number* x, bool new_x, Number& f) override {
+    saw(new_x);
+    f = cost(*p_, l_, x, nullptr, &gauss_, [](int, int, double) {});
     return std::isfinite(f);
   }
 
-  bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
+  bool eval_grad_f(Index n, const Number* x, bool new_x, Number* grad) override {
+    saw(new_x);
     std::fill(grad, grad + n, 0.0);
-    cost(*p_, l_, x, grad, [](int, int, double) {});
+    cost(*p_, l_, x, grad, &gauss_, [](int, int, double) {});
     return true;
   }
 
-  bool eval_g(Index, const Number* z, bool, Index, Number* g) override {
+  bool eval_g(Index, const Number* z, bool new_x, Index, Number* g) override {
+    saw(new_x);
     const double dt = p_->dt;
     for (int k = 0; k < l_.steps; ++k) {
       const double psi = z[l_.psi(k)], v = z[l_.v(k)], kap = z[l_.kappa(k)];
@@ -270,7 +302,8 @@ class PostSolverNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_jac_g(Index, const Number* z, bool, Index, Index, Index* rows, Index* cols, Number* values) override {
+  bool eval_jac_g(Index, const Number* z, bool new_x, Index, Index, Index* rows, Index* cols, Number* values) override {
+    saw(new_x);
     const double dt = p_->dt;
     int e = 0;
     auto put = [&](int r, int c, double v) {
@@ -308,8 +341,9 @@ class PostSolverNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_h(Index, const Number* z, bool, Number obj_factor, Index, const Number* lambda, bool, Index, Index* rows,
+  bool eval_h(Index, const Number* z, bool new_x, Number obj_factor, Index, const Number* lambda, bool, Index, Index* rows,
               Index* cols, Number* values) override {
+    saw(new_x);
     if (rows) {
       for (const auto& [rc, slot] : slots_) {
         rows[slot] = rc.first;
@@ -322,7 +356,7 @@ class PostSolverNlp : public Ipopt::TNLP {
     auto h = [&](int r, int c, double v) {
       values[slot_of_[static_cast<std::size_t>(std::max(r, c)) * n + static_cast<std::size_t>(std::min(r, c))]] += v;
     };
-    cost(*p_, l_, z, nullptr, [&](int r, int c, double v) { h(r, c, obj_factor * v); });
+    cost(*p_, l_, z, nullptr, &gauss_, [&](int r, int c, double v) { h(r, c, obj_factor * v); });
     const double dt = p_->dt;
     for (int k = 0; k < l_.steps; ++k) {
       const double psi = z[l_.psi(k)], v = z[l_.v(k)], kap = z[l_.kappa(k)];
@@ -358,6 +392,10 @@ class PostSolverNlp : public Ipopt::TNLP {
       return false;
     }
     return true;
+  }
+  // Ipopt's new_x: z differs from the last evaluation's, so the kept Gaussians are stale.
+  void saw(bool new_x) {
+    if (new_x) gauss_.valid = false;
   }
   static double thread_cpu_seconds() {
     timespec ts{};
@@ -395,6 +433,7 @@ class PostSolverNlp : public Ipopt::TNLP {
   std::map<std::pair<int, int>, int> slots_;
   std::vector<int> slot_of_;  // [n * n]: (row, col) with row >= col -> Hessian slot, -1 none
   std::vector<signed char> bound_kinds_;
+  GaussianValues gauss_;  // at the last z Ipopt evaluated (cost())
 };
 
 double wrap(double a) { return std::remainder(a, 2 * std::numbers::pi); }
@@ -516,14 +555,14 @@ std::vector<double> nearest_collision_point(const Problem& p, const Trajectory& 
 double objective(const Problem& p, const Trajectory& t) {
   const Layout l{p.steps()};
   const std::vector<double> z = pack(l, t);
-  return cost(p, l, z.data(), nullptr, [](int, int, double) {});
+  return cost(p, l, z.data(), nullptr, nullptr, [](int, int, double) {});
 }
 
 std::vector<double> objective_gradient(const Problem& p, const Trajectory& t) {
   const Layout l{p.steps()};
   const std::vector<double> z = pack(l, t);
   std::vector<double> grad(z.size(), 0.0);
-  cost(p, l, z.data(), grad.data(), [](int, int, double) {});
+  cost(p, l, z.data(), grad.data(), nullptr, [](int, int, double) {});
   return grad;
 }
 

@@ -154,6 +154,32 @@ TEST(PostSolver, IpoptDerivativeCheckerFindsNoErrors) {
   EXPECT_NE(log.str().find("No errors detected by derivative checker"), std::string::npos) << log.str().substr(0, 4000);
 }
 
+// The objective Ipopt reports at its solution is the one objective() computes there from
+// scratch: the Gaussians the NLP keeps between Ipopt's evaluations at one point
+// (GaussianValues) are never those of another point. Problems whose points sit on the
+// path, so the line search tries several points an iteration.
+TEST(PostSolver, KeptGaussiansAreThoseOfThePointIpoptAsksAbout) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 5; ++trial) {
+    Problem p = arc_problem(7.0, 0.03, 16);
+    p.weights.collision = 3.0;
+    p.weights.heatmap = 1.0;
+    for (int k = 0; k < 16; ++k) {
+      const auto& ref = p.reference[static_cast<std::size_t>(k)];
+      for (int i = 0; i < 6; ++i) {
+        p.collision[static_cast<std::size_t>(k)].push_back({ref.x + u(rng), ref.y + u(rng), 1.0});
+        p.heatmap[static_cast<std::size_t>(k)].push_back({ref.x + 2.0 * u(rng), ref.y + 2.0 * u(rng), 0.5});
+      }
+    }
+    const Result r = solve(p, roomy());
+    ASSERT_TRUE(r.status == Status::Solved || r.status == Status::Acceptable) << r.message;
+    EXPECT_GT(r.iterations, 3) << "trial " << trial;
+    const double fresh = objective(p, r.trajectory);
+    EXPECT_NEAR(r.objective, fresh, 1e-9 * std::max(1.0, std::abs(fresh))) << "trial " << trial;
+  }
+}
+
 TEST(PostSolver, ObjectiveGradientMatchesFiniteDifferences) {
   // Independent of Ipopt's checker: central differences of objective() against
   // objective_gradient() for every variable, Gaussians active.
