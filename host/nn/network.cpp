@@ -283,7 +283,7 @@ void Network::conv(const Conv& c, const gl::GpuTensor& in, gl::GpuTensor& out, c
 void Network::conv(const Conv& c, const Tensor& in, Tensor& out, const Tensor* residual) {
   const Shape& w = c.weight.shape();
   step(c.name.c_str(), out, static_cast<double>(w[1]) * w[2] * w[3], [&] {
-    conv_op_.run(in, c.weight, c.bias, residual, c.params, out, 0, c.packed.groups > 0 ? &c.packed : nullptr);
+    conv_op_.run(in, c.weight, c.bias, residual, c.params, out, 0, packed_of(c));
   });
 }
 
@@ -373,7 +373,7 @@ void Network::fc(int layer, const gl::GpuTensor& in, gl::GpuTensor& out) {
 void Network::upsampled_conv(const Conv& c, const char* step_name, const Tensor& in, Tensor&, Tensor& out) {
   const Shape& w = c.weight.shape();
   step(step_name, out, static_cast<double>(w[1]) * w[2] * w[3], [&] {
-    conv_op_.run_upsampled(in, c.weight, c.bias, c.params, nullptr, {}, {}, out, c.packed.groups > 0 ? &c.packed : nullptr);
+    conv_op_.run_upsampled(in, c.weight, c.bias, c.params, nullptr, {}, {}, out, packed_of(c));
   });
 }
 
@@ -389,7 +389,7 @@ void Network::heat_and_heatmap(const Tensor& in, Tensor&, Tensor&, Tensor& heatm
   const Shape& wt = heatmap_head_.weight.shape();
   step("upsample+neck.heat+head.heatmap", heatmap, static_cast<double>(wh[1]) * wh[2] * wh[3] * wh[0] / wt[0] + wt[1], [&] {
     conv_op_.run_upsampled(in, heat_conv_.weight, heat_conv_.bias, heat_conv_.params, &heatmap_head_.weight,
-                           heatmap_head_.bias, heatmap_head_.params, heatmap, &heat_conv_.packed, &heatmap_head_.packed);
+                           heatmap_head_.bias, heatmap_head_.params, heatmap, packed_of(heat_conv_), packed_of(heatmap_head_));
   });
 }
 

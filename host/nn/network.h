@@ -106,6 +106,8 @@ class Network {
     gl::GpuTensor gpu_weight;             // on GL: uploaded once at load
     gl::Buffer gpu_bias;
   };
+  // The CPU kernel's packed weights of c, or null where there are none (a GL network).
+  static const kernels::Conv2dPackedWeights* packed_of(const Conv& c) { return c.packed.groups > 0 ? &c.packed : nullptr; }
   struct Block {
     Conv a, b, c;  // c unused for basic blocks
     bool has_down = false;

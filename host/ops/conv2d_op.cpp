@@ -52,12 +52,10 @@ void Conv2dOp::run_upsampled(const Tensor& in, const Tensor& weight, std::span<c
   Shape o = kernels::conv2d_output_shape({s[0], s[1], 2 * s[2], 2 * s[3]}, weight.shape(), p);
   if (tail_weight) o = kernels::conv2d_output_shape(o, tail_weight->shape(), tail_p);
   out.resize(o);
-  if (!tail_weight) {
-    kernels::conv2d_upsampled_cpu(in.view(), weight.view(), bias, p, nullptr, out.view(), tail_scratch_, 0, packed);
-    return;
-  }
-  const kernels::Conv2dTail tail{tail_weight->view(), tail_bias, tail_p, tail_packed};
-  kernels::conv2d_upsampled_cpu(in.view(), weight.view(), bias, p, &tail, out.view(), tail_scratch_, 0, packed);
+  const kernels::Conv2dTail tail = tail_weight ? kernels::Conv2dTail{tail_weight->view(), tail_bias, tail_p, tail_packed}
+                                               : kernels::Conv2dTail{};
+  kernels::conv2d_upsampled_cpu(in.view(), weight.view(), bias, p, tail_weight ? &tail : nullptr, out.view(), tail_scratch_,
+                                0, packed);
 }
 
 void Conv2dOp::run_gpu(const gl::GpuTensor& in, const gl::GpuTensor& weight, const gl::Buffer* bias,

@@ -10,7 +10,6 @@
 #include <time.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <mutex>
@@ -797,10 +796,12 @@ Result solve(const Problem& p, const SolverOptions& options, const std::optional
 // limit on the solving thread's CPU time (PostSolverNlp::intermediate_callback above).
 namespace hoplan::solver {
 namespace {
-std::atomic<long> g_reads{0};
+// Per thread: Ipopt reads the clock ~950 times a solve, and one counter shared by the
+// workers' solving threads would bounce its cache line between cores at every read.
+thread_local long t_reads = 0;
 }  // namespace
 
-long ipopt_clock_reads() { return g_reads.load(std::memory_order_relaxed); }
+long ipopt_clock_reads() { return t_reads; }
 
 }  // namespace hoplan::solver
 
@@ -808,7 +809,7 @@ namespace Ipopt {
 
 // The steady clock is read in user space (vDSO): tens of nanoseconds, not a system call.
 Number CpuTime() {
-  hoplan::solver::g_reads.fetch_add(1, std::memory_order_relaxed);
+  ++hoplan::solver::t_reads;
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 

@@ -28,10 +28,10 @@ Trajectory braking_fallback(const Problem& p);
 // 256 MiB per allocator arena that it freed (a planner holds far less).
 bool keep_freed_memory();
 
-// How many times Ipopt has read its task clock through hoplan's replacement (the end of
-// post_solver.cpp says why Ipopt 3.11's clock is replaced). It grows with every solve
-// where the replacement is in effect; 0 means libipopt still calls its own, a getrusage
-// system call per read.
+// How many times Ipopt has read its task clock on this thread through hoplan's
+// replacement (the end of post_solver.cpp says why Ipopt 3.11's clock is replaced). It
+// grows with every solve where the replacement is in effect; 0 means libipopt still calls
+// its own, a getrusage system call per read.
 long ipopt_clock_reads();
 
 // Solves. `warm_start` (e.g. the previous step's solution, re-expressed in this step's

@@ -42,6 +42,50 @@ void load_window(const float* src, int h_in, int w_in, int channels, int yy0, in
   }
 }
 
+// The window offsets of every tap (plane ci, kernel row i, column j) for the output row
+// whose taps start at input row yy0: its rows' ring slots, then the column.
+__attribute__((always_inline)) inline void window_taps(int channels, int kh, int kw, int dilation_h, int dilation_w, int yy0, int ring, int row_len, int* offsets) {
+  for (int ci = 0, tap = 0; ci < channels; ++ci) {
+    for (int i = 0; i < kh; ++i) {
+      const int slot = ring_slot(yy0 + i * dilation_h, ring);
+      for (int j = 0; j < kw; ++j, ++tap) offsets[tap] = (ci * ring + slot) * row_len + j * dilation_w;
+    }
+  }
+}
+
+// Input row `row` of every plane, columns [xx0, xx0 + span) clipped to the image, asked
+// for ahead of use: it is the one row the next output row adds, and 32+ rows a plane
+// apart are more streams than the hardware prefetcher follows.
+__attribute__((always_inline)) inline void prefetch_row(const float* src, int channels, int h, int w, int row, int xx0, int span) {
+  if (row < 0 || row >= h) return;
+  const int x_lo = std::max(0, xx0), x_hi = std::min(w, xx0 + span);
+  for (int ci = 0; ci < channels; ++ci) {
+    const float* r = src + (static_cast<std::size_t>(ci) * h + row) * w;
+    for (int x = x_lo; x < x_hi; x += 16) __builtin_prefetch(r + x);
+  }
+}
+
+// An item whose taps leave the image: its kh input rows of every plane, columns
+// [xx0, xx0 + span), into `edge`, zero outside the image.
+__attribute__((always_inline)) inline void copy_edge_rows(const float* src, int channels, int h, int w, int kh, int dilation_h, int yy0, int xx0, int span,
+                    float* edge) {
+  for (int ci = 0; ci < channels; ++ci) {
+    for (int i = 0; i < kh; ++i) {
+      float* row = edge + (static_cast<std::size_t>(ci) * kh + i) * span;
+      const int yy = yy0 + i * dilation_h;
+      if (yy < 0 || yy >= h) {
+        std::fill(row, row + span, 0.0f);
+        continue;
+      }
+      const float* srow = src + (static_cast<std::size_t>(ci) * h + yy) * w;
+      const int lo = std::clamp(-xx0, 0, span), hi = std::clamp(w - xx0, lo, span);
+      std::fill(row, row + lo, 0.0f);
+      std::memcpy(row + lo, srow + xx0 + lo, sizeof(float) * static_cast<std::size_t>(hi - lo));
+      std::fill(row + hi, row + span, 0.0f);
+    }
+  }
+}
+
 // The tail's 1x1 convolution of an item's tile, stored into out.
 void store_tail(const DirectTail& tail, const float* tile, const int* in_tile, int cg_out, TensorViewF out, int n, int cols,
                 int y, int wo, int x0, int nr) {
@@ -134,47 +178,18 @@ void conv2d_direct(ConstTensorViewF in, const Conv2dPackedWeights& packed, std::
           if (upsampled_input) {
             if (y != window_y) {
               load_window(src, in.h(), in.w(), cg_in, yy0, ring, p.pad_w, row_len, held.data(), edge);
-              for (int ci = 0, tap = 0; ci < cg_in; ++ci) {
-                for (int i = 0; i < kh; ++i) {
-                  const int slot = ring_slot(yy0 + i * p.dilation_h, ring);
-                  for (int j = 0; j < kw; ++j, ++tap) window_offsets[tap] = (ci * ring + slot) * row_len + j * p.dilation_w;
-                }
-              }
+              window_taps(cg_in, kh, kw, p.dilation_h, p.dilation_w, yy0, ring, row_len, window_offsets);
               window_y = y;
             }
             base = edge + x0;  // padded column x0 is input column xx0
             offsets = window_offsets;
           } else {
-            const bool interior = yy0 >= 0 && yy0 + (kh - 1) * p.dilation_h < h && xx0 >= 0 && xx0 + span <= w;
-            // The one input row the next output row adds, from every plane: 32+ rows a
-            // plane apart are more streams than the hardware prefetcher follows.
-            const int ahead = yy0 + p.stride_h + (kh - 1) * p.dilation_h;
-            if (ahead >= 0 && ahead < h) {
-              const int x_lo = std::max(0, xx0), x_hi = std::min(w, xx0 + span);
-              for (int ci = 0; ci < cg_in; ++ci) {
-                const float* row = src + (static_cast<std::size_t>(ci) * h + ahead) * w;
-                for (int x = x_lo; x < x_hi; x += 16) __builtin_prefetch(row + x);
-              }
-            }
-            if (interior) {
+            prefetch_row(src, cg_in, h, w, yy0 + p.stride_h + (kh - 1) * p.dilation_h, xx0, span);
+            if (yy0 >= 0 && yy0 + (kh - 1) * p.dilation_h < h && xx0 >= 0 && xx0 + span <= w) {  // interior
               base = src + static_cast<std::size_t>(yy0) * w + xx0;
               offsets = in_image;
             } else {
-              for (int ci = 0; ci < cg_in; ++ci) {
-                for (int i = 0; i < kh; ++i) {
-                  float* row = edge + (static_cast<std::size_t>(ci) * kh + i) * span;
-                  const int yy = yy0 + i * p.dilation_h;
-                  if (yy < 0 || yy >= h) {
-                    std::fill(row, row + span, 0.0f);
-                    continue;
-                  }
-                  const float* srow = src + (static_cast<std::size_t>(ci) * h + yy) * w;
-                  const int lo = std::clamp(-xx0, 0, span), hi = std::clamp(w - xx0, lo, span);
-                  std::fill(row, row + lo, 0.0f);
-                  std::memcpy(row + lo, srow + xx0 + lo, sizeof(float) * static_cast<std::size_t>(hi - lo));
-                  std::fill(row + hi, row + span, 0.0f);
-                }
-              }
+              copy_edge_rows(src, cg_in, h, w, kh, p.dilation_h, yy0, xx0, span, edge);
               base = edge;
               offsets = in_edge;
             }

@@ -3,16 +3,15 @@
 // result, determinism, time caps and bad input.
 #include <gtest/gtest.h>
 
-#include <algorithm>
-
 #include <thread>
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <iostream>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <sstream>
 
